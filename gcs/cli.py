@@ -1,0 +1,127 @@
+"""`aerograsp` command line: argument parsing and exit codes only, no logic.
+
+Each subcommand names the module and function that implements it; the module is
+imported only when the subcommand runs, so `aerograsp --help` stays fast and a part
+that is missing says so instead of breaking the others.
+
+Exit codes (DESIGN.md): 0 mission succeeded; 1 mission failed or aborted safely;
+2 bad input (usage, mission file); 3 link failure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from gcs import __version__
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_BAD_INPUT = 2
+EXIT_LINK = 3
+
+# subcommand -> (module, function). The function takes the parsed Namespace, returns an exit code.
+HANDLERS: dict[str, tuple[str, str]] = {
+    "run": ("gcs.mission.commands", "run_main"),
+    "sim": ("hil_sim.cli", "main"),
+    "validate": ("gcs.mission.commands", "validate_main"),
+    "scenario": ("gcs.scenarios", "main"),
+    "identify": ("gcs.identify", "main"),
+    "plot": ("gcs.flightlog.plots", "main"),
+}
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        msg = f"must be a number (got {text!r})"
+        raise argparse.ArgumentTypeError(msg) from None
+    if not value > 0:
+        msg = f"must be > 0 (got {value})"
+        raise argparse.ArgumentTypeError(msg)
+    return value
+
+
+def _add_clock_options(p: argparse.ArgumentParser) -> None:
+    clock = p.add_mutually_exclusive_group()
+    clock.add_argument("--speed", type=_positive_float, metavar="X",
+                       help="pace the simulator at X times real time")
+    clock.add_argument("--lockstep", action="store_true",
+                       help="advance the simulator only as fast as the GCS keeps up (deterministic)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="aerograsp",
+        description="Autonomous aerial pick-and-place with a universal jamming gripper "
+                    "(MPC + sliding-mode force control over MAVLink).",
+    )
+    parser.add_argument("--version", action="version", version=f"aerograsp {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    run = sub.add_parser("run", help="fly a mission (embedded simulator unless --connect)")
+    run.add_argument("mission", type=Path, metavar="MISSION.yaml")
+    run.add_argument("--connect", metavar="URL",
+                     help="fly a real vehicle or PX4 SITL, e.g. udpin:0.0.0.0:14540, serial:///dev/ttyACM0:921600")
+    _add_clock_options(run)
+    run.add_argument("--log-dir", type=Path, metavar="DIR", help="flight log directory (default runs/<timestamp>/)")
+    run.add_argument("--summary", type=Path, metavar="FILE.json", help="also write the summary JSON here")
+    run.add_argument("--seed", type=int, default=0, help="simulator random seed (default 0)")
+    run.add_argument("--no-plots", action="store_true", help="do not draw plots after the flight")
+
+    sim = sub.add_parser("sim", help="run the bundled HIL simulator standalone")
+    sim.add_argument("mission", type=Path, nargs="?", metavar="MISSION.yaml")
+    sim.add_argument("--listen", metavar="URL", help="where to speak MAVLink (default: PX4 SITL's ports)")
+    _add_clock_options(sim)
+    sim.add_argument("--serial-pty", action="store_true", help="also expose MAVLink on a pseudo-terminal")
+    sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+
+    val = sub.add_parser("validate", help="check a mission file and print a summary")
+    val.add_argument("mission", type=Path, metavar="MISSION.yaml")
+
+    scen = sub.add_parser("scenario", help="the paper's numerical validations (MPC 1-3, force control)")
+    scen.add_argument("which", choices=["1", "2", "3", "force"])
+    scen.add_argument("--summary", type=Path, metavar="FILE.json")
+    scen.add_argument("--plot", type=Path, metavar="FILE.png")
+    scen.add_argument("--solver", choices=["panoc", "ipopt"], default="panoc", help="MPC solver (default panoc)")
+
+    ident = sub.add_parser("identify", help="velocity step responses -> k_i, tau_i of eq. (7) (Table 1)")
+    ident.add_argument("--connect", metavar="URL", required=True)
+    ident.add_argument("--output", type=Path, metavar="FILE.yaml", help="write a mission-usable YAML snippet")
+    ident.add_argument("--axes", default="x,y,z,yaw", help="comma-separated axes (default x,y,z,yaw)")
+
+    plot = sub.add_parser("plot", help="redraw the plots of a flight log")
+    plot.add_argument("log_dir", type=Path, metavar="LOG_DIR")
+    return parser
+
+
+def _resolve(command: str) -> Callable[[argparse.Namespace], int] | None:
+    module_name, func_name = HANDLERS[command]
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        if exc.name and (exc.name == module_name or module_name.startswith(exc.name + ".")):
+            return None
+        raise
+    return getattr(module, func_name, None)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    handler = _resolve(args.command)
+    if handler is None:
+        print(f"aerograsp {args.command}: not built yet in this version", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        return int(handler(args))
+    except KeyboardInterrupt:
+        print(f"aerograsp {args.command}: interrupted", file=sys.stderr)
+        return EXIT_FAILED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,285 @@
+"""The mission file: one typed loader (pydantic v2) for `missions/*.yaml`.
+
+Rules, in the order the loader applies them:
+  1. The file is YAML whose top level is a mapping with `version:`; `version` is checked first,
+     before any other field, so a future format is refused with a clear message.
+  2. Every model forbids unknown keys and is frozen; every field documents its unit and default.
+  3. Errors name the file, the JSON path of the field, the rule and the bad value, e.g.
+     ``missions/x.yaml: $.obstacles[3].semi_axes_m[0]: must be > 0 (got -1.0)``.
+  4. Geometry: home, the payload estimate and the drop-off centre must not lie inside an obstacle
+     inflated by the body radius, and the payload and drop-off must be reachable from home in the plane.
+
+Frames: world ENU, metres, yaw in rad from +x counter-clockwise (DESIGN.md). The controller sections
+(`mpc`, `force`, `camera`, `blob`) and the simulator's `sim:` section are the other units' config
+models, composed here (see `_components.py`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from gcs.mission._components import BlobConfig, CameraConfig, ForceControlConfig, MpcConfig, SimConfig
+from gcs.mission.errors import MissionFileError
+from gcs.mission.geometry import inside_any, reachable
+
+__all__ = [
+    "SUPPORTED_VERSION", "Mission", "Home", "Obstacle", "Payload", "Dropoff", "Flight", "Grasp",
+    "Timeouts", "Vehicle", "load_mission", "parse_mission",
+]
+
+SUPPORTED_VERSION = 1
+
+Pos = Annotated[float, Field(gt=0.0)]
+Vec2 = tuple[float, float]
+Vec3 = tuple[float, float, float]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Home(_Model):
+    """Start and final landing spot."""
+
+    position_m: Vec3 = Field(description="ENU position of the vehicle's gripper on the ground [m]; required.")
+    yaw_rad: float = Field(0.0, description="Heading at start [rad], ENU from +x CCW; default 0.")
+
+
+class Obstacle(_Model):
+    """An area the MPC must not enter: an axis-aligned ellipse in xy (paper eq. (28)), never overflown."""
+
+    name: str = Field("", description="Label for logs and plots; default ''.")
+    center_m: Vec2 = Field(description="Centre (o_x, o_y) in world ENU [m]; required.")
+    semi_axes_m: tuple[Pos, Pos] = Field(description="Semi-axes (o_sx/2, o_sy/2) along x and y [m], > 0.")
+
+
+class Payload(_Model):
+    """What the operator knows about the payload (the simulator's truth is in `sim:`)."""
+
+    position_m: Vec3 = Field(description="Estimated centre of the payload's top face, ENU [m]; required.")
+    uncertainty_m: float = Field(0.5, ge=0.0, description="Radius of the estimate's uncertainty [m]; 0.5.")
+    shape: Literal["cylinder", "box", "sphere"] = Field("cylinder", description="Rough shape; 'cylinder'.")
+    size_m: tuple[Pos, Pos] = Field((0.08, 0.10), description="(diameter or width, height) [m]; (0.08, 0.1).")
+    mass_kg: float = Field(0.2, gt=0.0, description="Expected mass [kg], for the grasp check; 0.2.")
+    color: Literal["green", "red", "blue", "yellow"] = Field("green", description="Blob colour; 'green'.")
+
+
+class Dropoff(_Model):
+    """Where the payload is to be put down."""
+
+    center_m: Vec2 = Field(description="Centre of the drop-off area, ENU xy [m]; required.")
+    radius_m: Pos = Field(0.5, description="Radius of the area [m]; 0.5.")
+    ground_z_m: float = Field(0.0, description="Ground height of the area [m]; 0.")
+
+
+class Flight(_Model):
+    """Altitudes and speeds of the free-flight phases."""
+
+    takeoff_altitude_m: Pos = Field(1.5, description="Altitude after take-off, above home [m]; 1.5.")
+    safety_altitude_m: Pos = Field(1.0, description="z_min of eq. (24) outside the funnel [m]; 1.0.")
+    cruise_altitude_m: Pos = Field(1.5, description="Altitude reference of approach/transit/return [m]; 1.5.")
+    cruise_speed_m_s: Pos = Field(1.0, description="v_max of the carrot law (44) [m/s]; 1.0.")
+    release_height_m: Pos = Field(0.05, description="Payload bottom above ground at release [m]; 0.05.")
+    arrive_radius_m: Pos = Field(0.15, description="xy distance that counts as arrived [m]; 0.15.")
+    land_descent_m_s: Pos = Field(0.4, description="Descent speed of the final landing [m/s]; 0.4.")
+
+
+class Grasp(_Model):
+    """Contact, jamming and the grasp check (paper: Force control, Fig. 12)."""
+
+    nominal_force_n: Pos = Field(2.0, description="Activation force tracked in contact [N]; 2.0 (paper).")
+    contact_threshold_n: Pos = Field(0.3, description="f_m > delta that marks first contact [N]; 0.3.")
+    funnel_radius_m: Pos = Field(0.1, description="Radius r of the funnel (26) [m]; 0.1 (paper).")
+    descent_speed_m_s: Pos = Field(0.1, description="Final descent speed onto the payload [m/s]; 0.1.")
+    lift_height_m: Pos = Field(0.8, description="Climb after jamming before weighing [m]; 0.8.")
+    weigh_duration_s: Pos = Field(1.5, description="Load-cell averaging after the climb [s]; 1.5.")
+    min_mass_fraction: float = Field(0.5, gt=0.0, le=1.0, description="Weighed/expected mass for success; 0.5.")
+    max_attempts: int = Field(2, ge=1, le=5, description="Grasp attempts before aborting; 2 (retry once).")
+    jam_timeout_s: Pos = Field(15.0, description="Max time from close command to CLOSED state [s]; 15.")
+
+
+class Timeouts(_Model):
+    """Limits after which the planner aborts to a safe state (vehicle time unless noted)."""
+
+    preflight_s: Pos = Field(20.0, description="Link, params, gripper and camera checks [s]; 20.")
+    takeoff_s: Pos = Field(30.0, description="Arm to take-off altitude [s]; 30.")
+    approach_s: Pos = Field(180.0, description="Take-off to contact [s]; 180.")
+    target_lost_s: Pos = Field(8.0, description="No detection after a lock, while approaching [s]; 8.")
+    search_s: Pos = Field(20.0, description="Hover at the estimate without any detection [s]; 20.")
+    contact_s: Pos = Field(30.0, description="Contact to jammed [s]; 30.")
+    transit_s: Pos = Field(180.0, description="Lift to release and release to home [s]; 180.")
+    land_s: Pos = Field(40.0, description="Land command to disarm [s]; 40.")
+    link_lost_s: Pos = Field(3.0, description="No heartbeat from the vehicle (wall time) [s]; 3.")
+
+
+class Vehicle(_Model):
+    """What the GCS assumes about the airframe (the simulator's truth is in `sim:`)."""
+
+    mass_kg: Pos = Field(1.84, description="Take-off mass incl. gripper [kg]; 1.84 (paper's hexacopter).")
+    body_radius_m: Pos = Field(0.35, description="r_B, inflates obstacles [m]; 0.35.")
+    gripper_offset_m: float = Field(0.0, description="Height of the body origin above the membrane [m]; 0.")
+    offboard_loss_timeout_s: Pos = Field(1.0, description="Required COM_OF_LOSS_T upper bound [s]; 1.0.")
+    control_rate_hz: Pos = Field(50.0, description="Planner/setpoint tick in vehicle time [Hz]; 50.")
+    mpc_rate_hz: Pos = Field(10.0, description="MPC re-solve rate [Hz]; 10 (= 1/Ts).")
+
+
+class Mission(_Model):
+    """A complete mission (file format version 1)."""
+
+    version: Literal[1] = Field(description="File format version; must be 1.")
+    name: str = Field(description="Mission name (logs, plots, summary); required.")
+    description: str = Field("", description="Free text.")
+    home: Home
+    payload: Payload
+    dropoff: Dropoff
+    obstacles: tuple[Obstacle, ...] = Field((), description="Ellipses the MPC avoids; default none.")
+    flight: Flight = Flight()
+    grasp: Grasp = Grasp()
+    timeouts: Timeouts = Timeouts()
+    vehicle: Vehicle = Vehicle()
+    mpc: MpcConfig = Field(default_factory=MpcConfig, description="MPC settings; Tables 1 and 3.")
+    force: ForceControlConfig = Field(default_factory=ForceControlConfig, description="Table 2.")
+    camera: CameraConfig = Field(default_factory=CameraConfig, description="Camera size, FoV, mount.")
+    blob: BlobConfig = Field(default_factory=BlobConfig, description="Blob detector settings.")
+    sim: SimConfig | None = Field(None, description="Simulator ground truth; None for a real vehicle.")
+
+    @model_validator(mode="after")
+    def _altitudes(self) -> Mission:
+        if self.flight.cruise_altitude_m < self.flight.safety_altitude_m:
+            msg = f"flight.cruise_altitude_m must be >= flight.safety_altitude_m ({self.flight.safety_altitude_m})"
+            raise ValueError(msg)
+        return self
+
+    def ellipses(self) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+        """Obstacles as ((cx, cy), (a, b)) tuples."""
+        return [(o.center_m, (o.semi_axes_m[0], o.semi_axes_m[1])) for o in self.obstacles]
+
+
+# ---------------------------------------------------------------------------------------------- loading
+
+_RULES: dict[str, str] = {
+    "missing": "required field is missing",
+    "extra_forbidden": "unknown key (not part of the mission format)",
+    "float_parsing": "must be a number",
+    "float_type": "must be a number",
+    "int_parsing": "must be an integer",
+    "int_type": "must be an integer",
+    "int_from_float": "must be an integer",
+    "string_type": "must be a string",
+    "bool_parsing": "must be true or false",
+    "bool_type": "must be true or false",
+    "tuple_type": "must be a list",
+    "list_type": "must be a list",
+    "dict_type": "must be a mapping",
+    "model_type": "must be a mapping",
+    "model_attributes_type": "must be a mapping",
+    "too_short": "has too few items",
+    "too_long": "has too many items",
+}
+_BOUNDS = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}
+
+
+def _json_path(loc: tuple[Any, ...]) -> str:
+    out = "$"
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else f".{part}"
+    return out
+
+
+def _rule(err: Any) -> str:
+    kind = err["type"]
+    ctx = err.get("ctx") or {}
+    if kind in _BOUNDS:
+        bound = next(iter(ctx.values()), "?")
+        return f"must be {_BOUNDS[kind]} {bound}"
+    if kind in ("too_short", "too_long"):
+        want = ctx.get("min_length") if kind == "too_short" else ctx.get("max_length")
+        return f"must have {want} items"
+    if kind == "literal_error":
+        return f"must be one of {ctx.get('expected', '?')}"
+    if kind == "value_error":
+        return str(ctx.get("error", err["msg"]))
+    return _RULES.get(kind, err["msg"][0].lower() + err["msg"][1:])
+
+
+def _from_validation(file: Path | str, exc: ValidationError) -> MissionFileError:
+    err = exc.errors(include_url=False)[0]
+    loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and p.startswith("function-")))
+    # pydantic adds the chosen union member / model name to the location; drop those noise parts
+    loc = tuple(p for p in loc if p not in ("SimConfig", "dict[str,any]"))
+    missing = err["type"] == "missing"
+    error = MissionFileError(file, _json_path(loc), _rule(err), None if missing else err.get("input"),
+                             show_value=not missing)
+    error.all_errors = exc.errors(include_url=False)  # type: ignore[attr-defined]
+    return error
+
+
+def parse_mission(data: Any, file: Path | str = "<string>") -> Mission:
+    """Validate already-parsed YAML data (a mapping) into a `Mission`.
+
+    Raises:
+        MissionFileError: the data breaks a rule (message names file, path, rule and value).
+    """
+    if not isinstance(data, dict):
+        raise MissionFileError(file, "$", "top level must be a mapping", type(data).__name__)
+    if "version" not in data:
+        raise MissionFileError(file, "$.version", "required field is missing (first line: version: 1)",
+                               show_value=False)
+    if data["version"] != SUPPORTED_VERSION or isinstance(data["version"], bool):
+        raise MissionFileError(file, "$.version", f"unsupported version; this aerograsp reads version "
+                               f"{SUPPORTED_VERSION}", data["version"])
+    try:
+        mission = Mission.model_validate(data)
+    except ValidationError as exc:
+        raise _from_validation(file, exc) from None
+    _check_geometry(mission, file)
+    return mission
+
+
+def load_mission(path: Path | str) -> Mission:
+    """Read, validate and check a mission file.
+
+    Raises:
+        MissionFileError: unreadable file, bad YAML, or any rule of the format broken.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise MissionFileError(path, "$", f"cannot read file: {exc.strerror}", str(path)) from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "?"
+        raise MissionFileError(path, "$", f"not valid YAML at {where}: {getattr(exc, 'problem', exc)}",
+                               show_value=False) from None
+    return parse_mission(data, path)
+
+
+def _check_geometry(m: Mission, file: Path | str) -> None:
+    ellipses = m.ellipses()
+    r_b = m.vehicle.body_radius_m
+    points = {
+        "$.home.position_m": (m.home.position_m[:2], r_b),
+        "$.payload.position_m": (m.payload.position_m[:2], r_b),
+        "$.dropoff.center_m": (m.dropoff.center_m, r_b),
+    }
+    for path, (p, inflate) in points.items():
+        i = inside_any(p, ellipses, inflate)
+        if i is not None:
+            name = m.obstacles[i].name or f"#{i}"
+            rule = (f"lies inside obstacle {name} ($.obstacles[{i}]) inflated by the body radius "
+                    f"{r_b} m")
+            raise MissionFileError(file, path, rule, list(p))
+    if ellipses:
+        goals = [m.payload.position_m[:2], m.dropoff.center_m]
+        ok = reachable(m.home.position_m[:2], goals, ellipses, inflate_m=r_b)
+        for path, p, good in zip(("$.payload.position_m", "$.dropoff.center_m"), goals, ok, strict=True):
+            if not good:
+                rule = "cannot be reached from home without crossing an obstacle (inflated by r_B)"
+                raise MissionFileError(file, path, rule, list(p))

@@ -1,0 +1,129 @@
+"""Cost terms of the paper's OCP, one function per equation.
+
+Every function takes CasADi SX expressions (or plain floats / DM, so tests can check hand-computed
+values) and returns an expression. Vectors are CasADi column vectors or anything `cs.vertcat`
+accepts. World frame ENU, body FLU, camera optical (x right, y down, z forward).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import casadi as cs
+
+__all__ = [
+    "sigmoid",
+    "pulse",
+    "camera_point",
+    "image_point",
+    "perception_cost",
+    "tracking_cost",
+    "speed_reference",
+    "grasp_cost",
+    "ellipse_value",
+    "repulsion_cost",
+    "effort_cost",
+]
+
+Expr = Any  # cs.SX | cs.DM | float
+
+
+def sigmoid(x: Expr, x0: Expr, k_s: float, k_g: float) -> Expr:
+    """(10): k_g / (1 + exp(-k_s (x - x0))), written as k_g (1 + tanh(k_s (x - x0) / 2)) / 2.
+
+    Same value; the tanh form cannot overflow and keeps finite gradients far from x0.
+    """
+    return k_g * 0.5 * (1.0 + cs.tanh(0.5 * k_s * (x - x0)))
+
+
+def pulse(x: Expr, k_s: float, k_g: float) -> Expr:
+    """(11): 4 k_g sigma(x, 0, k_s, 1) (1 - sigma(x, 0, k_s, 1)) = k_g sech^2(k_s x / 2)."""
+    c = cs.cosh(0.5 * k_s * x)
+    return k_g / (c * c)
+
+
+def camera_point(p_w: Expr, yaw_rad: Expr, p_vis_w: Expr, r_bc: Any, t_bc: Any) -> Expr:
+    """C_p_vis = (W_T_B B_T_C)^-1 W_p_vis, with W_T_B the yaw-only pose (roll, pitch ignored)."""
+    d = cs.vertcat(p_vis_w[0] - p_w[0], p_vis_w[1] - p_w[1], p_vis_w[2] - p_w[2])
+    c, s = cs.cos(yaw_rad), cs.sin(yaw_rad)
+    # R_z(psi)^T d: world offset in the body frame.
+    d_b = cs.vertcat(c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2])
+    rel = d_b - cs.DM(t_bc)
+    return cs.mtimes(cs.DM(r_bc).T, rel)
+
+
+def image_point(p_c: Expr, sp_k_s: float, sp_k_g: float) -> tuple[Expr, Expr]:
+    """(13): s = (x/z*, y/z*), z* = z + pulse(z, k_s, k_g): z* -> k_g as z -> 0 (13b)."""
+    z_star = p_c[2] + pulse(p_c[2], sp_k_s, sp_k_g)
+    return p_c[0] / z_star, p_c[1] / z_star
+
+
+def perception_cost(p_c: Expr, c_lock: Expr, w: Any, half_tan_h: float, half_tan_v: float) -> Expr:
+    """(14)-(18): J_P = k_P c_lock c_p for the target at camera-frame point p_c.
+
+    Ellipse semi-axes are tan(alpha/2), the paper's stated |s| bounds (14 is read that way).
+    """
+    s_x, s_y = image_point(p_c, w.sp_k_s, w.sp_k_g)
+    e_fov = s_x**2 / half_tan_h**2 + s_y**2 / half_tan_v**2  # (14)
+    c_p1 = sigmoid(e_fov, 1.0, w.k_s1, w.k_g1)  # (15)
+    c_pz = sigmoid(-p_c[2], 0.0, w.k_s2, w.k_g2)  # target behind the camera
+    c_p2 = c_pz + c_p1 * (1.0 - c_pz)  # (16)
+    quad = p_c[0] ** 2 + p_c[1] ** 2 + (c_pz * p_c[2]) ** 2
+    c_p = c_p2 * (1.0 + w.k_g_quad * quad + c_pz * pulse(p_c[0] ** 2, w.k_s3, w.k_g3))  # (17)
+    return w.k_p * c_lock * c_p  # (18)
+
+
+def speed_reference(n: int, horizon: int, v0: Expr, v_n: Expr) -> Expr:
+    """(22a), (22c): v_ref = (1 - alpha) v0 + alpha v_N with alpha = n / N."""
+    alpha = n / horizon
+    return (1.0 - alpha) * v0 + alpha * v_n
+
+
+def tracking_cost(
+    p_w: Expr, yaw_rad: Expr, v_b: Expr, p_ref: Expr, yaw_ref_rad: Expr, v_ref: Expr, c_lock: Expr, w: Any
+) -> Expr:
+    """(19)-(23): J_T = k_T1 |p_err|^2 + k_T2 v_err^2 + k_T3 psi_dot^2 + (1 - c_lock) k_T4 |q_err|^2."""
+    p_err = cs.vertcat(p_ref[0] - p_w[0], p_ref[1] - p_w[1], p_ref[2] - p_w[2])  # (21), xyz only
+    speed = cs.sqrt(v_b[0] ** 2 + v_b[1] ** 2 + v_b[2] ** 2 + w.speed_eps)
+    v_err = speed - v_ref  # (22b)
+    q_err_x = 0.5 * (cs.cos(yaw_ref_rad) - cs.cos(yaw_rad))  # (19), (20)
+    q_err_y = 0.5 * (cs.sin(yaw_ref_rad) - cs.sin(yaw_rad))
+    return (
+        w.k_t1 * cs.sumsqr(p_err)
+        + w.k_t2 * v_err**2
+        + w.k_t3 * v_b[3] ** 2
+        + (1.0 - c_lock) * w.k_t4 * (q_err_x**2 + q_err_y**2)
+    )
+
+
+def grasp_cost(p_w: Expr, v_b: Expr, p_vis_w: Expr, z_safe_m: Expr, w: Any) -> Expr:
+    """(24)-(27): stay above z_safe unless within the funnel around the target's xy; slow down in it."""
+    c4 = 1.0 - sigmoid(p_w[2], z_safe_m, w.k_s4, w.k_g4)  # (24)
+    d2 = (p_vis_w[0] - p_w[0]) ** 2 + (p_vis_w[1] - p_w[1]) ** 2
+    c5 = 1.0 - pulse(d2, w.k_s5, w.k_g5)  # (25), k_s5 from (26)
+    speed2 = v_b[0] ** 2 + v_b[1] ** 2 + v_b[2] ** 2
+    return w.k_g1 * c4 * c5 * (1.0 + w.k_g2 * (z_safe_m - p_w[2]) ** 2) + w.k_g3 * (1.0 - c5) * speed2  # (27)
+
+
+def ellipse_value(px: Expr, py: Expr, ox: Expr, oy: Expr, osx: Expr, osy: Expr) -> Expr:
+    """Left side of (28): < 1 inside the axis-aligned ellipse with full axes (osx, osy)."""
+    return (px - ox) ** 2 / (0.5 * osx) ** 2 + (py - oy) ** 2 / (0.5 * osy) ** 2
+
+
+def repulsion_cost(px: Expr, py: Expr, obstacles: list[tuple[Expr, Expr, Expr, Expr]], w: Any) -> Expr:
+    """(29)-(31): J_R = k_R sum_i c_R,i (1 + (1 - e_i)^2 gate(1 - e_i)).
+
+    c_R = k_g6 sigma(1 - e, 0, k_s6, 1) is (29) made non-negative; the garbled (30) is read as a
+    quadratic term active only inside the ellipse (see docs/deviations.d/mpc.md).
+    """
+    total: Expr = 0.0
+    for ox, oy, osx, osy in obstacles:
+        e = ellipse_value(px, py, ox, oy, osx, osy)
+        c_r = sigmoid(1.0 - e, 0.0, w.k_s6, w.k_g6)  # (29)
+        total = total + c_r * (1.0 + (1.0 - e) ** 2 * sigmoid(1.0 - e, 0.0, w.k_s_inside, 1.0))  # (30)
+    return w.k_r * total  # (31)
+
+
+def effort_cost(u: Expr, q_u: tuple[float, float, float, float]) -> Expr:
+    """(43): u^T Q_u u with diagonal Q_u."""
+    return sum(q_u[i] * u[i] ** 2 for i in range(4))

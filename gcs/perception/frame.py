@@ -1,0 +1,184 @@
+"""RGB-D camera frame and its wire encoding (the one module both ends import).
+
+The simulator's stream server (`hil_sim.camera_stream`), the GCS stream client and the
+replay recorder (`gcs.perception.sources`) all use `encode_frame` / `FrameHeader.unpack`,
+so the format lives here only.
+
+Wire format of one frame, all little-endian, no padding (`HEADER_STRUCT`, 72 bytes):
+
+    offset size type     field
+    0      4    char[4]  magic  b"AGCF"
+    4      2    u16      version (1)
+    6      2    u16      header size in bytes (72; a reader skips any extra, for later versions)
+    8      8    u64      t_us: capture time in *vehicle* time [us] (the autopilot's clock)
+    16     4    u32      seq: frame sequence number, +1 per rendered frame
+    20     2    u16      width [px]
+    22     2    u16      height [px]
+    24     8    f64      fx [px]
+    32     8    f64      fy [px]
+    40     8    f64      cx [px]  (pixel centres at integer coordinates, (0, 0) the top-left pixel)
+    48     8    f64      cy [px]
+    56     4    f32      depth unit [m] per count (0.001: millimetres)
+    60     1    u8       rgb format (1 = RGB8, rows top to bottom)
+    61     1    u8       depth format (1 = Z16: u16 z-depth along the optical axis, 0 = invalid)
+    62     2    u16      reserved (0)
+    64     4    u32      rgb payload size [bytes] (= width * height * 3)
+    68     4    u32      depth payload size [bytes] (= width * height * 2)
+
+followed by the RGB payload and then the depth payload. Depth in metres = count * depth unit.
+A recording (`gcs.perception.sources.FrameRecorder`) is these frames back to back in one file.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "Intrinsics",
+    "CameraFrame",
+    "FrameHeader",
+    "FrameDecodeError",
+    "HEADER_STRUCT",
+    "CY_STRUCT",
+    "MAGIC",
+    "VERSION",
+    "DEPTH_UNIT_M",
+    "encode_frame",
+    "decode_frame",
+]
+
+MAGIC = b"AGCF"
+VERSION = 1
+DEPTH_UNIT_M = 0.001
+RGB8 = 1
+Z16 = 1
+HEADER_STRUCT = struct.Struct("<4sHHQIHHdddfBBHII")
+CY_STRUCT = struct.Struct("<d")
+assert HEADER_STRUCT.size == 64  # noqa: S101 - layout invariant documented above
+
+
+class FrameDecodeError(ValueError):
+    """Bytes that are not a valid camera frame (bad magic, version or sizes)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Intrinsics:
+    """Pinhole intrinsics; pixel centres at integer coordinates, (0, 0) the top-left pixel."""
+
+    width_px: int
+    height_px: int
+    fx_px: float
+    fy_px: float
+    cx_px: float
+    cy_px: float
+
+    @classmethod
+    def from_fov(cls, width_px: int, height_px: int, hfov_deg: float, vfov_deg: float) -> Intrinsics:
+        """Intrinsics of an ideal camera with the principal point at the image centre."""
+        fx = 0.5 * width_px / math.tan(math.radians(hfov_deg) / 2.0)
+        fy = 0.5 * height_px / math.tan(math.radians(vfov_deg) / 2.0)
+        return cls(width_px, height_px, fx, fy, (width_px - 1) / 2.0, (height_px - 1) / 2.0)
+
+    def deproject(self, u_px: float, v_px: float, z_m: float) -> NDArray[np.float64]:
+        """Point in the optical frame [m] seen at pixel (u, v) with z-depth z."""
+        return np.array([(u_px - self.cx_px) / self.fx_px * z_m, (v_px - self.cy_px) / self.fy_px * z_m, z_m])
+
+    def project(self, p_cam_m: NDArray[np.float64]) -> tuple[float, float]:
+        """Pixel (u, v) of a point in the optical frame (z > 0)."""
+        x, y, z = (float(c) for c in p_cam_m)
+        return self.cx_px + self.fx_px * x / z, self.cy_px + self.fy_px * y / z
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class CameraFrame:
+    """One RGB-D frame: RGB uint8 HxWx3 and z-depth float32 HxW in metres (0 = invalid)."""
+
+    t_us: int
+    seq: int
+    intrinsics: Intrinsics
+    rgb: NDArray[np.uint8]
+    depth_m: NDArray[np.float32]
+
+    @property
+    def t_s(self) -> float:
+        """Capture time in vehicle time [s]."""
+        return self.t_us * 1e-6
+
+
+@dataclass(frozen=True, slots=True)
+class FrameHeader:
+    """The decoded fixed header of a wire frame (see the module docstring)."""
+
+    t_us: int
+    seq: int
+    intrinsics: Intrinsics
+    depth_unit_m: float
+    rgb_size: int
+    depth_size: int
+    header_size: int
+
+    @property
+    def payload_size(self) -> int:
+        """Bytes that follow the 64-byte header: cy, extra header bytes, RGB and depth."""
+        return self.header_size - HEADER_STRUCT.size + CY_STRUCT.size + self.rgb_size + self.depth_size
+
+    @classmethod
+    def unpack(cls, data: bytes) -> FrameHeader:
+        """Decode the first 64 bytes of a frame.
+
+        Raises:
+            FrameDecodeError: wrong magic or version, or sizes that do not match width x height.
+        """
+        if len(data) < HEADER_STRUCT.size:
+            msg = f"camera frame header: need {HEADER_STRUCT.size} bytes (got {len(data)})"
+            raise FrameDecodeError(msg)
+        (magic, version, hsize, t_us, seq, w, h, fx, fy, cx, unit, rgb_fmt, depth_fmt, _res, rgb_size,
+         depth_size) = HEADER_STRUCT.unpack_from(data)
+        if magic != MAGIC:
+            msg = f"camera frame header: magic must be {MAGIC!r} (got {magic!r})"
+            raise FrameDecodeError(msg)
+        if version != VERSION or rgb_fmt != RGB8 or depth_fmt != Z16:
+            msg = f"camera frame header: unsupported version/format {version}/{rgb_fmt}/{depth_fmt} (want 1/1/1)"
+            raise FrameDecodeError(msg)
+        if hsize < HEADER_STRUCT.size or rgb_size != w * h * 3 or depth_size != w * h * 2 or w == 0 or h == 0:
+            msg = f"camera frame header: sizes inconsistent with {w}x{h} (header {hsize}, rgb {rgb_size}, depth {depth_size})"
+            raise FrameDecodeError(msg)
+        # cy is filled in by decode_frame once its 8 bytes have arrived.
+        return cls(t_us, seq, Intrinsics(w, h, fx, fy, cx, float("nan")), unit, rgb_size, depth_size, hsize)
+
+
+def encode_frame(frame: CameraFrame) -> bytes:
+    """Wire bytes of a frame; depth is rounded to whole depth units and clipped to u16."""
+    k = frame.intrinsics
+    h, w = frame.depth_m.shape
+    if frame.rgb.shape != (h, w, 3) or (w, h) != (k.width_px, k.height_px):
+        msg = f"camera frame: rgb {frame.rgb.shape} / depth {frame.depth_m.shape} do not match {k.width_px}x{k.height_px}"
+        raise ValueError(msg)
+    depth = np.nan_to_num(frame.depth_m, nan=0.0, posinf=0.0, neginf=0.0) / DEPTH_UNIT_M
+    depth_u16 = np.clip(np.rint(depth), 0, 65535).astype("<u2")
+    rgb = np.ascontiguousarray(frame.rgb, dtype=np.uint8)
+    header = HEADER_STRUCT.pack(
+        MAGIC, VERSION, HEADER_STRUCT.size, frame.t_us, frame.seq & 0xFFFFFFFF, w, h, k.fx_px, k.fy_px,
+        k.cx_px, DEPTH_UNIT_M, RGB8, Z16, 0, rgb.nbytes, depth_u16.nbytes,
+    )
+    return b"".join((header, CY_STRUCT.pack(k.cy_px), rgb.tobytes(), depth_u16.tobytes()))
+
+
+def decode_frame(header: FrameHeader, payload: bytes) -> CameraFrame:
+    """Frame from its header and the `header.payload_size` bytes that follow it."""
+    if len(payload) != header.payload_size:
+        msg = f"camera frame payload: need {header.payload_size} bytes (got {len(payload)})"
+        raise FrameDecodeError(msg)
+    (cy,) = CY_STRUCT.unpack_from(payload)
+    off = CY_STRUCT.size + header.header_size - HEADER_STRUCT.size
+    k = header.intrinsics
+    rgb = np.frombuffer(payload, dtype=np.uint8, count=header.rgb_size, offset=off)
+    depth = np.frombuffer(payload, dtype="<u2", count=k.width_px * k.height_px, offset=off + header.rgb_size)
+    intr = Intrinsics(k.width_px, k.height_px, k.fx_px, k.fy_px, k.cx_px, cy)
+    depth_m = (depth.astype(np.float32) * np.float32(header.depth_unit_m)).reshape(k.height_px, k.width_px)
+    return CameraFrame(header.t_us, header.seq, intr, rgb.reshape(k.height_px, k.width_px, 3), depth_m)

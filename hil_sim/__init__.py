@@ -1,0 +1,1 @@
+"""aerograsp hil_sim."""

@@ -1,0 +1,194 @@
+"""A pure MAVLink 2 codec over pymavlink's generated ``MAVLink`` class (no IO).
+
+Theory of operation
+-------------------
+pymavlink's generated ``MAVLink`` object is a parser and an encoder bound to a file
+object. We give it none: ``feed(data)`` pushes received bytes through its parser and
+returns the decoded messages (a list, never ``None``); ``encode(msg)`` packs one message
+with our system/component id and the next sequence number (the codec owns ``seq``), signs
+it when a key is set, and returns the frame's bytes. The caller moves the bytes.
+
+Malformed input never raises out of ``feed``: a frame with a bad CRC, an unknown id, a
+bad signature or garbage bytes is counted in ``stats`` and dropped, and the parser resyncs
+on the next magic byte. With ``require_signed`` unsigned MAVLink 2 frames and all MAVLink 1
+frames are rejected (counted in ``stats.unsigned_rejected``). pymavlink's signing rejects a
+timestamp that does not increase per (link id, system, component) stream, so a replayed
+frame is rejected too (counted as ``bad_signature``).
+
+Signing keys are 32 bytes (MAVLink 2 signing); ``load_signing_key`` reads one from a file
+that holds either the 32 raw bytes or 64 hexadecimal characters.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from mavlink_dialect import jamming_gripper as dialect
+
+__all__ = ["CodecStats", "MavCodec", "MAVLinkMessage", "load_signing_key", "SigningKeyError", "dialect"]
+
+MAVLinkMessage = dialect.MAVLink_message
+
+# Seconds from the UNIX epoch to the MAVLink signing epoch (2015-01-01 00:00:00 UTC).
+_SIGNING_EPOCH_S = 1420070400
+
+
+class SigningKeyError(ValueError):
+    """A signing key file is missing or not 32 bytes (raw) / 64 hex characters."""
+
+
+def load_signing_key(path: str | Path) -> bytes:
+    """Read a 32-byte MAVLink 2 signing key from ``path`` (raw bytes or 64 hex characters)."""
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except OSError as exc:
+        msg = f"signing key file {p}: cannot read ({exc.strerror})"
+        raise SigningKeyError(msg) from exc
+    if len(raw) == 32:
+        return raw
+    text = raw.decode("ascii", errors="replace").strip()
+    if len(text) == 64:
+        try:
+            return bytes.fromhex(text)
+        except ValueError:
+            pass
+    msg = f"signing key file {p}: must hold 32 raw bytes or 64 hex characters (got {len(raw)} bytes)"
+    raise SigningKeyError(msg)
+
+
+@dataclass(slots=True)
+class CodecStats:
+    """Counters of what the codec saw. Every dropped frame is in exactly one *_dropped-ish bucket."""
+
+    rx_messages: int = 0
+    tx_messages: int = 0
+    rx_bytes: int = 0
+    tx_bytes: int = 0
+    bad_frames: int = 0  # bad CRC, unknown message id, unparsable bytes
+    bad_signature: int = 0  # wrong key, replayed or stale timestamp
+    unsigned_rejected: int = 0  # unsigned (or MAVLink 1) frame while signing is required
+
+    @property
+    def dropped(self) -> int:
+        return self.bad_frames + self.bad_signature + self.unsigned_rejected
+
+
+class MavCodec:
+    """MAVLink 2 encoder/decoder for the aerograsp dialect (common.xml + jamming gripper).
+
+    Args:
+        system_id: our MAVLink system id (1..255).
+        component_id: our component id.
+        signing_key: 32-byte key; when given, outgoing frames are signed and incoming
+            signed frames are verified.
+        require_signed: reject incoming frames that are not signed with ``signing_key``.
+        link_id: the signing link id of our outgoing frames.
+        signing_clock: seconds since the UNIX epoch for signing timestamps (defaults to
+            ``time.time``; the timestamp only has to increase, tests pass their own).
+    """
+
+    def __init__(
+        self,
+        system_id: int,
+        component_id: int,
+        *,
+        signing_key: bytes | None = None,
+        require_signed: bool = False,
+        link_id: int = 0,
+        signing_clock=time.time,
+    ) -> None:
+        if not 1 <= system_id <= 255 or not 0 <= component_id <= 255:
+            msg = f"system_id must be 1..255 and component_id 0..255 (got {system_id}, {component_id})"
+            raise ValueError(msg)
+        if require_signed and signing_key is None:
+            msg = "require_signed needs a signing_key"
+            raise ValueError(msg)
+        self.mav = dialect.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
+        self.mav.robust_parsing = True
+        self.stats = CodecStats()
+        self._require_signed = require_signed
+        self._signing_clock = signing_clock
+        if signing_key is not None:
+            if len(signing_key) != 32:
+                msg = f"signing key must be 32 bytes (got {len(signing_key)})"
+                raise SigningKeyError(msg)
+            self.mav.signing.secret_key = signing_key
+            self.mav.signing.link_id = link_id
+            self.mav.signing.sign_outgoing = True
+            self.mav.signing.allow_unsigned_callback = self._allow_unsigned
+            self._resync_signing_timestamp()
+
+    @property
+    def system_id(self) -> int:
+        return self.mav.srcSystem
+
+    @property
+    def component_id(self) -> int:
+        return self.mav.srcComponent
+
+    @property
+    def signing(self) -> bool:
+        return self.mav.signing.sign_outgoing
+
+    def _allow_unsigned(self, _mav: object, _msg_id: int) -> bool:
+        return not self._require_signed
+
+    def _resync_signing_timestamp(self) -> None:
+        # Signing timestamps are in 10 us units since 2015; they must never go backwards.
+        now = int((self._signing_clock() - _SIGNING_EPOCH_S) * 100_000)
+        self.mav.signing.timestamp = max(self.mav.signing.timestamp, now)
+
+    def encode(self, msg: MAVLinkMessage, *, force_mavlink1: bool = False) -> bytes:
+        """Pack ``msg`` with our ids and the next sequence number; sign it if a key is set."""
+        if self.mav.signing.sign_outgoing:
+            self._resync_signing_timestamp()
+        buf = msg.pack(self.mav, force_mavlink1=force_mavlink1)
+        self.mav.seq = (self.mav.seq + 1) % 256
+        self.mav.total_packets_sent += 1
+        self.mav.total_bytes_sent += len(buf)
+        self.stats.tx_messages += 1
+        self.stats.tx_bytes += len(buf)
+        return bytes(buf)
+
+    def feed(self, data: bytes) -> list[MAVLinkMessage]:
+        """Parse received bytes; return every complete, valid message (possibly none).
+
+        Never raises on malformed input: bad frames are counted in ``stats`` and dropped.
+        A partial frame stays buffered until the rest arrives.
+        """
+        self.stats.rx_bytes += len(data)
+        out: list[MAVLinkMessage] = []
+        mav = self.mav
+        mav.buf.extend(data)
+        signing = mav.signing
+        while True:
+            bad_sig = signing.badsig_count
+            rejected = signing.reject_count
+            try:
+                msg = mav.parse_char(b"")
+            except Exception:  # noqa: BLE001 - robust parsing should absorb all; be safe anyway
+                self.stats.bad_frames += 1
+                mav.buf = bytearray(mav.buf[mav.buf_index + 1 :])
+                mav.buf_index = 0
+                mav.expected_length = dialect.HEADER_LEN_V1 + 2
+                continue
+            if msg is None:
+                break
+            if signing.badsig_count != bad_sig:
+                # Wrong key or replayed timestamp. pymavlink even lets such a frame through
+                # as "unsigned" when unsigned frames are allowed: never acceptable here.
+                self.stats.bad_signature += 1
+                continue
+            if signing.reject_count != rejected:
+                self.stats.unsigned_rejected += 1
+                continue
+            if msg.get_type() == "BAD_DATA" or isinstance(msg, dialect.MAVLink_unknown):
+                # An unknown id cannot be CRC-checked (no crc_extra): treat it as garbage.
+                self.stats.bad_frames += 1
+                continue
+            self.stats.rx_messages += 1
+            out.append(msg)
+        return out
