@@ -13,6 +13,9 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from gcs.perception.config import CameraConfig
+from hil_sim.gripper import UgParams
+
 __all__ = [
     "Vec3",
     "Rgba",
@@ -25,6 +28,7 @@ __all__ = [
     "DropoffConfig",
     "VehicleParams",
     "GripperMountConfig",
+    "FlightStackParams",
     "PhysicsConfig",
     "LoadCellConfig",
     "WindConfig",
@@ -191,7 +195,6 @@ class GripperMountConfig(BaseModel):
     membrane_offset_m: float = Field(
         0.109, gt=0.0, description="body origin to the open membrane's lowest point, along -z_body [m]; default 0.109"
     )
-    travel_m: float = Field(0.06, gt=0.0, description="membrane travel before the housing is hit [m]; default 0.06")
     membrane_radius_m: float = Field(0.0375, gt=0.0, description="membrane radius [m]; default 0.0375")
     damping_n_s_m: float = Field(
         40.0, ge=0.0, description="compression-only damping of the membrane contact [N s/m]; default 40"
@@ -204,6 +207,42 @@ class GripperMountConfig(BaseModel):
     )
 
 
+class FlightStackParams(BaseModel):
+    """Gains and limits of the PX4-like cascade (nearest PX4 parameter in brackets).
+
+    Tuned so the closed-loop velocity step responses are close to first order with the paper's
+    Table 1 lags (x, y 0.51 s; z 0.40 s; yaw rate 0.54 s); measured values are in docs/deviations.md.
+    """
+
+    model_config = _FROZEN
+    pos_p_xy: float = Field(0.95, gt=0.0, description="position P, xy [1/s] (MPC_XY_P); default 0.95")
+    pos_p_z: float = Field(1.0, gt=0.0, description="position P, z [1/s] (MPC_Z_P); default 1.0")
+    vel_p_xy: float = Field(1.5, gt=0.0, description="velocity P, xy [1/s] (MPC_XY_VEL_P_ACC); default 1.5")
+    vel_i_xy: float = Field(0.3, ge=0.0, description="velocity I, xy [1/s^2] (MPC_XY_VEL_I_ACC); default 0.3")
+    vel_p_z: float = Field(2.3, gt=0.0, description="velocity P, z [1/s] (MPC_Z_VEL_P_ACC); default 2.3")
+    vel_i_z: float = Field(0.8, ge=0.0, description="velocity I, z [1/s^2] (MPC_Z_VEL_I_ACC); default 0.8")
+    vel_i_limit_m_s2: float = Field(4.0, gt=0.0, description="integrator clamp per axis [m/s^2]; default 4")
+    att_p_rp: float = Field(6.5, gt=0.0, description="attitude P roll/pitch [1/s] (MC_ROLL_P); default 6.5")
+    att_p_yaw: float = Field(1.52, gt=0.0, description="attitude P yaw [1/s] (MC_YAW_P); default 1.52")
+    rate_p: Vec3 = Field((18.0, 18.0, 8.0), description="rate P roll, pitch, yaw [1/s] (MC_*RATE_P)")
+    rate_i: Vec3 = Field((2.0, 2.0, 1.0), description="rate I roll, pitch, yaw [1/s^2] (MC_*RATE_I)")
+    max_rate_rad_s: Vec3 = Field((3.8, 3.8, 3.5), description="body-rate limits [rad/s] (MC_*RATE_MAX)")
+    max_vel_xy_m_s: float = Field(5.0, gt=0.0, description="horizontal speed limit [m/s] (MPC_XY_VEL_MAX)")
+    max_vel_up_m_s: float = Field(3.0, gt=0.0, description="climb speed limit [m/s] (MPC_Z_VEL_MAX_UP)")
+    max_vel_down_m_s: float = Field(1.5, gt=0.0, description="descent speed limit [m/s] (MPC_Z_VEL_MAX_DN)")
+    tilt_max_rad: float = Field(0.61, gt=0.0, lt=1.5, description="tilt limit [rad] (MPC_TILTMAX_AIR); 35 deg")
+    thrust_min: float = Field(0.08, ge=0.0, lt=1.0, description="min collective thrust, normalised (MPC_THR_MIN)")
+    thrust_max: float = Field(1.0, gt=0.0, le=1.0, description="max collective thrust, normalised (MPC_THR_MAX)")
+    hover_thrust: float | None = Field(
+        None, gt=0.0, lt=1.0, description="normalised hover thrust (MPC_THR_HOVER); default: the true value"
+    )
+    land_vz_max_m_s: float = Field(0.25, gt=0.0, description="land detector speed limit [m/s] (LNDMC_Z_VEL_MAX)")
+    land_low_thrust_fraction: float = Field(
+        0.3, gt=0.0, lt=1.0, description="landed needs thrust below this fraction of hover [-]; default 0.3"
+    )
+    land_trigger_time_s: float = Field(0.5, gt=0.0, description="each land-detector stage lasts [s]; default 0.5")
+
+
 class PhysicsConfig(BaseModel):
     """Fixed-step physics and controller rates."""
 
@@ -213,6 +252,9 @@ class PhysicsConfig(BaseModel):
     gravity_m_s2: float = Field(9.81, gt=0.0, description="gravity magnitude [m/s^2]; default 9.81")
     solver_iterations: int = Field(20, gt=0, description="pybullet constraint solver iterations; default 20")
     clearance_hz: float = Field(20.0, gt=0.0, description="rate of the min-clearance check [Hz]; default 20")
+    collision_debounce_s: float = Field(
+        0.5, ge=0.0, description="contacts closer in time than this count as one collision [s]; default 0.5"
+    )
     clearance_range_m: float = Field(
         5.0, gt=0.0, description="obstacles farther than this are not measured [m]; default 5"
     )
@@ -269,7 +311,10 @@ class SimConfig(BaseModel):
     payload: PayloadConfig = Field(default_factory=PayloadConfig, description="the object's true pose and properties")
     dropoff: DropoffConfig = Field(default_factory=DropoffConfig, description="drop-off marker")
     vehicle: VehicleParams = Field(default_factory=VehicleParams, description="hexacopter parameters")
+    flight_stack: FlightStackParams = Field(default_factory=FlightStackParams, description="cascade gains")
     gripper_mount: GripperMountConfig = Field(default_factory=GripperMountConfig, description="gripper geometry")
+    gripper: UgParams = Field(default_factory=UgParams, description="UG model (1)-(3) coefficients and grasp rules")
+    camera: CameraConfig = Field(default_factory=CameraConfig, description="RGB-D camera mount, size and rate")
     physics: PhysicsConfig = Field(default_factory=PhysicsConfig, description="rates and solver")
     load_cell: LoadCellConfig = Field(default_factory=LoadCellConfig, description="load cell noise and bias")
     wind: WindConfig = Field(default_factory=WindConfig, description="wind")

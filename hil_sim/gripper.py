@@ -32,10 +32,11 @@ from __future__ import annotations
 
 import math
 from enum import IntEnum
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-__all__ = ["GripperState", "UgParams", "UgGripper", "GraspLogic", "classify_beta"]
+__all__ = ["GraspLogic", "GripperState", "UgGripper", "UgParams", "classify_beta"]
 
 
 class GripperState(IntEnum):
@@ -51,6 +52,9 @@ class UgParams(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
+    force_law: Literal["shrinking", "eq1", "blend"] = Field(
+        "shrinking", description="contact model: 'shrinking' (ours, default), 'eq1' (paper (1) literally, "
+        "x from the open membrane), 'blend' (authors' later plugin: beta F_air + (1-beta) F_imp, shrinking)")
     a1: float = Field(102.87, gt=0, description="F_air = a1 * D[mm] * h(x[m])^a2 coefficient [N/(mm m^a2)], default 102.87")
     a2: float = Field(1.88, gt=0, description="F_air exponent [-], default 1.88")
     a3: float = Field(24868.56, gt=0, description="F_imp = a3 * h(x[m])^a4 coefficient [N/m^a4], default 24868.56")
@@ -91,7 +95,7 @@ def classify_beta(beta: float, params: UgParams) -> GripperState:
 
 def _h(y: float) -> float:
     """Compression-only action of the springs, eq. (1)."""
-    return y if y > 0.0 else 0.0
+    return max(0.0, y)
 
 
 class UgGripper:
@@ -136,7 +140,9 @@ class UgGripper:
 
     @property
     def retraction_m(self) -> float:
-        """How far the membrane's lowest point has retracted from its open position [m]."""
+        """How far the membrane's lowest point has retracted from its open position [m] (0 for 'eq1')."""
+        if self.params.force_law == "eq1":
+            return 0.0
         return self.params.x_a_u_m * (1.0 - self._beta)
 
     @property
@@ -163,19 +169,31 @@ class UgGripper:
         if not math.isfinite(x_m):
             msg = f"UgGripper.force_n: x_m must be finite (got {x_m!r})"
             raise ValueError(msg)
+        law = self.params.force_law
+        if law == "eq1":                             # (1) literally: no shrinkage, F_imp engages as x_a falls
+            return self.f_air_n(x_m) + self.f_imp_n(x_m - self.free_length_m)
         x_cur = x_m - self.retraction_m              # penetration of the current membrane
+        if law == "blend":
+            return self._beta * self.f_air_n(x_cur) + (1.0 - self._beta) * self.f_imp_n(x_cur)
         return self.f_air_n(x_cur) + self.f_imp_n(x_cur - self.free_length_m)
 
     def stiffness_n_m(self, x_m: float) -> float:
         """dF/dx at ``x_m`` for the present beta [N/m] (analytic)."""
         p = self.params
-        x_cur = x_m - self.retraction_m
-        x_imp = x_cur - self.free_length_m
+        w_air, w_imp = 1.0, 1.0
+        if p.force_law == "eq1":
+            x_cur, x_imp = x_m, x_m - self.free_length_m
+        elif p.force_law == "blend":
+            x_cur = x_imp = x_m - self.retraction_m
+            w_air, w_imp = self._beta, 1.0 - self._beta
+        else:
+            x_cur = x_m - self.retraction_m
+            x_imp = x_cur - self.free_length_m
         k = 0.0
         if x_cur > 0.0:
-            k += p.a1 * p.payload_diameter_m * 1000.0 * p.a2 * x_cur ** (p.a2 - 1.0)
+            k += w_air * p.a1 * p.payload_diameter_m * 1000.0 * p.a2 * x_cur ** (p.a2 - 1.0)
         if x_imp > 0.0:
-            k += p.a3 * p.a4 * x_imp ** (p.a4 - 1.0)
+            k += w_imp * p.a3 * p.a4 * x_imp ** (p.a4 - 1.0)
         return k
 
     def in_contact(self, x_m: float) -> bool:

@@ -1,36 +1,17 @@
-"""The other units' config models that a mission composes.
+"""The other units' config models that a mission composes (one source of truth per setting).
 
-Each name is the owning unit's pydantic model when that unit is installed, so the mission file is
-checked by the same rules as the component. (During development a unit may be absent; its section
-is then accepted as a plain mapping and checked when the component is built.)
+`mpc:` is `gcs.mpc.MpcConfig` (Tables 1, 3), `force:` is `gcs.force.ForceControlConfig` (Table 2),
+`camera:`/`blob:`/`tracker:` are the perception models (the simulator renders with the same camera),
+`sim:` is `hil_sim.config.SimConfig`. The mission-level fields that overlap them (cruise speed = the
+MPC's v_max, body radius, nominal force, payload size, camera FoV/mount for the MPC) are applied when
+the runner builds the components (`gcs.mission.build`), so a file states each thing once.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from gcs.force import ForceControlConfig
+from gcs.mpc import MpcConfig
+from gcs.perception import BlobConfig, CameraConfig, TrackerConfig
+from hil_sim.config import SimConfig
 
-__all__ = ["MpcConfig", "ForceControlConfig", "CameraConfig", "BlobConfig", "SimConfig"]
-
-MpcConfig: Any
-ForceControlConfig: Any
-CameraConfig: Any
-BlobConfig: Any
-SimConfig: Any
-
-try:
-    from gcs.mpc import MpcConfig
-except ImportError:  # pragma: no cover - unit not landed
-    MpcConfig = dict[str, Any]
-try:
-    from gcs.force import ForceControlConfig
-except ImportError:  # pragma: no cover
-    ForceControlConfig = dict[str, Any]
-try:
-    from gcs.perception import BlobConfig, CameraConfig
-except ImportError:  # pragma: no cover
-    CameraConfig = dict[str, Any]
-    BlobConfig = dict[str, Any]
-try:
-    from hil_sim.config import SimConfig
-except ImportError:  # pragma: no cover
-    SimConfig = dict[str, Any]
+__all__ = ["MpcConfig", "ForceControlConfig", "CameraConfig", "BlobConfig", "TrackerConfig", "SimConfig"]

@@ -22,12 +22,19 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from gcs.mission._components import BlobConfig, CameraConfig, ForceControlConfig, MpcConfig, SimConfig
+from gcs.mission._components import (
+    BlobConfig,
+    CameraConfig,
+    ForceControlConfig,
+    MpcConfig,
+    SimConfig,
+    TrackerConfig,
+)
 from gcs.mission.errors import MissionFileError
 from gcs.mission.geometry import inside_any, reachable
 
 __all__ = [
-    "SUPPORTED_VERSION", "Mission", "Home", "Obstacle", "Payload", "Dropoff", "Flight", "Grasp",
+    "SUPPORTED_VERSION", "Mission", "Home", "Obstacle", "Payload", "Dropoff", "Route", "Flight", "Grasp",
     "Timeouts", "Vehicle", "load_mission", "parse_mission",
 ]
 
@@ -76,30 +83,38 @@ class Dropoff(_Model):
     ground_z_m: float = Field(0.0, description="Ground height of the area [m]; 0.")
 
 
+class Route(_Model):
+    """Optional via points per leg, flown in order before the leg's goal (the MPC still avoids obstacles)."""
+
+    approach_via_m: tuple[Vec2, ...] = Field((), description="xy via points home -> payload [m]; none.")
+    transit_via_m: tuple[Vec2, ...] = Field((), description="xy via points payload -> drop-off [m]; none.")
+    return_via_m: tuple[Vec2, ...] = Field((), description="xy via points drop-off -> home [m]; none.")
+    via_radius_m: Pos = Field(0.6, description="Distance at which a via point counts as passed [m]; 0.6.")
+
+
 class Flight(_Model):
     """Altitudes and speeds of the free-flight phases."""
 
     takeoff_altitude_m: Pos = Field(1.5, description="Altitude after take-off, above home [m]; 1.5.")
     safety_altitude_m: Pos = Field(1.0, description="z_min of eq. (24) outside the funnel [m]; 1.0.")
     cruise_altitude_m: Pos = Field(1.5, description="Altitude reference of approach/transit/return [m]; 1.5.")
-    cruise_speed_m_s: Pos = Field(1.0, description="v_max of the carrot law (44) [m/s]; 1.0.")
+    cruise_speed_m_s: Pos = Field(0.5, description="v_max of the carrot law (44) [m/s]; 0.5 (overrides mpc.v_max_m_s).")
     release_height_m: Pos = Field(0.05, description="Payload bottom above ground at release [m]; 0.05.")
+    land_slow_height_m: Pos = Field(0.3, description="Membrane height below which the landing slows [m]; 0.3.")
+    touchdown_speed_m_s: Pos = Field(0.15, description="Descent speed for the last land_slow_height_m [m/s]; 0.15.")
     arrive_radius_m: Pos = Field(0.15, description="xy distance that counts as arrived [m]; 0.15.")
     land_descent_m_s: Pos = Field(0.4, description="Descent speed of the final landing [m/s]; 0.4.")
 
 
 class Grasp(_Model):
-    """Contact, jamming and the grasp check (paper: Force control, Fig. 12)."""
+    """Grasp sequence around the force controller (the controller itself is `force:`, Table 2)."""
 
     nominal_force_n: Pos = Field(2.0, description="Activation force tracked in contact [N]; 2.0 (paper).")
-    contact_threshold_n: Pos = Field(0.3, description="f_m > delta that marks first contact [N]; 0.3.")
-    funnel_radius_m: Pos = Field(0.1, description="Radius r of the funnel (26) [m]; 0.1 (paper).")
-    descent_speed_m_s: Pos = Field(0.1, description="Final descent speed onto the payload [m/s]; 0.1.")
+    engage_height_m: Pos = Field(0.12, description="Membrane height above the payload top at which zeta "
+                                 "switches to force mode (final descent at force.approach_speed_m_s) [m]; 0.12.")
     lift_height_m: Pos = Field(0.8, description="Climb after jamming before weighing [m]; 0.8.")
-    weigh_duration_s: Pos = Field(1.5, description="Load-cell averaging after the climb [s]; 1.5.")
-    min_mass_fraction: float = Field(0.5, gt=0.0, le=1.0, description="Weighed/expected mass for success; 0.5.")
+    lift_speed_m_s: Pos = Field(0.3, description="Climb speed after jamming [m/s]; 0.3.")
     max_attempts: int = Field(2, ge=1, le=5, description="Grasp attempts before aborting; 2 (retry once).")
-    jam_timeout_s: Pos = Field(15.0, description="Max time from close command to CLOSED state [s]; 15.")
 
 
 class Timeouts(_Model):
@@ -120,11 +135,12 @@ class Vehicle(_Model):
     """What the GCS assumes about the airframe (the simulator's truth is in `sim:`)."""
 
     mass_kg: Pos = Field(1.84, description="Take-off mass incl. gripper [kg]; 1.84 (paper's hexacopter).")
-    body_radius_m: Pos = Field(0.35, description="r_B, inflates obstacles [m]; 0.35.")
-    gripper_offset_m: float = Field(0.0, description="Height of the body origin above the membrane [m]; 0.")
+    body_radius_m: Pos = Field(0.35, description="r_B, inflates obstacles (overrides mpc.body_radius_m) [m]; 0.35.")
+    gripper_offset_m: float = Field(0.109, ge=0.0, description="Body origin above the open membrane's lowest "
+                                    "point [m]; 0.109 (the authors' UG mount).")
     offboard_loss_timeout_s: Pos = Field(1.0, description="Required COM_OF_LOSS_T upper bound [s]; 1.0.")
-    control_rate_hz: Pos = Field(50.0, description="Planner/setpoint tick in vehicle time [Hz]; 50.")
-    mpc_rate_hz: Pos = Field(10.0, description="MPC re-solve rate [Hz]; 10 (= 1/Ts).")
+    control_rate_hz: Pos = Field(100.0, description="Planner/setpoint tick in vehicle time [Hz]; 100 (paper).")
+    mpc_rate_hz: Pos = Field(20.0, description="MPC re-solve rate [Hz]; 20 (u held in between).")
 
 
 class Mission(_Model):
@@ -137,6 +153,7 @@ class Mission(_Model):
     payload: Payload
     dropoff: Dropoff
     obstacles: tuple[Obstacle, ...] = Field((), description="Ellipses the MPC avoids; default none.")
+    route: Route = Route()
     flight: Flight = Flight()
     grasp: Grasp = Grasp()
     timeouts: Timeouts = Timeouts()
@@ -145,6 +162,7 @@ class Mission(_Model):
     force: ForceControlConfig = Field(default_factory=ForceControlConfig, description="Table 2.")
     camera: CameraConfig = Field(default_factory=CameraConfig, description="Camera size, FoV, mount.")
     blob: BlobConfig = Field(default_factory=BlobConfig, description="Blob detector settings.")
+    tracker: TrackerConfig = Field(default_factory=TrackerConfig, description="Payload tracker (c_lock).")
     sim: SimConfig | None = Field(None, description="Simulator ground truth; None for a real vehicle.")
 
     @model_validator(mode="after")
@@ -262,6 +280,11 @@ def load_mission(path: Path | str) -> Mission:
 
 
 def _check_geometry(m: Mission, file: Path | str) -> None:
+    if m.sim is not None and hasattr(m.sim, "vehicle"):
+        start = m.sim.vehicle.start_position_m
+        if max(abs(start[0] - m.home.position_m[0]), abs(start[1] - m.home.position_m[1])) > 0.05:
+            rule = f"must match $.home.position_m {list(m.home.position_m)} in xy (the sim starts the vehicle there)"
+            raise MissionFileError(file, "$.sim.vehicle.start_position_m", rule, list(start))
     ellipses = m.ellipses()
     r_b = m.vehicle.body_radius_m
     points = {
@@ -276,6 +299,13 @@ def _check_geometry(m: Mission, file: Path | str) -> None:
             rule = (f"lies inside obstacle {name} ($.obstacles[{i}]) inflated by the body radius "
                     f"{r_b} m")
             raise MissionFileError(file, path, rule, list(p))
+    for leg in ("approach_via_m", "transit_via_m", "return_via_m"):
+        for k, p in enumerate(getattr(m.route, leg)):
+            i = inside_any(p, ellipses, r_b)
+            if i is not None:
+                name = m.obstacles[i].name or f"#{i}"
+                rule = f"via point lies inside obstacle {name} ($.obstacles[{i}]) inflated by {r_b} m"
+                raise MissionFileError(file, f"$.route.{leg}[{k}]", rule, list(p))
     if ellipses:
         goals = [m.payload.position_m[:2], m.dropoff.center_m]
         ok = reachable(m.home.position_m[:2], goals, ellipses, inflate_m=r_b)

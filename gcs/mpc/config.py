@@ -59,7 +59,7 @@ class PerceptionWeights(BaseModel):
     k_s1: float = Field(1.0, description="FoV-ellipse sigmoid steepness (15) [-]; default 1")
     k_g1: float = Field(5.0, description="FoV-ellipse sigmoid gain (15) [-]; default 5")
     k_s2: float = Field(30.0, description="behind-camera sigmoid steepness (16) [1/m]; default 30")
-    k_g2: float = Field(1.0, description="behind-camera sigmoid gain (16) [-]; default 1 (convex blend)")
+    k_g2: float = Field(5.0, description="cost level with the target behind the camera (16) [-]; default 5 = k_g1")
     k_s3: float = Field(1.0, description="bias pulse steepness (17) [1/m^2]; default 1")
     k_g3: float = Field(20.0, description="bias pulse gain (17) [-]; default 20")
     k_g_quad: float = Field(1.0, description="quadratic-term gain k_g in (17) [1/m^2]; default 1")
@@ -153,6 +153,7 @@ class SolverOptions(BaseModel):
     max_time_s: float = Field(0.02, description="solve time cap for PANOC [s]; default 0.02", gt=0.0)
     ipopt_tol: float = Field(1e-6, description="IPOPT tol [-]; default 1e-6")
     ipopt_max_iter: int = Field(500, description="IPOPT iteration cap [-]; default 500", ge=1)
+    ipopt_max_time_s: float = Field(5.0, description="IPOPT wall-time cap [s]; default 5", gt=0.0)
     warm_start: bool = Field(True, description="start from the shifted previous solution; default true")
 
 

@@ -37,9 +37,12 @@ def sigmoid(x: Expr, x0: Expr, k_s: float, k_g: float) -> Expr:
 
 
 def pulse(x: Expr, k_s: float, k_g: float) -> Expr:
-    """(11): 4 k_g sigma(x, 0, k_s, 1) (1 - sigma(x, 0, k_s, 1)) = k_g sech^2(k_s x / 2)."""
-    c = cs.cosh(0.5 * k_s * x)
-    return k_g / (c * c)
+    """(11): 4 k_g sigma(x, 0, k_s, 1) (1 - sigma(x, 0, k_s, 1)) = k_g sech^2(k_s x / 2).
+
+    Written as k_g (1 - tanh^2): cosh overflows beyond |k_s x / 2| ~ 710 and its gradient turns NaN.
+    """
+    th = cs.tanh(0.5 * k_s * x)
+    return k_g * (1.0 - th * th)
 
 
 def camera_point(p_w: Expr, yaw_rad: Expr, p_vis_w: Expr, r_bc: Any, t_bc: Any) -> Expr:
@@ -66,8 +69,11 @@ def perception_cost(p_c: Expr, c_lock: Expr, w: Any, half_tan_h: float, half_tan
     s_x, s_y = image_point(p_c, w.sp_k_s, w.sp_k_g)
     e_fov = s_x**2 / half_tan_h**2 + s_y**2 / half_tan_v**2  # (14)
     c_p1 = sigmoid(e_fov, 1.0, w.k_s1, w.k_g1)  # (15)
-    c_pz = sigmoid(-p_c[2], 0.0, w.k_s2, w.k_g2)  # target behind the camera
-    c_p2 = c_pz + c_p1 * (1.0 - c_pz)  # (16)
+    # Target behind the camera: c_pz in [0, 1] blends (16) convexly; the behind-the-camera level is
+    # k_g2 (the paper's c_pz = sigma(-z, 0, k_s2, k_g2) with k_g2 = 1 would make "behind" cheaper than
+    # "in front but outside the FoV" and trap the target behind the image plane, see deviations).
+    c_pz = sigmoid(-p_c[2], 0.0, w.k_s2, 1.0)
+    c_p2 = w.k_g2 * c_pz + c_p1 * (1.0 - c_pz)  # (16)
     quad = p_c[0] ** 2 + p_c[1] ** 2 + (c_pz * p_c[2]) ** 2
     c_p = c_p2 * (1.0 + w.k_g_quad * quad + c_pz * pulse(p_c[0] ** 2, w.k_s3, w.k_g3))  # (17)
     return w.k_p * c_lock * c_p  # (18)

@@ -116,7 +116,7 @@ class TrackerConfig(BaseModel):
     model_config = _FROZEN
 
     prior_std_m: float = Field(0.5, gt=0.0, description="Std of the mission's rough payload position [m]. Default 0.5.")
-    meas_std_m: float = Field(0.01, gt=0.0, description="Measurement std at 1 m range [m]. Default 0.01.")
+    meas_std_m: float = Field(0.01, gt=0.0, description="Measurement std at zero range [m]. Default 0.01.")
     meas_std_per_m: float = Field(
         0.01, ge=0.0, description="Extra measurement std per metre of range [m/m]. Default 0.01."
     )

@@ -27,6 +27,9 @@ Wire format of one frame, all little-endian, no padding (`HEADER_STRUCT`, 72 byt
 
 followed by the RGB payload and then the depth payload. Depth in metres = count * depth unit.
 A recording (`gcs.perception.sources.FrameRecorder`) is these frames back to back in one file.
+
+The stream's client -> server requests (START/STOP, `REQUEST_STRUCT`) are defined here too and
+documented with the stream protocol in `hil_sim.camera_stream`.
 """
 
 from __future__ import annotations
@@ -44,12 +47,17 @@ __all__ = [
     "FrameHeader",
     "FrameDecodeError",
     "HEADER_STRUCT",
-    "CY_STRUCT",
     "MAGIC",
     "VERSION",
     "DEPTH_UNIT_M",
     "encode_frame",
     "decode_frame",
+    "REQUEST_STRUCT",
+    "CMD_START",
+    "CMD_STOP",
+    "StreamRequest",
+    "encode_request",
+    "decode_request",
 ]
 
 MAGIC = b"AGCF"
@@ -57,9 +65,9 @@ VERSION = 1
 DEPTH_UNIT_M = 0.001
 RGB8 = 1
 Z16 = 1
-HEADER_STRUCT = struct.Struct("<4sHHQIHHdddfBBHII")
-CY_STRUCT = struct.Struct("<d")
-assert HEADER_STRUCT.size == 64  # noqa: S101 - layout invariant documented above
+HEADER_STRUCT = struct.Struct("<4sHHQIHHddddfBBHII")
+if HEADER_STRUCT.size != 72:  # layout invariant documented above
+    raise RuntimeError(f"camera frame header must be 72 bytes (got {HEADER_STRUCT.size})")
 
 
 class FrameDecodeError(ValueError):
@@ -124,32 +132,32 @@ class FrameHeader:
 
     @property
     def payload_size(self) -> int:
-        """Bytes that follow the 64-byte header: cy, extra header bytes, RGB and depth."""
-        return self.header_size - HEADER_STRUCT.size + CY_STRUCT.size + self.rgb_size + self.depth_size
+        """Bytes that follow the fixed 72-byte header: extra header bytes, RGB and depth."""
+        return self.header_size - HEADER_STRUCT.size + self.rgb_size + self.depth_size
 
     @classmethod
     def unpack(cls, data: bytes) -> FrameHeader:
-        """Decode the first 64 bytes of a frame.
+        """Decode the first 72 bytes of a frame.
 
         Raises:
-            FrameDecodeError: wrong magic or version, or sizes that do not match width x height.
+            FrameDecodeError: wrong magic, version or format, or sizes that do not match width x height.
         """
         if len(data) < HEADER_STRUCT.size:
             msg = f"camera frame header: need {HEADER_STRUCT.size} bytes (got {len(data)})"
             raise FrameDecodeError(msg)
-        (magic, version, hsize, t_us, seq, w, h, fx, fy, cx, unit, rgb_fmt, depth_fmt, _res, rgb_size,
+        (magic, version, hsize, t_us, seq, w, h, fx, fy, cx, cy, unit, rgb_fmt, depth_fmt, _res, rgb_size,
          depth_size) = HEADER_STRUCT.unpack_from(data)
         if magic != MAGIC:
             msg = f"camera frame header: magic must be {MAGIC!r} (got {magic!r})"
             raise FrameDecodeError(msg)
         if version != VERSION or rgb_fmt != RGB8 or depth_fmt != Z16:
-            msg = f"camera frame header: unsupported version/format {version}/{rgb_fmt}/{depth_fmt} (want 1/1/1)"
+            msg = f"camera frame header: version/rgb/depth format must be 1/1/1 (got {version}/{rgb_fmt}/{depth_fmt})"
             raise FrameDecodeError(msg)
-        if hsize < HEADER_STRUCT.size or rgb_size != w * h * 3 or depth_size != w * h * 2 or w == 0 or h == 0:
-            msg = f"camera frame header: sizes inconsistent with {w}x{h} (header {hsize}, rgb {rgb_size}, depth {depth_size})"
+        if hsize < HEADER_STRUCT.size or w == 0 or h == 0 or rgb_size != w * h * 3 or depth_size != w * h * 2:
+            msg = (f"camera frame header: sizes must match {w}x{h} "
+                   f"(got header {hsize}, rgb {rgb_size}, depth {depth_size})")
             raise FrameDecodeError(msg)
-        # cy is filled in by decode_frame once its 8 bytes have arrived.
-        return cls(t_us, seq, Intrinsics(w, h, fx, fy, cx, float("nan")), unit, rgb_size, depth_size, hsize)
+        return cls(t_us, seq, Intrinsics(w, h, fx, fy, cx, cy), unit, rgb_size, depth_size, hsize)
 
 
 def encode_frame(frame: CameraFrame) -> bytes:
@@ -157,28 +165,64 @@ def encode_frame(frame: CameraFrame) -> bytes:
     k = frame.intrinsics
     h, w = frame.depth_m.shape
     if frame.rgb.shape != (h, w, 3) or (w, h) != (k.width_px, k.height_px):
-        msg = f"camera frame: rgb {frame.rgb.shape} / depth {frame.depth_m.shape} do not match {k.width_px}x{k.height_px}"
+        msg = (f"camera frame: rgb {frame.rgb.shape} and depth {frame.depth_m.shape} "
+               f"must match {k.width_px}x{k.height_px}")
         raise ValueError(msg)
-    depth = np.nan_to_num(frame.depth_m, nan=0.0, posinf=0.0, neginf=0.0) / DEPTH_UNIT_M
+    depth = np.nan_to_num(frame.depth_m, nan=0.0, posinf=0.0, neginf=0.0) * (1.0 / DEPTH_UNIT_M)
     depth_u16 = np.clip(np.rint(depth), 0, 65535).astype("<u2")
     rgb = np.ascontiguousarray(frame.rgb, dtype=np.uint8)
     header = HEADER_STRUCT.pack(
         MAGIC, VERSION, HEADER_STRUCT.size, frame.t_us, frame.seq & 0xFFFFFFFF, w, h, k.fx_px, k.fy_px,
-        k.cx_px, DEPTH_UNIT_M, RGB8, Z16, 0, rgb.nbytes, depth_u16.nbytes,
+        k.cx_px, k.cy_px, DEPTH_UNIT_M, RGB8, Z16, 0, rgb.nbytes, depth_u16.nbytes,
     )
-    return b"".join((header, CY_STRUCT.pack(k.cy_px), rgb.tobytes(), depth_u16.tobytes()))
+    return b"".join((header, rgb.tobytes(), depth_u16.tobytes()))
 
 
 def decode_frame(header: FrameHeader, payload: bytes) -> CameraFrame:
-    """Frame from its header and the `header.payload_size` bytes that follow it."""
+    """Frame from its header and the `header.payload_size` bytes that follow the fixed header."""
     if len(payload) != header.payload_size:
         msg = f"camera frame payload: need {header.payload_size} bytes (got {len(payload)})"
         raise FrameDecodeError(msg)
-    (cy,) = CY_STRUCT.unpack_from(payload)
-    off = CY_STRUCT.size + header.header_size - HEADER_STRUCT.size
+    off = header.header_size - HEADER_STRUCT.size
     k = header.intrinsics
     rgb = np.frombuffer(payload, dtype=np.uint8, count=header.rgb_size, offset=off)
     depth = np.frombuffer(payload, dtype="<u2", count=k.width_px * k.height_px, offset=off + header.rgb_size)
-    intr = Intrinsics(k.width_px, k.height_px, k.fx_px, k.fy_px, k.cx_px, cy)
     depth_m = (depth.astype(np.float32) * np.float32(header.depth_unit_m)).reshape(k.height_px, k.width_px)
-    return CameraFrame(header.t_us, header.seq, intr, rgb.reshape(k.height_px, k.width_px, 3), depth_m)
+    return CameraFrame(header.t_us, header.seq, k, rgb.reshape(k.height_px, k.width_px, 3), depth_m)
+
+
+REQUEST_MAGIC = b"AGCQ"
+REQUEST_VERSION = 1
+CMD_START = 1
+CMD_STOP = 2
+REQUEST_STRUCT = struct.Struct("<4sHHfI")
+
+
+@dataclass(frozen=True, slots=True)
+class StreamRequest:
+    """A client's START/STOP request; rate_hz 0 means the camera's configured rate."""
+
+    command: int
+    rate_hz: float
+
+
+def encode_request(command: int, rate_hz: float = 0.0) -> bytes:
+    """The 16 bytes of a START (1) or STOP (2) request."""
+    return REQUEST_STRUCT.pack(REQUEST_MAGIC, REQUEST_VERSION, command, rate_hz, 0)
+
+
+def decode_request(data: bytes) -> StreamRequest:
+    """Decode 16 request bytes.
+
+    Raises:
+        FrameDecodeError: wrong magic, version or command, or a negative/NaN rate.
+    """
+    magic, version, command, rate_hz, _ = REQUEST_STRUCT.unpack(data)
+    if magic != REQUEST_MAGIC or version != REQUEST_VERSION or command not in (CMD_START, CMD_STOP):
+        msg = (f"camera stream request: magic/version/command must be {REQUEST_MAGIC!r}/1/1-2 "
+               f"(got {magic!r}/{version}/{command})")
+        raise FrameDecodeError(msg)
+    if not rate_hz >= 0.0:
+        msg = f"camera stream request: rate_hz must be >= 0 (got {rate_hz})"
+        raise FrameDecodeError(msg)
+    return StreamRequest(command, float(rate_hz))

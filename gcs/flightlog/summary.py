@@ -1,0 +1,117 @@
+"""The run summary (`summary.json`), exactly the keys of DESIGN.md's contract, in that order.
+
+`RunStats` is filled by the mission runner while it flies (sans-IO: it only sees ticks) and by the
+app at the end (simulator truth, link counters, wall time); `make_summary` turns it into the JSON
+object. Values that a run cannot know (e.g. the payload's true position on a real vehicle) are null.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["SUMMARY_KEYS", "RunStats", "make_summary", "write_summary", "percentiles_ms"]
+
+SUMMARY_KEYS: tuple[str, ...] = (
+    "success", "grasped", "delivered", "aborted_reason", "phases", "mission_time_s", "wall_time_s",
+    "payload_final_error_m", "min_obstacle_clearance_m", "collisions", "contact_force_mean_n",
+    "contact_force_rms_error_n", "contact_force_max_n", "contact_speed_m_s", "landing_speed_m_s",
+    "payload_mass_estimate_kg", "payload_prior_error_m", "payload_estimate_error_m",
+    "first_detection_t_s", "mpc_solve_ms", "messages_dropped", "log_dir",
+)
+
+
+@dataclass
+class RunStats:
+    """Everything the summary needs, collected during and after the run."""
+
+    grasped: bool = False
+    released_xy_m: tuple[float, float] | None = None
+    payload_final_xy_m: tuple[float, float] | None = None  # truth (simulator) if known
+    dropoff_xy_m: tuple[float, float] = (0.0, 0.0)
+    dropoff_radius_m: float = 0.5
+    min_clearance_m: float = math.inf  # vehicle hull to obstacle surface
+    collisions: int = 0
+    contact_forces_n: list[float] = field(default_factory=list)  # over the settled force-control window
+    contact_force_peak_n: float | None = None  # max over the whole contact (incl. the first transient)
+    nominal_force_n: float = 2.0
+    contact_speed_m_s: float | None = None
+    landing_speed_m_s: float | None = None
+    payload_mass_kg: float | None = None
+    payload_prior_error_m: float | None = None
+    payload_estimate_error_m: float | None = None
+    first_detection_t_s: float | None = None
+    mpc_solve_s: list[float] = field(default_factory=list)
+    messages_dropped: int = 0
+    mission_time_s: float = 0.0
+    wall_time_s: float = 0.0
+
+
+def _r(v: float | None, nd: int = 4) -> float | None:
+    if v is None or not math.isfinite(v):
+        return None
+    return round(float(v), nd)
+
+
+def percentiles_ms(samples_s: list[float]) -> dict[str, float | None]:
+    """p50, p99 and max of solve times, in milliseconds."""
+    if not samples_s:
+        return {"p50": None, "p99": None, "max": None}
+    a = np.asarray(samples_s, dtype=float) * 1e3
+    return {"p50": _r(float(np.percentile(a, 50)), 3), "p99": _r(float(np.percentile(a, 99)), 3),
+            "max": _r(float(a.max()), 3)}
+
+
+def make_summary(stats: RunStats, *, phases: list[dict[str, Any]], finished: bool,
+                 aborted_reason: str | None, log_dir: Path | str | None,
+                 include_wall_time: bool = True) -> dict[str, Any]:
+    """Build the summary object (DESIGN.md contract). `finished` = the FSM reached `done`."""
+    final = stats.payload_final_xy_m or stats.released_xy_m
+    error = None
+    if final is not None and stats.released_xy_m is not None:
+        error = math.dist(final, stats.dropoff_xy_m)
+    delivered = error is not None and error <= stats.dropoff_radius_m
+    f = np.asarray(stats.contact_forces_n, dtype=float)
+    out: dict[str, Any] = {
+        "success": bool(finished and delivered and aborted_reason is None),
+        "grasped": stats.grasped,
+        "delivered": delivered,
+        "aborted_reason": aborted_reason,
+        "phases": phases,
+        "mission_time_s": _r(stats.mission_time_s, 3),
+        "wall_time_s": _r(stats.wall_time_s, 3) if include_wall_time else None,
+        "payload_final_error_m": _r(error),
+        "min_obstacle_clearance_m": _r(stats.min_clearance_m),
+        "collisions": int(stats.collisions),
+        "contact_force_mean_n": _r(float(f.mean())) if f.size else None,
+        "contact_force_rms_error_n": _r(float(np.sqrt(np.mean((f - stats.nominal_force_n) ** 2))))
+        if f.size else None,
+        "contact_force_max_n": _r(max(float(f.max()) if f.size else -math.inf,
+                                      stats.contact_force_peak_n if stats.contact_force_peak_n is not None
+                                      else -math.inf)),
+        "contact_speed_m_s": _r(stats.contact_speed_m_s),
+        "landing_speed_m_s": _r(stats.landing_speed_m_s),
+        "payload_mass_estimate_kg": _r(stats.payload_mass_kg),
+        "payload_prior_error_m": _r(stats.payload_prior_error_m),
+        "payload_estimate_error_m": _r(stats.payload_estimate_error_m),
+        "first_detection_t_s": _r(stats.first_detection_t_s, 3),
+        "mpc_solve_ms": percentiles_ms(stats.mpc_solve_s),
+        "messages_dropped": int(stats.messages_dropped),
+        "log_dir": str(log_dir) if log_dir is not None else None,
+    }
+    if tuple(out) != SUMMARY_KEYS:  # the contract's order, kept in one place
+        msg = f"summary keys drifted from the contract: {tuple(out)}"
+        raise RuntimeError(msg)
+    return out
+
+
+def write_summary(path: Path, summary: dict[str, Any]) -> None:
+    """Write the summary as indented JSON (NaN never appears: unknowns are null)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n", encoding="utf-8")

@@ -1,0 +1,90 @@
+"""Configuration of the force-control subsystem (Table 2 defaults)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+__all__ = ["G0_M_S2", "ForceControlConfig", "ThrustMapConfig"]
+
+G0_M_S2 = 9.80665
+
+
+class ThrustMapConfig(BaseModel):
+    """u_T [N] -> PX4 normalised thrust (SET_ATTITUDE_TARGET) for a level vehicle.
+
+    PX4's thrust is taken as linear in the normalised command: hover_thrust (MPC_THR_HOVER) of the
+    empty vehicle of ``empty_mass_kg`` gives m g0; with ``max_thrust_n`` set, u_T / max_thrust_n is
+    used instead (both describe the propulsion, not the payload).
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    empty_mass_kg: float = Field(1.84, gt=0, description="vehicle mass without payload [kg], default 1.84")
+    hover_thrust: float = Field(0.5, gt=0, lt=1, description="normalised hover thrust of the empty vehicle [-], default 0.5")
+    max_thrust_n: float | None = Field(None, gt=0, description="total thrust at command 1.0 [N]; default None (use hover_thrust)")
+    min_thrust: float = Field(0.05, ge=0, lt=1, description="lowest normalised command sent [-], default 0.05")
+    max_thrust: float = Field(0.95, gt=0, le=1, description="highest normalised command sent [-], default 0.95")
+
+    @model_validator(mode="after")
+    def _check(self) -> ThrustMapConfig:
+        if self.min_thrust >= self.max_thrust:
+            msg = f"ThrustMapConfig: min_thrust must be < max_thrust (got {self.min_thrust} >= {self.max_thrust})"
+            raise ValueError(msg)
+        return self
+
+
+class ForceControlConfig(BaseModel):
+    """Force tracker (41), sliding-mode altitude tracker (35)-(40), contact and close logic."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    # SMC (40), Table 2
+    c: float = Field(3.0, gt=0, description="sliding-surface slope c [1/s], default 3 (Table 2)")
+    eta: float = Field(4.0, gt=0, description="reaching-law gain eta [m/s^2], default 4 (Table 2)")
+    epsilon: float = Field(0.8, gt=0, description="boundary-layer width epsilon of sat(s/epsilon) [m/s], default 0.8 (Table 2)")
+    switching: Literal["sat", "sign"] = Field("sat", description="sat (38) or sign (37) reaching law, default sat")
+    # force tracker (41), Table 2
+    k_p: float = Field(0.03, gt=0, description="force-tracker proportional gain k_p [m/N], default 0.03 (Table 2)")
+    k_i: float = Field(0.05, gt=0, description="force-tracker integral gain k_i [m/(N s)], default 0.05 (Table 2)")
+    nominal_force_n: float = Field(2.0, gt=0, description="activation force to track [N], default 2")
+    z_ref_min_m: float = Field(-0.02, description="lowest penetration reference (above contact) [m], default -0.02")
+    z_ref_max_m: float = Field(0.08, gt=0, description="deepest penetration reference [m], default 0.08")
+    # beta-announced anticipation (see docs/deviations.d/force.md)
+    shrink_feedforward_m: float = Field(0.0408, ge=0, description="membrane retraction at beta = 0 fed forward as penetration [m], default 0.0408 (x_a^u); 0 disables")
+    feedforward_fade_by_stiffness: bool = Field(True, description="fade the shrink feed-forward by stiffness_ref / measured stiffness (stops it once the jammed filler carries the load), default True")
+    feedforward_gate_n: float = Field(0.1, gt=0, description="the shrink feed-forward fades out as the filtered force exceeds nominal by this [N], default 0.1 (keeps it from pushing when the model is wrong)")
+    feedforward_rate: bool = Field(True, description="also feed the shrink feed-forward's rate to the SMC as dz_r/dt, default True")
+    stiffness_gain_scheduling: bool = Field(False, description="also scale k_p, k_i by stiffness_ref / measured stiffness, default False (not needed with Table 2 on our UG model)")
+    stiffness_window: int = Field(20, ge=3, description="samples in the stiffness regression window [-], default 20 (0.2 s at 100 Hz)")
+    stiffness_ref_n_m: float = Field(190.0, gt=0, description="stiffness Table 2's gains suit (fluidized UG at 2 N) [N/m], default 190")
+    # contact (Remark 2)
+    contact_threshold_n: float = Field(0.05, gt=0, description="delta: contact when f_m > delta and df_m/dt > 0 [N], default 0.05")
+    approach_speed_m_s: float = Field(0.1, gt=0, description="descent speed held until contact [m/s], default 0.1")
+    # steady state -> CLOSE
+    c_e1_n: float = Field(0.05, gt=0, description="c_e1: |e_f| below this [N], default 0.05")
+    c_e2_n_s: float = Field(0.3, gt=0, description="c_e2: |de_f/dt| below this [N/s], default 0.3")
+    steady_hold_s: float = Field(0.2, ge=0, description="steady state must hold this long before CLOSE [s], default 0.2")
+    min_contact_s: float = Field(0.5, ge=0, description="no CLOSE earlier than this after contact [s], default 0.5")
+    force_filter_tau_s: float = Field(0.05, gt=0, description="low-pass time constant for f_m in the close test [s], default 0.05")
+    # load cell health
+    stale_timeout_s: float = Field(0.2, gt=0, description="load cell stale after this long without a sample [s], default 0.2")
+    # vehicle
+    empty_mass_kg: float = Field(1.84, gt=0, description="vehicle mass without payload [kg], default 1.84")
+    g0_m_s2: float = Field(G0_M_S2, gt=0, description="gravity [m/s^2], default 9.80665")
+    thrust_min_n: float = Field(0.0, ge=0, description="lowest thrust u_T [N], default 0")
+    thrust_max_n: float = Field(36.0, gt=0, description="highest thrust u_T [N], default 36 (6 rotors x 6 N)")
+    # grasp check after lift
+    grasp_min_weight_n: float = Field(0.3, gt=0, description="weight read after lift that means 'payload held' [N], default 0.3")
+    weigh_time_s: float = Field(1.0, gt=0, description="averaging window after lift before the verdict [s], default 1.0")
+
+    @model_validator(mode="after")
+    def _check(self) -> ForceControlConfig:
+        if self.z_ref_min_m >= self.z_ref_max_m:
+            msg = f"ForceControlConfig: z_ref_min_m must be < z_ref_max_m (got {self.z_ref_min_m} >= {self.z_ref_max_m})"
+            raise ValueError(msg)
+        if self.thrust_min_n >= self.thrust_max_n:
+            msg = f"ForceControlConfig: thrust_min_n must be < thrust_max_n (got {self.thrust_min_n} >= {self.thrust_max_n})"
+            raise ValueError(msg)
+        return self

@@ -1,0 +1,213 @@
+"""ForceController: contact -> force tracking (41)+(40) -> CLOSE at steady state -> jamming.
+
+Theory of operation (one ``step`` per load-cell sample, 100 Hz, on vehicle time):
+
+  APPROACH  descend at approach_speed (SMC velocity law) until Remark 2's contact test fires;
+            the contact altitude z_c becomes the origin of the penetration x = z_c - z.
+  TRACKING  x_r from (41), z_r = z_c - x_r, u_T from (40). CLOSE once steady (|e_f| < c_e1 and
+            |de_f/dt| < c_e2 for steady_hold_s, not before min_contact_s).
+  JAMMING   keep tracking while the membrane shrinks. Anticipation: beta announces the shrinkage,
+            so x_r gets shrink_feedforward_m * (beta_0 - beta) added, faded by stiffness_ref / k_est
+            (k_est measured online) so it stops once the jammed filler carries the load.
+  JAMMED    the gripper reported CLOSED (``closed`` in the command); tracking goes on until the
+            mission leaves force mode.
+  FAULT     NaN or stale load cell: hold the altitude of the fault instant with the last valid force
+            as feed-forward, never send CLOSE from here; ``fault`` says why. Left only by ``reset``.
+
+``hold`` is the off-contact altitude hold (after lift, or with no contact), using the payload-mass
+feed-forward instead of the load-cell term.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import StrEnum
+
+from gcs.force.config import ForceControlConfig, ThrustMapConfig
+from gcs.force.contact import ContactDetector, ForceFilter, LoadCellMonitor
+from gcs.force.grasp import SteadyStateDetector
+from gcs.force.smc import SlidingModeAltitude, SmcOutput
+from gcs.force.thrust import MassFeedForward, ThrustMapping
+from gcs.force.tracker import ForceTracker, StiffnessEstimator
+
+__all__ = ["ForceCommand", "ForceController", "ForcePhase"]
+
+_GRIPPER_CLOSED = 2   # UG_GRIPPER_STATE_CLOSED / hil_sim.gripper.GripperState.CLOSED
+
+
+class ForcePhase(StrEnum):
+    APPROACH = "approach"
+    TRACKING = "tracking"
+    JAMMING = "jamming"
+    JAMMED = "jammed"
+    HOLD = "hold"
+    FAULT = "fault"
+
+
+@dataclass(frozen=True, slots=True)
+class ForceCommand:
+    t_s: float
+    thrust_n: float            # cumulative thrust u_T [N]
+    thrust_norm: float         # u_T mapped for SET_ATTITUDE_TARGET (level, held yaw)
+    close_gripper: bool        # CLOSE has been decided (stays True once sent)
+    phase: ForcePhase
+    contact: bool              # Remark 2 contact detected
+    closed: bool               # the gripper reported CLOSED after our CLOSE
+    e_f_n: float               # force error f_nominal - f_m (NaN when unknown)
+    z_ref_m: float             # altitude reference (ENU) [m] (NaN in APPROACH)
+    s_m_s: float               # sliding variable [m/s]
+    stiffness_n_m: float       # online contact-stiffness estimate [N/m]
+    fault: str | None          # why force mode stopped (FAULT), else None
+
+
+class ForceController:
+    """Sans-IO force-control unit; see the module docstring for the phases."""
+
+    def __init__(self, config: ForceControlConfig | None = None,
+                 thrust_map: ThrustMapConfig | None = None) -> None:
+        self.config = cfg = config if config is not None else ForceControlConfig()
+        self.mapping = ThrustMapping(thrust_map or ThrustMapConfig(empty_mass_kg=cfg.empty_mass_kg),
+                                     cfg.g0_m_s2)
+        t_min = max(cfg.thrust_min_n, self.mapping.thrust_min_n)
+        t_max = min(cfg.thrust_max_n, self.mapping.thrust_max_n)
+        self.smc = SlidingModeAltitude(cfg.c, cfg.eta, cfg.epsilon, cfg.switching, cfg.g0_m_s2, t_min, t_max)
+        self.tracker = ForceTracker(cfg.k_p, cfg.k_i, cfg.z_ref_min_m, cfg.z_ref_max_m)
+        self.stiffness = StiffnessEstimator(cfg.stiffness_window, cfg.stiffness_ref_n_m)
+        self.monitor = LoadCellMonitor(cfg.stale_timeout_s)
+        self.filter = ForceFilter(cfg.force_filter_tau_s)
+        self.contact = ContactDetector(cfg.contact_threshold_n)
+        self.steady = SteadyStateDetector(cfg.c_e1_n, cfg.c_e2_n_s, cfg.steady_hold_s)
+        self.mass = MassFeedForward(cfg.empty_mass_kg)
+        self.reset(0.0)
+
+    # -- lifecycle -------------------------------------------------------------------------------
+    def reset(self, t_s: float) -> None:
+        """Enter force mode at ``t_s`` (APPROACH). Payload mass is kept (use ``mass``)."""
+        self.phase = ForcePhase.APPROACH
+        self.fault: str | None = None
+        self.close_sent = False
+        self.closed = False
+        self.z_contact_m = math.nan
+        self.z_hold_m = math.nan
+        self._t_last_s: float | None = None
+        self._sat = 0
+        self._f_n = math.nan              # latest valid sample
+        self._beta_at_close: float | None = None
+        self._x_ff_m = 0.0
+        self._beta_prev: float | None = None
+        self.tracker.reset()
+        self.stiffness.reset(self.config.stiffness_ref_n_m)
+        self.monitor = LoadCellMonitor(self.config.stale_timeout_s)
+        self.monitor.reset(t_s)
+        self.filter.reset()
+        self.contact.reset()
+        self.steady.reset()
+
+    # -- the step --------------------------------------------------------------------------------
+    def step(self, t_s: float, f_m_n: float | None, z_m: float, vz_m_s: float, *,
+             beta: float | None = None, gripper_state: int | None = None,
+             f_m_t_s: float | None = None) -> ForceCommand:
+        """One control tick.
+
+        Args:
+            t_s: vehicle time [s].
+            f_m_n: load-cell force [N], compression positive; None when no new sample arrived.
+            z_m, vz_m_s: altitude (ENU, up) [m] and vertical speed [m/s].
+            beta, gripper_state: from the gripper status (UG_GRIPPER_STATUS), when available.
+            f_m_t_s: the sample's own time stamp (defaults to ``t_s``).
+        Returns:
+            ForceCommand (thrust in N and normalised, close flag, phase, diagnostics, fault).
+        """
+        cfg = self.config
+        dt = 0.0 if self._t_last_s is None else max(t_s - self._t_last_s, 0.0)
+        self._t_last_s = t_s
+        if f_m_n is not None:
+            self.monitor.sample(t_s if f_m_t_s is None else f_m_t_s, f_m_n)
+            if math.isfinite(f_m_n):
+                self._f_n = f_m_n
+                self.filter.update(t_s if f_m_t_s is None else f_m_t_s, f_m_n)
+        if gripper_state is not None and self.close_sent and int(gripper_state) == _GRIPPER_CLOSED:
+            self.closed = True
+        if not (math.isfinite(z_m) and math.isfinite(vz_m_s)):
+            self._enter_fault(t_s, z_m, f"vehicle state not finite (z = {z_m!r}, vz = {vz_m_s!r})")
+        elif self.phase is not ForcePhase.FAULT:
+            reason = self.monitor.check(t_s)
+            if reason is not None:
+                self._enter_fault(t_s, z_m, reason)
+        if self.phase is ForcePhase.FAULT:
+            return self._fault_command(t_s, z_m, vz_m_s)
+
+        f = self._f_n if math.isfinite(self._f_n) else 0.0
+        f_lp = self.filter.value_n if self.filter.value_n is not None else f
+        if self.phase is ForcePhase.APPROACH:
+            if self.filter.value_n is not None and self.contact.update(t_s, f_lp, self.filter.rate_n_s):
+                self.z_contact_m = z_m
+                self.phase = ForcePhase.TRACKING
+            else:
+                out = self.smc.velocity(-cfg.approach_speed_m_s, vz_m_s, f, self.mass.mass_kg)
+                return self._command(t_s, out, math.nan, math.nan)
+
+        # force tracking (41) -> altitude reference -> SMC (40)
+        e_f = cfg.nominal_force_n - f
+        x_m = self.z_contact_m - z_m
+        k_est = self.stiffness.update(x_m, f) if f_m_n is not None else self.stiffness.k_n_m
+        fade = min(1.0, cfg.stiffness_ref_n_m / k_est)
+        scale = fade if cfg.stiffness_gain_scheduling else 1.0
+        x_r = self.tracker.step(dt, e_f, scale, self._sat)
+        vz_ff = 0.0
+        if beta is not None and math.isfinite(beta) and self.close_sent:
+            if self._beta_prev is not None and beta < self._beta_prev:
+                ff_scale = fade if cfg.feedforward_fade_by_stiffness else 1.0
+                ff_scale *= min(1.0, max(0.0, 1.0 - (f_lp - cfg.nominal_force_n) / cfg.feedforward_gate_n))
+                dx_ff = cfg.shrink_feedforward_m * (self._beta_prev - beta) * ff_scale
+                self._x_ff_m += dx_ff
+                vz_ff = -dx_ff / dt if dt > 0.0 else 0.0     # the reference rate the shrinkage announces
+            self._beta_prev = beta
+        z_ref = self.z_contact_m - (x_r + self._x_ff_m)
+        out = self.smc.position(z_ref, z_m, vz_m_s, f, self.mass.mass_kg, vz_ff if cfg.feedforward_rate else 0.0)
+
+        if self.phase is ForcePhase.TRACKING and self.contact.contact_t_s is not None:
+            steady = self.steady.update(t_s, cfg.nominal_force_n - f_lp, -self.filter.rate_n_s)
+            if steady and t_s - self.contact.contact_t_s >= cfg.min_contact_s:
+                self.close_sent = True
+                self.phase = ForcePhase.JAMMING
+                self._beta_prev = beta if beta is not None and math.isfinite(beta) else None
+        if self.phase is ForcePhase.JAMMING and self.closed:
+            self.phase = ForcePhase.JAMMED
+        return self._command(t_s, out, e_f, z_ref, k_est)
+
+    def hold(self, t_s: float, z_ref_m: float, z_m: float, vz_m_s: float,
+             vz_ref_m_s: float = 0.0) -> ForceCommand:
+        """Off-contact altitude hold with the payload-mass feed-forward (no load-cell term).
+
+        Does not change the force-mode phase; the command's phase reads HOLD.
+        """
+        out = self.smc.position(z_ref_m, z_m, vz_m_s, 0.0, self.mass.mass_kg, vz_ref_m_s)
+        return self._command(t_s, out, math.nan, z_ref_m, phase=ForcePhase.HOLD)
+
+    # -- helpers ---------------------------------------------------------------------------------
+    def _enter_fault(self, t_s: float, z_m: float, reason: str) -> None:
+        self.phase = ForcePhase.FAULT
+        self.fault = f"force mode stopped: {reason}"
+        self.z_hold_m = z_m if math.isfinite(z_m) else self.z_hold_m
+
+    def _fault_command(self, t_s: float, z_m: float, vz_m_s: float) -> ForceCommand:
+        f_ff = self.filter.value_n if self.filter.value_n is not None else 0.0
+        if not (math.isfinite(z_m) and math.isfinite(vz_m_s) and math.isfinite(self.z_hold_m)):
+            # nothing to feed back: hover thrust for the known mass, minus the last contact force
+            u = self.mass.mass_kg * self.config.g0_m_s2 - f_ff
+            out = SmcOutput(min(max(u, self.smc.thrust_min_n), self.smc.thrust_max_n), 0.0, 0)
+        else:
+            out = self.smc.position(self.z_hold_m, z_m, vz_m_s, f_ff, self.mass.mass_kg)
+        return self._command(t_s, out, math.nan, self.z_hold_m)
+
+    def _command(self, t_s: float, out: SmcOutput, e_f: float, z_ref: float,
+                 k_est: float | None = None, phase: ForcePhase | None = None) -> ForceCommand:
+        norm = self.mapping.normalise(out.thrust_n)
+        self._sat = out.saturated or norm.saturated
+        return ForceCommand(
+            t_s=t_s, thrust_n=out.thrust_n, thrust_norm=norm.thrust, close_gripper=self.close_sent,
+            phase=self.phase if phase is None else phase, contact=self.contact.in_contact, closed=self.closed, e_f_n=e_f,
+            z_ref_m=z_ref, s_m_s=out.s_m_s,
+            stiffness_n_m=self.stiffness.k_n_m if k_est is None else k_est, fault=self.fault)

@@ -1,0 +1,65 @@
+"""The MAVLink link: URLs, transports, the connection, heartbeats, signing, tlog.
+
+Stable API (other parts and the simulator build on it)::
+
+    from gcs.link import MavConnection, open_transport, UdpTransport, ...
+
+    # GCS side, from a URL (udpin:/udpout:/tcp:/tcpin:/DEVICE:BAUD, MAVSDK :// forms too)
+    async with await MavConnection.open("udpin://0.0.0.0:14540") as conn:
+        hb = await conn.wait_heartbeat(timeout_s=10)
+        conn.send(conn.mav.command_long_encode(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))
+        ack = await conn.wait_for("COMMAND_ACK", lambda m: m.command == 400, timeout_s=0.5)
+        async for msg in conn.messages(["ATTITUDE", "LOCAL_POSITION_NED"]): ...
+        async for ev in conn.events(): ...          # PeerConnected / LinkLost / LinkRecovered
+        conn.stats                                  # LinkStats snapshot
+
+    # Autopilot/simulator side, as PX4 SITL (binds 14580, sends to 127.0.0.1:14540):
+    t = await UdpTransport.open(local=("0.0.0.0", 14580), remote=("127.0.0.1", 14540))
+    conn = MavConnection(t, system_id=1, component_id=1, heartbeat_rate_hz=None)
+    # ... TcpServerTransport.listen(host, port), PtyTransport.open() (.device for the GCS)
+
+Transport interface: ``send(bytes)`` (never blocks; drops and counts when it cannot),
+``await recv() -> bytes`` (raises LinkClosed when closed), ``await aclose()``.
+"""
+
+from gcs.link.connection import LinkStats, MavConnection, Subscription
+from gcs.link.errors import (
+    CommandError,
+    CommandRejected,
+    CommandTimeout,
+    LinkClosed,
+    LinkError,
+    LinkTimeout,
+    LinkUrlError,
+    ParamError,
+    TransportError,
+)
+from gcs.link.events import LinkEvent, LinkLost, LinkRecovered, PeerConnected
+from gcs.link.heartbeat import HeartbeatMonitor, HeartbeatSchedule
+from gcs.link.px4 import Px4Mode, decode_px4_mode, mav_cmd_name, mav_result_name
+from gcs.link.commands import send_command_long
+from gcs.link.setpoints import Target, attitude_thrust_msg, velocity_body_msg, velocity_enu_msg
+from gcs.link.streamer import SetpointStream, SetpointStreamer
+from gcs.link.tlog import TlogWriter, use_dialect_in_mavutil
+from gcs.link.transport import Transport, TransportStats
+from gcs.link.transports import (
+    FdTransport,
+    PtyTransport,
+    SerialTransport,
+    TcpServerTransport,
+    TcpTransport,
+    UdpTransport,
+    open_transport,
+)
+from gcs.link.url import ACCEPTED_FORMS, LinkUrl, parse_link_url
+
+__all__ = [
+    "ACCEPTED_FORMS", "CommandError", "CommandRejected", "CommandTimeout", "FdTransport",
+    "HeartbeatMonitor", "HeartbeatSchedule", "LinkClosed", "LinkError", "LinkEvent", "LinkLost",
+    "LinkRecovered", "LinkStats", "LinkTimeout", "LinkUrl", "LinkUrlError", "MavConnection", "ParamError",
+    "PeerConnected", "PtyTransport", "SerialTransport", "Subscription", "TcpServerTransport",
+    "TcpTransport", "TlogWriter", "Transport", "TransportError", "TransportStats", "UdpTransport",
+    "open_transport", "parse_link_url", "use_dialect_in_mavutil", "Px4Mode", "decode_px4_mode",
+    "mav_cmd_name", "mav_result_name", "send_command_long", "Target", "attitude_thrust_msg",
+    "velocity_body_msg", "velocity_enu_msg", "SetpointStream", "SetpointStreamer",
+]

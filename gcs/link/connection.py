@@ -1,0 +1,457 @@
+"""MavConnection: codec + transport + heartbeats + signing + tlog, under asyncio.
+
+Theory of operation
+-------------------
+One reader task pulls byte chunks from the transport and feeds the codec
+(:class:`mavlink_dialect.codec.MavCodec`, which owns sequence numbers, signing and the
+counting of malformed frames; it never raises on bad input). Every decoded message is
+stamped (``msg._timestamp``, UNIX s, as mavutil does), written to the tlog, and handed
+to: one-shot waiters (``wait_for``), callbacks (``add_listener``) and subscriber queues
+(``subscribe`` / ``messages``), in that order, synchronously in the reader task.
+
+One timer task sends our HEARTBEAT (1 Hz by default, as a GCS: MAV_TYPE_GCS,
+MAV_AUTOPILOT_INVALID, system 255 / component 190) and drives the sans-IO
+:class:`~gcs.link.heartbeat.HeartbeatMonitor` that turns the peer's heartbeats into
+``PeerConnected`` / ``LinkLost`` / ``LinkRecovered`` events.
+
+Run it either as ``async with MavConnection(transport) as conn:`` (tasks are started
+on enter and cancelled on exit) or ``await conn.run()`` inside your own TaskGroup.
+Wall clock is only used here, at the IO edge: for link time-outs and tlog stamps.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import time
+from collections.abc import AsyncIterator, Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from gcs.link.errors import LinkClosed, LinkTimeout
+from gcs.link.events import LinkEvent
+from gcs.link.heartbeat import HeartbeatMonitor, HeartbeatSchedule
+from gcs.link.tlog import TlogWriter
+from gcs.link.transport import Transport
+from gcs.link.transports import open_transport
+from gcs.link.url import LinkUrl
+from mavlink_dialect.codec import MavCodec, MAVLinkMessage, dialect, load_signing_key
+
+__all__ = ["MavConnection", "LinkStats", "Subscription"]
+
+log = logging.getLogger(__name__)
+
+Types = str | Iterable[str] | None
+Listener = Callable[[MAVLinkMessage], None]
+
+
+def _type_set(types: Types) -> frozenset[str] | None:
+    if types is None:
+        return None
+    return frozenset([types]) if isinstance(types, str) else frozenset(types)
+
+
+@dataclass(frozen=True, slots=True)
+class LinkStats:
+    """A snapshot of a connection's counters."""
+
+    rx_messages: int
+    tx_messages: int
+    rx_bytes: int
+    tx_bytes: int
+    bad_frames: int  # bad CRC / unknown id / garbage
+    bad_signature: int  # wrong key, replayed timestamp
+    unsigned_rejected: int  # unsigned while signing is required
+    queue_overflow: int  # chunks or messages dropped because a consumer fell behind
+    tx_dropped: int  # frames the transport could not send (no peer yet, buffer full)
+    heartbeats_sent: int
+    peer_heartbeats: int
+    link_losses: int
+
+    @property
+    def dropped(self) -> int:
+        """Every incoming frame or message that was not delivered."""
+        return self.bad_frames + self.bad_signature + self.unsigned_rejected + self.queue_overflow
+
+
+class Subscription:
+    """An async iterator over received messages of some types; ``close()`` to stop."""
+
+    def __init__(self, conn: MavConnection, types: frozenset[str] | None, maxsize: int) -> None:
+        self._conn = conn
+        self.types = types
+        self._queue: asyncio.Queue[MAVLinkMessage | None] = asyncio.Queue(maxsize)
+        self.overflow = 0
+
+    def _put(self, msg: MAVLinkMessage | None) -> None:
+        if self._queue.full():
+            self._queue.get_nowait()  # keep the newest: telemetry is only useful fresh
+            self.overflow += 1
+            self._conn._queue_overflow += 1
+        self._queue.put_nowait(msg)
+
+    def close(self) -> None:
+        self._conn._subs.discard(self)
+        self._put(None)
+
+    def __aiter__(self) -> Subscription:
+        return self
+
+    async def __anext__(self) -> MAVLinkMessage:
+        msg = await self._queue.get()
+        if msg is None:
+            raise StopAsyncIteration
+        return msg
+
+    async def __aenter__(self) -> Subscription:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        self.close()
+
+
+class MavConnection:
+    """A MAVLink 2 endpoint over any :class:`~gcs.link.transport.Transport`.
+
+    Args:
+        transport: an open transport (see :func:`gcs.link.open_transport`).
+        system_id, component_id: our ids (GCS 255/190; an onboard computer uses 191).
+        signing_key: 32-byte MAVLink 2 signing key: sign what we send, verify what we get.
+        require_signed: drop unsigned incoming frames (needs ``signing_key``).
+        signing_link_id: link id in our signatures.
+        heartbeat_rate_hz: our HEARTBEAT rate [Hz], default 1; ``None`` sends none (a
+            simulator on vehicle time sends its own).
+        mav_type, autopilot: our HEARTBEAT's type/autopilot fields (GCS, INVALID).
+        heartbeat_factory: builds our HEARTBEAT message instead (e.g. an autopilot's
+            changing base/custom mode); called each time one is due.
+        peer_timeout_s: peer silence that is a link loss [s], default 3 (as MAVSDK);
+            ``None`` disables tracking.
+        peer_system_id: only heartbeats from this system count (default: any other system).
+        peer_component_id: only heartbeats from this component count (default: any).
+        tlog: a :class:`TlogWriter` or a path to write every frame in and out to.
+        clock: monotonic time [s] for heartbeats and time-outs (default: the loop's clock).
+        signing_clock: UNIX time [s] for signing timestamps (default ``time.time``).
+    """
+
+    def __init__(
+        self,
+        transport: Transport,
+        *,
+        system_id: int = 255,
+        component_id: int = 190,
+        signing_key: bytes | None = None,
+        require_signed: bool = False,
+        signing_link_id: int = 0,
+        heartbeat_rate_hz: float | None = 1.0,
+        mav_type: int = dialect.MAV_TYPE_GCS,
+        autopilot: int = dialect.MAV_AUTOPILOT_INVALID,
+        heartbeat_factory: Callable[[], MAVLinkMessage] | None = None,
+        peer_timeout_s: float | None = 3.0,
+        peer_system_id: int | None = None,
+        peer_component_id: int | None = None,
+        tlog: TlogWriter | str | Path | None = None,
+        clock: Callable[[], float] | None = None,
+        signing_clock: Callable[[], float] = time.time,
+    ) -> None:
+        self.transport = transport
+        self.codec = MavCodec(system_id, component_id, signing_key=signing_key,
+                              require_signed=require_signed, link_id=signing_link_id,
+                              signing_clock=signing_clock)
+        self.mav = self.codec.mav  # message builders: conn.mav.heartbeat_encode(...)
+        self.tlog = TlogWriter(tlog) if isinstance(tlog, (str, Path)) else tlog
+        self._own_tlog = isinstance(tlog, (str, Path))
+        self._mav_type = mav_type
+        self._autopilot = autopilot
+        self._hb_factory = heartbeat_factory
+        self._hb_schedule = HeartbeatSchedule(heartbeat_rate_hz) if heartbeat_rate_hz else None
+        self.monitor = HeartbeatMonitor(peer_timeout_s) if peer_timeout_s else None
+        self.peer_system_id = peer_system_id
+        self.peer_component_id = peer_component_id
+        self._clock = clock
+        self._listeners: list[tuple[frozenset[str] | None, Listener]] = []
+        self._event_listeners: list[Callable[[LinkEvent], None]] = []
+        self._event_subs: set[asyncio.Queue[LinkEvent | None]] = set()
+        self._subs: set[Subscription] = set()
+        self._waiters: list[tuple[frozenset[str] | None, Callable[[Any], bool] | None, asyncio.Future]] = []
+        self._wake = asyncio.Event()
+        self._tasks: list[asyncio.Task] = []
+        self._closed = False
+        self._queue_overflow = 0
+        self._heartbeats_sent = 0
+        self._peer_heartbeats = 0
+        self.last_peer_heartbeat: MAVLinkMessage | None = None
+
+    # -- construction -------------------------------------------------------------------
+    @classmethod
+    async def open(cls, url: str | LinkUrl, *, signing_key_file: str | Path | None = None,
+                   connect_timeout_s: float = 5.0, **kwargs: Any) -> MavConnection:
+        """Open the transport ``url`` names and build a connection on it (not yet running).
+
+        ``signing_key_file`` loads a 32-byte key (raw or 64 hex chars); other keyword
+        arguments are the constructor's. Use as ``async with await MavConnection.open(url) as c``.
+        """
+        if signing_key_file is not None:
+            kwargs["signing_key"] = load_signing_key(signing_key_file)
+        transport = await open_transport(url, connect_timeout_s=connect_timeout_s)
+        try:
+            return cls(transport, **kwargs)
+        except BaseException:
+            await transport.aclose()
+            raise
+
+    async def __aenter__(self) -> MavConnection:
+        self.start()
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()
+
+    def start(self) -> None:
+        """Start the reader and timer tasks (idempotent)."""
+        if not self._tasks:
+            self._tasks = [asyncio.create_task(self._reader(), name="mav-reader"),
+                           asyncio.create_task(self._timers(), name="mav-timers")]
+
+    async def run(self) -> None:
+        """Run the reader and timer until the connection closes (for a caller's TaskGroup)."""
+        async with asyncio.TaskGroup() as tg:
+            tg.create_task(self._reader())
+            tg.create_task(self._timers())
+
+    async def aclose(self) -> None:
+        """Stop the tasks, close the transport and the tlog; wake every waiter with LinkClosed."""
+        if self._closed:
+            return
+        self._closed = True
+        for task in self._tasks:
+            task.cancel()
+        for task in self._tasks:
+            try:
+                await task
+            except (asyncio.CancelledError, Exception):  # noqa: BLE001 - closing anyway
+                pass
+        await asyncio.shield(self.transport.aclose())
+        self._finish()
+
+    def _finish(self) -> None:
+        self._closed = True
+        self._wake.set()
+        for _, _, fut in self._waiters:
+            if not fut.done():
+                fut.set_exception(LinkClosed("connection closed"))
+        self._waiters.clear()
+        for sub in list(self._subs):
+            sub.close()
+        for q in list(self._event_subs):
+            q.put_nowait(None)
+        if self.tlog is not None and self._own_tlog:
+            self.tlog.close()
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    def now(self) -> float:
+        return self._clock() if self._clock is not None else asyncio.get_running_loop().time()
+
+    # -- sending ------------------------------------------------------------------------
+    def send(self, msg: MAVLinkMessage) -> bytes:
+        """Encode (seq, signature) and send ``msg``; return the frame. Never blocks.
+
+        Raises:
+            LinkClosed: the connection is closed.
+        """
+        if self._closed:
+            msg_text = f"cannot send {msg.get_type()}: connection closed"
+            raise LinkClosed(msg_text)
+        frame = self.codec.encode(msg)
+        self.transport.send(frame)
+        if self.tlog is not None:
+            self.tlog.write(frame)
+        return frame
+
+    def send_heartbeat(self) -> None:
+        """Send our HEARTBEAT now (the timer does this at the configured rate)."""
+        if self._hb_factory is not None:
+            hb = self._hb_factory()
+        else:
+            hb = self.mav.heartbeat_encode(self._mav_type, self._autopilot, 0, 0, dialect.MAV_STATE_ACTIVE)
+        self.send(hb)
+        self._heartbeats_sent += 1
+
+    # -- receiving ----------------------------------------------------------------------
+    def subscribe(self, types: Types = None, *, maxsize: int = 1000) -> Subscription:
+        """A queue of received messages of ``types`` (names like ``"HEARTBEAT"``; None: all).
+
+        When it holds ``maxsize`` messages the oldest is dropped (counted).
+        """
+        sub = Subscription(self, _type_set(types), maxsize)
+        if self._closed:
+            sub._put(None)
+        else:
+            self._subs.add(sub)
+        return sub
+
+    def messages(self, types: Types = None) -> Subscription:
+        """``async for msg in conn.messages("ATTITUDE"): ...`` (same as :meth:`subscribe`)."""
+        return self.subscribe(types)
+
+    def add_listener(self, callback: Listener, types: Types = None) -> Callable[[], None]:
+        """Call ``callback(msg)`` for each received message of ``types``; returns a remover.
+
+        Callbacks run in the reader task and must not block; an exception is logged and
+        the callback stays registered.
+        """
+        entry = (_type_set(types), callback)
+        self._listeners.append(entry)
+        return lambda: self._listeners.remove(entry) if entry in self._listeners else None
+
+    def add_event_listener(self, callback: Callable[[LinkEvent], None]) -> Callable[[], None]:
+        """Call ``callback(event)`` on PeerConnected / LinkLost / LinkRecovered."""
+        self._event_listeners.append(callback)
+        return lambda: self._event_listeners.remove(callback) if callback in self._event_listeners else None
+
+    async def events(self) -> AsyncIterator[LinkEvent]:
+        """Async iterator over link events, until the connection closes."""
+        q: asyncio.Queue[LinkEvent | None] = asyncio.Queue()
+        self._event_subs.add(q)
+        try:
+            while (ev := await q.get()) is not None:
+                yield ev
+        finally:
+            self._event_subs.discard(q)
+
+    async def wait_for(self, types: Types, predicate: Callable[[Any], bool] | None = None,
+                       timeout_s: float = 5.0) -> MAVLinkMessage:
+        """Wait for the next received message of ``types`` for which ``predicate(msg)`` holds.
+
+        The waiter is registered when this coroutine starts, so ``conn.send(cmd)`` followed
+        by ``await conn.wait_for("COMMAND_ACK", ...)`` cannot miss a fast answer.
+
+        Raises:
+            LinkTimeout: nothing matching within ``timeout_s``.
+            LinkClosed: the connection closed while waiting.
+        """
+        if self._closed:
+            raise LinkClosed("connection closed")
+        fut: asyncio.Future = asyncio.get_running_loop().create_future()
+        entry = (_type_set(types), predicate, fut)
+        self._waiters.append(entry)
+        try:
+            async with asyncio.timeout(timeout_s):
+                return await fut
+        except TimeoutError:
+            msg = f"no {types} message{' matching the predicate' if predicate else ''} within {timeout_s:g} s"
+            raise LinkTimeout(msg) from None
+        finally:
+            if entry in self._waiters:
+                self._waiters.remove(entry)
+
+    async def wait_heartbeat(self, timeout_s: float = 10.0) -> MAVLinkMessage:
+        """Wait for a HEARTBEAT from the peer (per ``peer_system_id``/``peer_component_id``)."""
+        return await self.wait_for("HEARTBEAT", self._is_peer_heartbeat, timeout_s)
+
+    @property
+    def link_up(self) -> bool:
+        """The peer's heartbeat was seen and is not overdue."""
+        return self.monitor is not None and self.monitor.connected
+
+    @property
+    def stats(self) -> LinkStats:
+        c, t = self.codec.stats, self.transport.stats
+        return LinkStats(
+            rx_messages=c.rx_messages, tx_messages=c.tx_messages, rx_bytes=c.rx_bytes, tx_bytes=c.tx_bytes,
+            bad_frames=c.bad_frames, bad_signature=c.bad_signature, unsigned_rejected=c.unsigned_rejected,
+            queue_overflow=self._queue_overflow + t.rx_overflow, tx_dropped=t.tx_dropped,
+            heartbeats_sent=self._heartbeats_sent, peer_heartbeats=self._peer_heartbeats,
+            link_losses=self.monitor.loss_count if self.monitor else 0)
+
+    # -- internals ----------------------------------------------------------------------
+    def feed(self, data: bytes) -> list[MAVLinkMessage]:
+        """Decode ``data`` and dispatch the messages, as the reader does (for tests/replay)."""
+        msgs = self.codec.feed(data)
+        stamp = time.time()
+        for msg in msgs:
+            msg._timestamp = stamp
+            if self.tlog is not None:
+                self.tlog.write(bytes(msg.get_msgbuf()), stamp)
+            self._dispatch(msg)
+        return msgs
+
+    async def _reader(self) -> None:
+        try:
+            while True:
+                self.feed(await self.transport.recv())
+        except LinkClosed:
+            log.info("transport %r closed", self.transport)
+            self._finish()
+
+    def _is_peer_heartbeat(self, msg: MAVLinkMessage) -> bool:
+        src = msg.get_srcSystem()
+        if self.peer_system_id is not None:
+            if src != self.peer_system_id:
+                return False
+        elif src == self.codec.system_id:
+            return False
+        return self.peer_component_id is None or msg.get_srcComponent() == self.peer_component_id
+
+    def _dispatch(self, msg: MAVLinkMessage) -> None:
+        mtype = msg.get_type()
+        if mtype == "HEARTBEAT" and self._is_peer_heartbeat(msg):
+            self._peer_heartbeats += 1
+            self.last_peer_heartbeat = msg
+            if self.monitor is not None:
+                was_timer = self.monitor.get_timer()
+                self._emit(self.monitor.on_heartbeat(self.now(), msg.get_srcSystem(), msg.get_srcComponent()))
+                if was_timer is None:
+                    self._wake.set()
+        for types, pred, fut in list(self._waiters):
+            if fut.done() or (types is not None and mtype not in types):
+                continue
+            try:
+                if pred is None or pred(msg):
+                    fut.set_result(msg)
+            except Exception as exc:  # noqa: BLE001 - report to the waiter, keep the link alive
+                fut.set_exception(exc)
+        for types, cb in list(self._listeners):
+            if types is None or mtype in types:
+                try:
+                    cb(msg)
+                except Exception:  # noqa: BLE001
+                    log.exception("listener %r failed on %s", cb, mtype)
+        for sub in list(self._subs):
+            if sub.types is None or mtype in sub.types:
+                sub._put(msg)
+
+    def _emit(self, events: list[LinkEvent]) -> None:
+        for ev in events:
+            log.info("link event: %s", ev)
+            for cb in list(self._event_listeners):
+                try:
+                    cb(ev)
+                except Exception:  # noqa: BLE001
+                    log.exception("event listener %r failed on %s", cb, ev)
+            for q in list(self._event_subs):
+                q.put_nowait(ev)
+
+    async def _timers(self) -> None:
+        while not self._closed:
+            now = self.now()
+            if self._hb_schedule is not None and self._hb_schedule.due(now):
+                try:
+                    self.send_heartbeat()
+                except LinkClosed:
+                    return
+            if self.monitor is not None:
+                self._emit(self.monitor.handle_timer(now))
+            deadlines = [d for d in (
+                self._hb_schedule.get_timer() if self._hb_schedule else None,
+                self.monitor.get_timer() if self.monitor else None) if d is not None]
+            self._wake.clear()
+            delay = max(0.0, min(deadlines) - self.now()) if deadlines else None
+            try:
+                async with asyncio.timeout(delay):
+                    await self._wake.wait()
+            except TimeoutError:
+                pass

@@ -1,0 +1,62 @@
+"""The MPC trajectory generator of the paper (eqs. (4)-(31), (42)-(48)): sans-IO, one call per tick.
+
+Usage (the mission calls this every control tick, on vehicle time)::
+
+    from gcs.mpc import TrajectoryMpc, MpcConfig, Ellipse
+
+    mpc = TrajectoryMpc(MpcConfig(), solver="panoc")          # compiles once, then cached
+    x0 = [x, y, z, yaw, vx_b, vy_b, vz_b, yaw_rate]          # ENU position/yaw, body velocities
+    params = mpc.params_for_goal(x0, goal_m=(gx, gy, gz), yaw_ref_rad=yaw_ref,
+                                 p_vis_m=payload_enu, c_lock=1.0, z_safe_m=0.5,
+                                 obstacles=[Ellipse(x, y, sx, sy), ...])
+    res = mpc.solve(x0, params, t_s)                           # MpcResult, never None
+    if res.ok: send body-frame velocity setpoint res.u          # (vx, vy, vz) FLU heading frame, yaw rate CCW
+    else: hover (res.u is zero)
+
+Frames: world ENU, yaw from +x counter-clockwise. The inputs u (and the velocity states) are in the
+yaw-rotated body frame (x forward, y left, z up; roll/pitch ignored): for PX4 body FRD negate y, z and
+the yaw rate. ``params_for_goal`` applies carrot chasing (44)-(47) and picks the N_o nearest obstacles
+inflated by ``config.body_radius_m``; set ``z_safe_m=FUNNEL_OFF_Z_SAFE_M`` to disable the grasp funnel,
+``c_lock=0`` to drop the perception cost and track ``yaw_ref_rad`` instead.
+"""
+
+from .carrot import Carrot, carrot
+from .config import (
+    CameraConfig,
+    GraspWeights,
+    ModelGains,
+    MpcConfig,
+    PerceptionWeights,
+    RepulsionWeights,
+    SolverOptions,
+    TrackingWeights,
+)
+from .obstacles import Ellipse, distance_to_ellipse, select_obstacles
+from .params import FUNNEL_OFF_Z_SAFE_M, MpcParams, pack_params
+from .solver import SolveStatus
+from .trajectory import MpcResult, TrajectoryMpc
+from .build_cache import MpcBuildError, cache_dir
+
+__all__ = [
+    "TrajectoryMpc",
+    "MpcResult",
+    "MpcParams",
+    "MpcConfig",
+    "ModelGains",
+    "PerceptionWeights",
+    "TrackingWeights",
+    "GraspWeights",
+    "RepulsionWeights",
+    "CameraConfig",
+    "SolverOptions",
+    "SolveStatus",
+    "Ellipse",
+    "distance_to_ellipse",
+    "select_obstacles",
+    "Carrot",
+    "carrot",
+    "pack_params",
+    "FUNNEL_OFF_Z_SAFE_M",
+    "MpcBuildError",
+    "cache_dir",
+]

@@ -1,0 +1,172 @@
+"""TrajectoryMpc: the sans-IO trajectory generator the mission calls every control tick.
+
+Theory of operation: the OCP for (N, N_o) is built once (ocp.py) and, for PANOC, compiled once
+(build_cache.py). Each ``solve(x0, params, t_s)`` packs P = (x0, z), starts the solver from the
+previous solution shifted by the elapsed vehicle time (cold start from zeros on the first call, after
+a failure, on a time jump backwards or beyond the horizon), and returns an ``MpcResult`` that is never
+None: on ``failed`` the command is zero velocity (hover) and the previous plan is dropped.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .carrot import carrot
+from .config import MpcConfig
+from .obstacles import Ellipse, select_obstacles
+from .ocp import Ocp, build_ocp
+from .params import MpcParams, pack_params
+from .solver import Backend, SolveStatus, make_backend
+
+__all__ = ["MpcResult", "TrajectoryMpc"]
+
+
+@dataclass(frozen=True, slots=True)
+class MpcResult:
+    """One solve.
+
+    Attributes:
+        u: first input (vx, vy, vz [m/s], yaw rate [rad/s]). vx, vy, vz are in the yaw-rotated body
+            frame (FLU heading frame: x forward, y left, z up, roll and pitch ignored); yaw rate is
+            counter-clockwise positive. Send as a body-frame velocity setpoint (FRD: negate y, z and
+            the yaw rate). Zero when status is "failed".
+        U: all inputs, shape (N, 4), same frame.
+        X: predicted states x_0..x_N, shape (N + 1, 8): (x, y, z [m] ENU, yaw [rad], body velocities).
+        status: "converged", "capped" (iteration/time cap or no progress; usable) or "failed".
+        cost: J of (8a) at U [-] (nan when failed).
+        iterations: solver iterations.
+        solve_time_s: solver time [s] as measured by the solver (wall clock, diagnostics only).
+        t_s: the vehicle time of this solve [s].
+        warm_started: whether the start guess came from the previous solution.
+        detail: the solver's own status text.
+    """
+
+    u: NDArray[np.float64]
+    U: NDArray[np.float64]
+    X: NDArray[np.float64]
+    status: SolveStatus
+    cost: float
+    iterations: int
+    solve_time_s: float
+    t_s: float
+    warm_started: bool
+    detail: str
+
+    @property
+    def ok(self) -> bool:
+        """True unless the solve failed."""
+        return self.status != "failed"
+
+
+class TrajectoryMpc:
+    """The perception-, grasp- and obstacle-aware NMPC of the paper (8), (42).
+
+    Args:
+        config: the MPC configuration (defaults: the paper's N = 26, Ts = 0.1 s, N_o = 2).
+        solver: "panoc" (compiled alpaqa, the paper's) or "ipopt" (CasADi reference);
+            default ``config.solver_name``. The first PANOC instance of a formulation compiles it
+            (about 10-30 s) unless the cache already holds it.
+    """
+
+    def __init__(self, config: MpcConfig | None = None, solver: str | None = None) -> None:
+        self.config = config or MpcConfig()
+        self.ocp: Ocp = build_ocp(self.config)
+        self.solver_name = solver or self.config.solver_name
+        self._backend: Backend = make_backend(self.solver_name, self.ocp, self.config.solver)
+        self._prev_u: NDArray[np.float64] | None = None
+        self._prev_t_s: float | None = None
+
+    def reset(self) -> None:
+        """Forget the previous solution: the next solve starts cold."""
+        self._prev_u = None
+        self._prev_t_s = None
+
+    def initial_guess(self, t_s: float) -> tuple[NDArray[np.float64], bool]:
+        """The start guess U0 (4N) for a solve at t_s and whether it is a warm start.
+
+        Warm: the previous U shifted by the elapsed time (linear interpolation between stages,
+        the last input repeated), i.e. exactly "drop u_0, repeat u_{N-1}" when called every T_s.
+        """
+        n_h, ts = self.config.horizon, self.config.ts_s
+        cold = np.zeros(4 * n_h)
+        if not self.config.solver.warm_start or self._prev_u is None or self._prev_t_s is None:
+            return cold, False
+        shift = (t_s - self._prev_t_s) / ts
+        if not 0.0 <= shift <= n_h:
+            return cold, False
+        prev = self._prev_u.reshape(n_h, 4)
+        q = np.clip(np.arange(n_h) + shift, 0.0, n_h - 1)
+        grid = np.arange(n_h)
+        guess = np.column_stack([np.interp(q, grid, prev[:, i]) for i in range(4)])
+        return guess.ravel(), True
+
+    def solve(self, x0: ArrayLike, params: MpcParams, t_s: float) -> MpcResult:
+        """Solve the OCP from state x0 (8: x, y, z, yaw ENU; vx, vy, vz, vyaw body) at vehicle time t_s.
+
+        Raises:
+            ValueError: x0 or params malformed (wrong sizes, non-finite, c_lock outside [0, 1]).
+        """
+        n_h, n_o = self.config.horizon, self.config.n_obstacles
+        p = pack_params(np.asarray(x0, dtype=float), params, n_o)
+        u0, warm = self.initial_guess(t_s)
+        raw = self._backend.solve(u0, p)
+        if raw.status == "failed":
+            self.reset()
+            u_all = np.zeros((n_h, 4))
+            cost = float("nan")
+        else:
+            self._prev_u, self._prev_t_s = raw.u.copy(), t_s
+            u_all = raw.u.reshape(n_h, 4)
+            cost = float(self.ocp.cost_fn(raw.u, p))
+        x_pred = np.asarray(self.ocp.rollout_fn(u_all.ravel(), p).full(), dtype=float).T
+        return MpcResult(
+            u=u_all[0].copy(),
+            U=u_all,
+            X=x_pred,
+            status=raw.status,
+            cost=cost,
+            iterations=raw.iterations,
+            solve_time_s=raw.solve_time_s,
+            t_s=t_s,
+            warm_started=warm,
+            detail=raw.detail,
+        )
+
+    def params_for_goal(
+        self,
+        x0: ArrayLike,
+        goal_m: Sequence[float],
+        yaw_ref_rad: float,
+        p_vis_m: Sequence[float],
+        c_lock: float,
+        z_safe_m: float,
+        obstacles: Iterable[Ellipse] = (),
+    ) -> MpcParams:
+        """z of (5) for chasing goal_m: carrot (44)-(47) plus the N_o nearest inflated obstacles.
+
+        To turn the grasp funnel off (transit, drop-off), pass ``z_safe_m=FUNNEL_OFF_Z_SAFE_M``.
+        """
+        x = np.asarray(x0, dtype=float)
+        cfg = self.config
+        c = carrot(x[:3], goal_m, cfg.w_max_m, cfg.v_max_m_s)
+        slots = select_obstacles(obstacles, float(x[0]), float(x[1]), cfg.n_obstacles, cfg.body_radius_m)
+        return MpcParams(
+            p_ref_m=c.p_ref_m,
+            yaw_ref_rad=yaw_ref_rad,
+            v0_m_s=c.v0_m_s,
+            v_n_m_s=c.v_n_m_s,
+            p_vis_m=(float(p_vis_m[0]), float(p_vis_m[1]), float(p_vis_m[2])),
+            c_lock=c_lock,
+            z_safe_m=z_safe_m,
+            obstacles=tuple(slots),
+        )
+
+    def step_model(self, x: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
+        """The prediction model (6) with forward Euler over T_s: the plant of the numerical scenarios."""
+        from .ocp import euler_step
+
+        return np.asarray(euler_step(np.asarray(x, dtype=float), np.asarray(u, dtype=float), self.config).full(), dtype=float).ravel()

@@ -1,0 +1,57 @@
+"""Perception: camera frames -> payload blob -> p_vis in world ENU, c_lock and a filtered estimate.
+
+Typical use (sans-IO core; the frame source is the IO edge)::
+
+    pipeline = PerceptionPipeline(PerceptionConfig(), prior_enu_m=mission_payload_xyz)
+    pipeline.add_pose(t_s, pos_enu_m, q_world_body_wxyz)      # every telemetry pose
+    records = pipeline.process(frame)                          # every camera frame
+    pipeline.handle_timer(t_s)                                 # time passes (c_lock drops)
+    pipeline.c_lock, pipeline.estimate_enu_m, pipeline.confirmed
+"""
+
+from gcs.perception.config import BlobConfig, CameraConfig, PerceptionConfig, TrackerConfig
+from gcs.perception.detector import Blob, BlobDetector
+from gcs.perception.frame import CameraFrame, FrameDecodeError, Intrinsics, decode_frame, encode_frame
+from gcs.perception.pipeline import PerceptionPipeline
+from gcs.perception.records import RECORD_FIELDS, DetectionRecord
+from gcs.perception.sources import (
+    CameraSourceError,
+    FrameRecorder,
+    FrameSource,
+    RealSenseSource,
+    ReplaySource,
+    SimCameraSource,
+    realsense_available,
+    recorded,
+)
+from gcs.perception.tracker import PayloadTracker
+from gcs.perception.transform import CameraExtrinsics, PoseBuffer, PoseUnavailableError
+
+__all__ = [
+    "Blob",
+    "BlobConfig",
+    "BlobDetector",
+    "CameraConfig",
+    "CameraExtrinsics",
+    "CameraFrame",
+    "CameraSourceError",
+    "DetectionRecord",
+    "FrameDecodeError",
+    "FrameRecorder",
+    "FrameSource",
+    "Intrinsics",
+    "PayloadTracker",
+    "PerceptionConfig",
+    "PerceptionPipeline",
+    "PoseBuffer",
+    "PoseUnavailableError",
+    "RECORD_FIELDS",
+    "RealSenseSource",
+    "ReplaySource",
+    "SimCameraSource",
+    "TrackerConfig",
+    "decode_frame",
+    "encode_frame",
+    "realsense_available",
+    "recorded",
+]

@@ -1,0 +1,160 @@
+"""Vehicle state from telemetry, in ENU/FLU on the vehicle's clock (sans-IO).
+
+:class:`VehicleStateTracker` takes received MAVLink messages (``handle(msg)``) and keeps
+a :class:`VehicleState` snapshot. PX4's NED/FRD is converted here through
+:mod:`gcs.frames`:
+
+* LOCAL_POSITION_NED -> position/velocity ENU; ATTITUDE_QUATERNION (preferred) or
+  ATTITUDE -> attitude quaternion body FLU -> world ENU, yaw REP-103, body rates FLU;
+* HEARTBEAT from the autopilot (target system/component only, as MAVSDK) -> armed,
+  PX4 mode, system status; EXTENDED_SYS_STATE -> landed state;
+* UG_GRIPPER_STATUS -> load-cell force (compression +), beta, state, attachment.
+
+Vehicle time ``t_s`` comes from the messages' ``time_boot_ms`` / ``time_usec`` (the
+core runs on it); the latest value seen is kept (it never goes backwards).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from gcs import frames
+from gcs.link.px4 import Px4Mode, decode_px4_mode
+from mavlink_dialect.codec import MAVLinkMessage, dialect
+
+__all__ = ["GripperStatus", "VehicleState", "VehicleStateTracker", "TELEMETRY_TYPES"]
+
+TELEMETRY_TYPES = ("HEARTBEAT", "LOCAL_POSITION_NED", "ATTITUDE", "ATTITUDE_QUATERNION",
+                   "EXTENDED_SYS_STATE", "UG_GRIPPER_STATUS")
+
+
+def _zeros() -> np.ndarray:
+    return np.zeros(3)
+
+
+@dataclass(frozen=True, slots=True)
+class GripperStatus:
+    """The jamming gripper, from UG_GRIPPER_STATUS."""
+
+    t_s: float = math.nan  # vehicle time of the reading [s]
+    force_n: float = math.nan  # load cell, compression positive [N]
+    beta: float = math.nan  # free volume, 1 open .. 0 jammed
+    state: int = dialect.UG_GRIPPER_STATE_OPEN  # UG_GRIPPER_STATE
+    payload_attached: bool = False
+    payload_mass_kg: float = math.nan
+    last_action: int = 0  # UG_GRIPPER_ACTION (0 before any)
+
+    @property
+    def closed(self) -> bool:
+        return self.state == dialect.UG_GRIPPER_STATE_CLOSED
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleState:
+    """What the GCS knows of the vehicle. Frames: world ENU, body FLU; SI units."""
+
+    t_s: float = 0.0  # latest vehicle time seen [s since boot]
+    position_enu_m: np.ndarray = field(default_factory=_zeros)
+    velocity_enu_m_s: np.ndarray = field(default_factory=_zeros)
+    position_t_s: float = math.nan  # vehicle time of the position [s]; NaN before any
+    q_enu_flu: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
+    roll_rad: float = 0.0  # about body x (forward), REP-103
+    pitch_rad: float = 0.0  # about body y (left): nose down is positive
+    yaw_rad: float = 0.0  # from +x (east) counter-clockwise
+    body_rates_flu_rad_s: np.ndarray = field(default_factory=_zeros)
+    attitude_t_s: float = math.nan
+    armed: bool = False
+    mode: Px4Mode | None = None  # None until a heartbeat (or an unknown custom mode)
+    custom_mode: int = 0
+    base_mode: int = 0
+    system_status: int = dialect.MAV_STATE_UNINIT
+    autopilot: int = dialect.MAV_AUTOPILOT_INVALID
+    heartbeats: int = 0
+    landed_state: int = dialect.MAV_LANDED_STATE_UNDEFINED
+    gripper: GripperStatus = field(default_factory=GripperStatus)
+
+    @property
+    def in_air(self) -> bool:
+        return self.landed_state in (dialect.MAV_LANDED_STATE_IN_AIR, dialect.MAV_LANDED_STATE_TAKEOFF,
+                                     dialect.MAV_LANDED_STATE_LANDING)
+
+    @property
+    def on_ground(self) -> bool:
+        return self.landed_state == dialect.MAV_LANDED_STATE_ON_GROUND
+
+    @property
+    def altitude_m(self) -> float:
+        """Height above the local origin (ENU z) [m]."""
+        return float(self.position_enu_m[2])
+
+
+class VehicleStateTracker:
+    """Folds telemetry into a :class:`VehicleState` (replaced, never mutated, on each update).
+
+    Args:
+        system_id, component_id: the autopilot whose HEARTBEATs count (PX4: 1, 1).
+    """
+
+    def __init__(self, system_id: int = 1, component_id: int = 1) -> None:
+        self.system_id = system_id
+        self.component_id = component_id
+        self.state = VehicleState()
+
+    def handle(self, msg: MAVLinkMessage) -> bool:
+        """Update from ``msg``; return True if the state changed."""
+        if msg.get_srcSystem() != self.system_id:
+            return False
+        handler = getattr(self, "_on_" + msg.get_type().lower(), None)
+        if handler is None:
+            return False
+        changes = handler(msg)
+        if not changes:
+            return False
+        self.state = replace(self.state, **changes)
+        return True
+
+    def _t(self, t_s: float) -> float:
+        return max(self.state.t_s, t_s)
+
+    def _on_heartbeat(self, m: MAVLinkMessage) -> dict:
+        if m.get_srcComponent() != self.component_id or m.type == dialect.MAV_TYPE_GCS:
+            return {}
+        custom = m.base_mode & dialect.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        return dict(armed=bool(m.base_mode & dialect.MAV_MODE_FLAG_SAFETY_ARMED),
+                    mode=decode_px4_mode(m.custom_mode) if custom else None, custom_mode=m.custom_mode,
+                    base_mode=m.base_mode, system_status=m.system_status, autopilot=m.autopilot,
+                    heartbeats=self.state.heartbeats + 1)
+
+    def _on_local_position_ned(self, m: MAVLinkMessage) -> dict:
+        t = m.time_boot_ms * 1e-3
+        return dict(position_enu_m=frames.ned_to_enu([m.x, m.y, m.z]),
+                    velocity_enu_m_s=frames.ned_to_enu([m.vx, m.vy, m.vz]), position_t_s=t, t_s=self._t(t))
+
+    def _attitude(self, t: float, q_ned_frd: np.ndarray, rates_frd: list[float]) -> dict:
+        q = frames.quat_ned_frd_to_enu_flu(q_ned_frd)
+        roll, pitch, yaw = frames.euler_from_quat(q)
+        return dict(q_enu_flu=q, roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw,
+                    body_rates_flu_rad_s=frames.rates_frd_to_flu(rates_frd), attitude_t_s=t, t_s=self._t(t))
+
+    def _on_attitude_quaternion(self, m: MAVLinkMessage) -> dict:
+        q = np.array([m.q1, m.q2, m.q3, m.q4], dtype=float)
+        if not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-6:
+            return {}
+        return self._attitude(m.time_boot_ms * 1e-3, q, [m.rollspeed, m.pitchspeed, m.yawspeed])
+
+    def _on_attitude(self, m: MAVLinkMessage) -> dict:
+        q = frames.quat_from_euler(m.roll, m.pitch, m.yaw)
+        return self._attitude(m.time_boot_ms * 1e-3, q, [m.rollspeed, m.pitchspeed, m.yawspeed])
+
+    def _on_extended_sys_state(self, m: MAVLinkMessage) -> dict:
+        return dict(landed_state=m.landed_state)
+
+    def _on_ug_gripper_status(self, m: MAVLinkMessage) -> dict:
+        t = m.time_usec * 1e-6
+        g = GripperStatus(t_s=t, force_n=m.force, beta=m.beta, state=m.state,
+                          payload_attached=bool(m.payload_attached), payload_mass_kg=m.payload_mass,
+                          last_action=m.last_action)
+        return dict(gripper=g, t_s=self._t(t))

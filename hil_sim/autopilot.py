@@ -1,0 +1,394 @@
+"""The simulator's MAVLink face: what a PX4 autopilot says and answers on its onboard link (sans-IO).
+
+Theory of operation
+-------------------
+:class:`Autopilot` sits between decoded MAVLink messages and the :class:`~hil_sim.simulation.Simulation`.
+It never touches sockets or clocks: the server calls
+
+* :meth:`Autopilot.handle(msg)` for every decoded inbound message (at the present vehicle time
+  ``sim.t_s``): commands (COMMAND_LONG / COMMAND_INT -> COMMAND_ACK, as PX4's Commander and
+  MavlinkReceiver answer them), offboard setpoints, parameters, gripper commands, PING/TIMESYNC;
+* :meth:`Autopilot.tick()` after physics steps: runs the commander, hands its setpoint to the flight
+  stack, finishes gripper actions, and queues every telemetry stream that is due at its PX4 onboard
+  rate (shared/reference/px4-mavlink-facts.md §1.5);
+* :meth:`Autopilot.drain()` to take the queued outbound messages (the server encodes them per link).
+
+Identity: system 1, component 1, MAV_AUTOPILOT_PX4, MAV_TYPE_HEXAROTOR, PX4 custom modes. Messages
+addressed to another system (or a component other than 0/1) are ignored and counted. Every time
+field carries vehicle time (``time_boot_ms``/``time_usec`` since simulator start). World ENU and body
+FLU are converted to NED/FRD here, through ``gcs.frames``, and nowhere else in hil_sim.
+
+MAV_CMD_DO_GRIPPER is answered like PX4's payload_deliverer: ACCEPTED at once when the gripper is
+already in the requested state, else IN_PROGRESS (repeated every second) then ACCEPTED when the
+membrane reaches the state or PD_GRIPPER_TO has passed; CANCELLED for a running action that the
+opposite action replaces; TEMPORARILY_REJECTED for a repeat of the running one; DENIED otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from hil_sim.autopilot_streams import StreamBuilder, VehicleSnapshot, snapshot_of
+from hil_sim.commander import (
+    FORCE_MAGIC,
+    PARAM_SPECS,
+    Commander,
+    Px4Mode,
+    SetpointRejected,
+    VehicleState,
+    convert_attitude_target,
+    convert_position_target,
+)
+from hil_sim.gripper import GripperState
+from mavlink_dialect import jamming_gripper as mav
+
+__all__ = ["AutopilotConfig", "Autopilot", "AutopilotStats"]
+
+
+class AutopilotConfig(BaseModel):
+    """The autopilot emulation's settings (identity, geodetic origin, parameter overrides)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    system_id: int = Field(1, ge=1, le=250, description="MAVLink system id (MAV_SYS_ID); default 1")
+    origin_lat_deg: float = Field(49.6266, ge=-90.0, le=90.0, description="latitude of the ENU origin [deg]; default Luxembourg")
+    origin_lon_deg: float = Field(6.1590, ge=-180.0, le=180.0, description="longitude of the ENU origin [deg]; default Luxembourg")
+    origin_alt_m: float = Field(300.0, description="altitude AMSL of the ENU origin [m]; default 300")
+    params: dict[str, float] = Field(default_factory=dict, description="PX4 parameter overrides; default none")
+    stream_rates_hz: dict[str, float] = Field(
+        default_factory=dict, description="per-message rate overrides, e.g. {'ATTITUDE': 50}; default PX4 onboard"
+    )
+    battery_capacity_s: float = Field(1200.0, gt=0.0, description="armed time from 100 % to 0 % battery [s]; default 1200")
+
+
+@dataclass(slots=True)
+class AutopilotStats:
+    """Counters for what the autopilot ignored or refused (the reasons go out as STATUSTEXT)."""
+
+    foreign_target: int = 0
+    unsupported_commands: int = 0
+    rejected_setpoints: int = 0
+    handled: int = 0
+
+
+@dataclass(slots=True)
+class _GripperAction:
+    close: bool
+    started_s: float
+    last_progress_s: float
+    src: tuple[int, int]
+
+
+_SEV_CRITICAL, _SEV_WARNING, _SEV_INFO = mav.MAV_SEVERITY_CRITICAL, mav.MAV_SEVERITY_WARNING, mav.MAV_SEVERITY_INFO
+_R = mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_TEMPORARILY_REJECTED
+
+
+class Autopilot:
+    """PX4-like MAVLink face over a Simulation (see module docstring).
+
+    Args:
+        sim: the simulation (``t_s``, ``truth()``, ``flight``, gripper hooks).
+        config: identity, geodetic origin, parameter overrides.
+        unix_epoch_s: UNIX time that vehicle time 0 corresponds to (SYSTEM_TIME); fixed for
+            deterministic runs.
+    """
+
+    def __init__(self, sim: Any, config: AutopilotConfig | None = None, unix_epoch_s: float = 1.7e9) -> None:
+        self.sim = sim
+        self.config = config or AutopilotConfig()
+        self.mav = mav.MAVLink(None, srcSystem=self.config.system_id, srcComponent=1)
+        self.commander = Commander()
+        hover = getattr(sim.flight, "hover_thrust", None)
+        if hover is not None:
+            self.commander.params["MPC_THR_HOVER"] = round(float(hover), 4)
+        for name, value in self.config.params.items():
+            self._set_param_checked(name, value)
+        self.stats = AutopilotStats()
+        self._out: list[Any] = []
+        self._text_last: dict[str, float] = {}
+        self._grip: _GripperAction | None = None
+        self._last_action = 0
+        self._snap: VehicleSnapshot = snapshot_of(sim)
+        self.streams = StreamBuilder(self, self.config.stream_rates_hz)
+        self._unix_epoch_s = unix_epoch_s
+        self.armed_time_s = 0.0
+        self._t_prev_tick = self.t_s
+
+    # ---- helpers ----------------------------------------------------------------------------
+
+    @property
+    def t_s(self) -> float:
+        return float(self.sim.t_s)
+
+    @property
+    def snapshot(self) -> VehicleSnapshot:
+        return self._snap
+
+    def send(self, msg: Any) -> None:
+        """Queue an outbound message."""
+        self._out.append(msg)
+
+    def drain(self) -> list[Any]:
+        """Take every queued outbound message (oldest first)."""
+        out, self._out = self._out, []
+        return out
+
+    def statustext(self, text: str, severity: int = _SEV_CRITICAL) -> None:
+        """Send a STATUSTEXT, at most once per vehicle second for the same text (PX4 rate-limits too)."""
+        last = self._text_last.get(text)
+        if last is not None and self.t_s - last < 1.0:
+            return
+        self._text_last[text] = self.t_s
+        self.send(self.mav.statustext_encode(severity, text[:50].encode()))
+
+    def _ack(self, command: int, result: int, src: tuple[int, int], progress: int = 0) -> None:
+        self.send(self.mav.command_ack_encode(command, result, progress, 0, src[0], src[1]))
+
+    # ---- inbound ----------------------------------------------------------------------------
+
+    def handle(self, msg: Any) -> None:
+        """Process one decoded inbound message at the present vehicle time."""
+        tgt_sys = getattr(msg, "target_system", 0)
+        tgt_comp = getattr(msg, "target_component", 0)
+        if tgt_sys not in (0, self.config.system_id) or tgt_comp not in (0, 1):
+            self.stats.foreign_target += 1
+            return
+        self.stats.handled += 1
+        kind = msg.get_type()
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        if kind in ("COMMAND_LONG", "COMMAND_INT"):
+            self._command(msg, src)
+        elif kind == "SET_POSITION_TARGET_LOCAL_NED":
+            self._setpoint(lambda: convert_position_target(msg, self._snap.yaw_enu_rad))
+        elif kind == "SET_ATTITUDE_TARGET":
+            self._setpoint(lambda: convert_attitude_target(msg))
+        elif kind in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
+            self._param(msg)
+        elif kind == "UG_GRIPPER_COMMAND":
+            self._ug_command(int(msg.action))
+        elif kind == "PING" and tgt_sys == 0:
+            self.send(self.mav.ping_encode(int(self.t_s * 1e6), msg.seq, src[0], src[1]))
+        elif kind == "TIMESYNC" and msg.tc1 == 0:
+            self.send(self.mav.timesync_encode(int(self.t_s * 1e9), msg.ts1))
+
+    def _setpoint(self, convert: Any) -> None:
+        try:
+            sp = convert()
+        except SetpointRejected as exc:
+            self.stats.rejected_setpoints += 1
+            self.statustext(str(exc))
+            return
+        self.commander.offboard_setpoint(self.t_s, sp)
+
+    def _command(self, msg: Any, src: tuple[int, int]) -> None:
+        cmd = int(msg.command)
+        p = [msg.param1, msg.param2, msg.param3, msg.param4]
+        if msg.get_type() == "COMMAND_INT":
+            p += [float(msg.x), float(msg.y), float(msg.z)]
+        else:
+            p += [msg.param5, msg.param6, msg.param7]
+        t = self.t_s
+        c = self.commander
+        if cmd == mav.MAV_CMD_COMPONENT_ARM_DISARM:
+            if not math.isfinite(p[0]) or round(p[0]) not in (0, 1):
+                self._ack(cmd, mav.MAV_RESULT_DENIED, src)
+                self.statustext(f"ARM_DISARM: param1 must be 0 or 1 (got {p[0]})")
+                return
+            force = math.isfinite(p[1]) and round(p[1]) == FORCE_MAGIC
+            out = c.arm(t, force) if round(p[0]) == 1 else c.disarm(t, force)
+            self._finish(cmd, out, src)
+        elif cmd == mav.MAV_CMD_DO_SET_MODE:
+            base = int(p[0]) if math.isfinite(p[0]) else 0
+            main = int(p[1]) if math.isfinite(p[1]) else 0
+            sub = int(p[2]) if math.isfinite(p[2]) else 0
+            mode = Px4Mode.from_main_sub(main, sub) if base & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED else None
+            if mode is None:
+                self._ack(cmd, mav.MAV_RESULT_TEMPORARILY_REJECTED, src)
+                self.statustext(f"Mode change denied: base {base} main {main} sub {sub} unknown")
+                return
+            self._finish(cmd, c.set_mode(t, mode), src)
+        elif cmd == mav.MAV_CMD_NAV_TAKEOFF:
+            alt_rel = None
+            if math.isfinite(p[6]):
+                alt_rel = p[6] - self.config.origin_alt_m  # param7 is AMSL
+            self._finish(cmd, c.takeoff(t, alt_rel), src)
+        elif cmd == mav.MAV_CMD_NAV_LAND:
+            self._finish(cmd, c.land(t), src)
+        elif cmd == mav.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            self._finish(cmd, c.rtl(t), src)
+        elif cmd == mav.MAV_CMD_SET_MESSAGE_INTERVAL:
+            ok = self.streams.set_interval(int(p[0]) if math.isfinite(p[0]) else -1, p[1])
+            self._ack(cmd, mav.MAV_RESULT_ACCEPTED if ok else mav.MAV_RESULT_UNSUPPORTED, src)
+        elif cmd in (mav.MAV_CMD_REQUEST_MESSAGE, mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES):
+            msg_id = mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION if cmd != mav.MAV_CMD_REQUEST_MESSAGE else (
+                int(p[0]) if math.isfinite(p[0]) else -1)
+            built = self.streams.build(msg_id)
+            self._ack(cmd, mav.MAV_RESULT_ACCEPTED if built is not None else mav.MAV_RESULT_UNSUPPORTED, src)
+            if built is not None:
+                self.send(built)
+        elif cmd == mav.MAV_CMD_DO_GRIPPER:
+            self._do_gripper(p, src)
+        else:
+            self.stats.unsupported_commands += 1
+            self._ack(cmd, mav.MAV_RESULT_UNSUPPORTED, src)
+            self.statustext(f"Command {cmd} unsupported", _SEV_WARNING)
+
+    def _finish(self, cmd: int, outcome: Any, src: tuple[int, int]) -> None:
+        self._ack(cmd, outcome.result, src)
+        if outcome.reason:
+            self.statustext(outcome.reason)
+        self._sync_flight()
+
+    # ---- gripper ----------------------------------------------------------------------------
+
+    def _gripper_state(self) -> tuple[bool, GripperState]:
+        g = self.sim.gripper
+        return bool(g.close_commanded), GripperState(int(g.state))
+
+    def _do_gripper(self, p: list[float], src: tuple[int, int]) -> None:
+        cmd = mav.MAV_CMD_DO_GRIPPER
+        if self.commander.params["PD_GRIPPER_EN"] < 0.5:
+            self._ack(cmd, mav.MAV_RESULT_FAILED, src)
+            self.statustext("Gripper: not enabled (PD_GRIPPER_EN = 0)")
+            return
+        action = round(p[1]) if math.isfinite(p[1]) else -1
+        if action not in (mav.GRIPPER_ACTION_GRAB, mav.GRIPPER_ACTION_RELEASE):
+            self._ack(cmd, mav.MAV_RESULT_DENIED, src)
+            self.statustext(f"Gripper: action {p[1]} invalid (0 release, 1 grab)")
+            return
+        close = action == mav.GRIPPER_ACTION_GRAB
+        running = self._grip
+        if running is not None and running.close == close:
+            self._ack(cmd, mav.MAV_RESULT_TEMPORARILY_REJECTED, src)
+            return
+        if running is not None:
+            self._ack(cmd, mav.MAV_RESULT_CANCELLED, running.src)
+            self._grip = None
+        commanded, state = self._gripper_state()
+        target = GripperState.CLOSED if close else GripperState.OPEN
+        self._apply_gripper(close)
+        if commanded == close and state == target:
+            self._ack(cmd, mav.MAV_RESULT_ACCEPTED, src)
+            return
+        self._grip = _GripperAction(close, self.t_s, self.t_s, src)
+        self._ack(cmd, mav.MAV_RESULT_IN_PROGRESS, src, progress=255)
+
+    def _apply_gripper(self, close: bool) -> None:
+        self.sim.gripper_command(close)
+        self._last_action = mav.UG_GRIPPER_ACTION_CLOSE if close else mav.UG_GRIPPER_ACTION_OPEN
+
+    def _ug_command(self, action: int) -> None:
+        if action == mav.UG_GRIPPER_ACTION_CLOSE:
+            self._apply_gripper(True)
+        elif action == mav.UG_GRIPPER_ACTION_OPEN:
+            self._apply_gripper(False)
+        elif action == mav.UG_GRIPPER_ACTION_TARE:
+            self.sim.tare()
+            self._last_action = action
+        else:
+            self.statustext(f"UG_GRIPPER_COMMAND: action {action} invalid (1 close, 2 open, 3 tare)")
+
+    def _gripper_tick(self) -> None:
+        g = self._grip
+        if g is None:
+            return
+        _, state = self._gripper_state()
+        done = state == (GripperState.CLOSED if g.close else GripperState.OPEN)
+        if done or self.t_s - g.started_s >= self.commander.params["PD_GRIPPER_TO"]:
+            self._ack(mav.MAV_CMD_DO_GRIPPER, mav.MAV_RESULT_ACCEPTED, g.src)
+            self._grip = None
+        elif self.t_s - g.last_progress_s >= 1.0:
+            g.last_progress_s = self.t_s
+            self._ack(mav.MAV_CMD_DO_GRIPPER, mav.MAV_RESULT_IN_PROGRESS, g.src, progress=255)
+
+    # ---- parameters -------------------------------------------------------------------------
+
+    def _set_param_checked(self, name: str, value: float) -> float:
+        if name == "MPC_THR_HOVER":
+            v = self.commander.set_param(name, value)
+            if hasattr(self.sim.flight, "hover_thrust"):
+                self.sim.flight.hover_thrust = v
+            return v
+        return self.commander.set_param(name, value)
+
+    def param_value_msg(self, index: int) -> Any:
+        spec = PARAM_SPECS[index]
+        v = self.commander.params[spec.name]
+        if spec.kind == "i":  # PX4 encodes integers bytewise in the float's bits
+            wire = struct.unpack("<f", struct.pack("<i", int(v)))[0]
+            ptype = mav.MAV_PARAM_TYPE_INT32
+        else:
+            wire, ptype = v, mav.MAV_PARAM_TYPE_REAL32
+        return self.mav.param_value_encode(spec.name.encode(), wire, ptype, len(PARAM_SPECS), index)
+
+    def _param(self, msg: Any) -> None:
+        names = [s.name for s in PARAM_SPECS]
+        kind = msg.get_type()
+        if kind == "PARAM_REQUEST_LIST":
+            for i in range(len(PARAM_SPECS)):
+                self.send(self.param_value_msg(i))
+            return
+        pid = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode(errors="replace")
+        pid = pid.rstrip("\x00")
+        if kind == "PARAM_REQUEST_READ":
+            idx = int(msg.param_index)
+            if idx < 0:
+                idx = names.index(pid) if pid in names else -1
+            if 0 <= idx < len(names):
+                self.send(self.param_value_msg(idx))
+            else:
+                self.statustext(f"Param {pid!r} (index {msg.param_index}) unknown", _SEV_WARNING)
+            return
+        if pid not in names:
+            self.statustext(f"Param {pid!r} unknown", _SEV_WARNING)
+            return
+        spec = PARAM_SPECS[names.index(pid)]
+        value = float(msg.param_value)
+        if spec.kind == "i" and msg.param_type != mav.MAV_PARAM_TYPE_REAL32:
+            value = float(struct.unpack("<i", struct.pack("<f", msg.param_value))[0])
+        try:
+            self._set_param_checked(pid, value)
+        except ValueError as exc:
+            self.statustext(f"Param set refused: {exc}")
+        self.send(self.param_value_msg(names.index(pid)))
+
+    # ---- the tick ---------------------------------------------------------------------------
+
+    def tick(self) -> None:
+        """Run the commander on fresh state, drive the flight stack and queue due telemetry."""
+        self._snap = snap = snapshot_of(self.sim)
+        if self.commander.armed:
+            self.armed_time_s += max(0.0, self.t_s - self._t_prev_tick)
+        self._t_prev_tick = self.t_s
+        state = VehicleState(snap.position_m, snap.velocity_m_s, snap.yaw_enu_rad, snap.tilt_rad, snap.landed)
+        was_mode = self.commander.mode
+        sp = self.commander.update(self.t_s, state)
+        for text in self.commander.pop_events():
+            self.statustext(text, _SEV_CRITICAL if "Failsafe" in text else _SEV_INFO)
+        self._sync_flight()
+        self.sim.flight.set_setpoint(sp)
+        if self.commander.mode is not was_mode and self.commander.mode is Px4Mode.AUTO_LOITER:
+            self.sim.flight.reset_yaw_setpoint(snap.yaw_enu_rad)
+        self._gripper_tick()
+        self.streams.tick(self.t_s)
+
+    def _sync_flight(self) -> None:
+        fl = self.sim.flight
+        if self.commander.armed and not fl.armed:
+            fl.arm()
+        elif not self.commander.armed and fl.armed:
+            fl.disarm()
+
+    # ---- for the stream builders ------------------------------------------------------------
+
+    @property
+    def last_gripper_action(self) -> int:
+        return self._last_action
+
+    @property
+    def unix_epoch_s(self) -> float:
+        return self._unix_epoch_s

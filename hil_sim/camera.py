@@ -1,0 +1,205 @@
+"""The simulator's D435-like RGB-D camera, rendered by pybullet.
+
+`CameraRenderer(client_id, spec).render(cam_pos_enu, R_world_cam, t_us)` returns a
+`CameraFrame` (the type the GCS decodes, from `gcs.perception.frame`). The camera pose is
+given in world ENU with R_world_cam's columns the optical frame's axes (x image right, y down,
+z optical axis); `camera_pose_world` computes it from the vehicle pose and the mount in the
+`CameraConfig`.
+
+Renderer: pybullet's EGL renderer plugin (ER_BULLET_HARDWARE_OPENGL, which runs on Mesa's
+software OpenGL where no GPU exists) when it loads, else TinyRenderer; the choice is logged.
+The plugin only sees bodies created after it was loaded, so call `load_egl_plugin(client_id)`
+right after `pybullet.connect`, before building the world (a renderer created on an empty world
+loads it itself; on a populated world without the plugin, "auto" falls back to TinyRenderer).
+Shadows and the segmentation mask are off (neither is needed and both cost time). Pixels are
+square only if the FoVs match the aspect ratio: the projection matrix is built from fx and fy
+directly, so the image matches the intrinsics sent with it either way.
+
+Depth is the z-buffer converted to metres along the optical axis; beyond the configured range
+it reads 0 (invalid), as a RealSense does. Optional noise: RGB Gaussian counts and depth
+Gaussian proportional to the depth, from a seeded generator (deterministic runs); drawn once
+into pools read at a random offset per frame (fresh draws would cost more than the render).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import pkgutil
+import sys
+from collections.abc import Iterator
+
+import numpy as np
+import pybullet as p
+from numpy.typing import ArrayLike, NDArray
+
+from gcs.frames import camera_to_body_rotation, quat_to_rotation
+from gcs.perception.config import CameraConfig
+from gcs.perception.frame import CameraFrame, Intrinsics
+
+__all__ = ["CameraRenderer", "CameraFrame", "camera_pose_world", "load_egl_plugin", "unload_egl_plugin"]
+
+log = logging.getLogger(__name__)
+
+# The z-buffer's near/far planes relative to the valid depth range: a little margin on both
+# sides so that the valid range is never clipped by the frustum.
+_NEAR_FACTOR = 0.5
+_FAR_FACTOR = 1.5
+# Extra noise samples beyond one frame: the per-frame offset is drawn from this range.
+_POOL_SLACK = 9973
+# Optical frame (x right, y down, z forward) -> OpenGL eye frame (x right, y up, z backward).
+_CV_TO_GL = np.diag([1.0, -1.0, -1.0])
+
+
+# Clients that have the EGL plugin loaded (pybullet offers no query for it).
+_EGL_CLIENTS: set[int] = set()
+
+
+@contextlib.contextmanager
+def _quiet_stdout() -> Iterator[None]:
+    """Silence C-level stdout (the plugin prints its OpenGL banner there), keep Python's."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # pytest capture or a non-file stdout
+        yield
+        return
+    sys.stdout.flush()
+    saved = os.dup(fd)
+    try:
+        with open(os.devnull, "wb") as devnull:
+            os.dup2(devnull.fileno(), fd)
+        yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
+
+
+def load_egl_plugin(client_id: int) -> bool:
+    """Load pybullet's EGL renderer plugin into a client; False when it is unavailable.
+
+    Call it before creating any body: the plugin renders only bodies created after it.
+    """
+    if client_id in _EGL_CLIENTS:
+        return True
+    loader = pkgutil.get_loader("eglRenderer")
+    if loader is None:
+        return False
+    filename = loader.get_filename()  # type: ignore[attr-defined]
+    with _quiet_stdout():
+        plugin_id = p.loadPlugin(filename, "_eglRendererPlugin", physicsClientId=client_id)
+    if plugin_id < 0:
+        return False
+    _EGL_CLIENTS.add(client_id)
+    return True
+
+
+def unload_egl_plugin(client_id: int) -> None:
+    """Forget a client's plugin (call before `pybullet.disconnect`, as client ids are reused)."""
+    _EGL_CLIENTS.discard(client_id)
+
+
+def camera_pose_world(
+    body_pos_enu_m: ArrayLike, q_world_body_wxyz: ArrayLike, spec: CameraConfig
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(camera position in world ENU [m], R_world_cam) of a camera mounted per `spec`."""
+    r_world_body = quat_to_rotation(q_world_body_wxyz)
+    r_body_cam = camera_to_body_rotation(spec.mount_yaw_deg, spec.mount_pitch_down_deg)
+    pos = np.asarray(body_pos_enu_m, dtype=float) + r_world_body @ np.asarray(spec.mount_pos_body_m)
+    return pos, r_world_body @ r_body_cam
+
+
+class CameraRenderer:
+    """Renders `CameraFrame`s from a pybullet world.
+
+    Args:
+        client_id: the pybullet physicsClientId of the world to look at.
+        spec: size, FoV, depth range, noise and renderer choice.
+        seed: seed of the noise generator.
+    """
+
+    def __init__(self, client_id: int, spec: CameraConfig, seed: int = 0) -> None:
+        self._client = client_id
+        self._spec = spec
+        self._rng = np.random.default_rng(seed)
+        self._seq = 0
+        # Noise is drawn once into pools and read at a random offset per frame: drawing fresh
+        # Gaussians for 640x480x3 pixels costs ~20 ms a frame, the pools ~1 ms.
+        n_px = spec.width_px * spec.height_px
+        self._rgb_pool = np.round(
+            self._rng.standard_normal(3 * n_px + _POOL_SLACK, dtype=np.float32) * np.float32(spec.rgb_noise_std)
+        ).astype(np.int16)
+        self._depth_pool = (
+            1.0 + self._rng.standard_normal(n_px + _POOL_SLACK, dtype=np.float32) * np.float32(spec.depth_noise_rel)
+        ).astype(np.float32)
+        self.intrinsics = Intrinsics.from_fov(spec.width_px, spec.height_px, spec.hfov_deg, spec.vfov_deg)
+        self._near = spec.depth_min_m * _NEAR_FACTOR
+        self._far = spec.depth_max_m * _FAR_FACTOR
+        self._projection = self._projection_matrix()
+        self.renderer_name = "tiny"
+        self._renderer = p.ER_TINY_RENDERER
+        if spec.renderer in ("auto", "egl"):
+            empty_world = p.getNumBodies(physicsClientId=client_id) == 0
+            if client_id in _EGL_CLIENTS or (empty_world and load_egl_plugin(client_id)):
+                self.renderer_name = "egl"
+                self._renderer = p.ER_BULLET_HARDWARE_OPENGL
+            elif spec.renderer == "egl":
+                why = "did not load" if empty_world else "was not loaded before the world was built"
+                msg = f"camera renderer 'egl': pybullet's eglRenderer plugin {why} (client {client_id})"
+                raise RuntimeError(msg)
+            elif not empty_world:
+                log.warning("camera: EGL plugin not loaded before the world was built; using TinyRenderer")
+        log.info("camera renderer: %s (%dx%d)", self.renderer_name, spec.width_px, spec.height_px)
+
+    @property
+    def spec(self) -> CameraConfig:
+        """The camera's configuration."""
+        return self._spec
+
+    def _projection_matrix(self) -> list[float]:
+        # OpenGL frustum from fx, fy (not pybullet's FoV helper, which forces square pixels).
+        k, n, f = self.intrinsics, self._near, self._far
+        m = np.zeros((4, 4))
+        m[0, 0] = 2.0 * k.fx_px / k.width_px
+        m[1, 1] = 2.0 * k.fy_px / k.height_px
+        m[2, 2] = -(f + n) / (f - n)
+        m[2, 3] = -2.0 * f * n / (f - n)
+        m[3, 2] = -1.0
+        return m.flatten(order="F").tolist()
+
+    @staticmethod
+    def _view_matrix(cam_pos_enu: NDArray[np.float64], r_world_cam: NDArray[np.float64]) -> list[float]:
+        r_world_gl = r_world_cam @ _CV_TO_GL
+        m = np.eye(4)
+        m[:3, :3] = r_world_gl.T
+        m[:3, 3] = -r_world_gl.T @ cam_pos_enu
+        return m.flatten(order="F").tolist()
+
+    def render(self, cam_pos_enu: ArrayLike, r_world_cam: ArrayLike, t_us: int) -> CameraFrame:
+        """Render one frame seen from the given camera pose, stamped with vehicle time t_us."""
+        pos = np.asarray(cam_pos_enu, dtype=float)
+        rot = np.asarray(r_world_cam, dtype=float)
+        k = self.intrinsics
+        _, _, rgba, zbuf, _ = p.getCameraImage(
+            k.width_px, k.height_px, self._view_matrix(pos, rot), self._projection,
+            renderer=self._renderer, shadow=0, flags=p.ER_NO_SEGMENTATION_MASK,
+            physicsClientId=self._client,
+        )
+        rgb = np.reshape(np.asarray(rgba, dtype=np.uint8), (k.height_px, k.width_px, 4))[:, :, :3]
+        zb = np.reshape(np.asarray(zbuf, dtype=np.float32), (k.height_px, k.width_px))
+        n, f = self._near, self._far
+        depth = (f * n / (f - (f - n) * zb)).astype(np.float32)
+        spec = self._spec
+        if spec.depth_noise_rel > 0.0:
+            o = int(self._rng.integers(_POOL_SLACK))
+            depth *= self._depth_pool[o:o + depth.size].reshape(depth.shape)
+        depth[(depth < spec.depth_min_m) | (depth > spec.depth_max_m)] = 0.0
+        if spec.rgb_noise_std > 0.0:
+            o = int(self._rng.integers(_POOL_SLACK))
+            noisy = rgb.astype(np.int16) + self._rgb_pool[o:o + rgb.size].reshape(rgb.shape)
+            rgb = np.clip(noisy, 0, 255).astype(np.uint8)
+        else:
+            rgb = np.ascontiguousarray(rgb)
+        frame = CameraFrame(int(t_us), self._seq, k, rgb, depth)
+        self._seq += 1
+        return frame

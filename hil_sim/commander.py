@@ -1,0 +1,533 @@
+"""A sans-IO PX4-like commander: arming, modes, takeoff/land/hold, offboard admission and failsafe.
+
+Theory of operation
+-------------------
+The commander is a plain state machine driven by vehicle time ``t_s`` and a :class:`VehicleState`
+snapshot (world ENU, from the simulation). It never touches sockets or clocks. The autopilot face
+(``hil_sim.autopilot``) decodes MAVLink and calls:
+
+* :meth:`Commander.arm` / :meth:`disarm`, :meth:`set_mode`, :meth:`takeoff`, :meth:`land`, :meth:`rtl`:
+  each returns a :class:`CommandOutcome` with the MAV_RESULT PX4 would send and, on denial, the
+  STATUSTEXT reason (PX4 answers TEMPORARILY_REJECTED for a denied transition, see
+  shared/reference/px4-mavlink-facts.md §1.3);
+* :meth:`offboard_setpoint` with an already converted ENU setpoint (``hil_sim.setpoints``-style
+  dataclasses below; the MAVLink conversion lives in the autopilot). Every accepted setpoint is the
+  "offboard heartbeat" (§1.4);
+* :meth:`update` once per control tick: runs the mode logic (takeoff reached -> hold, touchdown ->
+  idle -> auto-disarm after COM_DISARM_LAND, offboard loss after COM_OF_LOSS_T -> COM_OBL_RC_ACT) and
+  returns the setpoint the flight stack must track, in ENU.
+
+Rules
+-----
+1. OFFBOARD is admitted (mode change or arming in OFFBOARD) only while the offboard signal is
+   present: at least two setpoints within the last second (>= 2 Hz) and the newest younger than
+   COM_OF_LOSS_T.
+2. In OFFBOARD, a setpoint gap longer than COM_OF_LOSS_T is a loss: the commander leaves OFFBOARD for
+   the COM_OBL_RC_ACT action (no RC exists in the simulator, so the manual modes 0-2 fall back to
+   Hold, see docs/deviations.d/sim_autopilot.md).
+3. Disarming in the air is denied unless forced (param2 = 21196); arming needs the vehicle landed,
+   upright and a mode that can arm.
+4. After touchdown the vehicle is disarmed after COM_DISARM_LAND seconds (<= 0 disables it); an
+   armed vehicle that never takes off is disarmed after COM_DISARM_PRFLT seconds.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hil_sim.flight_stack import AttitudeSetpoint, IdleSetpoint, TrajectorySetpoint
+
+__all__ = [
+    "FORCE_MAGIC",
+    "Px4Mode",
+    "VehicleState",
+    "Setpoint",
+    "CommandOutcome",
+    "ParamSpec",
+    "PARAM_SPECS",
+    "Commander",
+    "SetpointRejected",
+    "convert_position_target",
+    "convert_attitude_target",
+    "tilt_from_quat",
+]
+
+FORCE_MAGIC = 21196  # PX4: param2 of ARM_DISARM that skips the checks
+
+# MAV_RESULT values (common.xml) used here, kept local so this module needs no dialect import.
+_ACCEPTED, _TEMP_REJECTED, _DENIED, _UNSUPPORTED, _FAILED = 0, 1, 2, 3, 4
+
+
+class Px4Mode(Enum):
+    """PX4 navigation modes the simulator runs, with (main mode, sub mode) per px4_custom_mode.h."""
+
+    MANUAL = (1, 0)
+    ALTCTL = (2, 0)
+    POSCTL = (3, 0)
+    OFFBOARD = (6, 0)
+    STABILIZED = (7, 0)
+    AUTO_READY = (4, 1)
+    AUTO_TAKEOFF = (4, 2)
+    AUTO_LOITER = (4, 3)
+    AUTO_MISSION = (4, 4)
+    AUTO_RTL = (4, 5)
+    AUTO_LAND = (4, 6)
+
+    @property
+    def custom_mode(self) -> int:
+        """HEARTBEAT.custom_mode: main mode in byte 2, sub mode in byte 3."""
+        main, sub = self.value
+        return (main << 16) | (sub << 24)
+
+    @classmethod
+    def from_main_sub(cls, main: int, sub: int) -> Px4Mode | None:
+        for m in cls:
+            if m.value == (main, sub) or (main != 4 and m.value[0] == main):
+                return m
+        return None
+
+
+# Modes this simulator can fly (no RC: MANUAL/ALTCTL/STABILIZED/MISSION are refused).
+_RUNNABLE = {Px4Mode.POSCTL, Px4Mode.OFFBOARD, Px4Mode.AUTO_TAKEOFF, Px4Mode.AUTO_LOITER,
+             Px4Mode.AUTO_RTL, Px4Mode.AUTO_LAND, Px4Mode.AUTO_READY}
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleState:
+    """What the commander needs to know about the vehicle, world ENU / body FLU."""
+
+    position_m: tuple[float, float, float]
+    velocity_m_s: tuple[float, float, float]
+    yaw_rad: float
+    tilt_rad: float
+    landed: bool
+
+
+Setpoint = TrajectorySetpoint | AttitudeSetpoint | IdleSetpoint
+_NAN = float("nan")
+
+
+@dataclass(frozen=True, slots=True)
+class CommandOutcome:
+    """A MAV_RESULT and, when not accepted, the reason PX4 would put in a STATUSTEXT."""
+
+    result: int
+    reason: str | None = None
+
+    @property
+    def accepted(self) -> bool:
+        return self.result == _ACCEPTED
+
+
+@dataclass(frozen=True, slots=True)
+class ParamSpec:
+    """A parameter the simulator honours: PX4 name, type ('f' REAL32, 'i' INT32), default, range."""
+
+    name: str
+    kind: str
+    default: float
+    minimum: float
+    maximum: float
+    doc: str
+
+
+PARAM_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("COM_OF_LOSS_T", "f", 1.0, 0.0, 60.0, "offboard signal timeout [s]"),
+    ParamSpec("COM_OBL_RC_ACT", "i", 0, 0, 7, "offboard loss action: 0-2 hold (no RC), 3 RTL, 4 land, 5 hold, 6/7 disarm"),
+    ParamSpec("COM_DISARM_LAND", "f", 2.0, -1.0, 20.0, "auto-disarm delay after landing [s]; <= 0 off"),
+    ParamSpec("COM_DISARM_PRFLT", "f", 10.0, -1.0, 20.0, "auto-disarm if no takeoff after arming [s]; <= 0 off"),
+    ParamSpec("MIS_TAKEOFF_ALT", "f", 2.5, 0.0, 80.0, "takeoff altitude above home [m]"),
+    ParamSpec("MPC_LAND_SPEED", "f", 0.7, 0.2, 3.0, "landing descent speed [m/s]"),
+    ParamSpec("MPC_THR_HOVER", "f", 0.5, 0.1, 0.8, "hover thrust for attitude+thrust setpoints [-]"),
+    ParamSpec("MPC_TKO_SPEED", "f", 1.5, 1.0, 5.0, "takeoff climb speed [m/s]"),
+    ParamSpec("RTL_RETURN_ALT", "f", 5.0, 0.0, 150.0, "return altitude above home [m]"),
+    ParamSpec("PD_GRIPPER_EN", "i", 1, 0, 1, "gripper enabled (DO_GRIPPER answered)"),
+    ParamSpec("PD_GRIPPER_TO", "f", 3.0, 0.0, 60.0, "gripper action time-out: ACCEPTED after this [s]"),
+    ParamSpec("MAV_SYS_ID", "i", 1, 1, 250, "system id (read-only here)"),
+    ParamSpec("MAV_TYPE", "i", 13, 0, 50, "MAV_TYPE (13 = hexarotor; read-only here)"),
+)
+_SPEC_BY_NAME = {s.name: s for s in PARAM_SPECS}
+_READ_ONLY = {"MAV_SYS_ID", "MAV_TYPE"}
+
+# Setpoint sanity limits: beyond these a setpoint is rejected (not clamped), with a STATUSTEXT.
+MAX_SETPOINT_SPEED_M_S = 20.0
+MAX_SETPOINT_DISTANCE_M = 10_000.0
+MAX_SETPOINT_YAW_RATE_RAD_S = 10.0
+_TAKEOFF_REACHED_M = 0.15
+_RTL_REACHED_M = 0.3
+
+
+@dataclass(slots=True)
+class _Hold:
+    position_m: tuple[float, float, float]
+    yaw_rad: float
+
+
+@dataclass(slots=True)
+class _Flags:
+    ever_airborne: bool = False
+    landed_since_s: float | None = None
+    armed_at_s: float = 0.0
+    rtl_phase: str = "climb"
+    events: list[str] = field(default_factory=list)
+
+
+class Commander:
+    """PX4-like arming and mode logic. All times are vehicle time in seconds.
+
+    Args:
+        home_m: ENU home position (the takeoff point) [m].
+    """
+
+    def __init__(self, home_m: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
+        self.params: dict[str, float] = {s.name: float(s.default) for s in PARAM_SPECS}
+        self.armed = False
+        self.mode = Px4Mode.AUTO_LOITER
+        self.home_m = home_m
+        self.failsafe = False
+        self._sp_times: deque[float] = deque(maxlen=8)
+        self._offboard_sp: Setpoint | None = None
+        self._hold: _Hold | None = None
+        self._takeoff_alt_m = 0.0
+        self._f = _Flags()
+        self._state: VehicleState | None = None
+
+    # ---- parameters -------------------------------------------------------------------------
+
+    def set_param(self, name: str, value: float) -> float:
+        """Set a parameter (clamped to its range); return the stored value.
+
+        Raises:
+            KeyError: unknown parameter name.
+            ValueError: read-only parameter or non-finite value.
+        """
+        spec = _SPEC_BY_NAME[name]
+        if name in _READ_ONLY:
+            msg = f"parameter {name} is read-only (value {self.params[name]:g})"
+            raise ValueError(msg)
+        if not math.isfinite(value):
+            msg = f"parameter {name}: value must be finite (got {value})"
+            raise ValueError(msg)
+        v = min(max(float(value), spec.minimum), spec.maximum)
+        if spec.kind == "i":
+            v = float(round(v))
+        self.params[name] = v
+        return v
+
+    # ---- events for the autopilot (STATUSTEXT) ---------------------------------------------
+
+    def pop_events(self) -> list[str]:
+        """Messages PX4 would announce (mode changes by failsafe, auto-disarm); cleared on read."""
+        ev, self._f.events = self._f.events, []
+        return ev
+
+    # ---- offboard signal --------------------------------------------------------------------
+
+    def offboard_signal(self, t_s: float) -> bool:
+        """Rule 1: >= 2 setpoints in the last second and the newest younger than COM_OF_LOSS_T."""
+        if not self._sp_times:
+            return False
+        newest = self._sp_times[-1]
+        recent = sum(1 for ts in self._sp_times if t_s - ts <= 1.0)
+        return t_s - newest <= self.params["COM_OF_LOSS_T"] and recent >= 2
+
+    def offboard_setpoint(self, t_s: float, sp: Setpoint) -> None:
+        """An accepted offboard setpoint (ENU), received at vehicle time ``t_s``."""
+        self._sp_times.append(t_s)
+        self._offboard_sp = sp
+
+    # ---- commands ---------------------------------------------------------------------------
+
+    def arm(self, t_s: float, force: bool = False) -> CommandOutcome:
+        if self.armed:
+            return CommandOutcome(_ACCEPTED)
+        st = self._state
+        if not force:
+            if st is None:
+                return CommandOutcome(_TEMP_REJECTED, "Arming denied: no vehicle state yet")
+            if not st.landed:
+                return CommandOutcome(_TEMP_REJECTED, "Arming denied: vehicle not landed")
+            if st.tilt_rad > math.radians(30.0):
+                return CommandOutcome(_TEMP_REJECTED, f"Arming denied: tilt {math.degrees(st.tilt_rad):.0f} deg > 30 deg")
+            if self.mode not in _RUNNABLE or self.mode in (Px4Mode.AUTO_LAND, Px4Mode.AUTO_RTL):
+                return CommandOutcome(_TEMP_REJECTED, f"Arming denied: mode {self.mode.name} cannot arm")
+            if self.mode is Px4Mode.OFFBOARD and not self.offboard_signal(t_s):
+                return CommandOutcome(_TEMP_REJECTED, "Arming denied: no offboard signal")
+        self.armed = True
+        self.failsafe = False
+        self._f = _Flags(armed_at_s=t_s, events=self._f.events)
+        if st is not None:
+            self.home_m = st.position_m
+            self._hold = _Hold(st.position_m, st.yaw_rad)
+        return CommandOutcome(_ACCEPTED)
+
+    def disarm(self, t_s: float, force: bool = False) -> CommandOutcome:
+        if not self.armed:
+            return CommandOutcome(_ACCEPTED)
+        st = self._state
+        if not force and st is not None and not st.landed:
+            return CommandOutcome(_TEMP_REJECTED, "Disarming denied: not landed")
+        self._disarm()
+        return CommandOutcome(_ACCEPTED)
+
+    def set_mode(self, t_s: float, mode: Px4Mode) -> CommandOutcome:
+        if mode is self.mode:
+            return CommandOutcome(_ACCEPTED)
+        if mode not in _RUNNABLE:
+            return CommandOutcome(_TEMP_REJECTED, f"Mode {mode.name} unavailable: no manual control in the simulator")
+        if mode is Px4Mode.OFFBOARD and not self.offboard_signal(t_s):
+            return CommandOutcome(_TEMP_REJECTED, "Switching to Offboard denied: no offboard signal (stream setpoints at >= 2 Hz first)")
+        if mode is Px4Mode.AUTO_TAKEOFF:
+            return self.takeoff(t_s, None)
+        self._enter(mode)
+        return CommandOutcome(_ACCEPTED)
+
+    def takeoff(self, t_s: float, altitude_rel_m: float | None) -> CommandOutcome:
+        """NAV_TAKEOFF: climb to ``altitude_rel_m`` above home (None: MIS_TAKEOFF_ALT), then hold."""
+        if not self.armed:
+            return CommandOutcome(_TEMP_REJECTED, "Takeoff denied: disarmed")
+        if altitude_rel_m is not None and not (0.0 < altitude_rel_m <= 500.0):
+            return CommandOutcome(_DENIED, f"Takeoff denied: altitude {altitude_rel_m:.1f} m outside (0, 500]")
+        alt = self.params["MIS_TAKEOFF_ALT"] if altitude_rel_m is None else altitude_rel_m
+        self._takeoff_alt_m = self.home_m[2] + alt
+        self._enter(Px4Mode.AUTO_TAKEOFF)
+        return CommandOutcome(_ACCEPTED)
+
+    def land(self, t_s: float) -> CommandOutcome:
+        self._enter(Px4Mode.AUTO_LAND)
+        return CommandOutcome(_ACCEPTED)
+
+    def rtl(self, t_s: float) -> CommandOutcome:
+        if not self.armed or (self._state is not None and self._state.landed):
+            return CommandOutcome(_TEMP_REJECTED, "Return denied: not flying")
+        self._enter(Px4Mode.AUTO_RTL)
+        return CommandOutcome(_ACCEPTED)
+
+    # ---- the tick ---------------------------------------------------------------------------
+
+    def update(self, t_s: float, state: VehicleState) -> Setpoint:
+        """Run the mode logic at vehicle time ``t_s``; return the setpoint for the flight stack."""
+        self._state = state
+        if self._hold is None:
+            self._hold = _Hold(state.position_m, state.yaw_rad)
+        if not self.armed:
+            return IdleSetpoint()
+        f = self._f
+        if not state.landed:
+            f.ever_airborne = True
+            f.landed_since_s = None
+        elif f.landed_since_s is None:
+            f.landed_since_s = t_s
+        if self._auto_disarm(t_s):
+            return IdleSetpoint()
+        if self.mode is Px4Mode.OFFBOARD and not self.offboard_signal(t_s):
+            self._offboard_lost()
+        return self._mode_setpoint(state)
+
+    # ---- internals --------------------------------------------------------------------------
+
+    def _auto_disarm(self, t_s: float) -> bool:
+        f = self._f
+        if f.landed_since_s is None:
+            return False
+        if f.ever_airborne:
+            delay = self.params["COM_DISARM_LAND"]
+            reason = "landing detected"
+        else:
+            delay = self.params["COM_DISARM_PRFLT"]
+            reason = "no takeoff after arming"
+        # PX4 also counts the landed time in AUTO.LAND only after touchdown; takeoff resets it.
+        if self.mode is Px4Mode.AUTO_TAKEOFF:
+            return False
+        if delay > 0.0 and t_s - f.landed_since_s >= delay:
+            self._disarm()
+            self._f.events.append(f"Disarmed by auto-disarm: {reason}")
+            return True
+        return False
+
+    def _disarm(self) -> None:
+        self.armed = False
+        if self.mode in (Px4Mode.AUTO_LAND, Px4Mode.AUTO_TAKEOFF, Px4Mode.AUTO_RTL):
+            self.mode = Px4Mode.AUTO_LOITER
+        self.failsafe = False
+
+    def _offboard_lost(self) -> None:
+        act = int(self.params["COM_OBL_RC_ACT"])
+        self.failsafe = True
+        if act in (6, 7):
+            self._f.events.append("Failsafe: offboard control lost, disarming")
+            self._disarm()
+            return
+        target = {3: Px4Mode.AUTO_RTL, 4: Px4Mode.AUTO_LAND}.get(act, Px4Mode.AUTO_LOITER)
+        self._f.events.append(f"Failsafe: offboard control lost, switching to {target.name}")
+        self._enter(target)
+
+    def _enter(self, mode: Px4Mode) -> None:
+        st = self._state
+        if st is not None and mode in (Px4Mode.AUTO_LOITER, Px4Mode.POSCTL, Px4Mode.AUTO_LAND):
+            self._hold = _Hold(st.position_m, st.yaw_rad)
+        if mode is Px4Mode.AUTO_RTL:
+            self._f.rtl_phase = "climb"
+        if mode is Px4Mode.OFFBOARD:
+            self.failsafe = False
+        self.mode = mode
+
+    def _mode_setpoint(self, st: VehicleState) -> Setpoint:
+        # The flight stack keeps a landed vehicle at minimum thrust until a setpoint climbs, so
+        # hold/land/offboard need no special ground handling here.
+        hold = self._hold
+        assert hold is not None  # set in update()
+        mode = self.mode
+        x, y, z = hold.position_m
+        if mode is Px4Mode.OFFBOARD:
+            sp = self._offboard_sp
+            return sp if sp is not None else IdleSetpoint()
+        if mode is Px4Mode.AUTO_TAKEOFF:
+            err = self._takeoff_alt_m - st.position_m[2]
+            if err <= _TAKEOFF_REACHED_M:
+                self._hold = _Hold((x, y, self._takeoff_alt_m), hold.yaw_rad)
+                self.mode = Px4Mode.AUTO_LOITER
+                return TrajectorySetpoint.position((x, y, self._takeoff_alt_m), hold.yaw_rad)
+            vz = min(self.params["MPC_TKO_SPEED"], max(0.3, err))  # climb at MPC_TKO_SPEED, slow at the end
+            return TrajectorySetpoint((x, y, _NAN), (_NAN, _NAN, vz), hold.yaw_rad)
+        if mode is Px4Mode.AUTO_LAND:
+            return TrajectorySetpoint((x, y, _NAN), (_NAN, _NAN, -self.params["MPC_LAND_SPEED"]), hold.yaw_rad)
+        if mode is Px4Mode.AUTO_RTL:
+            return self._rtl_setpoint(st)
+        # AUTO_LOITER, POSCTL, AUTO_READY: hold where the mode was entered.
+        return TrajectorySetpoint.position((x, y, z), hold.yaw_rad)
+
+    def _rtl_setpoint(self, st: VehicleState) -> Setpoint:
+        hold = self._hold
+        assert hold is not None
+        hx, hy, hz = self.home_m
+        px, py, pz = st.position_m
+        alt = max(hz + self.params["RTL_RETURN_ALT"], hold.position_m[2])
+        if self._f.rtl_phase == "climb":
+            if pz >= alt - _RTL_REACHED_M:
+                self._f.rtl_phase = "return"
+                self._hold = _Hold((hx, hy, alt), hold.yaw_rad)
+            return TrajectorySetpoint.position((hold.position_m[0], hold.position_m[1], alt), hold.yaw_rad)
+        if float(np.hypot(px - hx, py - hy)) <= _RTL_REACHED_M:
+            self._enter(Px4Mode.AUTO_LAND)
+            self._hold = _Hold((hx, hy, pz), hold.yaw_rad)
+        return TrajectorySetpoint.position(self._hold.position_m, hold.yaw_rad)
+
+
+def tilt_from_quat(q_wxyz: NDArray[np.float64] | tuple[float, ...]) -> float:
+    """Angle between body z and world z [rad] for a (w, x, y, z) body->world quaternion."""
+    w, x, y, z = q_wxyz
+    cz = 1.0 - 2.0 * (x * x + y * y)
+    return math.acos(max(-1.0, min(1.0, cz)))
+
+
+# ---- MAVLink setpoint conversion (NED/FRD on the wire -> ENU/FLU here, via gcs.frames) ---------
+
+class SetpointRejected(ValueError):
+    """A setpoint message the simulator refuses (PX4 would log it); the text goes to STATUSTEXT."""
+
+
+MAV_FRAME_LOCAL_NED = 1
+MAV_FRAME_BODY_NED = 8
+_POS_BITS, _VEL_BITS, _ACC_BITS = 0b111, 0b111 << 3, 0b111 << 6
+_YAW_BIT, _YAW_RATE_BIT = 1 << 10, 1 << 11
+
+
+def _finite(*vals: float) -> bool:
+    return all(math.isfinite(v) for v in vals)
+
+
+def convert_position_target(msg: object, yaw_enu_rad: float) -> Setpoint:
+    """SET_POSITION_TARGET_LOCAL_NED -> ENU setpoint, honouring type_mask as PX4 does.
+
+    Only MAV_FRAME_LOCAL_NED (1) and MAV_FRAME_BODY_NED (8) are accepted (PX4
+    mavlink_receiver). In BODY_NED vx/vy are rotated by the current yaw only and vz is world down;
+    position is not allowed in BODY_NED. Either x,y,z (position, optional velocity feed-forward)
+    or vx,vy,vz must be given; yaw or yaw rate optional.
+
+    Raises:
+        SetpointRejected: unsupported frame or mask, non-finite or out-of-range values.
+    """
+    from gcs.frames import ned_to_enu, yaw_enu_to_ned, yaw_ned_to_enu
+
+    frame = int(msg.coordinate_frame)  # type: ignore[attr-defined]
+    mask = int(msg.type_mask)  # type: ignore[attr-defined]
+    if frame not in (MAV_FRAME_LOCAL_NED, MAV_FRAME_BODY_NED):
+        raise SetpointRejected(f"SET_POSITION_TARGET_LOCAL_NED coordinate frame {frame} unsupported (use 1 or 8)")
+    use_pos = (mask & _POS_BITS) == 0
+    use_vel = (mask & _VEL_BITS) == 0
+    if not use_pos and not use_vel:
+        raise SetpointRejected(f"SET_POSITION_TARGET_LOCAL_NED type_mask 0x{mask:04X} unsupported: "
+                               "needs x,y,z or vx,vy,vz")
+    if use_pos and frame == MAV_FRAME_BODY_NED:
+        raise SetpointRejected("SET_POSITION_TARGET_LOCAL_NED position not allowed in MAV_FRAME_BODY_NED")
+    yaw_enu: float | None = None
+    yaw_rate: float | None = None
+    if not mask & _YAW_BIT:
+        if not _finite(msg.yaw):  # type: ignore[attr-defined]
+            raise SetpointRejected(f"setpoint yaw must be finite (got {msg.yaw})")  # type: ignore[attr-defined]
+        yaw_enu = yaw_ned_to_enu(float(msg.yaw))  # type: ignore[attr-defined]
+    if not mask & _YAW_RATE_BIT:
+        r = float(msg.yaw_rate)  # type: ignore[attr-defined]
+        if not _finite(r) or abs(r) > MAX_SETPOINT_YAW_RATE_RAD_S:
+            raise SetpointRejected(f"setpoint yaw_rate {r} rad/s out of range (|r| <= {MAX_SETPOINT_YAW_RATE_RAD_S})")
+        yaw_rate = -r  # NED yaw rate is clockwise-positive about down; ENU is CCW about up
+    vel_enu: tuple[float, float, float] | None = None
+    if use_vel:
+        v = (float(msg.vx), float(msg.vy), float(msg.vz))  # type: ignore[attr-defined]
+        if not _finite(*v) or math.hypot(*v) > MAX_SETPOINT_SPEED_M_S:
+            raise SetpointRejected(f"setpoint velocity {v} m/s out of range (|v| <= {MAX_SETPOINT_SPEED_M_S})")
+        if frame == MAV_FRAME_BODY_NED:
+            # Rotate forward/right by the heading (NED yaw), keep down as world down.
+            psi = yaw_enu_to_ned(yaw_enu_rad)
+            c, s = math.cos(psi), math.sin(psi)
+            v = (c * v[0] - s * v[1], s * v[0] + c * v[1], v[2])
+        e = ned_to_enu(v)
+        vel_enu = (float(e[0]), float(e[1]), float(e[2]))
+    if use_pos:
+        p = (float(msg.x), float(msg.y), float(msg.z))  # type: ignore[attr-defined]
+        if not _finite(*p) or max(abs(c) for c in p) > MAX_SETPOINT_DISTANCE_M:
+            raise SetpointRejected(f"setpoint position {p} m out of range (|x| <= {MAX_SETPOINT_DISTANCE_M:g})")
+        e = ned_to_enu(p)
+        return TrajectorySetpoint(
+            (float(e[0]), float(e[1]), float(e[2])),
+            vel_enu if vel_enu is not None else (_NAN, _NAN, _NAN),
+            yaw_enu if yaw_enu is not None else _NAN,
+            yaw_rate if (yaw_rate is not None and yaw_enu is None) else _NAN,
+        )
+    assert vel_enu is not None
+    return TrajectorySetpoint.velocity(
+        vel_enu,
+        yaw_rad=yaw_enu if yaw_enu is not None else _NAN,
+        yaw_rate_rad_s=yaw_rate if (yaw_rate is not None and yaw_enu is None) else _NAN,
+    )
+
+
+_ATT_IGNORE_BIT, _THRUST_IGNORE_BIT, _RATE_BITS = 1 << 7, 1 << 6, 0b111
+
+
+def convert_attitude_target(msg: object) -> AttitudeSetpoint:
+    """SET_ATTITUDE_TARGET (quaternion NED/FRD + normalised thrust) -> ENU/FLU attitude setpoint.
+
+    Raises:
+        SetpointRejected: attitude or thrust ignored by the mask, bad quaternion, thrust outside [0, 1].
+    """
+    from gcs.frames import quat_ned_frd_to_enu_flu
+
+    mask = int(msg.type_mask)  # type: ignore[attr-defined]
+    if mask & _ATT_IGNORE_BIT or mask & _THRUST_IGNORE_BIT:
+        raise SetpointRejected(f"SET_ATTITUDE_TARGET type_mask 0x{mask:02X} unsupported: needs attitude and thrust")
+    q = tuple(float(c) for c in msg.q)  # type: ignore[attr-defined]
+    thrust = float(msg.thrust)  # type: ignore[attr-defined]
+    if not _finite(*q) or abs(math.sqrt(sum(c * c for c in q)) - 1.0) > 0.1:
+        raise SetpointRejected(f"SET_ATTITUDE_TARGET quaternion {q} is not a unit quaternion")
+    if not _finite(thrust) or not 0.0 <= thrust <= 1.0:
+        raise SetpointRejected(f"SET_ATTITUDE_TARGET thrust {thrust} outside [0, 1]")
+    qe = quat_ned_frd_to_enu_flu(q)
+    return AttitudeSetpoint((float(qe[0]), float(qe[1]), float(qe[2]), float(qe[3])), thrust)

@@ -1,0 +1,334 @@
+"""The simulator as an asyncio server: Simulation + PX4-like Autopilot on MAVLink links + camera stream.
+
+Wire contract
+-------------
+* MAVLink 2, aerograsp dialect (common.xml + jamming_gripper.xml), system 1, component 1.
+* Default links, as PX4 SITL: UDP bound on **14580** sending to **127.0.0.1:14540** (offboard
+  API: ``udpin://0.0.0.0:14540`` connects exactly as to PX4 SITL) and UDP bound on **18570**
+  sending to **127.0.0.1:14550** (GCS, QGroundControl). Both also answer the latest sender, so
+  ``udpout://127.0.0.1:14580`` works as well.
+* ``listen=[URL, ...]`` replaces the defaults with gcs.link URL forms: ``udpout:HOST:PORT``
+  (send there from an ephemeral port, answer the sender), ``udpin:HOST:PORT`` (bind, answer whoever
+  sends), ``tcpin:HOST:PORT`` (TCP server), ``tcp:HOST:PORT``, ``DEVICE:BAUD`` (a real serial port).
+* ``serial_pty=True`` adds a pseudo-terminal carrying the same MAVLink, as a Pixhawk on USB
+  (:attr:`SimServer.pty_device`, e.g. ``/dev/pts/5``; baud is irrelevant).
+* Camera: ``hil_sim.camera_stream`` TCP server (default 127.0.0.1:5601); frames are rendered only
+  while a client streams.
+* Time: ``hil_sim.clock`` (real time x speed, or lockstep via UG_SIM_LOCKSTEP; the echo goes to
+  every link). While waiting for a lockstep grant the server repeats its HEARTBEAT once per wall
+  second (vehicle time unchanged), so a GCS that starts late still finds it.
+* Faults: ``hil_sim.faults`` on every link (vehicle-time loss/latency/outage; lockstep messages
+  bypass them).
+
+Embedding::
+
+    async with SimServer(config, listen=["udpout:127.0.0.1:24540"], lockstep=True) as srv:
+        print(srv.addresses)      # where it listens / sends
+        await srv.wait_closed()   # or do other work; leaving the block stops it
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from gcs.link import PtyTransport, Transport, UdpTransport, open_transport
+from gcs.link.errors import LinkClosed
+from hil_sim.autopilot import Autopilot, AutopilotConfig
+from hil_sim.clock import SimClock
+from hil_sim.config import SimConfig
+from hil_sim.faults import LinkFaults
+from mavlink_dialect import jamming_gripper as mav
+from mavlink_dialect.codec import MavCodec
+
+__all__ = ["SimServer", "LinkInfo", "DEFAULT_LINKS"]
+
+log = logging.getLogger(__name__)
+
+# (bind port, send-to port) of PX4 SITL instance 0: the onboard/API link and the GCS link.
+DEFAULT_LINKS = ((14580, 14540), (18570, 14550))
+_AUTOPILOT_HZ = 250.0  # autopilot tick (commander + streams) rate, in vehicle time
+_BATCH_STEPS = 50  # physics steps between yields to the event loop
+
+
+@dataclass(slots=True)
+class LinkInfo:
+    """One MAVLink link of the server: its transport, codec and a printable description."""
+
+    name: str
+    transport: Transport
+    codec: MavCodec
+
+    @property
+    def local_address(self) -> tuple[str, int] | None:
+        addr = getattr(self.transport, "local_address", None)
+        return addr if isinstance(addr, tuple) else None
+
+
+class SimServer:
+    """Run the simulator and serve it over MAVLink (see module docstring).
+
+    Args:
+        config: the mission's ``sim:`` section (default: an empty world).
+        listen: link URLs replacing the PX4 SITL defaults.
+        speed: real-time factor (``math.inf``: as fast as possible).
+        lockstep: start in lockstep, waiting for the GCS's first UG_SIM_LOCKSTEP grant.
+        serial_pty: also expose MAVLink on a pseudo-terminal.
+        camera_port: TCP port of the camera stream (0: any free port, None: no camera stream).
+        seed: seed for the simulation's noise and the link faults.
+        autopilot: identity/origin/parameter overrides of the autopilot face.
+    """
+
+    def __init__(
+        self,
+        config: SimConfig | None = None,
+        *,
+        listen: Sequence[str] | str | None = None,
+        speed: float = 1.0,
+        lockstep: bool = False,
+        serial_pty: bool = False,
+        camera_port: int | None = 5601,
+        seed: int = 0,
+        autopilot: AutopilotConfig | None = None,
+        unix_epoch_s: float | None = None,
+    ) -> None:
+        self.config = config or SimConfig()
+        self._listen = [listen] if isinstance(listen, str) else list(listen or [])
+        self.clock = SimClock(speed=speed, lockstep=lockstep)
+        self._serial_pty = serial_pty
+        self._camera_port = camera_port
+        self._seed = seed
+        self._ap_config = autopilot or AutopilotConfig()
+        self._unix_epoch_s = unix_epoch_s
+        self.links: list[LinkInfo] = []
+        self.pty_device: str | None = None
+        self.camera: Any = None
+        self.camera_frames = 0
+        self.sim: Any = None
+        self.autopilot: Autopilot | None = None
+        self.faults = LinkFaults(self.config.faults, seed=seed + 7919)
+        self.steps = 0
+        self._tasks: list[asyncio.Task[None]] = []
+        self._wake = asyncio.Event()
+        self._closed = asyncio.Event()
+        self._next_cam_t = 0.0
+
+    # ---- lifetime -----------------------------------------------------------------------------
+
+    async def __aenter__(self) -> SimServer:
+        await self.start()
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()
+
+    async def start(self) -> None:
+        """Build the simulation, open the links and the camera stream, start the loop."""
+        import time
+
+        from hil_sim.simulation import Simulation
+
+        self.sim = Simulation(self.config, seed=self._seed)
+        epoch = time.time() if self._unix_epoch_s is None else self._unix_epoch_s
+        self.autopilot = Autopilot(self.sim, self._ap_config, unix_epoch_s=epoch)
+        try:
+            await self._open_links()
+            if self._camera_port is not None:
+                from hil_sim.camera_stream import CameraStreamServer
+
+                self.camera = CameraStreamServer(port=self._camera_port)
+                await self.camera.start()
+        except BaseException:
+            await self.aclose()
+            raise
+        for link in self.links:
+            self._tasks.append(asyncio.create_task(self._reader(link), name=f"sim-rx-{link.name}"))
+        self._tasks.append(asyncio.create_task(self._run(), name="sim-loop"))
+
+    async def _open_links(self) -> None:
+        sysid = self._ap_config.system_id
+        if not self._listen:
+            for bind, peer in DEFAULT_LINKS:
+                t = await UdpTransport.open(local=("0.0.0.0", bind), remote=("127.0.0.1", peer), follow_sender=True)
+                self.links.append(LinkInfo(f"udp bind :{bind} -> 127.0.0.1:{peer}", t, MavCodec(sysid, 1)))
+        for url in self._listen:
+            if url.startswith(("udpout:", "udpout://")):
+                from gcs.link.url import parse_link_url
+
+                u = parse_link_url(url)
+                t = await UdpTransport.open(remote=(u.host, u.port), follow_sender=True)
+            else:
+                t = await open_transport(url)
+            self.links.append(LinkInfo(url, t, MavCodec(sysid, 1)))
+        if self._serial_pty:
+            pty = await PtyTransport.open()
+            self.pty_device = pty.device
+            self.links.append(LinkInfo(f"serial pty {pty.device}", pty, MavCodec(sysid, 1)))
+
+    async def aclose(self) -> None:
+        """Stop the loop, close links, the camera stream and the simulation (idempotent)."""
+        for task in self._tasks:
+            task.cancel()
+        for task in self._tasks:
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await task
+        self._tasks.clear()
+        for link in self.links:
+            with contextlib.suppress(Exception):
+                await link.transport.aclose()
+        self.links.clear()
+        if self.camera is not None:
+            with contextlib.suppress(Exception):
+                await self.camera.aclose()
+            self.camera = None
+        if self.sim is not None:
+            self.sim.close()
+            self.sim = None
+        self._closed.set()
+
+    async def wait_closed(self) -> None:
+        """Wait until :meth:`aclose` ran (e.g. serve until cancelled)."""
+        await self._closed.wait()
+
+    @property
+    def addresses(self) -> list[str]:
+        """Human-readable list of where the server listens and sends."""
+        out = []
+        for link in self.links:
+            local = link.local_address
+            out.append(f"{link.name}" + (f" (bound {local[0]}:{local[1]})" if local else ""))
+        if self.camera is not None:
+            out.append(f"camera stream tcp 127.0.0.1:{self.camera.port}")
+        return out
+
+    def udp_port(self, index: int = 0) -> int:
+        """The local port of the ``index``-th link (e.g. to learn an ephemeral port)."""
+        addr = self.links[index].local_address
+        if addr is None:
+            msg = f"link {index} ({self.links[index].name}) has no local address"
+            raise ValueError(msg)
+        return addr[1]
+
+    # ---- inbound ------------------------------------------------------------------------------
+
+    async def _reader(self, link: LinkInfo) -> None:
+        loop = asyncio.get_running_loop()
+        ap = self.autopilot
+        assert ap is not None
+        while True:
+            try:
+                data = await link.transport.recv()
+            except LinkClosed:
+                return
+            for msg in link.codec.feed(data):
+                if msg.get_msgId() == mav.MAVLINK_MSG_ID_UG_SIM_LOCKSTEP:
+                    if msg.target_system in (0, self._ap_config.system_id):
+                        self.clock.grant(int(msg.time_usec), self.sim.t_s, loop.time())
+                        self._wake.set()
+                    continue
+                if self.faults.passthrough:
+                    ap.handle(msg)
+                else:
+                    self.faults.uplink(self.sim.t_s, msg)
+            self._flush()
+
+    # ---- outbound -----------------------------------------------------------------------------
+
+    def _flush(self) -> None:
+        ap = self.autopilot
+        if ap is None or self.sim is None:
+            return
+        out = ap.drain()
+        t = self.sim.t_s
+        if self.faults.passthrough:
+            for msg in out:
+                for link in self.links:
+                    link.transport.send(link.codec.encode(msg))
+            return
+        for msg in out:
+            for link in self.links:
+                self.faults.downlink(t, (link, link.codec.encode(msg)))  # type: ignore[arg-type]
+        for item in self.faults.pop_downlink(t):
+            link, frame = item  # type: ignore[misc]
+            link.transport.send(frame)
+
+    def _send_all(self, msg: Any) -> None:
+        for link in self.links:
+            link.transport.send(link.codec.encode(msg))
+
+    # ---- the loop -----------------------------------------------------------------------------
+
+    async def _run(self) -> None:
+        loop = asyncio.get_running_loop()
+        sim, ap, clock = self.sim, self.autopilot, self.clock
+        assert ap is not None
+        dt = sim.dt_s
+        every = max(1, round(1.0 / (dt * _AUTOPILOT_HZ)))
+        ap.tick()
+        self._flush()
+        last_hb_wall = loop.time()
+        while True:
+            target = clock.target_s(sim.t_s, loop.time())
+            n = 0
+            while sim.t_s + dt <= target + 1e-9:
+                if not self.faults.passthrough:
+                    for msg in self.faults.pop_uplink(sim.t_s):
+                        ap.handle(msg)  # type: ignore[arg-type]
+                sim.step()
+                self.steps += 1
+                if self.steps % every == 0:
+                    ap.tick()
+                    await self._camera_tick()
+                    self._flush()
+                n += 1
+                if n >= _BATCH_STEPS:
+                    n = 0
+                    await asyncio.sleep(0)
+                    target = clock.target_s(sim.t_s, loop.time())
+            self._flush()
+            reached = clock.take_echo(sim.t_s, dt)
+            if reached is not None:
+                self._send_all(ap.mav.ug_sim_lockstep_encode(0, 0, reached, self.camera_frames))
+            if clock.lockstep:
+                self._wake.clear()
+                if clock.reached(sim.t_s, dt):
+                    try:
+                        await asyncio.wait_for(self._wake.wait(), timeout=1.0)
+                    except TimeoutError:
+                        pass
+                    if loop.time() - last_hb_wall >= 1.0 and clock.reached(sim.t_s, dt):
+                        last_hb_wall = loop.time()
+                        self._send_all(ap.streams.build(mav.MAVLINK_MSG_ID_HEARTBEAT))
+            elif clock.unthrottled:
+                await asyncio.sleep(0)
+            else:
+                due = clock.wall_at(sim.t_s + dt)
+                delay = 0.001 if due is None else max(0.001, due - loop.time())
+                await asyncio.sleep(delay)
+
+    async def _camera_tick(self) -> None:
+        cam = self.camera
+        if cam is None or not cam.wants_frames():
+            return
+        t = self.sim.t_s
+        if t + 1e-9 < self._next_cam_t:
+            return
+        rate = float(getattr(self.config.camera, "rate_hz", 15.0))
+        self._next_cam_t = max(self._next_cam_t + 1.0 / rate, t)
+        if self.faults.camera_frame_lost():
+            return
+        frame = self.sim.render_camera()
+        if self.clock.lockstep:
+            await cam.send(frame)  # lockstep: never drop (the run must not depend on machine speed)
+        else:
+            cam.publish(frame)
+        self.camera_frames += 1
+
+    @property
+    def vehicle_time_s(self) -> float:
+        return float(self.sim.t_s) if self.sim is not None else math.nan

@@ -1,0 +1,104 @@
+"""System identification (7): the tangent method on step responses, and the sans-IO experiment."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import pytest
+import yaml
+
+from gcs.identify import (
+    AXES,
+    IdentificationError,
+    StepExperiment,
+    fit_step_response,
+    format_table,
+    main,
+    to_yaml_snippet,
+)
+from gcs.mpc import ModelGains, MpcConfig
+from gcs.mpc.ocp import euler_step
+
+
+def first_order(t: np.ndarray, k: float, tau: float, t_step: float, amp: float, dead: float = 0.0) -> np.ndarray:
+    s = np.clip(t - t_step - dead, 0.0, None)
+    return k * amp * (1.0 - np.exp(-s / tau))
+
+
+class TestFit:
+    def test_that_an_exact_first_order_response_gives_back_k_and_tau(self) -> None:
+        t = np.arange(0.0, 6.0, 0.005)
+        u = np.where(t >= 1.0, 0.8, 0.0)
+        y = first_order(t, 0.9, 0.51, 1.0, 0.8)
+        fit = fit_step_response(t, u, y, "x")
+        # 3/2 (t63 - t28) = 1.5 tau ln(0.72/0.37) = 0.9987 tau for an exact exponential
+        assert fit.tau_s == pytest.approx(0.51 * 1.5 * np.log(0.72 / 0.37), rel=2e-3)
+        assert fit.k == pytest.approx(0.9, rel=2e-3)
+        assert fit.dead_time_s == pytest.approx(0.0, abs=0.01)
+        assert fit.rms_residual < 0.01
+
+    def test_that_a_dead_time_and_noise_are_tolerated(self) -> None:
+        rng = np.random.default_rng(3)
+        t = np.arange(0.0, 6.0, 0.02)
+        u = np.where(t >= 1.0, -0.5, 0.0)
+        y = first_order(t, 1.0, 0.40, 1.0, -0.5, dead=0.1) + 0.2 + rng.normal(0.0, 0.005, t.size)
+        y[t < 1.0] = 0.2 + rng.normal(0.0, 0.005, int(np.sum(t < 1.0)))
+        fit = fit_step_response(t, u, y, "z")
+        assert fit.tau_s == pytest.approx(0.40, rel=0.1)
+        assert fit.k == pytest.approx(1.0, rel=0.05)
+        assert fit.dead_time_s == pytest.approx(0.1, abs=0.05)
+
+    def test_that_no_step_is_reported_by_axis(self) -> None:
+        t = np.arange(0.0, 2.0, 0.1)
+        with pytest.raises(IdentificationError, match="identify yaw: the input has no step"):
+            fit_step_response(t, np.zeros_like(t), np.zeros_like(t), "yaw")
+
+    def test_that_a_flat_output_is_reported(self) -> None:
+        t = np.arange(0.0, 4.0, 0.05)
+        with pytest.raises(IdentificationError, match="did not move"):
+            fit_step_response(t, np.where(t > 1, 1.0, 0.0), np.zeros_like(t), "y")
+
+
+class TestExperiment:
+    @pytest.mark.parametrize("axis", AXES)
+    def test_that_the_experiment_identifies_the_model_of_table_1(self, axis: str) -> None:
+        # The plant is the MPC's own model (6) at 100 Hz, with Table 1's k and tau.
+        cfg = MpcConfig(ts_s=0.01)
+        exp = StepExperiment(axis, amplitude=0.6)
+        x = np.zeros(8)
+        t = 0.0
+        exp.start(t)
+        while not exp.done(t):
+            exp.record(t, x[4:8])
+            x = np.array(euler_step(x, exp.command(t), cfg)).ravel()
+            t = round(t + 0.01, 10)
+        fit = exp.fit()
+        i = AXES.index(axis)
+        assert fit.k == pytest.approx(ModelGains().k[i], rel=0.02)
+        assert fit.tau_s == pytest.approx(ModelGains().tau_s[i], rel=0.03)
+
+    def test_that_commands_follow_the_schedule(self) -> None:
+        exp = StepExperiment("y", amplitude=0.3, pre_s=1.0, hold_s=2.0, post_s=1.0)
+        assert exp.command(0.5).tolist() == [0, 0, 0, 0]  # not started
+        exp.start(10.0)
+        assert exp.command(10.5).tolist() == [0, 0, 0, 0]
+        assert exp.command(11.5).tolist() == [0, 0.3, 0, 0]
+        assert exp.command(13.5).tolist() == [0, 0, 0, 0]
+        assert not exp.done(13.9) and exp.done(14.0)
+
+
+class TestOutput:
+    def test_that_the_yaml_snippet_loads_into_the_mpc_config(self) -> None:
+        t = np.arange(0.0, 6.0, 0.01)
+        u = np.where(t >= 1.0, 0.5, 0.0)
+        fit = fit_step_response(t, u, first_order(t, 0.95, 0.6, 1.0, 0.5), "z")
+        doc = yaml.safe_load(to_yaml_snippet([fit]))
+        model = ModelGains(**doc["mpc"]["model"])
+        assert model.k[2] == pytest.approx(0.95, rel=1e-3)
+        assert model.tau_s[2] == pytest.approx(0.6, rel=3e-3)
+        assert model.tau_s[0] == 0.51  # not identified: Table 1
+        assert "z" in format_table([fit])
+
+    def test_that_bad_axes_are_a_usage_error(self) -> None:
+        assert main(argparse.Namespace(connect="udpin:127.0.0.1:0", output=None, axes="x,roll")) == 2
