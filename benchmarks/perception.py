@@ -42,7 +42,12 @@ def _world(egl: bool) -> int:
     body(p.GEOM_BOX, (0, 0, -0.01), halfExtents=[20, 20, 0.01], rgbaColor=[0.35, 0.35, 0.38, 1])
     body(p.GEOM_CYLINDER, tuple(PAYLOAD), radius=0.03, length=0.08, rgbaColor=[0.1, 0.8, 0.1, 1])
     for k in range(8):  # pillars and a red box, as in a parking garage
-        body(p.GEOM_BOX, (-2.0 + 0.6 * k, -1.5, 1.0), halfExtents=[0.15, 0.15, 1.0], rgbaColor=[0.6, 0.6, 0.6, 1])
+        body(
+            p.GEOM_BOX,
+            (-2.0 + 0.6 * k, -1.5, 1.0),
+            halfExtents=[0.15, 0.15, 1.0],
+            rgbaColor=[0.6, 0.6, 0.6, 1],
+        )
     body(p.GEOM_BOX, (0.8, -0.3, 0.2), halfExtents=[0.3, 0.2, 0.2], rgbaColor=[0.9, 0.2, 0.2, 1])
     return cid
 
@@ -95,12 +100,16 @@ def bench_render(n: int) -> None:
                 if cid < 0:
                     row[name] = float("nan")
                     continue
-                spec = CameraConfig(width_px=w, height_px=h, renderer=name, rgb_noise_std=0, depth_noise_rel=0)
+                spec = CameraConfig(
+                    width_px=w, height_px=h, renderer=name, rgb_noise_std=0, depth_noise_rel=0
+                )
                 cam = CameraRenderer(cid, spec)
                 pose = camera_pose_world(*_pose(spec), spec)
                 cam.render(*pose, t_us=0)  # warm-up (the EGL context, buffers)
                 row[name] = _time_ms(lambda cam=cam, pose=pose: cam.render(*pose, t_us=0), max(5, n // 10))
-            print(f"{w:>4}x{h:<4} | {row['egl']:>8.1f} | {row['tiny']:>8.1f} | {row['tiny'] / row['egl']:>8.2f}")
+            print(
+                f"{w:>4}x{h:<4} | {row['egl']:>8.1f} | {row['tiny']:>8.1f} | {row['tiny'] / row['egl']:>8.2f}"
+            )
         if clients["egl"] < 0:
             print("(EGL plugin did not load on this machine)")
     finally:

@@ -50,7 +50,7 @@ def physics_rows(duration_s: float, physics_hz: int) -> list[Row]:
     """Hovering and flying (circle at 2 m/s) without the camera."""
     cfg = SimConfig(physics=PhysicsConfig(physics_hz=physics_hz, control_hz=250 if physics_hz % 250 == 0 else 100))
     rows: list[Row] = []
-    with Simulation(cfg, seed=0) as sim:
+    with Simulation(cfg, seed=0, egl=False) as sim:
         sim.flight.arm()
         sim.flight.set_setpoint(TrajectorySetpoint.position((0.0, 0.0, 2.0), 0.0))
         sim.step_for(5.0)
@@ -64,6 +64,28 @@ def physics_rows(duration_s: float, physics_hz: int) -> list[Row]:
             t_fly += 0.5
         rows.append(("sim flying 2 m/s, no camera", t_fly, wall))
     return rows
+
+
+def garage_rows(duration_s: float, physics_hz: int) -> list[Row]:
+    """Flying between the obstacles of missions/parking_garage.yaml (clearance and contact checks active)."""
+    from pathlib import Path
+
+    import yaml
+
+    path = Path(__file__).resolve().parent.parent / "missions" / "parking_garage.yaml"
+    if not path.exists():
+        return []
+    sim_section = yaml.safe_load(path.read_text())["sim"]
+    cfg = SimConfig.model_validate(sim_section)
+    cfg = cfg.model_copy(update={"physics": PhysicsConfig(physics_hz=physics_hz, control_hz=cfg.physics.control_hz)})
+    with Simulation(cfg, seed=0, egl=False) as sim:
+        x0, y0, _ = sim.truth().position_m
+        sim.flight.arm()
+        sim.flight.set_setpoint(TrajectorySetpoint.position((x0, y0, 1.5), 0.0))
+        sim.step_for(4.0)
+        sim.flight.set_setpoint(TrajectorySetpoint(position_m=(float("nan"), 0.0, 1.5), velocity_m_s=(1.0, float("nan"), float("nan"))))
+        wall = _run(sim, duration_s)
+    return [(f"sim garage ({len(cfg.world.obstacles)} obstacles), 1 m/s", duration_s, wall)]
 
 
 def print_table(rows: list[Row], baseline: Row) -> None:
@@ -81,7 +103,7 @@ def main() -> None:
     args = ap.parse_args()
     baseline = bare_pybullet(args.duration, args.physics_hz)
     print(f"physics {args.physics_hz} Hz")
-    print_table(physics_rows(args.duration, args.physics_hz), baseline)
+    print_table(physics_rows(args.duration, args.physics_hz) + garage_rows(args.duration, args.physics_hz), baseline)
 
 
 if __name__ == "__main__":

@@ -3,8 +3,8 @@
 Sans-IO core: ``StepExperiment`` says which body-frame velocity setpoint to send at vehicle time t
 and records the measured body velocity; ``fit_step_response`` applies the tangent (two-point) method
 of (7): tau = 3/2 (t_63% - t_28%), k = y(inf) / u(inf), plus the dead time t_63% - tau - t_step.
-``main(args)`` is the ``aerograsp identify --connect URL`` hook; it drives the experiments over
-MAVLink through the vehicle layer (``gcs.vehicle``) when that is available.
+``identify_vehicle`` flies the experiments over MAVLink through ``gcs.vehicle`` (the IO edge; imported
+lazily) and ``main(args)`` is the ``aerograsp identify --connect URL`` hook.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ import math
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -26,6 +27,7 @@ __all__ = [
     "StepExperiment",
     "format_table",
     "to_yaml_snippet",
+    "identify_vehicle",
     "main",
 ]
 
@@ -189,16 +191,103 @@ def to_yaml_snippet(fits: Sequence[AxisFit]) -> str:
             f"mpc:\n  model:\n    k: [{', '.join(map(str, k))}]\n    tau_s: [{', '.join(map(str, tau))}]\n")
 
 
+async def identify_vehicle(url: str, axes: Sequence[str], *, altitude_m: float = 2.0, amplitude: float = 0.5,
+                           connect_timeout_s: float = 15.0) -> list[AxisFit]:
+    """Fly the step experiments over MAVLink on any PX4-like vehicle and fit each axis.
+
+    Sequence: wait for a heartbeat, stream a zero body velocity, OFFBOARD, arm, climb to
+    ``altitude_m`` above the start, one ``StepExperiment`` per axis (body-frame velocity steps of
+    ``amplitude`` m/s, yaw-rate step of ``amplitude`` rad/s), then land and wait for disarm.
+    Samples are the vehicle's LOCAL_POSITION_NED / ATTITUDE telemetry, on vehicle time.
+
+    Raises:
+        gcs.link.LinkError: connection, command or time-out failures.
+        IdentificationError: a response that cannot be fitted.
+    """
+    from gcs.link import MavConnection, Px4Mode
+    from gcs.vehicle import Vehicle
+    from mavlink_dialect.codec import dialect
+
+    async with await MavConnection.open(url) as conn:
+        vehicle = Vehicle(conn)
+        await vehicle.wait_connected(timeout_s=connect_timeout_s)
+        await vehicle.wait_until(lambda s: not math.isnan(s.position_t_s), connect_timeout_s, "local position")
+        try:
+            await vehicle.set_message_rate(dialect.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 50.0)
+        except Exception:  # noqa: BLE001 (a vehicle may refuse: its default rate is used)
+            pass
+        z0 = vehicle.state.altitude_m
+        fits: list[AxisFit] = []
+        try:
+            t_ready = vehicle.state.position_t_s + 1.0  # PX4 wants a live setpoint stream before OFFBOARD
+            while vehicle.state.position_t_s < t_ready:
+                vehicle.set_velocity_body([0.0, 0.0, 0.0])
+                await _next_sample(vehicle)
+            await vehicle.set_mode(Px4Mode.OFFBOARD)
+            await vehicle.arm()
+            while vehicle.state.altitude_m < z0 + altitude_m:
+                vehicle.set_velocity_body([0.0, 0.0, 0.8])
+                await _next_sample(vehicle)
+            for axis in axes:
+                exp = StepExperiment(axis, amplitude=amplitude)
+                exp.start(vehicle.state.position_t_s)
+                while not exp.done(t := vehicle.state.position_t_s):
+                    cmd = exp.command(t)
+                    vehicle.set_velocity_body(cmd[:3], float(cmd[3]))
+                    exp.record(t, _body_velocity(vehicle.state))
+                    await _next_sample(vehicle)
+                fits.append(exp.fit())
+        finally:
+            if vehicle.state.armed:
+                vehicle.set_velocity_body([0.0, 0.0, 0.0])
+                await vehicle.land()
+                vehicle.stop_setpoints()
+                await vehicle.wait_until(lambda s: not s.armed, 60.0, "disarm after landing")
+            vehicle.stop_setpoints()
+            vehicle.close()
+        return fits
+
+
+async def _next_sample(vehicle: Any, timeout_s: float = 2.0) -> None:
+    t_prev = vehicle.state.position_t_s
+    await vehicle.wait_until(lambda s: s.position_t_s > t_prev, timeout_s, "next LOCAL_POSITION_NED")
+
+
+def _body_velocity(state: Any) -> tuple[float, float, float, float]:
+    """(vx, vy, vz) in the yaw-rotated body frame and the yaw rate, from ENU telemetry."""
+    c, s = math.cos(state.yaw_rad), math.sin(state.yaw_rad)
+    v = state.velocity_enu_m_s
+    return (c * v[0] + s * v[1], -s * v[0] + c * v[1], float(v[2]), float(state.body_rates_flu_rad_s[2]))
+
+
 def main(args: Any) -> int:
-    """CLI hook for ``aerograsp identify --connect URL [--output FILE.yaml] [--axes x,y,z,yaw]``."""
+    """CLI hook for ``aerograsp identify --connect URL [--output FILE.yaml] [--axes x,y,z,yaw]``.
+
+    Exit codes: 0 identified; 1 a response could not be fitted; 2 bad usage; 3 link failure.
+    """
+    import asyncio
+
     axes = [a.strip() for a in str(getattr(args, "axes", None) or ",".join(AXES)).split(",") if a.strip()]
     bad = [a for a in axes if a not in AXES]
-    if bad:
-        print(f"identify: --axes must be a subset of {','.join(AXES)} (got {','.join(bad)})", file=sys.stderr)
+    if bad or not axes:
+        print(f"identify: --axes must be a non-empty subset of {','.join(AXES)} (got {','.join(bad)})",
+              file=sys.stderr)
         return 2
+    from gcs.link import LinkError
+
     try:
-        from gcs import identify_link  # the MAVLink driver, built on gcs.vehicle
-    except ImportError as exc:
-        print(f"identify: the MAVLink vehicle layer is not available ({exc})", file=sys.stderr)
+        fits = asyncio.run(identify_vehicle(str(args.connect), axes))
+    except IdentificationError as exc:
+        print(f"identify: {exc}", file=sys.stderr)
+        return 1
+    except (LinkError, OSError) as exc:
+        print(f"identify: link failure on {args.connect}: {exc}", file=sys.stderr)
         return 3
-    return identify_link.run(args.connect, axes, getattr(args, "output", None))
+    print(format_table(fits))
+    snippet = to_yaml_snippet(fits)
+    output = getattr(args, "output", None)
+    if output:
+        Path(output).write_text(snippet)
+    else:
+        print(snippet, end="")
+    return 0

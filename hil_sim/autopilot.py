@@ -84,7 +84,8 @@ class _GripperAction:
 
 
 _SEV_CRITICAL, _SEV_WARNING, _SEV_INFO = mav.MAV_SEVERITY_CRITICAL, mav.MAV_SEVERITY_WARNING, mav.MAV_SEVERITY_INFO
-_R = mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_TEMPORARILY_REJECTED
+# MAV_RESULT_CANCELLED (6) is in common.xml but not in the generated module's enum.
+RESULT_CANCELLED = getattr(mav, "MAV_RESULT_CANCELLED", 6)
 
 
 class Autopilot:
@@ -110,6 +111,7 @@ class Autopilot:
         self.stats = AutopilotStats()
         self._out: list[Any] = []
         self._text_last: dict[str, float] = {}
+        self._text_id = 0
         self._grip: _GripperAction | None = None
         self._last_action = 0
         self._snap: VehicleSnapshot = snapshot_of(sim)
@@ -143,7 +145,17 @@ class Autopilot:
         if last is not None and self.t_s - last < 1.0:
             return
         self._text_last[text] = self.t_s
-        self.send(self.mav.statustext_encode(severity, text[:50].encode()))
+        raw = text.encode()
+        if len(raw) <= 50:
+            self.send(self.mav.statustext_encode(severity, raw))
+            return
+        # MAVLink 2 chunked STATUSTEXT: same id, chunk_seq 0.., the last chunk shorter than 50 bytes.
+        self._text_id = self._text_id % 65535 + 1
+        chunks = [raw[i:i + 50] for i in range(0, len(raw), 50)]
+        if len(chunks[-1]) == 50:
+            chunks.append(b"")
+        for seq, chunk in enumerate(chunks):
+            self.send(self.mav.statustext_encode(severity, chunk, self._text_id, seq))
 
     def _ack(self, command: int, result: int, src: tuple[int, int], progress: int = 0) -> None:
         self.send(self.mav.command_ack_encode(command, result, progress, 0, src[0], src[1]))
@@ -266,7 +278,7 @@ class Autopilot:
             self._ack(cmd, mav.MAV_RESULT_TEMPORARILY_REJECTED, src)
             return
         if running is not None:
-            self._ack(cmd, mav.MAV_RESULT_CANCELLED, running.src)
+            self._ack(cmd, RESULT_CANCELLED, running.src)
             self._grip = None
         commanded, state = self._gripper_state()
         target = GripperState.CLOSED if close else GripperState.OPEN

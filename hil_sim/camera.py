@@ -24,12 +24,14 @@ into pools read at a random offset per frame (fresh draws would cost more than t
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import logging
 import os
-import pkgutil
 import sys
 from collections.abc import Iterator
+from typing import cast
 
+import cv2
 import numpy as np
 import pybullet as p
 from numpy.typing import ArrayLike, NDArray
@@ -38,7 +40,7 @@ from gcs.frames import camera_to_body_rotation, quat_to_rotation
 from gcs.perception.config import CameraConfig
 from gcs.perception.frame import CameraFrame, Intrinsics
 
-__all__ = ["CameraRenderer", "CameraFrame", "camera_pose_world", "load_egl_plugin", "unload_egl_plugin"]
+__all__ = ["CameraFrame", "CameraRenderer", "camera_pose_world", "load_egl_plugin", "unload_egl_plugin"]
 
 log = logging.getLogger(__name__)
 
@@ -82,10 +84,11 @@ def load_egl_plugin(client_id: int) -> bool:
     """
     if client_id in _EGL_CLIENTS:
         return True
-    loader = pkgutil.get_loader("eglRenderer")
-    if loader is None:
+    # importlib's find_spec, not pkgutil.get_loader (deprecated in 3.12, gone in 3.14).
+    found = importlib.util.find_spec("eglRenderer")
+    if found is None or found.origin is None:
         return False
-    filename = loader.get_filename()  # type: ignore[attr-defined]
+    filename = found.origin
     with _quiet_stdout():
         plugin_id = p.loadPlugin(filename, "_eglRendererPlugin", physicsClientId=client_id)
     if plugin_id < 0:
@@ -126,11 +129,17 @@ class CameraRenderer:
         # Noise is drawn once into pools and read at a random offset per frame: drawing fresh
         # Gaussians for 640x480x3 pixels costs ~20 ms a frame, the pools ~1 ms.
         n_px = spec.width_px * spec.height_px
-        self._rgb_pool = np.round(
-            self._rng.standard_normal(3 * n_px + _POOL_SLACK, dtype=np.float32) * np.float32(spec.rgb_noise_std)
-        ).astype(np.int16)
+        rgb_noise = np.round(
+            self._rng.standard_normal(3 * n_px + _POOL_SLACK, dtype=np.float32)
+            * np.float32(spec.rgb_noise_std)
+        )
+        # Split into saturating uint8 add and subtract parts (cv2.add/subtract clip at 0 and 255).
+        self._rgb_pool_add = np.clip(rgb_noise, 0, 255).astype(np.uint8)
+        self._rgb_pool_sub = np.clip(-rgb_noise, 0, 255).astype(np.uint8)
         self._depth_pool = (
-            1.0 + self._rng.standard_normal(n_px + _POOL_SLACK, dtype=np.float32) * np.float32(spec.depth_noise_rel)
+            1.0
+            + self._rng.standard_normal(n_px + _POOL_SLACK, dtype=np.float32)
+            * np.float32(spec.depth_noise_rel)
         ).astype(np.float32)
         self.intrinsics = Intrinsics.from_fov(spec.width_px, spec.height_px, spec.hfov_deg, spec.vfov_deg)
         self._near = spec.depth_min_m * _NEAR_FACTOR
@@ -181,8 +190,13 @@ class CameraRenderer:
         rot = np.asarray(r_world_cam, dtype=float)
         k = self.intrinsics
         _, _, rgba, zbuf, _ = p.getCameraImage(
-            k.width_px, k.height_px, self._view_matrix(pos, rot), self._projection,
-            renderer=self._renderer, shadow=0, flags=p.ER_NO_SEGMENTATION_MASK,
+            k.width_px,
+            k.height_px,
+            self._view_matrix(pos, rot),
+            self._projection,
+            renderer=self._renderer,
+            shadow=0,
+            flags=p.ER_NO_SEGMENTATION_MASK,
             physicsClientId=self._client,
         )
         rgb = np.reshape(np.asarray(rgba, dtype=np.uint8), (k.height_px, k.width_px, 4))[:, :, :3]
@@ -192,12 +206,13 @@ class CameraRenderer:
         spec = self._spec
         if spec.depth_noise_rel > 0.0:
             o = int(self._rng.integers(_POOL_SLACK))
-            depth *= self._depth_pool[o:o + depth.size].reshape(depth.shape)
+            depth *= self._depth_pool[o : o + depth.size].reshape(depth.shape)
         depth[(depth < spec.depth_min_m) | (depth > spec.depth_max_m)] = 0.0
         if spec.rgb_noise_std > 0.0:
             o = int(self._rng.integers(_POOL_SLACK))
-            noisy = rgb.astype(np.int16) + self._rgb_pool[o:o + rgb.size].reshape(rgb.shape)
-            rgb = np.clip(noisy, 0, 255).astype(np.uint8)
+            plus = self._rgb_pool_add[o : o + rgb.size].reshape(rgb.shape)
+            minus = self._rgb_pool_sub[o : o + rgb.size].reshape(rgb.shape)
+            rgb = cast("NDArray[np.uint8]", cv2.subtract(cv2.add(np.ascontiguousarray(rgb), plus), minus))
         else:
             rgb = np.ascontiguousarray(rgb)
         frame = CameraFrame(int(t_us), self._seq, k, rgb, depth)

@@ -12,9 +12,26 @@ Protocol (TCP on 127.0.0.1, default port 5601; all integers little-endian):
                            per client in vehicle time to at most this rate
       12     4    u32      reserved (0)
 
-- Server -> client: camera frames back to back, each a 72-byte header then the RGB8 and Z16
-  (u16 millimetres, 0 = invalid) payloads. The format is defined once, in
-  `gcs.perception.frame` (module docstring), and both ends use its encoder/decoder.
+- Server -> client: camera frames back to back, each a 72-byte header, then the RGB payload
+  (u8 R, G, B per pixel, rows top to bottom), then the depth payload (u16 z-depth along the
+  optical axis in depth units, 0 = invalid; the unit is 1 mm). Coded once, in
+  `gcs.perception.frame` (`encode_frame`, `FrameHeader.unpack`, `decode_frame`), for both ends:
+
+      offset size type     field
+      0      4    char[4]  magic b"AGCF"
+      4      2    u16      version (1)
+      6      2    u16      header size (72; readers skip extra bytes of later versions)
+      8      8    u64      t_us: capture time in vehicle time [us]
+      16     4    u32      seq: +1 per rendered frame
+      20     2    u16      width [px]
+      22     2    u16      height [px]
+      24     32   4 x f64  fx, fy, cx, cy [px] (pixel centres at integers, (0, 0) top-left)
+      56     4    f32      depth unit [m] (0.001)
+      60     1    u8       rgb format (1 = RGB8)
+      61     1    u8       depth format (1 = Z16)
+      62     2    u16      reserved (0)
+      64     4    u32      rgb payload size [bytes] = width * height * 3
+      68     4    u32      depth payload size [bytes] = width * height * 2
 
 The server renders nothing by itself: the simulation loop asks `wants_frames()` and renders
 only while at least one client has sent START (so flight phases without perception run at the
@@ -42,7 +59,7 @@ from gcs.perception.frame import (
     encode_request,
 )
 
-__all__ = ["CameraStreamServer", "DEFAULT_PORT", "CMD_START", "CMD_STOP", "encode_request"]
+__all__ = ["CMD_START", "CMD_STOP", "DEFAULT_PORT", "CameraStreamServer", "encode_request"]
 
 log = logging.getLogger(__name__)
 
@@ -142,7 +159,9 @@ class CameraStreamServer:
 
     async def _handle(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
         peer = writer.get_extra_info("peername")
-        client = _Client(name=f"{peer[0]}:{peer[1]}" if peer else "?", queue=asyncio.Queue(self._queue_frames))
+        client = _Client(
+            name=f"{peer[0]}:{peer[1]}" if peer else "?", queue=asyncio.Queue(self._queue_frames)
+        )
         self._clients.add(client)
         log.info("camera stream: client %s connected", client.name)
         sender = asyncio.create_task(self._send_loop(client, writer))
@@ -162,7 +181,9 @@ class CameraStreamServer:
                     while not client.queue.empty():  # STOP means stop: drop what is not sent yet
                         client.queue.get_nowait()
                 client.space.set()
-                log.info("camera stream: client %s %s", client.name, "started" if client.streaming else "stopped")
+                log.info(
+                    "camera stream: client %s %s", client.name, "started" if client.streaming else "stopped"
+                )
         except (asyncio.IncompleteReadError, ConnectionError):
             pass
         finally:

@@ -45,7 +45,7 @@ class SimClock:
         self.lockstep = lockstep
         self.max_lag_s = max_lag_s
         self.grant_s = 0.0
-        self._echoed = not lockstep  # nothing to echo before the first grant
+        self._echoed = True  # nothing to echo before the first grant
         self._anchor: tuple[float, float] | None = None  # (vehicle t0, wall t0)
         self.overruns = 0
         self.grants = 0

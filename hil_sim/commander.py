@@ -19,9 +19,8 @@ snapshot (world ENU, from the simulation). It never touches sockets or clocks. T
 
 Rules
 -----
-1. OFFBOARD is admitted (mode change or arming in OFFBOARD) only while the offboard signal is
-   present: at least two setpoints within the last second (>= 2 Hz) and the newest younger than
-   COM_OF_LOSS_T.
+1. OFFBOARD is admitted (mode change or arming in OFFBOARD) only while setpoints stream at
+   >= 2 Hz: at least two within the last second and the newest younger than COM_OF_LOSS_T.
 2. In OFFBOARD, a setpoint gap longer than COM_OF_LOSS_T is a loss: the commander leaves OFFBOARD for
    the COM_OBL_RC_ACT action (no RC exists in the simulator, so the manual modes 0-2 fall back to
    Hold, see docs/deviations.d/sim_autopilot.md).
@@ -230,12 +229,13 @@ class Commander:
     # ---- offboard signal --------------------------------------------------------------------
 
     def offboard_signal(self, t_s: float) -> bool:
-        """Rule 1: >= 2 setpoints in the last second and the newest younger than COM_OF_LOSS_T."""
-        if not self._sp_times:
-            return False
-        newest = self._sp_times[-1]
+        """Rule 2: the newest setpoint is younger than COM_OF_LOSS_T (PX4's offboard signal)."""
+        return bool(self._sp_times) and t_s - self._sp_times[-1] <= self.params["COM_OF_LOSS_T"]
+
+    def offboard_admissible(self, t_s: float) -> bool:
+        """Rule 1: the signal is present and the setpoints stream at >= 2 Hz (two in the last second)."""
         recent = sum(1 for ts in self._sp_times if t_s - ts <= 1.0)
-        return t_s - newest <= self.params["COM_OF_LOSS_T"] and recent >= 2
+        return self.offboard_signal(t_s) and recent >= 2
 
     def offboard_setpoint(self, t_s: float, sp: Setpoint) -> None:
         """An accepted offboard setpoint (ENU), received at vehicle time ``t_s``."""
@@ -257,11 +257,12 @@ class Commander:
                 return CommandOutcome(_TEMP_REJECTED, f"Arming denied: tilt {math.degrees(st.tilt_rad):.0f} deg > 30 deg")
             if self.mode not in _RUNNABLE or self.mode in (Px4Mode.AUTO_LAND, Px4Mode.AUTO_RTL):
                 return CommandOutcome(_TEMP_REJECTED, f"Arming denied: mode {self.mode.name} cannot arm")
-            if self.mode is Px4Mode.OFFBOARD and not self.offboard_signal(t_s):
+            if self.mode is Px4Mode.OFFBOARD and not self.offboard_admissible(t_s):
                 return CommandOutcome(_TEMP_REJECTED, "Arming denied: no offboard signal")
         self.armed = True
         self.failsafe = False
-        self._f = _Flags(armed_at_s=t_s, events=self._f.events)
+        landed_since = t_s if st is None or st.landed else None  # the preflight auto-disarm counts from arming
+        self._f = _Flags(armed_at_s=t_s, landed_since_s=landed_since, events=self._f.events)
         if st is not None:
             self.home_m = st.position_m
             self._hold = _Hold(st.position_m, st.yaw_rad)
@@ -281,7 +282,7 @@ class Commander:
             return CommandOutcome(_ACCEPTED)
         if mode not in _RUNNABLE:
             return CommandOutcome(_TEMP_REJECTED, f"Mode {mode.name} unavailable: no manual control in the simulator")
-        if mode is Px4Mode.OFFBOARD and not self.offboard_signal(t_s):
+        if mode is Px4Mode.OFFBOARD and not self.offboard_admissible(t_s):
             return CommandOutcome(_TEMP_REJECTED, "Switching to Offboard denied: no offboard signal (stream setpoints at >= 2 Hz first)")
         if mode is Px4Mode.AUTO_TAKEOFF:
             return self.takeoff(t_s, None)
@@ -363,6 +364,7 @@ class Commander:
         if act in (6, 7):
             self._f.events.append("Failsafe: offboard control lost, disarming")
             self._disarm()
+            self.mode = Px4Mode.AUTO_LOITER  # the offboard signal is gone: do not stay in OFFBOARD
             return
         target = {3: Px4Mode.AUTO_RTL, 4: Px4Mode.AUTO_LAND}.get(act, Px4Mode.AUTO_LOITER)
         self._f.events.append(f"Failsafe: offboard control lost, switching to {target.name}")
@@ -459,30 +461,29 @@ def convert_position_target(msg: object, yaw_enu_rad: float) -> Setpoint:
     frame = int(msg.coordinate_frame)  # type: ignore[attr-defined]
     mask = int(msg.type_mask)  # type: ignore[attr-defined]
     if frame not in (MAV_FRAME_LOCAL_NED, MAV_FRAME_BODY_NED):
-        raise SetpointRejected(f"SET_POSITION_TARGET_LOCAL_NED coordinate frame {frame} unsupported (use 1 or 8)")
+        raise SetpointRejected(f"Setpoint: coordinate frame {frame} unsupported (use 1 LOCAL_NED or 8 BODY_NED)")
     use_pos = (mask & _POS_BITS) == 0
     use_vel = (mask & _VEL_BITS) == 0
     if not use_pos and not use_vel:
-        raise SetpointRejected(f"SET_POSITION_TARGET_LOCAL_NED type_mask 0x{mask:04X} unsupported: "
-                               "needs x,y,z or vx,vy,vz")
+        raise SetpointRejected(f"Setpoint: type_mask 0x{mask:04X} unsupported (needs x,y,z or vx,vy,vz)")
     if use_pos and frame == MAV_FRAME_BODY_NED:
-        raise SetpointRejected("SET_POSITION_TARGET_LOCAL_NED position not allowed in MAV_FRAME_BODY_NED")
+        raise SetpointRejected("Setpoint: position not allowed in BODY_NED (frame 8)")
     yaw_enu: float | None = None
     yaw_rate: float | None = None
     if not mask & _YAW_BIT:
         if not _finite(msg.yaw):  # type: ignore[attr-defined]
-            raise SetpointRejected(f"setpoint yaw must be finite (got {msg.yaw})")  # type: ignore[attr-defined]
+            raise SetpointRejected(f"Setpoint: yaw must be finite (got {msg.yaw})")  # type: ignore[attr-defined]
         yaw_enu = yaw_ned_to_enu(float(msg.yaw))  # type: ignore[attr-defined]
     if not mask & _YAW_RATE_BIT:
         r = float(msg.yaw_rate)  # type: ignore[attr-defined]
         if not _finite(r) or abs(r) > MAX_SETPOINT_YAW_RATE_RAD_S:
-            raise SetpointRejected(f"setpoint yaw_rate {r} rad/s out of range (|r| <= {MAX_SETPOINT_YAW_RATE_RAD_S})")
+            raise SetpointRejected(f"Setpoint: yaw rate {r:.3g} rad/s out of range (|r| <= {MAX_SETPOINT_YAW_RATE_RAD_S:g})")
         yaw_rate = -r  # NED yaw rate is clockwise-positive about down; ENU is CCW about up
     vel_enu: tuple[float, float, float] | None = None
     if use_vel:
         v = (float(msg.vx), float(msg.vy), float(msg.vz))  # type: ignore[attr-defined]
         if not _finite(*v) or math.hypot(*v) > MAX_SETPOINT_SPEED_M_S:
-            raise SetpointRejected(f"setpoint velocity {v} m/s out of range (|v| <= {MAX_SETPOINT_SPEED_M_S})")
+            raise SetpointRejected(f"Setpoint: velocity {math.hypot(*v):.3g} m/s out of range (|v| <= {MAX_SETPOINT_SPEED_M_S:g})")
         if frame == MAV_FRAME_BODY_NED:
             # Rotate forward/right by the heading (NED yaw), keep down as world down.
             psi = yaw_enu_to_ned(yaw_enu_rad)
@@ -493,7 +494,7 @@ def convert_position_target(msg: object, yaw_enu_rad: float) -> Setpoint:
     if use_pos:
         p = (float(msg.x), float(msg.y), float(msg.z))  # type: ignore[attr-defined]
         if not _finite(*p) or max(abs(c) for c in p) > MAX_SETPOINT_DISTANCE_M:
-            raise SetpointRejected(f"setpoint position {p} m out of range (|x| <= {MAX_SETPOINT_DISTANCE_M:g})")
+            raise SetpointRejected(f"Setpoint: position {p} m out of range (|x| <= {MAX_SETPOINT_DISTANCE_M:g} m)")
         e = ned_to_enu(p)
         return TrajectorySetpoint(
             (float(e[0]), float(e[1]), float(e[2])),
@@ -522,12 +523,12 @@ def convert_attitude_target(msg: object) -> AttitudeSetpoint:
 
     mask = int(msg.type_mask)  # type: ignore[attr-defined]
     if mask & _ATT_IGNORE_BIT or mask & _THRUST_IGNORE_BIT:
-        raise SetpointRejected(f"SET_ATTITUDE_TARGET type_mask 0x{mask:02X} unsupported: needs attitude and thrust")
+        raise SetpointRejected(f"Attitude setpoint: type_mask 0x{mask:02X} unsupported (needs attitude and thrust)")
     q = tuple(float(c) for c in msg.q)  # type: ignore[attr-defined]
     thrust = float(msg.thrust)  # type: ignore[attr-defined]
     if not _finite(*q) or abs(math.sqrt(sum(c * c for c in q)) - 1.0) > 0.1:
-        raise SetpointRejected(f"SET_ATTITUDE_TARGET quaternion {q} is not a unit quaternion")
+        raise SetpointRejected(f"Attitude setpoint: quaternion {q} is not a unit quaternion")
     if not _finite(thrust) or not 0.0 <= thrust <= 1.0:
-        raise SetpointRejected(f"SET_ATTITUDE_TARGET thrust {thrust} outside [0, 1]")
+        raise SetpointRejected(f"Attitude setpoint: thrust {thrust:.3g} outside [0, 1]")
     qe = quat_ned_frd_to_enu_flu(q)
     return AttitudeSetpoint((float(qe[0]), float(qe[1]), float(qe[2]), float(qe[3])), thrust)

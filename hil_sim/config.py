@@ -111,7 +111,8 @@ class PayloadConfig(BaseModel):
     model_config = _FROZEN
     enabled: bool = Field(True, description="spawn the payload; default true")
     position_m: Vec3 = Field(
-        (0.0, -2.5, 0.0), description="ENU position of the centre of the payload's BOTTOM face [m]; default (0, -2.5, 0)"
+        (0.0, -2.5, 0.0),
+        description="ENU position of the centre of the payload's BOTTOM face [m]; default (0, -2.5, 0)",
     )
     diameter_m: float = Field(0.06, gt=0.0, description="cylinder diameter [m]; default 0.06")
     height_m: float = Field(0.06, gt=0.0, description="cylinder height [m]; default 0.06")
@@ -148,23 +149,29 @@ class VehicleParams(BaseModel):
     inertia_kg_m2: Vec3 = Field(
         (0.0347563, 0.0458929, 0.0977), description="principal inertia Ixx, Iyy, Izz, body FLU [kg m^2]"
     )
-    arm_length_m: float = Field(0.215, gt=0.0, description="rotor distance from the centre [m]; default 0.215")
+    arm_length_m: float = Field(
+        0.215, gt=0.0, description="rotor distance from the centre [m]; default 0.215"
+    )
     rotor_count: Literal[6] = Field(6, description="number of rotors (hexacopter only); default 6")
     k_thrust_n_s2: float = Field(8.54858e-6, gt=0.0, description="thrust constant [N/(rad/s)^2]")
     k_moment_m: float = Field(0.016, gt=0.0, description="drag torque / thrust per rotor [m]; default 0.016")
     max_rotor_speed_rad_s: float = Field(838.0, gt=0.0, description="rotor speed limit [rad/s]; default 838")
-    motor_tau_up_s: float = Field(0.0125, gt=0.0, description="motor lag when speeding up [s]; default 0.0125")
+    motor_tau_up_s: float = Field(
+        0.0125, gt=0.0, description="motor lag when speeding up [s]; default 0.0125"
+    )
     motor_tau_down_s: float = Field(0.025, gt=0.0, description="motor lag when slowing [s]; default 0.025")
     idle_thrust_fraction: float = Field(
-        0.05, ge=0.0, lt=0.5, description="per-rotor thrust when armed and idle, fraction of max [-]; default 0.05"
+        0.05, ge=0.0, lt=0.5, description="per-rotor thrust armed at idle, fraction of max [-]; default 0.05"
     )
     linear_drag_n_s_m: Vec3 = Field(
         (0.25, 0.25, 0.35), description="linear drag on air-relative velocity, body FLU [N s/m]"
     )
-    hull_radius_m: float = Field(0.315, gt=0.0, description="collision hull radius incl. props [m]; default 0.315")
+    hull_radius_m: float = Field(
+        0.315, gt=0.0, description="collision hull radius incl. props [m]; default 0.315"
+    )
     hull_height_m: float = Field(0.08, gt=0.0, description="collision hull height [m]; default 0.08")
     start_position_m: Vec3 = Field(
-        (0.0, 0.0, 0.0), description="ENU position of the membrane's lowest point at start [m]; default origin"
+        (0.0, 0.0, 0.0), description="ENU point the vehicle stands on at start (below its membrane) [m]; default 0"
     )
     start_yaw_rad: float = Field(0.0, description="initial yaw, ENU [rad]; default 0")
 
@@ -193,7 +200,7 @@ class GripperMountConfig(BaseModel):
 
     model_config = _FROZEN
     membrane_offset_m: float = Field(
-        0.109, gt=0.0, description="body origin to the open membrane's lowest point, along -z_body [m]; default 0.109"
+        0.109, gt=0.0, description="body origin to the open membrane's lowest point, -z_body [m]; default 0.109"
     )
     membrane_radius_m: float = Field(0.0375, gt=0.0, description="membrane radius [m]; default 0.0375")
     damping_n_s_m: float = Field(
@@ -203,7 +210,7 @@ class GripperMountConfig(BaseModel):
         1.0, ge=0.0, description="membrane-surface lateral friction limit [-]; default 1"
     )
     lateral_damping_n_s_m: float = Field(
-        30.0, ge=0.0, description="viscous lateral contact force slope below the friction limit [N s/m]; default 30"
+        30.0, ge=0.0, description="viscous lateral contact force below the friction limit [N s/m]; default 30"
     )
 
 
@@ -230,17 +237,27 @@ class FlightStackParams(BaseModel):
     max_vel_xy_m_s: float = Field(5.0, gt=0.0, description="horizontal speed limit [m/s] (MPC_XY_VEL_MAX)")
     max_vel_up_m_s: float = Field(3.0, gt=0.0, description="climb speed limit [m/s] (MPC_Z_VEL_MAX_UP)")
     max_vel_down_m_s: float = Field(1.5, gt=0.0, description="descent speed limit [m/s] (MPC_Z_VEL_MAX_DN)")
-    tilt_max_rad: float = Field(0.61, gt=0.0, lt=1.5, description="tilt limit [rad] (MPC_TILTMAX_AIR); 35 deg")
-    thrust_min: float = Field(0.08, ge=0.0, lt=1.0, description="min collective thrust, normalised (MPC_THR_MIN)")
-    thrust_max: float = Field(1.0, gt=0.0, le=1.0, description="max collective thrust, normalised (MPC_THR_MAX)")
+    tilt_max_rad: float = Field(
+        0.61, gt=0.0, lt=1.5, description="tilt limit [rad] (MPC_TILTMAX_AIR); 35 deg"
+    )
+    thrust_min: float = Field(
+        0.08, ge=0.0, lt=1.0, description="min collective thrust, normalised (MPC_THR_MIN)"
+    )
+    thrust_max: float = Field(
+        1.0, gt=0.0, le=1.0, description="max collective thrust, normalised (MPC_THR_MAX)"
+    )
     hover_thrust: float | None = Field(
         None, gt=0.0, lt=1.0, description="normalised hover thrust (MPC_THR_HOVER); default: the true value"
     )
-    land_vz_max_m_s: float = Field(0.25, gt=0.0, description="land detector speed limit [m/s] (LNDMC_Z_VEL_MAX)")
+    land_vz_max_m_s: float = Field(
+        0.25, gt=0.0, description="land detector speed limit [m/s] (LNDMC_Z_VEL_MAX)"
+    )
     land_low_thrust_fraction: float = Field(
         0.3, gt=0.0, lt=1.0, description="landed needs thrust below this fraction of hover [-]; default 0.3"
     )
-    land_trigger_time_s: float = Field(0.5, gt=0.0, description="each land-detector stage lasts [s]; default 0.5")
+    land_trigger_time_s: float = Field(
+        0.5, gt=0.0, description="each land-detector stage lasts [s]; default 0.5"
+    )
 
 
 class PhysicsConfig(BaseModel):
@@ -292,7 +309,9 @@ class FaultsConfig(BaseModel):
     """Link and sensor faults injected per run (the link part is implemented by hil_sim's autopilot)."""
 
     model_config = _FROZEN
-    uplink_loss: float = Field(0.0, ge=0.0, le=1.0, description="GCS->vehicle packet loss probability; default 0")
+    uplink_loss: float = Field(
+        0.0, ge=0.0, le=1.0, description="GCS->vehicle packet loss probability; default 0"
+    )
     downlink_loss: float = Field(0.0, ge=0.0, le=1.0, description="vehicle->GCS loss probability; default 0")
     uplink_latency_s: float = Field(0.0, ge=0.0, description="added GCS->vehicle latency [s]; default 0")
     downlink_latency_s: float = Field(0.0, ge=0.0, description="added vehicle->GCS latency [s]; default 0")
@@ -300,7 +319,9 @@ class FaultsConfig(BaseModel):
         None, ge=0.0, description="vehicle time the link goes silent both ways [s]; default none"
     )
     link_drop_duration_s: float = Field(0.0, ge=0.0, description="length of that silence [s]; default 0")
-    camera_dropout: float = Field(0.0, ge=0.0, le=1.0, description="probability a camera frame is lost; default 0")
+    camera_dropout: float = Field(
+        0.0, ge=0.0, le=1.0, description="probability a camera frame is lost; default 0"
+    )
 
 
 class SimConfig(BaseModel):
@@ -308,13 +329,21 @@ class SimConfig(BaseModel):
 
     model_config = _FROZEN
     world: WorldConfig = Field(default_factory=WorldConfig, description="ground and obstacles")
-    payload: PayloadConfig = Field(default_factory=PayloadConfig, description="the object's true pose and properties")
+    payload: PayloadConfig = Field(
+        default_factory=PayloadConfig, description="the object's true pose and properties"
+    )
     dropoff: DropoffConfig = Field(default_factory=DropoffConfig, description="drop-off marker")
     vehicle: VehicleParams = Field(default_factory=VehicleParams, description="hexacopter parameters")
     flight_stack: FlightStackParams = Field(default_factory=FlightStackParams, description="cascade gains")
-    gripper_mount: GripperMountConfig = Field(default_factory=GripperMountConfig, description="gripper geometry")
-    gripper: UgParams = Field(default_factory=UgParams, description="UG model (1)-(3) coefficients and grasp rules")
-    camera: CameraConfig = Field(default_factory=CameraConfig, description="RGB-D camera mount, size and rate")
+    gripper_mount: GripperMountConfig = Field(
+        default_factory=GripperMountConfig, description="gripper geometry"
+    )
+    gripper: UgParams = Field(
+        default_factory=UgParams, description="UG model (1)-(3) coefficients and grasp rules"
+    )
+    camera: CameraConfig = Field(
+        default_factory=CameraConfig, description="RGB-D camera mount, size and rate"
+    )
     physics: PhysicsConfig = Field(default_factory=PhysicsConfig, description="rates and solver")
     load_cell: LoadCellConfig = Field(default_factory=LoadCellConfig, description="load cell noise and bias")
     wind: WindConfig = Field(default_factory=WindConfig, description="wind")

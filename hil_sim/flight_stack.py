@@ -20,7 +20,9 @@ when disarmed: motors off). The commander (hil_sim's autopilot) chooses the setp
 
 Velocity responses are close to first order (Table 1) because the velocity P gain dominates and the
 inner loops are several times faster; yaw has no rate feed-forward on purpose (first-order yaw-rate
-response with tau = 1 / att_p_yaw). The land detector (PX4 LNDMC-like) has three stages:
+response with tau = 1 / att_p_yaw). Measured with eq. (7a), default gains, 500/250 Hz:
+k_x = k_y = 1.02, tau_x = tau_y = 0.50 s; k_z = 1.01, tau_z = 0.40 s; k_yaw = 1.00, tau_yaw = 0.53 s
+(Table 1: 0.51, 0.51, 0.40, 0.54 s; gains 1.0). The land detector (PX4 LNDMC-like) has three stages:
 ground contact (descent commanded but no vertical motion, thrust below hover), maybe landed (thrust
 below ``land_low_thrust_fraction`` x hover), landed; each must hold ``land_trigger_time_s``.
 While landed and not commanded upwards, thrust is held at the minimum and integrators are reset.
@@ -65,14 +67,16 @@ class TrajectorySetpoint:
     @classmethod
     def position(cls, position_m: Vec3, yaw_rad: float = _NAN) -> TrajectorySetpoint:
         """Hold a position [m] (ENU) and optionally a yaw [rad]."""
-        return cls(position_m=tuple(position_m), yaw_rad=yaw_rad)  # type: ignore[arg-type]
+        pos = (float(position_m[0]), float(position_m[1]), float(position_m[2]))
+        return cls(position_m=pos, yaw_rad=yaw_rad)
 
     @classmethod
     def velocity(
         cls, velocity_m_s: Vec3, yaw_rad: float = _NAN, yaw_rate_rad_s: float = _NAN
     ) -> TrajectorySetpoint:
         """Track an ENU velocity [m/s] with a yaw [rad] or a yaw rate [rad/s] (CCW positive)."""
-        return cls(velocity_m_s=tuple(velocity_m_s), yaw_rad=yaw_rad, yaw_rate_rad_s=yaw_rate_rad_s)  # type: ignore[arg-type]
+        v = (float(velocity_m_s[0]), float(velocity_m_s[1]), float(velocity_m_s[2]))
+        return cls(velocity_m_s=v, yaw_rad=yaw_rad, yaw_rate_rad_s=yaw_rate_rad_s)
 
 
 @dataclass(frozen=True, slots=True)

@@ -2,7 +2,8 @@
 
 Sign: compression positive (the membrane pressed on something), tension negative (a hanging payload
 reads ``-m g``). Sampled at ``rate_hz`` with a zero-order hold in between, plus white noise and a bias
-from the config; ``tare()`` zeroes the present mean reading (it removes the bias and any static load).
+from the config; ``tare()`` zeroes the mean of the last ``_TARE_SAMPLES`` raw samples (it removes the
+bias and any static load).
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ import numpy as np
 from hil_sim.config import LoadCellConfig
 
 __all__ = ["LoadCell"]
+
+_TARE_SAMPLES = 10  # 0.1 s at 100 Hz
 
 
 class LoadCell:
@@ -36,6 +39,7 @@ class LoadCell:
         self.samples = 0
         self._noise = list(rng.normal(0.0, 1.0, 1024)) if config.noise_std_n > 0.0 else []
         self._k = 0
+        self._recent: list[float] = []
 
     def update(self, t_s: float, true_force_n: float) -> bool:
         """Feed the true force at time ``t_s``; returns True when a new sample was taken."""
@@ -52,6 +56,9 @@ class LoadCell:
             noise = self.config.noise_std_n * self._noise[self._k]
             self._k += 1
         self._raw_n = true_force_n + self.config.bias_n + noise
+        self._recent.append(self._raw_n)
+        if len(self._recent) > _TARE_SAMPLES:
+            del self._recent[0]
         self.reading_n = self._raw_n - self._offset_n
         self.sample_t_s = t_s
         self.samples += 1
@@ -59,6 +66,7 @@ class LoadCell:
         return True
 
     def tare(self) -> None:
-        """Zero the reading at the present raw sample (removes bias and static load)."""
-        self._offset_n = self._raw_n
-        self.reading_n = 0.0
+        """Zero the reading at the mean of the recent raw samples (removes bias and static load)."""
+        recent = self._recent or [self._raw_n]
+        self._offset_n = sum(recent) / len(recent)
+        self.reading_n = self._raw_n - self._offset_n

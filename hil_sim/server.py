@@ -63,11 +63,23 @@ class LinkInfo:
     name: str
     transport: Transport
     codec: MavCodec
+    datagrams: bool = False  # UDP: every datagram holds whole frames
 
     @property
     def local_address(self) -> tuple[str, int] | None:
         addr = getattr(self.transport, "local_address", None)
         return addr if isinstance(addr, tuple) else None
+
+
+def _drop_partial_frame(codec: MavCodec) -> None:
+    """Before a new UDP datagram: a partial frame left by the previous one is garbage (a frame never
+    spans datagrams), so drop it instead of letting it swallow the next, valid frames."""
+    m = codec.mav
+    if len(m.buf) - m.buf_index > 0:
+        codec.stats.bad_frames += 1
+        m.buf = bytearray()
+        m.buf_index = 0
+        m.expected_length = mav.HEADER_LEN_V1 + 2
 
 
 class SimServer:
@@ -133,7 +145,8 @@ class SimServer:
 
         from hil_sim.simulation import Simulation
 
-        self.sim = Simulation(self.config, seed=self._seed)
+        # The EGL renderer plugin costs ~0.7 s to load: only when a camera stream can ask for frames.
+        self.sim = Simulation(self.config, seed=self._seed, egl=None if self._camera_port is not None else False)
         epoch = time.time() if self._unix_epoch_s is None else self._unix_epoch_s
         self.autopilot = Autopilot(self.sim, self._ap_config, unix_epoch_s=epoch)
         try:
@@ -155,7 +168,7 @@ class SimServer:
         if not self._listen:
             for bind, peer in DEFAULT_LINKS:
                 t = await UdpTransport.open(local=("0.0.0.0", bind), remote=("127.0.0.1", peer), follow_sender=True)
-                self.links.append(LinkInfo(f"udp bind :{bind} -> 127.0.0.1:{peer}", t, MavCodec(sysid, 1)))
+                self.links.append(LinkInfo(f"udp bind :{bind} -> 127.0.0.1:{peer}", t, MavCodec(sysid, 1), True))
         for url in self._listen:
             if url.startswith(("udpout:", "udpout://")):
                 from gcs.link.url import parse_link_url
@@ -164,7 +177,7 @@ class SimServer:
                 t = await UdpTransport.open(remote=(u.host, u.port), follow_sender=True)
             else:
                 t = await open_transport(url)
-            self.links.append(LinkInfo(url, t, MavCodec(sysid, 1)))
+            self.links.append(LinkInfo(url, t, MavCodec(sysid, 1), isinstance(t, UdpTransport)))
         if self._serial_pty:
             pty = await PtyTransport.open()
             self.pty_device = pty.device
@@ -225,6 +238,8 @@ class SimServer:
                 data = await link.transport.recv()
             except LinkClosed:
                 return
+            if link.datagrams:
+                _drop_partial_frame(link.codec)
             for msg in link.codec.feed(data):
                 if msg.get_msgId() == mav.MAVLINK_MSG_ID_UG_SIM_LOCKSTEP:
                     if msg.target_system in (0, self._ap_config.system_id):

@@ -12,8 +12,8 @@ pybullet DIRECT world; ``egl`` loads pybullet's EGL renderer plugin first (defau
 * ``sim.t_s: float``                vehicle time [s] since start (0 at construction).
 * ``sim.truth() -> Truth``          frozen snapshot: ``t_s``, ``position_m`` (ENU, body origin),
                                      ``velocity_m_s`` (ENU), ``q_wxyz`` (world ENU <- body FLU),
-                                     ``rates_flu_rad_s``, ``acceleration_m_s2`` (ENU, specific force
-                                     excluded), ``on_ground`` (touching ground/obstacle),
+                                     ``rates_flu_rad_s``, ``acceleration_m_s2`` (ENU dv/dt; gravity not
+                                     included: specific force = a - g), ``on_ground`` (touching ground/obstacle),
                                      ``landed`` (flight stack's land detector), ``armed``,
                                      ``membrane_bottom_m`` (ENU, open membrane's lowest point).
 * ``sim.flight: FlightStack``       ``arm()``, ``disarm()``, ``set_setpoint(TrajectorySetpoint |
@@ -30,6 +30,9 @@ pybullet DIRECT world; ``egl`` loads pybullet's EGL renderer plugin first (defau
 * ``sim.collisions: int``           count of new vehicle-obstacle contacts (ground/payload excluded).
 * ``sim.min_clearance_m: float``    min hull-to-obstacle distance so far (inf if none within range).
 * ``sim.grasp_event: str | None``   last grasp-logic event ("attached", "released", "dropped: ...").
+* ``sim.first_payload_contact_speed_m_s``  speed along -z_body when the membrane first touched the
+                                     payload [m/s] (None before); ``sim.last_touchdown_speed_m_s`` the
+                                     same for the latest touchdown on the ground or an obstacle.
 * ``sim.client_id``, ``sim.world``  pybullet client and body ids (for the camera).
 * ``sim.camera_pose(spec)`` and ``sim.render_camera(spec=None, t_us=None)`` -> CameraFrame.
 * ``sim.close()``                   disconnects pybullet (also on garbage collection).
@@ -88,7 +91,9 @@ class Truth:
 class Simulation:
     """See the module docstring for the API."""
 
-    def __init__(self, sim_config: SimConfig | None = None, seed: int = 0, *, egl: bool | None = None) -> None:
+    def __init__(
+        self, sim_config: SimConfig | None = None, seed: int = 0, *, egl: bool | None = None
+    ) -> None:
         cfg = sim_config if sim_config is not None else SimConfig()
         self.config = cfg
         self.seed = seed
@@ -154,6 +159,9 @@ class Simulation:
         self._last_hit_t_s = -math.inf
         self.min_clearance_m = math.inf
         self.on_ground = True
+        self._touching = True  # starts resting on its membrane
+        self.first_payload_contact_speed_m_s: float | None = None
+        self.last_touchdown_speed_m_s: float | None = None
         self._acc: Vec3 = (0.0, 0.0, 0.0)
         self._v_prev: Vec3 = (0.0, 0.0, 0.0)
         self._camera: Any = None
@@ -248,7 +256,6 @@ class Simulation:
         p.stepSimulation(physicsClientId=cid)
         self._step_count += 1
         self.t_s = self._step_count * self.dt_s
-        self.gripper.step(self.dt_s)
         self._v_prev = self._vel
         self._read_state()
         if self._constraint is not None:
@@ -278,6 +285,8 @@ class Simulation:
             self._gust = [a * g + s * float(k) for g, k in zip(self._gust, n, strict=True)]
             st = self._wind_steady
             self.wind_m_s = (st[0] + self._gust[0], st[1] + self._gust[1], st[2] + self._gust[2])
+        if self._step_count > 0:
+            self.gripper.step(dt_c)  # exact discretisation: the control period loses nothing
         cmd = self.flight.update(self.t_s, self._pos, self._vel, self._q_wxyz(), self._rates_flu())
         if cmd is None:
             self.airframe.stop()
@@ -299,6 +308,7 @@ class Simulation:
                 self.contact_force_n = 0.0
             self._x_prev = 0.0
             self.on_ground = False
+            self._touching = False
             return
         top = self._offset_m - self._travel_m
         bottom = self._offset_m + _RAY_EPS_M
@@ -327,10 +337,20 @@ class Simulation:
                 self.contact_force_n = 0.0
             self._x_prev = self.penetration_m
             self.on_ground = False
+            self._touching = False
             return
         x = best_x
         prev_body = self._contact_body
         xdot = (x - self._x_prev) / self.dt_s if prev_body == best[0] else 0.0
+        if not self._touching:
+            # First touch after being free: record the speed along -z_body for the mission summary.
+            v = self._vel
+            speed = -(v[0] * zx + v[1] * zy + v[2] * zz)
+            if best[0] == self._payload_id and self.first_payload_contact_speed_m_s is None:
+                self.first_payload_contact_speed_m_s = speed
+            if best[0] in self._static_ids:
+                self.last_touchdown_speed_m_s = speed
+        self._touching = True
         self._x_prev = x
         self._contact_body = best[0]
         self.penetration_m = x
@@ -361,12 +381,15 @@ class Simulation:
         if self._ground and pz - zz * self._offset_m < _BROADPHASE_MARGIN_M:
             return True
         c = self._bp_cache
-        if c is not None and abs(px - c[0]) < _BP_REUSE_M and abs(py - c[1]) < _BP_REUSE_M and abs(pz - c[2]) < _BP_REUSE_M:
+        reuse = _BP_REUSE_M
+        if c is not None and abs(px - c[0]) < reuse and abs(py - c[1]) < reuse and abs(pz - c[2]) < reuse:
             return c[3]
         m = _BROADPHASE_MARGIN_M + self.config.gripper_mount.membrane_radius_m
         lo_z = pz - self._offset_m - _RAY_EPS_M - _BROADPHASE_MARGIN_M
         hi_z = pz - self._offset_m + self._travel_m + _BROADPHASE_MARGIN_M
-        found = p.getOverlappingObjects([px - m, py - m, lo_z], [px + m, py + m, hi_z], physicsClientId=self.client_id)
+        found = p.getOverlappingObjects(
+            [px - m, py - m, lo_z], [px + m, py + m, hi_z], physicsClientId=self.client_id
+        )
         ignore = self._bp_ignore
         if self._constraint is not None and self._payload_id is not None:
             ignore = ignore | {self._payload_id}  # the rays skip an attached payload anyway

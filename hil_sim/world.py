@@ -101,10 +101,14 @@ def _add_obstacle(cid: int, ob: BoxObstacle | CylinderObstacle) -> int:
     if isinstance(ob, BoxObstacle):
         half = [s / 2.0 for s in ob.size_m]
         col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=cid)
-        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=list(ob.color_rgba), physicsClientId=cid)
+        vis = p.createVisualShape(
+            p.GEOM_BOX, halfExtents=half, rgbaColor=list(ob.color_rgba), physicsClientId=cid
+        )
         orn = p.getQuaternionFromEuler([0.0, 0.0, ob.yaw_rad])
     else:
-        col = p.createCollisionShape(p.GEOM_CYLINDER, radius=ob.radius_m, height=ob.height_m, physicsClientId=cid)
+        col = p.createCollisionShape(
+            p.GEOM_CYLINDER, radius=ob.radius_m, height=ob.height_m, physicsClientId=cid
+        )
         vis = p.createVisualShape(
             p.GEOM_CYLINDER, radius=ob.radius_m, length=ob.height_m, rgbaColor=list(ob.color_rgba),
             physicsClientId=cid,

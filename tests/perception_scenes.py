@@ -22,7 +22,7 @@ GREEN = (0.1, 0.75, 0.15, 1.0)
 RED = (0.8, 0.1, 0.1, 1.0)
 GREY = (0.55, 0.55, 0.55, 1.0)
 PAYLOAD_DIAMETER_M = 0.06
-PAYLOAD_HEIGHT_M = 0.08
+PAYLOAD_HEIGHT_M = 0.06
 
 
 @dataclass
@@ -32,15 +32,31 @@ class Scene:
     client: int
     renderer: CameraRenderer | None = None
 
-    def box(self, center_enu: tuple[float, float, float], half_extents: tuple[float, float, float],
-            rgba: tuple[float, float, float, float] = GREY) -> int:
-        vs = p.createVisualShape(p.GEOM_BOX, halfExtents=half_extents, rgbaColor=rgba, physicsClientId=self.client)
+    def box(
+        self,
+        center_enu: tuple[float, float, float],
+        half_extents: tuple[float, float, float],
+        rgba: tuple[float, float, float, float] = GREY,
+    ) -> int:
+        vs = p.createVisualShape(
+            p.GEOM_BOX, halfExtents=half_extents, rgbaColor=rgba, physicsClientId=self.client
+        )
         return p.createMultiBody(0, -1, vs, center_enu, physicsClientId=self.client)
 
-    def cylinder(self, center_enu: tuple[float, float, float], diameter_m: float = PAYLOAD_DIAMETER_M,
-                 height_m: float = PAYLOAD_HEIGHT_M, rgba: tuple[float, float, float, float] = GREEN) -> int:
-        vs = p.createVisualShape(p.GEOM_CYLINDER, radius=diameter_m / 2, length=height_m, rgbaColor=rgba,
-                                 physicsClientId=self.client)
+    def cylinder(
+        self,
+        center_enu: tuple[float, float, float],
+        diameter_m: float = PAYLOAD_DIAMETER_M,
+        height_m: float = PAYLOAD_HEIGHT_M,
+        rgba: tuple[float, float, float, float] = GREEN,
+    ) -> int:
+        vs = p.createVisualShape(
+            p.GEOM_CYLINDER,
+            radius=diameter_m / 2,
+            length=height_m,
+            rgbaColor=rgba,
+            physicsClientId=self.client,
+        )
         return p.createMultiBody(0, -1, vs, center_enu, physicsClientId=self.client)
 
     def payload(self, xy: tuple[float, float]) -> np.ndarray:
@@ -84,8 +100,14 @@ def test_camera(**kw: object) -> CameraConfig:
 test_camera.__test__ = False  # type: ignore[attr-defined]  # not a pytest test despite the name
 
 
-def vehicle_looking_at(target: np.ndarray, range_m: float, yaw_rad: float, spec: CameraConfig,
-                       u_off: float = 0.0, v_off: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def vehicle_looking_at(
+    target: np.ndarray,
+    range_m: float,
+    yaw_rad: float,
+    spec: CameraConfig,
+    u_off: float = 0.0,
+    v_off: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
     """Level vehicle pose (pos, q) whose camera sees `target` at `range_m` along the ray
     through normalised image coordinates (u_off, v_off) (0, 0 = image centre)."""
     q = quat_from_yaw(yaw_rad)

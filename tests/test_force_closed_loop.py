@@ -3,10 +3,18 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import pytest
 
-from gcs.force import ForceControlConfig, ForceController, ForcePhase, GraspVerdict, PayloadWeigher
+from gcs.force import (
+    ForceCommand,
+    ForceControlConfig,
+    ForceController,
+    ForcePhase,
+    GraspVerdict,
+    PayloadWeigher,
+)
 from gcs.force_scenario import ForcePlant, ScenarioRun, run_force_scenario, scenario_summary
 from hil_sim.gripper import UgGripper, UgParams
 
@@ -57,13 +65,13 @@ class TestForceLoopOnUgPlant:
 
 
 def _drive(ctl: ForceController, plant: ForcePlant, t0: float, t1: float,
-           sample: object = None) -> list[tuple[float, object]]:
+           sample: Callable[[float, float], float | None] | None = None) -> list[tuple[float, ForceCommand]]:
     """Run the loop from t0 to t1; ``sample(t, f)`` may replace or drop (None) the load-cell value."""
-    out = []
+    out: list[tuple[float, ForceCommand]] = []
     for k in range(round((t1 - t0) / 0.01)):
         t = t0 + 0.01 * k
-        f = plant.load_cell_n()
-        if callable(sample):
+        f: float | None = plant.load_cell_n()
+        if sample is not None and f is not None:
             f = sample(t, f)
         cmd = ctl.step(t, f, plant.z_m, plant.vz_m_s, beta=plant.gripper.beta,
                        gripper_state=int(plant.gripper.state))

@@ -121,7 +121,7 @@ class TestUgBeta:
         with pytest.raises(ValidationError, match="closed_threshold"):
             UgParams(closed_threshold=0.9, open_threshold=0.1)
         with pytest.raises(ValidationError):
-            UgParams(unknown=1.0)
+            UgParams(unknown=1.0)  # type: ignore[call-arg]
         with pytest.raises(ValueError, match="dt_s"):
             UgGripper().step(-0.1)
         with pytest.raises(ValueError, match="x_m"):

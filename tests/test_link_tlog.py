@@ -82,7 +82,6 @@ class TestTlog:
             w.write(b"\xfe", t_s=2.0)
         assert path.read_bytes()[-9:] == struct.pack(">Q", 2_000_000) + b"\xfe"
 
-    @pytest.mark.slow
     async def test_that_mavlogdump_lists_the_logged_types(self, tmp_path) -> None:
         path = tmp_path / "dump.tlog"
         await _session(path)

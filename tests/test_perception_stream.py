@@ -57,7 +57,7 @@ class TestWireCodec:
         data = encode_frame(f)
         header = FrameHeader.unpack(data[: HEADER_STRUCT.size])
         assert header.payload_size == len(data) - HEADER_STRUCT.size
-        _assert_same(f, decode_frame(header, data[HEADER_STRUCT.size:]))
+        _assert_same(f, decode_frame(header, data[HEADER_STRUCT.size :]))
 
     def test_that_the_header_is_little_endian_with_the_documented_layout(self) -> None:
         data = encode_frame(_synthetic_frame(1, 0x0102030405060708))
@@ -66,11 +66,15 @@ class TestWireCodec:
         assert int.from_bytes(data[20:22], "little") == 40 and int.from_bytes(data[22:24], "little") == 30
         assert len(data) == 72 + 40 * 30 * 5
 
-    @pytest.mark.parametrize(("offset", "value", "match"), [(0, b"XXXX", "magic"), (4, b"\x09\x00", "version"),
-                                                            (64, b"\x00\x00\x00\x00", "sizes")])
-    def test_that_corrupt_headers_are_rejected_naming_the_field(self, offset: int, value: bytes, match: str) -> None:
+    @pytest.mark.parametrize(
+        ("offset", "value", "match"),
+        [(0, b"XXXX", "magic"), (4, b"\x09\x00", "version"), (64, b"\x00\x00\x00\x00", "sizes")],
+    )
+    def test_that_corrupt_headers_are_rejected_naming_the_field(
+        self, offset: int, value: bytes, match: str
+    ) -> None:
         data = bytearray(encode_frame(_synthetic_frame(1, 1)))
-        data[offset:offset + len(value)] = value
+        data[offset : offset + len(value)] = value
         with pytest.raises(FrameDecodeError, match=match):
             FrameHeader.unpack(bytes(data[:72]))
 
@@ -130,11 +134,11 @@ class TestSimCameraStream:
             await _until(server.wants_frames, "client started")
             for k in range(40):  # 30 Hz in vehicle time, published without yielding: queue overflows
                 server.publish(_synthetic_frame(k, k * 33_333))
-            client = SimCameraSource(port=server.port)  # decode the bytes with the client's reader
-            client._reader = reader  # noqa: SLF001 - reuse the raw connection
-            client.streaming = True
-            got = [await client.read_frame() for _ in range(2)]
-            assert [f.seq for f in got if f] == [36, 39]  # newest two of the 10 Hz subset 0, 3, 6, ...
+            got = []
+            for _ in range(2):
+                header = FrameHeader.unpack(await reader.readexactly(HEADER_STRUCT.size))
+                got.append(decode_frame(header, await reader.readexactly(header.payload_size)))
+            assert [f.seq for f in got] == [36, 39]  # newest two of the 10 Hz subset 0, 3, 6, ...
             assert server.frames_dropped == 12
             writer.close()
 

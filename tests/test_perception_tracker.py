@@ -153,7 +153,9 @@ class TestCameraExtrinsics:
         p_cam = np.array([0.2, -0.1, 2.5])
         p_w = ext.cam_to_world(p_cam, body, q)
         assert np.allclose(ext.world_to_cam(p_w, body, q), p_cam)
-        expected = body + quat_to_rotation(q) @ (np.array(CameraConfig().mount_pos_body_m) + ext.r_body_cam @ p_cam)
+        expected = body + quat_to_rotation(q) @ (
+            np.array(CameraConfig().mount_pos_body_m) + ext.r_body_cam @ p_cam
+        )
         assert np.allclose(p_w, expected)
 
 

@@ -1,8 +1,8 @@
 """Perception on frames rendered by the simulator's camera (pybullet DIRECT, real OpenCV).
 
-The payload is a green cylinder (6 cm x 8 cm) on the ground; the camera is the default mount
-(body -y, 30 deg down) on a level vehicle placed so that the payload is at a known range and
-image position. World errors are measured against the payload's true centre.
+The payload is a green cylinder (6 cm x 6 cm, the simulator's default) on the ground; the
+camera is the default mount (body -y, 30 deg down) on a level vehicle placed so that the payload
+is at a known range and image position. World errors are measured against the payload's true centre.
 """
 
 from __future__ import annotations
@@ -40,7 +40,9 @@ def _world_of_best(frame, pos, q, spec=SPEC):  # type: ignore[no-untyped-def]
 
 class TestPerceptionWorld:
     @pytest.mark.parametrize("range_m", [1.0, 2.0, 3.0])
-    @pytest.mark.parametrize(("yaw_rad", "u_off", "v_off"), [(0.0, 0.0, 0.0), (2.2, 0.35, 0.2), (-1.9, -0.5, -0.25)])
+    @pytest.mark.parametrize(
+        ("yaw_rad", "u_off", "v_off"), [(0.0, 0.0, 0.0), (2.2, 0.35, 0.2), (-1.9, -0.5, -0.25)]
+    )
     def test_that_the_payload_is_placed_within_3_cm_at_1_to_3_m(
         self, range_m: float, yaw_rad: float, u_off: float, v_off: float
     ) -> None:
@@ -80,10 +82,20 @@ class TestPerceptionWorld:
             lateral = np.array([-to_cam[1], to_cam[0]])
             center = true[:2] + 0.25 * to_cam + 0.045 * lateral
             yaw = math.atan2(lateral[1], lateral[0])
-            vs = p.createVisualShape(p.GEOM_BOX, halfExtents=[0.04, 0.01, 0.3], rgbaColor=[0.5, 0.5, 0.5, 1],
-                                     physicsClientId=s.client)
-            p.createMultiBody(0, -1, vs, [center[0], center[1], 0.3], [0, 0, math.sin(yaw / 2), math.cos(yaw / 2)],
-                              physicsClientId=s.client)
+            vs = p.createVisualShape(
+                p.GEOM_BOX,
+                halfExtents=[0.04, 0.01, 0.3],
+                rgbaColor=[0.5, 0.5, 0.5, 1],
+                physicsClientId=s.client,
+            )
+            p.createMultiBody(
+                0,
+                -1,
+                vs,
+                [center[0], center[1], 0.3],
+                [0, 0, math.sin(yaw / 2), math.cos(yaw / 2)],
+                physicsClientId=s.client,
+            )
             p_w, blobs = _world_of_best(s.render(pos, q), pos, q)
         assert p_w is not None, [b.reject_reason for b in blobs]
         assert 0.2 * clear.area_px < blobs[0].area_px < 0.8 * clear.area_px
@@ -158,7 +170,9 @@ def test_that_the_egl_renderer_draws_the_same_payload_where_it_loads() -> None:
             pytest.skip("pybullet's eglRenderer plugin does not load here")
         spec = test_camera(width_px=160, height_px=120, renderer="egl")
         cam = CameraRenderer(cid, spec)
-        vs = p.createVisualShape(p.GEOM_CYLINDER, radius=0.03, length=0.08, rgbaColor=GREEN, physicsClientId=cid)
+        vs = p.createVisualShape(
+            p.GEOM_CYLINDER, radius=0.03, length=0.08, rgbaColor=GREEN, physicsClientId=cid
+        )
         true = np.array([0.0, 0.0, 0.04])
         p.createMultiBody(0, -1, vs, true.tolist(), physicsClientId=cid)
         pos, q = vehicle_looking_at(true, 1.0, 0.0, spec)
@@ -217,3 +231,25 @@ class TestPerceptionPipelineRecords:
         assert len(accepted) == 1
         p_w = CameraExtrinsics(SPEC).cam_to_world(accepted[0].p_cam_m, pos, q)
         assert np.linalg.norm(p_w - true) < 0.03
+
+
+class TestCoarseSearch:
+    @pytest.mark.parametrize(("range_m", "u_off"), [(1.0, 0.0), (3.0, 0.3), (2.0, tan_half(69.0))])
+    def test_that_the_half_resolution_search_finds_the_same_blobs_as_a_full_pass(
+        self, range_m: float, u_off: float
+    ) -> None:
+        spec = test_camera(width_px=640, height_px=480)
+        with scene() as s:
+            true = s.payload((0.0, 0.0))
+            s.box((0.5, -0.6, 0.2), (0.2, 0.2, 0.2), GREEN)
+            s.camera(spec)
+            pos, q = vehicle_looking_at(true, range_m, 0.0, spec, u_off=u_off)
+            frame = s.render(pos, q)
+        coarse = BlobDetector(BlobConfig(search_max_width_px=400)).detect(frame)
+        full = BlobDetector(BlobConfig(search_max_width_px=0)).detect(frame)
+        assert coarse and [(b.bbox_px, b.area_px, b.reject_reason) for b in coarse] == [
+            (b.bbox_px, b.area_px, b.reject_reason) for b in full
+        ]
+        assert coarse[0].accepted
+        p_w = CameraExtrinsics(spec).cam_to_world(coarse[0].p_cam_m, pos, q)
+        assert np.linalg.norm(p_w - true) < (0.03 if u_off < 0.5 else 0.06)

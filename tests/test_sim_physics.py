@@ -135,8 +135,10 @@ class TestLoadCell:
 
 
 class TestFlightStack:
-    def test_that_hover_holds_altitude(self) -> None:
-        with Simulation(SimConfig(), seed=1, egl=False) as sim:
+    @pytest.mark.parametrize(("physics_hz", "control_hz"), [(500, 250), (500, 100), (1000, 500)])
+    def test_that_hover_holds_altitude(self, physics_hz: int, control_hz: int) -> None:
+        cfg = SimConfig(physics=PhysicsConfig(physics_hz=physics_hz, control_hz=control_hz))
+        with Simulation(cfg, seed=1, egl=False) as sim:
             take_off(sim, 2.0, 6.0)
             zs = []
             for _ in range(50):
@@ -217,6 +219,7 @@ class TestFlightStack:
                 if t_touch is None and sim.truth().on_ground:
                     t_touch = sim.t_s
             assert t_touch is not None and sim.flight.landed
+            assert sim.last_touchdown_speed_m_s == pytest.approx(0.7, abs=0.1)
             assert sim.t_s - t_touch < 3.0
             sim.flight.disarm()
             sim.step_for(1.0)
@@ -268,3 +271,21 @@ class TestWind:
                 runs.append(sim.truth().position_m)
         assert runs[0] == runs[1]
         assert runs[0] != runs[2]
+
+
+class TestCameraHook:
+    def test_that_the_camera_renders_from_the_vehicle_pose_at_vehicle_time(self) -> None:
+        from gcs.perception.config import CameraConfig
+
+        spec = CameraConfig(width_px=64, height_px=48, renderer="tiny", rgb_noise_std=0.0, depth_noise_rel=0.0)
+        with Simulation(SimConfig(camera=spec), seed=1, egl=False) as sim:
+            take_off(sim, 1.0, 3.0)
+            pos, r_wc = sim.camera_pose()
+            body = np.array(sim.truth().position_m)
+            assert np.linalg.norm(pos - body) == pytest.approx(np.linalg.norm(spec.mount_pos_body_m), abs=1e-6)
+            frame = sim.render_camera()
+            assert frame.t_us == round(sim.t_s * 1e6)
+            assert frame.rgb.shape == (48, 64, 3)
+            # Looking 30 deg down from 1 m: the ground fills the lower image at a plausible range.
+            d = frame.depth_m[40:, :]
+            assert np.all(d > 0.5) and np.all(d < 4.0)

@@ -72,6 +72,12 @@ class TestGripperInPhysics:
                 assert sim.load_cell_n() == pytest.approx(target_n, abs=0.15)
             assert sim.gripper.state == GripperState.OPEN and not sim.payload_attached
 
+    def test_that_the_first_payload_contact_speed_is_recorded(self) -> None:
+        with make_sim() as sim:
+            assert sim.first_payload_contact_speed_m_s is None
+            press_on_payload(sim, 1.0)
+            assert sim.first_payload_contact_speed_m_s == pytest.approx(0.3, abs=0.06)
+
     def test_that_closing_away_from_the_payload_attaches_nothing(self) -> None:
         with make_sim(time_constant_s=1.0) as sim:
             sim.flight.arm()
@@ -125,7 +131,8 @@ def fixture_grasp_run() -> dict[str, object]:
         sim.step()
         if beta_at_t is None and sim.t_s - t_close >= sim.config.gripper.time_constant_s:
             beta_at_t = sim.gripper.beta
-        attached_in_transition |= sim.payload_attached
+        if sim.gripper.state != GripperState.CLOSED:
+            attached_in_transition |= sim.payload_attached
         assert sim.t_s - t_close < 40.0
     sim.step_for(0.1)
     rec["beta_at_T"] = beta_at_t

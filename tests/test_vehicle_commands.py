@@ -212,12 +212,11 @@ class TestSetpointStreaming:
     async def test_that_the_dead_man_stops_the_stream_and_a_new_setpoint_resumes_it(self) -> None:
         async with vehicle_and_autopilot(setpoint_rate_hz=50, deadman_s=0.25) as (vehicle, ap):
             vehicle.set_velocity_enu([0.0, 1.0, 0.0], yaw_rad=0.0)
-            await vehicle.wait_until(lambda s: False, 0.0, "nothing") if False else None
             await asyncio.sleep(0.6)  # the core stalls: no refresh
             assert vehicle.deadman_trips == 1 and not vehicle.streaming
             n_stalled = len(ap.setpoints)
-            first_t = ap.setpoints[0][0]
-            assert ap.setpoints[-1][0] - first_t <= 0.25 + 0.1
+            # at most one send per 20 ms slot within the 0.25 s dead-man window
+            assert 1 <= vehicle.streamer.stream.sent <= 14
             await asyncio.sleep(0.2)
             assert len(ap.setpoints) == n_stalled  # nothing more went out
             m = ap.setpoints[-1][1]

@@ -24,6 +24,11 @@ __all__ = ["UdpTransport"]
 
 Addr = tuple[str, int]
 
+# Small datagrams cost ~1 KiB each in the kernel's receive accounting, so the default
+# 208 KiB buffer holds only ~250 of them: a burst while the loop is busy would be lost.
+# Ask for 4 MiB (the kernel caps this at net.core.rmem_max).
+_SOCKET_BUFFER_BYTES = 4 << 20
+
 
 class _Protocol(asyncio.DatagramProtocol):
     def __init__(self, owner: UdpTransport) -> None:
@@ -87,6 +92,13 @@ class UdpTransport(Transport):
             msg = f"UDP: cannot bind {local} / reach {remote}: {exc}"
             raise TransportError(msg) from exc
         self._dgram = dgram
+        sock = dgram.get_extra_info("socket")
+        if sock is not None:
+            for opt in (socket.SO_RCVBUF, socket.SO_SNDBUF):
+                try:
+                    sock.setsockopt(socket.SOL_SOCKET, opt, _SOCKET_BUFFER_BYTES)
+                except OSError:
+                    self.stats.errors += 1
         return self
 
     @property

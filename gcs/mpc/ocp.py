@@ -118,6 +118,7 @@ def _build_cached(cfg: MpcConfig) -> Ocp:
         x = euler_step(x, u_n, cfg)
         xs.append(x)
         total = total + costs.effort_cost(u_n, cfg.q_u) + stage_state_cost(x, n + 1, z, cfg, n_o)
+    total = cs.cse(total)  # share repeated subexpressions (cos/sin of yaw, ...): ~10 % fewer operations
     cost_fn = cs.Function("J", [u, p], [total])
     grad_fn = cs.Function("dJ", [u, p], [cs.gradient(total, u)])
     rollout_fn = cs.Function("X", [u, p], [cs.horzcat(*xs)])

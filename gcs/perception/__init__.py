@@ -28,6 +28,7 @@ from gcs.perception.tracker import PayloadTracker
 from gcs.perception.transform import CameraExtrinsics, PoseBuffer, PoseUnavailableError
 
 __all__ = [
+    "RECORD_FIELDS",
     "Blob",
     "BlobConfig",
     "BlobDetector",
@@ -45,7 +46,6 @@ __all__ = [
     "PerceptionPipeline",
     "PoseBuffer",
     "PoseUnavailableError",
-    "RECORD_FIELDS",
     "RealSenseSource",
     "ReplaySource",
     "SimCameraSource",

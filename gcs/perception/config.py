@@ -11,7 +11,7 @@ import math
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-__all__ = ["CameraConfig", "BlobConfig", "TrackerConfig", "PerceptionConfig"]
+__all__ = ["BlobConfig", "CameraConfig", "PerceptionConfig", "TrackerConfig"]
 
 _FROZEN = ConfigDict(extra="forbid", frozen=True)
 
@@ -29,14 +29,18 @@ class CameraConfig(BaseModel):
     hfov_deg: float = Field(69.0, gt=1.0, lt=170.0, description="Horizontal FoV [deg]; D435 RGB 69.")
     vfov_deg: float = Field(42.0, gt=1.0, lt=170.0, description="Vertical FoV [deg]; D435 RGB 42.")
     rate_hz: float = Field(15.0, gt=0.0, le=90.0, description="Frame rate [Hz]. Default 15.")
-    depth_min_m: float = Field(0.1, gt=0.0, description="Nearest valid depth [m]; closer reads 0. Default 0.1.")
+    depth_min_m: float = Field(
+        0.1, gt=0.0, description="Nearest valid depth [m]; closer reads 0. Default 0.1."
+    )
     depth_max_m: float = Field(10.0, gt=0.0, le=65.0, description="Farthest valid depth [m]. Default 10.")
     mount_pos_body_m: tuple[float, float, float] = Field(
         (0.0, -0.10, -0.03), description="Optical centre in body FLU [m]. Default (0, -0.10, -0.03)."
     )
     mount_yaw_deg: float = Field(
-        -90.0, ge=-180.0, le=180.0,
-        description="Azimuth of the optical axis in the body [deg]; 0 forward, -90 along body -y. Default -90.",
+        -90.0,
+        ge=-180.0,
+        le=180.0,
+        description="Optical axis azimuth in the body [deg]; 0 forward, -90 body -y (right). Default -90.",
     )
     mount_pitch_down_deg: float = Field(
         30.0, ge=-90.0, le=90.0, description="Optical axis below the body xy plane [deg]. Default 30."
@@ -46,14 +50,18 @@ class CameraConfig(BaseModel):
         0.005, ge=0.0, description="Depth noise std as a fraction of the depth [-]. Default 0.005."
     )
     renderer: str = Field(
-        "auto", pattern="^(auto|egl|tiny)$",
+        "auto",
+        pattern="^(auto|egl|tiny)$",
         description="Simulator renderer: auto (EGL plugin, else TinyRenderer), egl or tiny. Default auto.",
     )
 
     @model_validator(mode="after")
     def _check_depth_range(self) -> CameraConfig:
         if self.depth_max_m <= self.depth_min_m:
-            msg = f"camera depth range: depth_max_m must be > depth_min_m (got {self.depth_min_m}..{self.depth_max_m})"
+            msg = (
+                "camera depth range: depth_max_m must be > depth_min_m "
+                f"(got {self.depth_min_m}..{self.depth_max_m})"
+            )
             raise ValueError(msg)
         return self
 
@@ -78,24 +86,38 @@ class BlobConfig(BaseModel):
 
     model_config = _FROZEN
 
-    hsv_low: tuple[int, int, int] = Field((40, 80, 40), description="Lower HSV bound (inclusive). Default green.")
+    hsv_low: tuple[int, int, int] = Field(
+        (40, 80, 40), description="Lower HSV bound (inclusive). Default green."
+    )
     hsv_high: tuple[int, int, int] = Field((85, 255, 255), description="Upper HSV bound (inclusive).")
     min_area_px: int = Field(12, ge=1, description="Smallest blob [px^2] considered (noise). Default 12.")
     max_area_fraction: float = Field(
         0.5, gt=0.0, le=1.0, description="Largest blob as a fraction of the image area [-]. Default 0.5."
     )
     target_diameter_m: float = Field(0.06, gt=0.0, description="Payload diameter [m]. Default 0.06.")
-    target_height_m: float = Field(0.08, gt=0.0, description="Payload height [m]. Default 0.08.")
+    target_height_m: float = Field(0.06, gt=0.0, description="Payload height [m]. Default 0.06.")
     max_size_factor: float = Field(
-        1.6, ge=1.0, description="Reject blobs whose metric extent exceeds this times the payload's. Default 1.6."
+        1.6,
+        ge=1.0,
+        description="Reject blobs whose metric extent exceeds this times the payload's. Default 1.6.",
     )
     min_size_factor: float = Field(
-        0.2, ge=0.0, lt=1.0, description="Reject blobs smaller than this times the payload's (specks). Default 0.2."
+        0.2,
+        ge=0.0,
+        lt=1.0,
+        description="Reject blobs smaller than this times the payload's (specks). Default 0.2.",
     )
     min_valid_depth_fraction: float = Field(
         0.3, gt=0.0, le=1.0, description="Blob pixels needing a valid depth [-]. Default 0.3."
     )
-    morph_kernel_px: int = Field(3, ge=1, le=15, description="Opening kernel size [px]; 1 disables. Default 3.")
+    search_max_width_px: int = Field(
+        400,
+        ge=0,
+        description="Search wider images at 1/2, 1/4... resolution first, then refine in full [px]; 0 = off.",
+    )
+    morph_kernel_px: int = Field(
+        3, ge=1, le=15, description="Opening kernel size [px]; 1 disables. Default 3."
+    )
 
     @model_validator(mode="after")
     def _check_hsv(self) -> BlobConfig:
@@ -115,25 +137,39 @@ class TrackerConfig(BaseModel):
 
     model_config = _FROZEN
 
-    prior_std_m: float = Field(0.5, gt=0.0, description="Std of the mission's rough payload position [m]. Default 0.5.")
+    prior_std_m: float = Field(
+        0.5, gt=0.0, description="Std of the mission's rough payload position [m]. Default 0.5."
+    )
     meas_std_m: float = Field(0.01, gt=0.0, description="Measurement std at zero range [m]. Default 0.01.")
     meas_std_per_m: float = Field(
         0.01, ge=0.0, description="Extra measurement std per metre of range [m/m]. Default 0.01."
     )
     process_std_m_s: float = Field(
-        0.01, ge=0.0, description="Random-walk std of the payload [m/sqrt(s)] (pushed by prop wash). Default 0.01."
+        0.01,
+        ge=0.0,
+        description="Random-walk std of the payload [m/sqrt(s)] (pushed by prop wash). Default 0.01.",
     )
     gate_sigma: float = Field(4.0, gt=0.0, description="Outlier gate on the innovation [sigma]. Default 4.")
-    lock_on_count: int = Field(2, ge=1, description="Accepted detections in a row that set c_lock = 1. Default 2.")
-    lost_timeout_s: float = Field(1.0, gt=0.0, description="Time without accepted detection before c_lock = 0 [s].")
-    confirm_count: int = Field(5, ge=1, description="Accepted detections needed to confirm the payload. Default 5.")
+    lock_on_count: int = Field(
+        2, ge=1, description="Accepted detections in a row that set c_lock = 1. Default 2."
+    )
+    lost_timeout_s: float = Field(
+        1.0, gt=0.0, description="Time without accepted detection before c_lock = 0 [s]."
+    )
+    confirm_count: int = Field(
+        5, ge=1, description="Accepted detections needed to confirm the payload. Default 5."
+    )
     confirm_std_m: float = Field(
-        0.03, gt=0.0, description="Estimate std [m] below which (with confirm_count) it is confirmed. Default 0.03."
+        0.03,
+        gt=0.0,
+        description="Estimate std [m] below which (with confirm_count) it is confirmed. Default 0.03.",
     )
     reacquire_count: int = Field(
         8, ge=2, description="Rejected but mutually consistent detections in a row that restart the filter."
     )
-    reacquire_spread_m: float = Field(0.05, gt=0.0, description="Spread [m] those detections must lie within.")
+    reacquire_spread_m: float = Field(
+        0.05, gt=0.0, description="Spread [m] those detections must lie within."
+    )
 
 
 class PerceptionConfig(BaseModel):
@@ -145,5 +181,7 @@ class PerceptionConfig(BaseModel):
     blob: BlobConfig = Field(default_factory=BlobConfig, description="Payload blob colour and size.")
     tracker: TrackerConfig = Field(default_factory=TrackerConfig, description="Payload tracker.")
     max_pose_age_s: float = Field(
-        0.2, gt=0.0, description="Largest gap [s] between a frame and the nearest telemetry pose. Default 0.2."
+        0.2,
+        gt=0.0,
+        description="Largest gap [s] between a frame and the nearest telemetry pose. Default 0.2.",
     )

@@ -5,6 +5,8 @@ and size, the blob's centroid deprojected with the pinhole model and the depth t
 the camera frame. Steps here:
 
 1. HSV threshold (hue may wrap around 0 for red) and a morphological opening against specks.
+   Images wider than `search_max_width_px` are searched at 1/2 (1/4...) resolution first and
+   thresholded in full only in the padded boxes found there (same blobs, half the time).
 2. Outer contours; each is a candidate with its centroid and area (pixel moments of the mask
    inside the contour) and bounding box.
 3. Depth: the median over the blob's pixels whose depth is valid (non-zero, in range), taken on
@@ -26,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import cv2
 import numpy as np
@@ -34,7 +37,7 @@ from numpy.typing import NDArray
 from gcs.perception.config import BlobConfig
 from gcs.perception.frame import CameraFrame
 
-__all__ = ["Blob", "BlobDetector", "REJECT_SIZE_LARGE", "REJECT_SIZE_SMALL", "REJECT_DEPTH"]
+__all__ = ["REJECT_DEPTH", "REJECT_SIZE_LARGE", "REJECT_SIZE_SMALL", "Blob", "BlobDetector"]
 
 REJECT_SIZE_LARGE = "too large"
 REJECT_SIZE_SMALL = "too small"
@@ -101,55 +104,96 @@ class BlobDetector:
         hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
         mask = cv2.inRange(hsv, *self._ranges[0])
         for lo, hi in self._ranges[1:]:
-            mask |= cv2.inRange(hsv, lo, hi)
+            mask = cv2.bitwise_or(mask, cv2.inRange(hsv, lo, hi))
         if self._kernel is not None:
             mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, self._kernel)
-        return mask
+        return cast("NDArray[np.uint8]", mask)
+
+    def _regions(self, rgb: NDArray[np.uint8]) -> list[tuple[int, int, NDArray[np.uint8]]]:
+        """(x0, y0, mask) of the image regions that may hold blobs.
+
+        Large images are searched at 1/2 (1/4, ...) resolution first (every s-th pixel, no
+        opening, as a 3 px opening would erase distant payloads there); only the padded boxes
+        around what is found there are thresholded at full resolution, so blob geometry and
+        depth are as exact as a full-resolution pass. This halves the time at 640x480.
+        """
+        h, w = rgb.shape[:2]
+        s = 1
+        while self._cfg.search_max_width_px and w // s > self._cfg.search_max_width_px:
+            s *= 2
+        if s == 1:
+            return [(0, 0, self.mask(rgb))]
+        # cv2.resize (nearest) rather than rgb[::s, ::s]: numpy's strided copy costs 4x more.
+        small = cv2.resize(rgb, (w // s, h // s), interpolation=cv2.INTER_NEAREST)
+        hsv = cv2.cvtColor(small, cv2.COLOR_RGB2HSV)
+        coarse = cv2.inRange(hsv, *self._ranges[0])
+        for lo, hi in self._ranges[1:]:
+            coarse = cv2.bitwise_or(coarse, cv2.inRange(hsv, lo, hi))
+        contours, _ = cv2.findContours(coarse, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        pad = 2 * s
+        boxes = []
+        for c in contours:
+            x, y, bw, bh = cv2.boundingRect(c)
+            boxes.append(
+                [
+                    max(0, x * s - pad),
+                    max(0, y * s - pad),
+                    min(w, (x + bw) * s + pad),
+                    min(h, (y + bh) * s + pad),
+                ]
+            )
+        boxes = _merge_overlapping(boxes)
+        return [(x0, y0, self.mask(rgb[y0:y1, x0:x1])) for x0, y0, x1, y1 in boxes]
 
     def detect(self, frame: CameraFrame) -> list[Blob]:
         """All candidate blobs of the frame, accepted ones first, then by area (largest first)."""
-        cfg = self._cfg
-        k = frame.intrinsics
-        mask = self.mask(frame.rgb)
-        # Outer contours, not connectedComponentsWithStats: on a sparse mask they cost ~1/30 as much
-        # (0.06 vs 2 ms at 640x480 here); each blob's pixels are then taken inside its bounding box.
-        contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        max_area = cfg.max_area_fraction * k.width_px * k.height_px
         blobs: list[Blob] = []
-        for contour in contours:
-            x, y, w, h = (int(c) for c in cv2.boundingRect(contour))
-            if w * h < cfg.min_area_px:
-                continue  # specks are not candidates worth recording
-            roi = np.zeros((h, w), np.uint8)
-            cv2.drawContours(roi, [contour], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
-            roi &= mask[y:y + h, x:x + w]
-            m = cv2.moments(roi, binaryImage=True)
-            area = int(m["m00"])
-            if area < cfg.min_area_px:
-                continue
-            u, v = x + m["m10"] / m["m00"], y + m["m01"] / m["m00"]
-            border = x == 0 or y == 0 or x + w >= k.width_px or y + h >= k.height_px
-            bbox = (x, y, w, h)
-            if area > max_area:
-                blobs.append(Blob(u, v, area, bbox, math.nan, math.nan, border, None, REJECT_AREA))
-                continue
-            z = self._median_depth(roi, frame.depth_m[y:y + h, x:x + w])
-            if math.isnan(z):
-                blobs.append(Blob(u, v, area, bbox, z, math.nan, border, None, REJECT_DEPTH))
-                continue
-            size_m = max(w / k.fx_px, h / k.fy_px) * z
-            reason = None
-            if size_m > self._max_size_m:
-                reason = REJECT_SIZE_LARGE
-            elif size_m < self._min_size_m:
-                reason = REJECT_SIZE_SMALL
-            p_cam = None
-            if reason is None:
-                p_cam = k.deproject(u, v, z)
-                p_cam = p_cam + p_cam / np.linalg.norm(p_cam) * self._surface_to_center_m
-            blobs.append(Blob(u, v, area, bbox, z, size_m, border, p_cam, reason))
+        for x0, y0, mask in self._regions(frame.rgb):
+            # Outer contours, not connectedComponentsWithStats: on a sparse mask they cost ~1/30 as
+            # much (0.06 vs 2 ms at 640x480 here); each blob's pixels are taken inside its box.
+            contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+            for contour in contours:
+                blob = self._blob(frame, mask, contour, x0, y0)
+                if blob is not None:
+                    blobs.append(blob)
         blobs.sort(key=lambda b: (not b.accepted, -b.area_px))
         return blobs
+
+    def _blob(
+        self, frame: CameraFrame, mask: NDArray[np.uint8], contour: cv2.typing.MatLike, x0: int, y0: int
+    ) -> Blob | None:
+        cfg = self._cfg
+        k = frame.intrinsics
+        rx, ry, w, h = (int(c) for c in cv2.boundingRect(contour))
+        if w * h < cfg.min_area_px:
+            return None  # specks are not candidates worth recording
+        roi = np.zeros((h, w), np.uint8)
+        cv2.drawContours(roi, [contour], -1, 255, thickness=cv2.FILLED, offset=(-rx, -ry))
+        roi &= mask[ry : ry + h, rx : rx + w]
+        m = cv2.moments(roi, binaryImage=True)
+        area = int(m["m00"])
+        if area < cfg.min_area_px:
+            return None
+        x, y = x0 + rx, y0 + ry
+        u, v = x + m["m10"] / m["m00"], y + m["m01"] / m["m00"]
+        border = x == 0 or y == 0 or x + w >= k.width_px or y + h >= k.height_px
+        bbox = (x, y, w, h)
+        if area > cfg.max_area_fraction * k.width_px * k.height_px:
+            return Blob(u, v, area, bbox, math.nan, math.nan, border, None, REJECT_AREA)
+        z = self._median_depth(roi, frame.depth_m[y : y + h, x : x + w])
+        if math.isnan(z):
+            return Blob(u, v, area, bbox, z, math.nan, border, None, REJECT_DEPTH)
+        size_m = max(w / k.fx_px, h / k.fy_px) * z
+        reason = None
+        if size_m > self._max_size_m:
+            reason = REJECT_SIZE_LARGE
+        elif size_m < self._min_size_m:
+            reason = REJECT_SIZE_SMALL
+        p_cam = None
+        if reason is None:
+            p_cam = k.deproject(u, v, z)
+            p_cam = p_cam + p_cam / np.linalg.norm(p_cam) * self._surface_to_center_m
+        return Blob(u, v, area, bbox, z, size_m, border, p_cam, reason)
 
     def _median_depth(self, roi: NDArray[np.uint8], depth_m: NDArray[np.float32]) -> float:
         inner = cv2.erode(roi, self._erode)
@@ -161,3 +205,21 @@ class BlobDetector:
         if valid.size == 0 or valid.size < self._cfg.min_valid_depth_fraction * d.size:
             return math.nan
         return float(np.median(valid))
+
+
+def _merge_overlapping(boxes: list[list[int]]) -> list[list[int]]:
+    """Union boxes (x0, y0, x1, y1) that overlap until none do (few boxes: quadratic is fine)."""
+    merged = True
+    while merged:
+        merged = False
+        out: list[list[int]] = []
+        for b in boxes:
+            for o in out:
+                if b[0] < o[2] and o[0] < b[2] and b[1] < o[3] and o[1] < b[3]:
+                    o[:] = [min(o[0], b[0]), min(o[1], b[1]), max(o[2], b[2]), max(o[3], b[3])]
+                    merged = True
+                    break
+            else:
+                out.append(b)
+        boxes = out
+    return boxes

@@ -42,22 +42,22 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
-    "Intrinsics",
-    "CameraFrame",
-    "FrameHeader",
-    "FrameDecodeError",
-    "HEADER_STRUCT",
-    "MAGIC",
-    "VERSION",
-    "DEPTH_UNIT_M",
-    "encode_frame",
-    "decode_frame",
-    "REQUEST_STRUCT",
     "CMD_START",
     "CMD_STOP",
+    "DEPTH_UNIT_M",
+    "HEADER_STRUCT",
+    "MAGIC",
+    "REQUEST_STRUCT",
+    "VERSION",
+    "CameraFrame",
+    "FrameDecodeError",
+    "FrameHeader",
+    "Intrinsics",
     "StreamRequest",
-    "encode_request",
+    "decode_frame",
     "decode_request",
+    "encode_frame",
+    "encode_request",
 ]
 
 MAGIC = b"AGCF"
@@ -145,17 +145,39 @@ class FrameHeader:
         if len(data) < HEADER_STRUCT.size:
             msg = f"camera frame header: need {HEADER_STRUCT.size} bytes (got {len(data)})"
             raise FrameDecodeError(msg)
-        (magic, version, hsize, t_us, seq, w, h, fx, fy, cx, cy, unit, rgb_fmt, depth_fmt, _res, rgb_size,
-         depth_size) = HEADER_STRUCT.unpack_from(data)
+        (
+            magic,
+            version,
+            hsize,
+            t_us,
+            seq,
+            w,
+            h,
+            fx,
+            fy,
+            cx,
+            cy,
+            unit,
+            rgb_fmt,
+            depth_fmt,
+            _res,
+            rgb_size,
+            depth_size,
+        ) = HEADER_STRUCT.unpack_from(data)
         if magic != MAGIC:
             msg = f"camera frame header: magic must be {MAGIC!r} (got {magic!r})"
             raise FrameDecodeError(msg)
         if version != VERSION or rgb_fmt != RGB8 or depth_fmt != Z16:
-            msg = f"camera frame header: version/rgb/depth format must be 1/1/1 (got {version}/{rgb_fmt}/{depth_fmt})"
+            msg = (
+                "camera frame header: version/rgb/depth format must be 1/1/1 "
+                f"(got {version}/{rgb_fmt}/{depth_fmt})"
+            )
             raise FrameDecodeError(msg)
         if hsize < HEADER_STRUCT.size or w == 0 or h == 0 or rgb_size != w * h * 3 or depth_size != w * h * 2:
-            msg = (f"camera frame header: sizes must match {w}x{h} "
-                   f"(got header {hsize}, rgb {rgb_size}, depth {depth_size})")
+            msg = (
+                f"camera frame header: sizes must match {w}x{h} "
+                f"(got header {hsize}, rgb {rgb_size}, depth {depth_size})"
+            )
             raise FrameDecodeError(msg)
         return cls(t_us, seq, Intrinsics(w, h, fx, fy, cx, cy), unit, rgb_size, depth_size, hsize)
 
@@ -165,15 +187,32 @@ def encode_frame(frame: CameraFrame) -> bytes:
     k = frame.intrinsics
     h, w = frame.depth_m.shape
     if frame.rgb.shape != (h, w, 3) or (w, h) != (k.width_px, k.height_px):
-        msg = (f"camera frame: rgb {frame.rgb.shape} and depth {frame.depth_m.shape} "
-               f"must match {k.width_px}x{k.height_px}")
+        msg = (
+            f"camera frame: rgb {frame.rgb.shape} and depth {frame.depth_m.shape} "
+            f"must match {k.width_px}x{k.height_px}"
+        )
         raise ValueError(msg)
     depth = np.nan_to_num(frame.depth_m, nan=0.0, posinf=0.0, neginf=0.0) * (1.0 / DEPTH_UNIT_M)
     depth_u16 = np.clip(np.rint(depth), 0, 65535).astype("<u2")
     rgb = np.ascontiguousarray(frame.rgb, dtype=np.uint8)
     header = HEADER_STRUCT.pack(
-        MAGIC, VERSION, HEADER_STRUCT.size, frame.t_us, frame.seq & 0xFFFFFFFF, w, h, k.fx_px, k.fy_px,
-        k.cx_px, k.cy_px, DEPTH_UNIT_M, RGB8, Z16, 0, rgb.nbytes, depth_u16.nbytes,
+        MAGIC,
+        VERSION,
+        HEADER_STRUCT.size,
+        frame.t_us,
+        frame.seq & 0xFFFFFFFF,
+        w,
+        h,
+        k.fx_px,
+        k.fy_px,
+        k.cx_px,
+        k.cy_px,
+        DEPTH_UNIT_M,
+        RGB8,
+        Z16,
+        0,
+        rgb.nbytes,
+        depth_u16.nbytes,
     )
     return b"".join((header, rgb.tobytes(), depth_u16.tobytes()))
 
@@ -219,8 +258,10 @@ def decode_request(data: bytes) -> StreamRequest:
     """
     magic, version, command, rate_hz, _ = REQUEST_STRUCT.unpack(data)
     if magic != REQUEST_MAGIC or version != REQUEST_VERSION or command not in (CMD_START, CMD_STOP):
-        msg = (f"camera stream request: magic/version/command must be {REQUEST_MAGIC!r}/1/1-2 "
-               f"(got {magic!r}/{version}/{command})")
+        msg = (
+            f"camera stream request: magic/version/command must be {REQUEST_MAGIC!r}/1/1-2 "
+            f"(got {magic!r}/{version}/{command})"
+        )
         raise FrameDecodeError(msg)
     if not rate_hz >= 0.0:
         msg = f"camera stream request: rate_hz must be >= 0 (got {rate_hz})"

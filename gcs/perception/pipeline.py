@@ -82,12 +82,14 @@ class PerceptionPipeline:
             pos, q = self.poses.at(t_s)
         except PoseUnavailableError:
             return [self._record(frame, b, None, False, b.reject_reason or REASON_NO_POSE) for b in blobs]
-        world = {id(b): self.extrinsics.cam_to_world(b.p_cam_m, pos, q) for b in blobs if b.p_cam_m is not None}
+        world = {
+            id(b): self.extrinsics.cam_to_world(b.p_cam_m, pos, q) for b in blobs if b.p_cam_m is not None
+        }
         chosen = self._choose([b for b in blobs if b.accepted], world)
         records = []
         for b in blobs:
             p_w = world.get(id(b))
-            if b is chosen and p_w is not None:
+            if b is chosen and p_w is not None and b.p_cam_m is not None:
                 ok = self.tracker.update(t_s, p_w, float(np.linalg.norm(b.p_cam_m)))
                 records.append(self._record(frame, b, p_w, ok, "" if ok else REASON_GATED))
             else:
@@ -107,5 +109,16 @@ class PerceptionPipeline:
     ) -> DetectionRecord:
         x, y, z = (float(c) for c in p_w) if p_w is not None else (np.nan, np.nan, np.nan)
         return DetectionRecord(
-            frame.t_s, frame.seq, b.u_px, b.v_px, b.area_px, b.depth_m, x, y, z, ok, reason, self.tracker.c_lock
+            frame.t_s,
+            frame.seq,
+            b.u_px,
+            b.v_px,
+            b.area_px,
+            b.depth_m,
+            x,
+            y,
+            z,
+            ok,
+            reason,
+            self.tracker.c_lock,
         )

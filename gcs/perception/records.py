@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-__all__ = ["DetectionRecord", "RECORD_FIELDS"]
+__all__ = ["RECORD_FIELDS", "DetectionRecord"]
 
 NAN = math.nan
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import os
+import time
 from collections.abc import AsyncIterator, Callable
 from pathlib import Path
 from types import TracebackType
@@ -35,14 +36,14 @@ from gcs.perception.frame import (
 )
 
 __all__ = [
-    "FrameSource",
     "CameraSourceError",
-    "SimCameraSource",
-    "ReplaySource",
     "FrameRecorder",
-    "recorded",
+    "FrameSource",
     "RealSenseSource",
+    "ReplaySource",
+    "SimCameraSource",
     "realsense_available",
+    "recorded",
 ]
 
 _DEFAULT_PORT = 5601  # hil_sim.camera_stream.DEFAULT_PORT (the GCS does not import the simulator)
@@ -70,8 +71,13 @@ class SimCameraSource:
         connect_timeout_s: how long to wait for the connection.
     """
 
-    def __init__(self, host: str = "127.0.0.1", port: int = _DEFAULT_PORT, rate_hz: float = 0.0,
-                 connect_timeout_s: float = 5.0) -> None:
+    def __init__(
+        self,
+        host: str = "127.0.0.1",
+        port: int = _DEFAULT_PORT,
+        rate_hz: float = 0.0,
+        connect_timeout_s: float = 5.0,
+    ) -> None:
         self._host = host
         self._port = port
         self._rate_hz = rate_hz
@@ -92,9 +98,12 @@ class SimCameraSource:
         """Ask for frames (connects on first use)."""
         if self._writer is None:
             await self._connect()
-        assert self._writer is not None  # noqa: S101 - set by _connect
-        self._writer.write(encode_request(CMD_START, self._rate_hz))
-        await self._writer.drain()
+        writer = self._writer
+        if writer is None:  # pragma: no cover - _connect either sets it or raises
+            msg = f"camera stream tcp:{self._host}:{self._port}: not connected"
+            raise CameraSourceError(msg)
+        writer.write(encode_request(CMD_START, self._rate_hz))
+        await writer.drain()
         self.streaming = True
 
     async def pause(self) -> None:
@@ -120,11 +129,14 @@ class SimCameraSource:
         """The next frame, or None when the simulator closed the stream."""
         if self._reader is None:
             await self.resume()
-        assert self._reader is not None  # noqa: S101 - set by resume
+        reader = self._reader
+        if reader is None:  # pragma: no cover - resume either connects or raises
+            msg = f"camera stream tcp:{self._host}:{self._port}: not connected"
+            raise CameraSourceError(msg)
         try:
-            head = await self._reader.readexactly(HEADER_STRUCT.size)
+            head = await reader.readexactly(HEADER_STRUCT.size)
             header = FrameHeader.unpack(head)
-            return decode_frame(header, await self._reader.readexactly(header.payload_size))
+            return decode_frame(header, await reader.readexactly(header.payload_size))
         except asyncio.IncompleteReadError:
             return None
         except ConnectionError as exc:
@@ -164,7 +176,9 @@ class FrameRecorder:
     def __enter__(self) -> FrameRecorder:
         return self
 
-    def __exit__(self, et: type[BaseException] | None, ev: BaseException | None, tb: TracebackType | None) -> None:
+    def __exit__(
+        self, et: type[BaseException] | None, ev: BaseException | None, tb: TracebackType | None
+    ) -> None:
         self.close()
 
 
@@ -243,13 +257,16 @@ class RealSenseSource:
         CameraSourceError: `pyrealsense2` is not installed or no device starts.
     """
 
-    def __init__(self, width_px: int, height_px: int, rate_hz: int,
-                 vehicle_time_us: Callable[[float], int]) -> None:
+    def __init__(
+        self, width_px: int, height_px: int, rate_hz: int, vehicle_time_us: Callable[[float], int]
+    ) -> None:
         try:
             import pyrealsense2 as rs
         except ImportError as exc:
-            msg = ("RealSense source: the 'pyrealsense2' package is not installed "
-                   "(pip install pyrealsense2); use the simulator's stream or a replay instead")
+            msg = (
+                "RealSense source: the 'pyrealsense2' package is not installed "
+                "(pip install pyrealsense2); use the simulator's stream or a replay instead"
+            )
             raise CameraSourceError(msg) from exc
         self._rs: Any = rs
         self._to_vehicle_us = vehicle_time_us
@@ -269,8 +286,6 @@ class RealSenseSource:
         self._seq = 0
 
     def _wait(self) -> CameraFrame:
-        import time
-
         frames = self._align.process(self._pipe.wait_for_frames())
         t_us = self._to_vehicle_us(time.monotonic())
         rgb = np.asanyarray(frames.get_color_frame().get_data()).copy()

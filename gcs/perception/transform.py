@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 from gcs.frames import camera_to_body_rotation, quat_to_rotation
 from gcs.perception.config import CameraConfig
 
-__all__ = ["PoseBuffer", "PoseUnavailableError", "CameraExtrinsics", "slerp"]
+__all__ = ["CameraExtrinsics", "PoseBuffer", "PoseUnavailableError", "slerp"]
 
 Vec = NDArray[np.float64]
 
@@ -88,8 +88,10 @@ class PoseBuffer:
             raise PoseUnavailableError(msg)
         if i == len(times):
             if t_s - times[-1] > self._max_gap_s:
-                msg = (f"vehicle pose at t={t_s:.3f} s: last pose is {t_s - times[-1]:.3f} s older "
-                       f"(max {self._max_gap_s} s)")
+                msg = (
+                    f"vehicle pose at t={t_s:.3f} s: last pose is {t_s - times[-1]:.3f} s older "
+                    f"(max {self._max_gap_s} s)"
+                )
                 raise PoseUnavailableError(msg)
             return self._pos[-1].copy(), self._q[-1].copy()  # hold the last pose for a short gap
         t0, t1 = times[i - 1], times[i]
@@ -108,13 +110,17 @@ class CameraExtrinsics:
         self.r_body_cam = camera_to_body_rotation(camera.mount_yaw_deg, camera.mount_pitch_down_deg)
         self.p_body_cam = np.asarray(camera.mount_pos_body_m, dtype=float)
 
-    def cam_to_world(self, p_cam_m: ArrayLike, body_pos_enu_m: ArrayLike, q_world_body_wxyz: ArrayLike) -> Vec:
+    def cam_to_world(
+        self, p_cam_m: ArrayLike, body_pos_enu_m: ArrayLike, q_world_body_wxyz: ArrayLike
+    ) -> Vec:
         """World ENU point of an optical-frame point, for the given vehicle pose."""
         r_wb = quat_to_rotation(q_world_body_wxyz)
         p_body = self.p_body_cam + self.r_body_cam @ np.asarray(p_cam_m, dtype=float)
         return np.asarray(body_pos_enu_m, dtype=float) + r_wb @ p_body
 
-    def world_to_cam(self, p_world_m: ArrayLike, body_pos_enu_m: ArrayLike, q_world_body_wxyz: ArrayLike) -> Vec:
+    def world_to_cam(
+        self, p_world_m: ArrayLike, body_pos_enu_m: ArrayLike, q_world_body_wxyz: ArrayLike
+    ) -> Vec:
         """Optical-frame point of a world ENU point: C p_vis = (W T_B  B T_C)^-1 W p_vis."""
         r_wb = quat_to_rotation(q_world_body_wxyz)
         p_body = r_wb.T @ (np.asarray(p_world_m, dtype=float) - np.asarray(body_pos_enu_m, dtype=float))
