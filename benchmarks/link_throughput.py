@@ -52,7 +52,7 @@ async def through(kind: str, signed: bool) -> float:
         t0 = time.perf_counter()
         for i in range(N):
             tx.send(tx.mav.ug_gripper_status_encode(i, 1.0, 0.5, 0.0, 1, 0, 0))
-            if i % 8 == 7:
+            if i % 50 == 49:
                 # asyncio reads one datagram per loop iteration: a sender in the same loop
                 # must yield often or the kernel buffer (~5000 small datagrams) overflows
                 await asyncio.sleep(0)

@@ -10,12 +10,14 @@ Compare ratios within one run: this machine is shared and absolute times drift b
     .venv/bin/python benchmarks/mpc_bench.py --json out.json
 
 Goal (issue 4), N = 26, N_o = 2: PANOC p50 <= 0.5 ms, p99 <= 2 ms, >= 15x faster than IPOPT at p50.
+The "zerofpr" row is alpaqa's ZeroFPR on the same compiled problem (SolverOptions.panoc_algorithm).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -23,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from gcs.mpc import MpcConfig, TrajectoryMpc
+from gcs.mpc import MpcConfig, SolverOptions, TrajectoryMpc
 from gcs.mpc.scenarios import ScenarioRun, run_scenario
 
 
@@ -51,14 +53,17 @@ def build(cfg: MpcConfig, solver: str) -> tuple[TrajectoryMpc, float]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="skip N = 52 (its PANOC builds are slow)")
+    ap.add_argument("--no-scaling", action="store_true", help="only the N = 26, N_o = 2 table")
     ap.add_argument("--reps", type=int, default=1, help="closed-loop repetitions per cell (default 1)")
     ap.add_argument("--json", type=Path, help="also write all numbers to this file")
     args = ap.parse_args(argv)
     out: dict[str, Any] = {"main": {}, "scaling": []}
 
     print("## Solve time per MPC step, N = 26, N_o = 2 (closed loop, 200 solves per scenario)\n")
+    print(f"load average at start: {', '.join(f'{v:.2f}' for v in os.getloadavg())} on {os.cpu_count()} cores\n")
     base = MpcConfig(body_radius_m=0.0)
-    mpcs = {s: build(base, s)[0] for s in ("panoc", "ipopt")}
+    zerofpr = base.model_copy(update={"solver": SolverOptions(panoc_algorithm="zerofpr")})
+    mpcs = {"panoc": build(base, "panoc")[0], "zerofpr": build(zerofpr, "panoc")[0], "ipopt": build(base, "ipopt")[0]}
     print("| scen | solver | p50 [ms] | p90 | p99 | max | iters p50 / max | not converged | p50 / panoc p50 |"
           " max traj. dev. from PANOC [m] | behaviour |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
@@ -67,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
         runs = {s: [run_scenario(scen, mpc=m) for _ in range(args.reps)] for s, m in mpcs.items()}
         merged = {s: _merge(r) for s, r in runs.items()}
         ref = runs["panoc"][0].states
-        for s in ("panoc", "ipopt"):
+        for s in mpcs:
             st = merged[s]
             dev = float(np.abs(runs[s][0].states[:, :3] - ref[:, :3]).max())
             ratio = st["p50"] / merged["panoc"]["p50"]
@@ -85,6 +90,10 @@ def main(argv: list[str] | None = None) -> int:
               f"(goal <= 0.5), p99 {p['p99']:.3f} ms (goal <= 2)")
     print(f"goal met: {goal_ok}\n")
 
+    if args.no_scaling:
+        if args.json:
+            args.json.write_text(json.dumps(out, indent=2) + "\n")
+        return 0
     horizons = (13, 26) if args.quick else (13, 26, 52)
     print("## Scaling with horizon N and obstacle slots N_o\n")
     print("| solver | scen | N | N_o | p50 [ms] | p99 | max | iters p50 | p50 / p50(N=26,N_o=2) | build [s] | behaviour |")

@@ -192,12 +192,14 @@ def to_yaml_snippet(fits: Sequence[AxisFit]) -> str:
 
 
 async def identify_vehicle(url: str, axes: Sequence[str], *, altitude_m: float = 2.0, amplitude: float = 0.5,
+                           pre_s: float = 1.5, hold_s: float = 4.0, post_s: float = 2.0,
                            connect_timeout_s: float = 15.0) -> list[AxisFit]:
     """Fly the step experiments over MAVLink on any PX4-like vehicle and fit each axis.
 
     Sequence: wait for a heartbeat, stream a zero body velocity, OFFBOARD, arm, climb to
     ``altitude_m`` above the start, one ``StepExperiment`` per axis (body-frame velocity steps of
-    ``amplitude`` m/s, yaw-rate step of ``amplitude`` rad/s), then land and wait for disarm.
+    ``amplitude`` m/s, yaw-rate step of ``amplitude`` rad/s; ``pre_s``/``hold_s``/``post_s`` as in
+    ``StepExperiment``), then land and wait for disarm.
     Samples are the vehicle's LOCAL_POSITION_NED / ATTITUDE telemetry, on vehicle time.
 
     Raises:
@@ -229,7 +231,7 @@ async def identify_vehicle(url: str, axes: Sequence[str], *, altitude_m: float =
                 vehicle.set_velocity_body([0.0, 0.0, 0.8])
                 await _next_sample(vehicle)
             for axis in axes:
-                exp = StepExperiment(axis, amplitude=amplitude)
+                exp = StepExperiment(axis, amplitude=amplitude, pre_s=pre_s, hold_s=hold_s, post_s=post_s)
                 exp.start(vehicle.state.position_t_s)
                 while not exp.done(t := vehicle.state.position_t_s):
                     cmd = exp.command(t)
@@ -240,12 +242,25 @@ async def identify_vehicle(url: str, axes: Sequence[str], *, altitude_m: float =
         finally:
             if vehicle.state.armed:
                 vehicle.set_velocity_body([0.0, 0.0, 0.0])
-                await vehicle.land()
+                await _land(vehicle)
                 vehicle.stop_setpoints()
                 await vehicle.wait_until(lambda s: not s.armed, 60.0, "disarm after landing")
             vehicle.stop_setpoints()
             vehicle.close()
         return fits
+
+
+async def _land(vehicle: Any, attempts: int = 3) -> None:
+    """MAV_CMD_NAV_LAND, asked again when a busy link loses every ack of one round."""
+    from gcs.link import CommandTimeout
+
+    for k in range(attempts):
+        try:
+            await vehicle.land()
+            return
+        except CommandTimeout:
+            if k == attempts - 1:
+                raise
 
 
 async def _next_sample(vehicle: Any, timeout_s: float = 2.0) -> None:

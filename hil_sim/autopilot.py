@@ -195,6 +195,8 @@ class Autopilot:
             self.statustext(str(exc))
             return
         self.commander.offboard_setpoint(self.t_s, sp)
+        if self.commander.mode is Px4Mode.OFFBOARD and self.commander.armed:
+            self.sim.flight.set_setpoint(sp)  # at once, not at the next tick (PX4 publishes it right away)
 
     def _command(self, msg: Any, src: tuple[int, int]) -> None:
         cmd = int(msg.command)

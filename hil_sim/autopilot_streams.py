@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING, Any, Callable
 
 from gcs.frames import enu_to_ned, euler_from_quat, quat_enu_flu_to_ned_frd, rates_flu_to_frd
@@ -43,9 +44,12 @@ DEFAULT_RATES_HZ: dict[str, float] = {
 }
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True)
 class VehicleSnapshot:
-    """The vehicle state every builder of one tick reads (ENU / FLU, vehicle time)."""
+    """The vehicle state every builder of one tick reads (ENU / FLU, vehicle time).
+
+    The NED/FRD views are computed once per snapshot, on first use (several streams share them).
+    """
 
     t_s: float
     position_m: tuple[float, float, float]
@@ -55,6 +59,30 @@ class VehicleSnapshot:
     yaw_enu_rad: float
     tilt_rad: float
     landed: bool
+
+    @cached_property
+    def q_ned_frd(self) -> tuple[float, float, float, float]:
+        q = quat_enu_flu_to_ned_frd(self.q_wxyz)
+        return (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+
+    @cached_property
+    def euler_ned_rad(self) -> tuple[float, float, float]:
+        return euler_from_quat(self.q_ned_frd)
+
+    @cached_property
+    def rates_frd_rad_s(self) -> tuple[float, float, float]:
+        r = rates_flu_to_frd(self.rates_flu_rad_s)
+        return (float(r[0]), float(r[1]), float(r[2]))
+
+    @cached_property
+    def position_ned_m(self) -> tuple[float, float, float]:
+        p = enu_to_ned(self.position_m)
+        return (float(p[0]), float(p[1]), float(p[2]))
+
+    @cached_property
+    def velocity_ned_m_s(self) -> tuple[float, float, float]:
+        v = enu_to_ned(self.velocity_m_s)
+        return (float(v[0]), float(v[1]), float(v[2]))
 
 
 def snapshot_of(sim: Any) -> VehicleSnapshot:
@@ -159,26 +187,26 @@ class StreamBuilder:
 
     def _attitude(self) -> Any:
         s = self.ap.snapshot
-        roll, pitch, yaw = euler_from_quat(quat_enu_flu_to_ned_frd(s.q_wxyz))
-        r = rates_flu_to_frd(s.rates_flu_rad_s)
+        roll, pitch, yaw = s.euler_ned_rad
+        r = s.rates_frd_rad_s
         return self.ap.mav.attitude_encode(self._ms(), roll, pitch, yaw, r[0], r[1], r[2])
 
     def _attitude_quaternion(self) -> Any:
         s = self.ap.snapshot
-        q = quat_enu_flu_to_ned_frd(s.q_wxyz)
-        r = rates_flu_to_frd(s.rates_flu_rad_s)
+        q = s.q_ned_frd
+        r = s.rates_frd_rad_s
         return self.ap.mav.attitude_quaternion_encode(self._ms(), q[0], q[1], q[2], q[3], r[0], r[1], r[2])
 
     def _local_position_ned(self) -> Any:
         s = self.ap.snapshot
-        p, v = enu_to_ned(s.position_m), enu_to_ned(s.velocity_m_s)
+        p, v = s.position_ned_m, s.velocity_ned_m_s
         return self.ap.mav.local_position_ned_encode(self._ms(), p[0], p[1], p[2], v[0], v[1], v[2])
 
     def _global_position_int(self) -> Any:
         s = self.ap.snapshot
         lat, lon, alt = self._geodetic(s.position_m)
         rel = int(round((s.position_m[2] - self.ap.commander.home_m[2]) * 1000.0))
-        v = enu_to_ned(s.velocity_m_s)
+        v = s.velocity_ned_m_s
         hdg = int(round(math.degrees(math.pi / 2.0 - s.yaw_enu_rad) * 100.0)) % 36000
         return self.ap.mav.global_position_int_encode(
             self._ms(), lat, lon, alt, rel, int(round(v[0] * 100)), int(round(v[1] * 100)), int(round(v[2] * 100)), hdg)

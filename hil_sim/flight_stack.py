@@ -108,15 +108,6 @@ class IdleSetpoint:
 Setpoint = TrajectorySetpoint | AttitudeSetpoint | IdleSetpoint
 
 
-def _quat_to_rot(q: tuple[float, float, float, float]) -> tuple[float, ...]:
-    w, x, y, z = q
-    return (
-        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-    )  # fmt: skip
-
-
 def _rot_to_quat(m: tuple[float, ...]) -> tuple[float, float, float, float]:
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = m
     tr = r00 + r11 + r22
@@ -166,6 +157,9 @@ class FlightStack:
         self._rate_i = [0.0, 0.0, 0.0]
         self._stage_since: list[float | None] = [None, None, None]
         self._gc_thrust: float | None = None
+        self._kp_pos = (params.pos_p_xy, params.pos_p_xy, params.pos_p_z)
+        self._k_vel = ((params.vel_p_xy, params.vel_i_xy),) * 2 + ((params.vel_p_z, params.vel_i_z),)
+        self._tan_tilt = math.tan(params.tilt_max_rad)
         self._inertia = vehicle.inertia_kg_m2
 
     # -- commander interface ------------------------------------------------------------------
@@ -206,8 +200,8 @@ class FlightStack:
         """One control tick; returns per-rotor thrust commands [N], or None when disarmed."""
         dt = 0.0 if self._t_last is None else max(0.0, t_s - self._t_last)
         self._t_last = t_s
-        r = _quat_to_rot(q_wxyz)
-        yaw = math.atan2(r[3], r[0])
+        qw, qx, qy, qz = q_wxyz
+        yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         if not self.armed:
             self._yaw_sp = yaw
             self.thrust_norm = 0.0
@@ -246,11 +240,10 @@ class FlightStack:
     ) -> tuple[tuple[float, float, float, float], float, bool, bool]:
         p = self.params
         v_sp = [0.0, 0.0, 0.0]
-        for i in range(3):
-            kp = p.pos_p_z if i == 2 else p.pos_p_xy
-            ps, vs = sp.position_m[i], sp.velocity_m_s[i]
-            ff = 0.0 if math.isnan(vs) else vs
-            v_sp[i] = kp * (ps - pos[i]) + ff if not math.isnan(ps) else ff
+        kp_pos = self._kp_pos
+        for i, (ps, vs) in enumerate(zip(sp.position_m, sp.velocity_m_s, strict=True)):
+            ff = 0.0 if vs != vs else vs  # NaN test without a call
+            v_sp[i] = ff if ps != ps else kp_pos[i] * (ps - pos[i]) + ff
         # Limits (PX4 MPC_XY_VEL_MAX, MPC_Z_VEL_MAX_UP/DN).
         vh = math.hypot(v_sp[0], v_sp[1])
         if vh > p.max_vel_xy_m_s:
@@ -268,19 +261,19 @@ class FlightStack:
         acc = [0.0, 0.0, 0.0]
         lim = p.vel_i_limit_m_s2
         frozen = self.landed
-        for i in range(3):
-            kp, ki = (p.vel_p_z, p.vel_i_z) if i == 2 else (p.vel_p_xy, p.vel_i_xy)
+        vi = self._vel_i
+        for i, (kp, ki) in enumerate(self._k_vel):
             e = v_sp[i] - vel[i]
             if not frozen:
-                self._vel_i[i] = min(lim, max(-lim, self._vel_i[i] + ki * e * dt))
-            acc[i] = kp * e + self._vel_i[i]
+                vi[i] = min(lim, max(-lim, vi[i] + ki * e * dt))
+            acc[i] = kp * e + vi[i]
         # Thrust vector in normalised units: hover thrust balances gravity.
         scale = self.hover_thrust / self.g
         tx, ty, tz = acc[0] * scale, acc[1] * scale, (acc[2] + self.g) * scale
         tz = max(tz, p.thrust_min)
         # Tilt limit: shrink the horizontal part.
         th = math.hypot(tx, ty)
-        th_max = tz * math.tan(p.tilt_max_rad)
+        th_max = tz * self._tan_tilt
         if th > th_max:
             tx *= th_max / th
             ty *= th_max / th

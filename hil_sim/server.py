@@ -52,7 +52,7 @@ log = logging.getLogger(__name__)
 
 # (bind port, send-to port) of PX4 SITL instance 0: the onboard/API link and the GCS link.
 DEFAULT_LINKS = ((14580, 14540), (18570, 14550))
-_AUTOPILOT_HZ = 250.0  # autopilot tick (commander + streams) rate, in vehicle time
+_AUTOPILOT_HZ = 100.0  # autopilot tick (commander + streams) rate, in vehicle time; the fastest stream is 100 Hz
 _BATCH_STEPS = 50  # physics steps between yields to the event loop
 
 

@@ -28,7 +28,8 @@ pybullet DIRECT world; ``egl`` loads pybullet's EGL renderer plugin first (defau
 * ``sim.penetration_m``             open-membrane penetration x of eq. (1) [m] (0 without contact).
 * ``sim.payload_attached: bool``;  ``sim.payload_pose() -> (position_m ENU of its centre, q_wxyz)``.
 * ``sim.collisions: int``           count of new vehicle-obstacle contacts (ground/payload excluded).
-* ``sim.min_clearance_m: float``    min hull-to-obstacle distance so far (inf if none within range).
+* ``sim.min_clearance_m: float``    min hull-to-obstacle distance so far (inf if none within range);
+                                     ``sim.clearance_m`` the latest one (20 Hz, within 5 m).
 * ``sim.grasp_event: str | None``   last grasp-logic event ("attached", "released", "dropped: ...").
 * ``sim.first_payload_contact_speed_m_s``  speed along -z_body when the membrane first touched the
                                      payload [m/s] (None before); ``sim.last_touchdown_speed_m_s`` the
@@ -158,6 +159,7 @@ class Simulation:
         self.collisions = 0
         self._last_hit_t_s = -math.inf
         self.min_clearance_m = math.inf
+        self.clearance_m = math.inf
         self.on_ground = True
         self._touching = True  # starts resting on its membrane
         self.first_payload_contact_speed_m_s: float | None = None
@@ -370,6 +372,8 @@ class Simulation:
         hp = best[3]
         p.applyExternalForce(self.vehicle_id, -1, (fx, fy, fz), hp, p.WORLD_FRAME, physicsClientId=cid)
         if best[0] not in self._static_ids:
+            # External forces do not wake a sleeping body (the payload sleeps at rest, see world.py).
+            p.changeDynamics(best[0], -1, activationState=p.ACTIVATION_STATE_WAKE_UP, physicsClientId=cid)
             p.applyExternalForce(best[0], -1, (-fx, -fy, -fz), hp, p.WORLD_FRAME, physicsClientId=cid)
 
     def _surface_possible(self, px: float, py: float, pz: float, zz: float) -> bool:
@@ -413,6 +417,7 @@ class Simulation:
 
     def _attach(self) -> None:
         cid = self.client_id
+        p.changeDynamics(self._payload_id, -1, activationState=p.ACTIVATION_STATE_WAKE_UP, physicsClientId=cid)
         ppos, porn = p.getBasePositionAndOrientation(self._payload_id, physicsClientId=cid)
         inv_pos, inv_orn = p.invertTransform(self._pos, self._orn)
         rel_pos, rel_orn = p.multiplyTransforms(inv_pos, inv_orn, ppos, porn)
@@ -507,15 +512,13 @@ class Simulation:
         cand = p.getOverlappingObjects(
             [px - rng, py - rng, pz - rng], [px + rng, py + rng, pz + rng], physicsClientId=cid
         )
-        if not cand:
-            return
-        for body, _link in cand:
+        nearest = math.inf
+        for body, _link in cand or ():
             if body in self._obstacle_ids:
-                pts = p.getClosestPoints(self.vehicle_id, body, rng, physicsClientId=cid)
-                for pt in pts:
-                    d = max(0.0, pt[8])
-                    if d < self.min_clearance_m:
-                        self.min_clearance_m = d
+                for pt in p.getClosestPoints(self.vehicle_id, body, rng, physicsClientId=cid):
+                    nearest = min(nearest, max(0.0, pt[8]))
+        self.clearance_m = nearest
+        self.min_clearance_m = min(self.min_clearance_m, nearest)
 
     # -- camera hook --------------------------------------------------------------------------
     def camera_pose(self, spec: Any = None) -> tuple[Any, Any]:

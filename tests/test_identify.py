@@ -102,3 +102,31 @@ class TestOutput:
 
     def test_that_bad_axes_are_a_usage_error(self) -> None:
         assert main(argparse.Namespace(connect="udpin:127.0.0.1:0", output=None, axes="x,roll")) == 2
+
+
+def _free_udp_port() -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.mark.slow
+class TestAgainstTheSimulator:
+    async def test_that_identify_recovers_the_simulated_vehicle_close_to_table_1(self) -> None:
+        # Real UDP on 127.0.0.1, the bundled pybullet simulator in real time (its MAVLink face as PX4).
+        from gcs.identify import identify_vehicle
+        from hil_sim.server import SimServer
+
+        port = _free_udp_port()
+        async with SimServer(listen=[f"udpout:127.0.0.1:{port}"], camera_port=None, speed=1.0) as srv:
+            fits = await identify_vehicle(f"udpin:127.0.0.1:{port}", list(AXES), pre_s=1.0, hold_s=3.0, post_s=1.5)
+            assert srv.autopilot is not None
+        assert [f.axis for f in fits] == list(AXES)
+        for f, tau_ref in zip(fits, ModelGains().tau_s, strict=True):
+            assert f.k == pytest.approx(1.0, abs=0.15), f
+            assert f.tau_s == pytest.approx(tau_ref, rel=0.35), f
+            assert f.rms_residual < 0.05, f
+        doc = yaml.safe_load(to_yaml_snippet(fits))
+        assert len(ModelGains(**doc["mpc"]["model"]).tau_s) == 4

@@ -127,7 +127,7 @@ class TestSolve:
     @pytest.mark.parametrize("solver", ["panoc", "ipopt"])
     def test_that_an_iteration_cap_is_reported_as_capped(self, solver: str, panoc: TrajectoryMpc) -> None:
         cfg = scenario_config().model_copy(
-            update={"solver": SolverOptions(panoc_max_iter=1, ipopt_max_iter=1)})
+            update={"solver": SolverOptions(panoc_max_iter=1, ipopt_max_iter=1, max_time_s=1.0)})
         mpc = TrajectoryMpc(cfg, solver=solver)  # same formulation: PANOC loads the cached build
         spec = SCENARIOS["3"]
         x0 = np.array(spec.x0)

@@ -46,11 +46,13 @@ async def _run_client(*args: str) -> dict:
 @pytest.mark.slow
 async def test_that_mavsdk_flies_offboard_grabs_releases_lands_and_disarms() -> None:
     from hil_sim.autopilot import AutopilotConfig
+    from hil_sim.config import SimConfig, VehicleParams
     from hil_sim.server import SimServer
 
     port = _free_udp_port()
     ap = AutopilotConfig(params={"PD_GRIPPER_TO": 1.0})
-    async with SimServer(listen=[f"udpout:127.0.0.1:{port}"], camera_port=None, autopilot=ap) as srv:
+    cfg = SimConfig(vehicle=VehicleParams(start_yaw_rad=0.6))  # heading 55.6 deg: body != world axes
+    async with SimServer(cfg, listen=[f"udpout:127.0.0.1:{port}"], camera_port=None, autopilot=ap) as srv:
         res = await _run_client("fly", f"udpin://0.0.0.0:{port}")
         truth = srv.sim.truth()
         grip = srv.sim.gripper
@@ -61,6 +63,7 @@ async def test_that_mavsdk_flies_offboard_grabs_releases_lands_and_disarms() -> 
     assert res["mode_in_offboard"] == "OFFBOARD"
     assert res["climb_m"] > 1.0  # body down = -1 m/s for 2.5 s
     # Forward in body frame at heading h (deg from north): displacement along (cos h, sin h) NED.
+    assert res["heading_deg"] == pytest.approx(90.0 - math.degrees(0.6), abs=3.0)
     h = math.radians(res["heading_deg"])
     dn, de = res["forward_ned_m"]
     along = dn * math.cos(h) + de * math.sin(h)

@@ -226,6 +226,17 @@ class TestFlightStack:
             tr = sim.truth()
             assert tr.on_ground and abs(tr.velocity_m_s[2]) < 0.01
 
+    def test_that_an_empty_trajectory_setpoint_holds_zero_velocity_and_heading(self) -> None:
+        with Simulation(SimConfig(), seed=1, egl=False) as sim:
+            take_off(sim, 2.0, 4.0)
+            sim.flight.set_setpoint(TrajectorySetpoint.velocity((1.0, 0.0, 0.0), yaw_rate_rad_s=0.5))
+            sim.step_for(2.0)
+            sim.flight.set_setpoint(TrajectorySetpoint())
+            sim.step_for(3.0)
+            tr = sim.truth()
+            assert max(abs(v) for v in tr.velocity_m_s) < 0.05
+            assert abs(tr.rates_flu_rad_s[2]) < 0.02
+
     def test_that_out_of_range_setpoints_are_refused(self) -> None:
         with pytest.raises(ValueError, match="thrust_norm"):
             AttitudeSetpoint((1.0, 0.0, 0.0, 0.0), 1.5)
@@ -242,10 +253,15 @@ class TestCollisions:
             take_off(sim, 1.5, 4.0)
             assert sim.collisions == 0
             assert sim.min_clearance_m == pytest.approx(3.0 - 0.1 - 0.315, abs=0.05)
+            assert sim.clearance_m == pytest.approx(3.0 - 0.1 - 0.315, abs=0.05)
             sim.flight.set_setpoint(TrajectorySetpoint(position_m=(NAN, 0.0, 1.5), velocity_m_s=(1.0, NAN, NAN)))
             sim.step_for(4.0)
             assert sim.collisions == 1
             assert sim.min_clearance_m == pytest.approx(0.0, abs=0.01)
+            sim.flight.set_setpoint(TrajectorySetpoint.position((0.0, 0.0, 1.5), 0.0))
+            sim.step_for(5.0)
+            assert sim.clearance_m > 2.0 and sim.min_clearance_m == pytest.approx(0.0, abs=0.01)
+            assert sim.collisions == 1
 
 
 class TestWind:

@@ -10,16 +10,17 @@ all attempts raises :class:`CommandTimeout`. Unused params should be NaN (PX4/MA
 
 from __future__ import annotations
 
+import asyncio
 import math
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
-from gcs.link.errors import CommandRejected, CommandTimeout, LinkTimeout
+from gcs.link.errors import CommandRejected, CommandTimeout, LinkClosed
 from gcs.link.px4 import mav_cmd_name, mav_result_name
 from mavlink_dialect.codec import MAVLinkMessage, dialect
 
 if TYPE_CHECKING:
-    from gcs.link.connection import MavConnection
+    from gcs.link.connection import MavConnection, Subscription
 
 __all__ = ["send_command_long", "NAN"]
 
@@ -62,23 +63,36 @@ async def send_command_long(
                 and (target_component == 0 or m.get_srcComponent() == target_component)
                 and m.target_system in (0, own_system))
 
+    # One queue for the whole exchange: acks that arrive back to back (IN_PROGRESS then
+    # ACCEPTED in one read) are all kept, which one-shot waiters could miss.
     attempts = 0
-    for attempt in range(retries + 1):
-        attempts += 1
-        conn.send(conn.mav.command_long_encode(target_system, target_component, command, min(attempt, 255), *p))
-        try:
-            # wait_for registers before it first yields, so a fast ack cannot be missed
-            ack = await conn.wait_for("COMMAND_ACK", is_ack, timeout_s)
-        except LinkTimeout:
-            continue
-        while ack.result == dialect.MAV_RESULT_IN_PROGRESS:
-            if on_progress is not None:
-                on_progress(ack)
-            try:
-                ack = await conn.wait_for("COMMAND_ACK", is_ack, in_progress_timeout_s)
-            except LinkTimeout:
-                raise CommandTimeout(command, mav_cmd_name(command), attempts, in_progress_timeout_s) from None
-        if ack.result != dialect.MAV_RESULT_ACCEPTED:
-            raise CommandRejected(command, mav_cmd_name(command), ack.result, mav_result_name(ack.result))
-        return ack
+    with conn.subscribe("COMMAND_ACK", maxsize=64) as acks:
+        for attempt in range(retries + 1):
+            attempts += 1
+            conn.send(conn.mav.command_long_encode(target_system, target_component, command, min(attempt, 255), *p))
+            ack = await _next_ack(acks, is_ack, timeout_s)
+            if ack is None:
+                continue
+            while ack.result == dialect.MAV_RESULT_IN_PROGRESS:
+                if on_progress is not None:
+                    on_progress(ack)
+                ack = await _next_ack(acks, is_ack, in_progress_timeout_s)
+                if ack is None:
+                    raise CommandTimeout(command, mav_cmd_name(command), attempts, in_progress_timeout_s)
+            if ack.result != dialect.MAV_RESULT_ACCEPTED:
+                raise CommandRejected(command, mav_cmd_name(command), ack.result, mav_result_name(ack.result))
+            return ack
     raise CommandTimeout(command, mav_cmd_name(command), attempts, timeout_s)
+
+
+async def _next_ack(acks: Subscription, is_ack: Callable[[MAVLinkMessage], bool],
+                    timeout_s: float) -> MAVLinkMessage | None:
+    """The next matching ack within ``timeout_s`` (None on time-out)."""
+    try:
+        async with asyncio.timeout(timeout_s):
+            async for m in acks:
+                if is_ack(m):
+                    return m
+    except TimeoutError:
+        return None
+    raise LinkClosed("connection closed while waiting for COMMAND_ACK")

@@ -110,6 +110,12 @@ class Subscription:
     async def __aexit__(self, *exc: object) -> None:
         self.close()
 
+    def __enter__(self) -> Subscription:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
 
 class MavConnection:
     """A MAVLink 2 endpoint over any :class:`~gcs.link.transport.Transport`.
@@ -327,7 +333,9 @@ class MavConnection:
         """Wait for the next received message of ``types`` for which ``predicate(msg)`` holds.
 
         The waiter is registered when this coroutine starts, so ``conn.send(cmd)`` followed
-        by ``await conn.wait_for("COMMAND_ACK", ...)`` cannot miss a fast answer.
+        by ``await conn.wait_for("COMMAND_ACK", ...)`` cannot miss a fast answer. It is
+        one-shot: to follow a *sequence* (e.g. IN_PROGRESS then ACCEPTED, which may arrive
+        in one read) use :meth:`subscribe`, whose queue keeps every message.
 
         Raises:
             LinkTimeout: nothing matching within ``timeout_s``.

@@ -24,35 +24,28 @@ __all__ = ["UdpTransport"]
 
 Addr = tuple[str, int]
 
-# Small datagrams cost ~1 KiB each in the kernel's receive accounting, so the default
+# Small datagrams cost ~750 B each in the kernel's receive accounting, so the default
 # 208 KiB buffer holds only ~250 of them: a burst while the loop is busy would be lost.
 # Ask for 4 MiB (the kernel caps this at net.core.rmem_max).
 _SOCKET_BUFFER_BYTES = 4 << 20
 
 
-class _Protocol(asyncio.DatagramProtocol):
-    def __init__(self, owner: UdpTransport) -> None:
-        self._owner = owner
-
-    def datagram_received(self, data: bytes, addr: tuple) -> None:
-        self._owner._on_datagram(data, (addr[0], addr[1]))
-
-    def error_received(self, exc: Exception) -> None:
-        # e.g. ICMP port unreachable while the peer is not up yet: survivable.
-        self._owner.stats.errors += 1
-
-    def connection_lost(self, exc: Exception | None) -> None:
-        self._owner._mark_closed()
-
-
 class UdpTransport(Transport):
-    """A bound UDP socket that sends to one peer (fixed, learned, or followed)."""
+    """A bound UDP socket that sends to one peer (fixed, learned, or followed).
 
-    def __init__(self, follow_sender: bool, remote: Addr | None) -> None:
+    The socket is non-blocking and watched with ``loop.add_reader``; each wake-up drains
+    every queued datagram (asyncio's datagram endpoint reads one per loop iteration,
+    which lets a burst overflow the kernel buffer while the loop is busy).
+    """
+
+    def __init__(self, sock: socket.socket, follow_sender: bool, remote: Addr | None) -> None:
         super().__init__()
+        self._sock: socket.socket | None = sock
         self._follow = follow_sender
         self._peer: Addr | None = remote
-        self._dgram: asyncio.DatagramTransport | None = None
+        self._loop = asyncio.get_running_loop()
+        self._local: Addr = sock.getsockname()[:2]
+        self._loop.add_reader(sock.fileno(), self._on_readable)
 
     @classmethod
     async def open(
@@ -78,62 +71,79 @@ class UdpTransport(Transport):
             msg = "UdpTransport.open needs a local address to bind, a remote peer, or both"
             raise ValueError(msg)
         follow = remote is None if follow_sender is None else follow_sender
-        family = socket.AF_INET
         try:
             if remote is not None:
                 infos = await loop.getaddrinfo(remote[0], remote[1], type=socket.SOCK_DGRAM)
                 family, _, _, _, sockaddr = infos[0]
                 remote = (sockaddr[0], sockaddr[1])
-            if local is None:
-                local = ("::" if family == socket.AF_INET6 else "0.0.0.0", 0)
-            self = cls(follow, remote)
-            dgram, _ = await loop.create_datagram_endpoint(lambda: _Protocol(self), local_addr=local)
+                if local is None:
+                    local = ("::" if family == socket.AF_INET6 else "0.0.0.0", 0)
+            assert local is not None
+            infos = await loop.getaddrinfo(local[0], local[1], type=socket.SOCK_DGRAM,
+                                           flags=socket.AI_PASSIVE)
+            family, _, _, _, bind_addr = infos[0]
+            sock = socket.socket(family, socket.SOCK_DGRAM)
         except OSError as exc:
-            msg = f"UDP: cannot bind {local} / reach {remote}: {exc}"
+            msg = f"UDP: cannot resolve {local} / {remote}: {exc}"
             raise TransportError(msg) from exc
-        self._dgram = dgram
-        sock = dgram.get_extra_info("socket")
-        if sock is not None:
+        try:
+            sock.setblocking(False)
             for opt in (socket.SO_RCVBUF, socket.SO_SNDBUF):
                 try:
                     sock.setsockopt(socket.SOL_SOCKET, opt, _SOCKET_BUFFER_BYTES)
                 except OSError:
-                    self.stats.errors += 1
-        return self
+                    pass
+            sock.bind(bind_addr)
+        except OSError as exc:
+            sock.close()
+            msg = f"UDP: cannot bind {local[0]}:{local[1]}: {exc}"
+            raise TransportError(msg) from exc
+        return cls(sock, follow, remote)
 
     @property
     def local_address(self) -> Addr:
         """The bound (host, port), e.g. to learn the port the OS chose for port 0."""
-        assert self._dgram is not None
-        name = self._dgram.get_extra_info("sockname")
-        return (name[0], name[1])
+        return self._local
 
     @property
     def peer(self) -> Addr | None:
         """Where ``send`` goes: the fixed remote, or the latest sender; None until known."""
         return self._peer
 
-    def _on_datagram(self, data: bytes, addr: Addr) -> None:
-        if self._follow or self._peer is None:
-            self._peer = addr
-        self._deliver(data)
+    def _on_readable(self) -> None:
+        sock = self._sock
+        if sock is None:
+            return
+        for _ in range(4096):
+            try:
+                data, addr = sock.recvfrom(65535)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:
+                # e.g. ECONNREFUSED from an ICMP port-unreachable while the peer is down
+                self.stats.errors += 1
+                return
+            if self._follow or self._peer is None:
+                self._peer = (addr[0], addr[1])
+            self._deliver(data)
 
     def send(self, data: bytes) -> None:
-        if self._closed or self._dgram is None or self._peer is None:
+        if self._sock is None or self._peer is None:
             self.stats.tx_dropped += 1
             return
         try:
-            self._dgram.sendto(data, self._peer)
-        except OSError:
+            self._sock.sendto(data, self._peer)
+        except OSError:  # BlockingIOError (buffer full), unreachable, ...
             self.stats.tx_dropped += 1
             return
         self._count_tx(data)
 
     async def aclose(self) -> None:
-        if self._dgram is not None:
-            self._dgram.close()
+        if self._sock is not None:
+            self._loop.remove_reader(self._sock.fileno())
+            self._sock.close()
+            self._sock = None
         self._mark_closed()
 
     def __repr__(self) -> str:
-        local = self.local_address if self._dgram is not None else None
-        return f"UdpTransport(local={local}, peer={self._peer}, follow_sender={self._follow})"
+        return f"UdpTransport(local={self._local}, peer={self._peer}, follow_sender={self._follow})"

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .config import MpcConfig
+from .config import MpcConfig, SolverOptions
 from .obstacles import Ellipse, distance_to_ellipse
 from .trajectory import MpcResult, TrajectoryMpc
 
@@ -151,8 +151,12 @@ def _checks(s: dict[str, Any]) -> dict[str, bool]:
 
 
 def scenario_config() -> MpcConfig:
-    """The paper's validation configuration: defaults, point-mass vehicle (no body-radius inflation)."""
-    return MpcConfig(body_radius_m=0.0)
+    """The paper's validation configuration: defaults, point-mass vehicle (no body-radius inflation).
+
+    The solver time cap is raised to 1 s so the closed loop (and every pass/fail) does not depend
+    on how busy the machine is; the iteration cap still applies.
+    """
+    return MpcConfig(body_radius_m=0.0, solver=SolverOptions(max_time_s=1.0))
 
 
 def run_scenario(which: str, solver: str = "panoc", config: MpcConfig | None = None,

@@ -44,7 +44,11 @@ class Backend(Protocol):
 
 
 class PanocBackend:
-    """alpaqa PANOC with L-BFGS directions on the compiled single-shooting problem (the paper's)."""
+    """alpaqa PANOC with L-BFGS directions on the compiled single-shooting problem (the paper's).
+
+    ``SolverOptions.panoc_algorithm = "zerofpr"`` swaps in alpaqa's ZeroFPR (same problem, same
+    stopping criterion; measured fewer iterations here), for comparison in the benchmark.
+    """
 
     name = "panoc"
 
@@ -58,7 +62,8 @@ class PanocBackend:
             "max_time": timedelta(seconds=opts.max_time_s),
             "stop_crit": pa.PANOCStopCrit.ApproxKKT,
         }
-        self._solver = pa.PANOCSolver(params, pa.LBFGSDirection({"memory": opts.panoc_lbfgs_memory}))
+        make = pa.ZeroFPRSolver if opts.panoc_algorithm == "zerofpr" else pa.PANOCSolver
+        self._solver = make(params, pa.LBFGSDirection({"memory": opts.panoc_lbfgs_memory}))
         self._tol = opts.panoc_tolerance
         self._status_map: dict[object, tuple[SolveStatus, str]] = {
             pa.SolverStatus.Converged: ("converged", "converged"),
