@@ -9,6 +9,7 @@ lazily) and ``main(args)`` is the ``aerograsp identify --connect URL`` hook.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 from collections.abc import Sequence
@@ -21,14 +22,14 @@ from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "AXES",
-    "IdentificationError",
     "AxisFit",
-    "fit_step_response",
+    "IdentificationError",
     "StepExperiment",
+    "fit_step_response",
     "format_table",
-    "to_yaml_snippet",
     "identify_vehicle",
     "main",
+    "to_yaml_snippet",
 ]
 
 AXES = ("x", "y", "z", "yaw")  # body-frame velocity components (FLU heading frame) and yaw rate
@@ -92,7 +93,7 @@ def fit_step_response(
     y0 = float(np.mean(yy[: max(1, i_step)]))
     post = slice(i_step, None)
     n_post = t.size - i_step
-    n_tail = max(3, int(round(settle_fraction * n_post)))
+    n_tail = max(3, round(settle_fraction * n_post))
     if n_post < n_tail + 5:
         msg = f"identify {axis}: only {n_post} samples after the step at t = {t_step:.3f} s"
         raise IdentificationError(msg)
@@ -206,7 +207,7 @@ async def identify_vehicle(url: str, axes: Sequence[str], *, altitude_m: float =
         gcs.link.LinkError: connection, command or time-out failures.
         IdentificationError: a response that cannot be fitted.
     """
-    from gcs.link import MavConnection, Px4Mode
+    from gcs.link import LinkError, MavConnection, Px4Mode
     from gcs.vehicle import Vehicle
     from mavlink_dialect.codec import dialect
 
@@ -214,10 +215,8 @@ async def identify_vehicle(url: str, axes: Sequence[str], *, altitude_m: float =
         vehicle = Vehicle(conn)
         await vehicle.wait_connected(timeout_s=connect_timeout_s)
         await vehicle.wait_until(lambda s: not math.isnan(s.position_t_s), connect_timeout_s, "local position")
-        try:
+        with contextlib.suppress(LinkError):  # a vehicle may refuse: its default rate is used
             await vehicle.set_message_rate(dialect.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 50.0)
-        except Exception:  # noqa: BLE001 (a vehicle may refuse: its default rate is used)
-            pass
         z0 = vehicle.state.altitude_m
         fits: list[AxisFit] = []
         try:

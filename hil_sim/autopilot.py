@@ -47,7 +47,7 @@ from hil_sim.commander import (
 from hil_sim.gripper import GripperState
 from mavlink_dialect import jamming_gripper as mav
 
-__all__ = ["AutopilotConfig", "Autopilot", "AutopilotStats"]
+__all__ = ["Autopilot", "AutopilotConfig", "AutopilotStats"]
 
 
 class AutopilotConfig(BaseModel):

@@ -11,9 +11,10 @@ ENU position around the configured origin, ample for a flight of a few hundred m
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING, Any, Callable
+from typing import TYPE_CHECKING, Any
 
 from gcs.frames import enu_to_ned, euler_from_quat, quat_enu_flu_to_ned_frd, rates_flu_to_frd
 from mavlink_dialect import jamming_gripper as mav
@@ -21,7 +22,7 @@ from mavlink_dialect import jamming_gripper as mav
 if TYPE_CHECKING:
     from hil_sim.autopilot import Autopilot
 
-__all__ = ["VehicleSnapshot", "snapshot_of", "StreamBuilder", "DEFAULT_RATES_HZ"]
+__all__ = ["DEFAULT_RATES_HZ", "StreamBuilder", "VehicleSnapshot", "snapshot_of"]
 
 _EARTH_RADIUS_M = 6_378_137.0
 
@@ -160,16 +161,16 @@ class StreamBuilder:
     # ---- builders -------------------------------------------------------------------------
 
     def _ms(self) -> int:
-        return int(round(self.ap.t_s * 1000.0))
+        return round(self.ap.t_s * 1000.0)
 
     def _us(self) -> int:
-        return int(round(self.ap.t_s * 1e6))
+        return round(self.ap.t_s * 1e6)
 
     def _geodetic(self, pos_m: tuple[float, float, float]) -> tuple[int, int, int]:
         cfg = self.ap.config
         lat = cfg.origin_lat_deg + math.degrees(pos_m[1] / _EARTH_RADIUS_M)
         lon = cfg.origin_lon_deg + math.degrees(pos_m[0] / (_EARTH_RADIUS_M * math.cos(math.radians(cfg.origin_lat_deg))))
-        return int(round(lat * 1e7)), int(round(lon * 1e7)), int(round((cfg.origin_alt_m + pos_m[2]) * 1000.0))
+        return round(lat * 1e7), round(lon * 1e7), round((cfg.origin_alt_m + pos_m[2]) * 1000.0)
 
     def _heartbeat(self) -> Any:
         c = self.ap.commander
@@ -205,11 +206,11 @@ class StreamBuilder:
     def _global_position_int(self) -> Any:
         s = self.ap.snapshot
         lat, lon, alt = self._geodetic(s.position_m)
-        rel = int(round((s.position_m[2] - self.ap.commander.home_m[2]) * 1000.0))
+        rel = round((s.position_m[2] - self.ap.commander.home_m[2]) * 1000.0)
         v = s.velocity_ned_m_s
-        hdg = int(round(math.degrees(math.pi / 2.0 - s.yaw_enu_rad) * 100.0)) % 36000
+        hdg = round(math.degrees(math.pi / 2.0 - s.yaw_enu_rad) * 100.0) % 36000
         return self.ap.mav.global_position_int_encode(
-            self._ms(), lat, lon, alt, rel, int(round(v[0] * 100)), int(round(v[1] * 100)), int(round(v[2] * 100)), hdg)
+            self._ms(), lat, lon, alt, rel, round(v[0] * 100), round(v[1] * 100), round(v[2] * 100), hdg)
 
     def _altitude(self) -> Any:
         s = self.ap.snapshot
@@ -220,7 +221,7 @@ class StreamBuilder:
     def _gps_raw_int(self) -> Any:
         s = self.ap.snapshot
         lat, lon, alt = self._geodetic(s.position_m)
-        vel = int(round(math.hypot(s.velocity_m_s[0], s.velocity_m_s[1]) * 100))
+        vel = round(math.hypot(s.velocity_m_s[0], s.velocity_m_s[1]) * 100)
         return self.ap.mav.gps_raw_int_encode(self._us(), mav.GPS_FIX_TYPE_3D_FIX, lat, lon, alt, 80, 120, vel, 65535, 12)
 
     def _gps_global_origin(self) -> Any:
@@ -243,7 +244,7 @@ class StreamBuilder:
         frac = max(0.0, 1.0 - self.ap.armed_time_s / self.ap.config.battery_capacity_s)
         volts = 4 * (3.5 + 0.7 * frac)  # a 4S pack from 16.8 V full to 14.0 V empty
         current = 1500 if self.ap.commander.armed else 50
-        return int(volts * 1000), current, int(round(frac * 100))
+        return int(volts * 1000), current, round(frac * 100)
 
     def _sys_status(self) -> Any:
         mv, ca, pct = self._battery()
@@ -265,7 +266,7 @@ class StreamBuilder:
     def _vfr_hud(self) -> Any:
         s = self.ap.snapshot
         gs = math.hypot(s.velocity_m_s[0], s.velocity_m_s[1])
-        hdg = int(round(math.degrees(math.pi / 2.0 - s.yaw_enu_rad))) % 360
+        hdg = round(math.degrees(math.pi / 2.0 - s.yaw_enu_rad)) % 360
         thr = int(round(100 * float(getattr(self.ap.sim.flight, "thrust_norm", 0.0))))
         return self.ap.mav.vfr_hud_encode(gs, gs, hdg, thr, self.ap.config.origin_alt_m + s.position_m[2], s.velocity_m_s[2])
 
@@ -280,7 +281,7 @@ class StreamBuilder:
         # Mass estimate from the hanging weight (tension reads negative); the GCS refines it in flight.
         mass = max(0.0, -force / 9.81) if attached else 0.0
         return self.ap.mav.ug_gripper_status_encode(
-            int(round(sim.load_cell_sample_t_s * 1e6)), force, float(g.beta), mass,
+            round(sim.load_cell_sample_t_s * 1e6), force, float(g.beta), mass,
             int(g.state), int(attached), self.ap.last_gripper_action)
 
     def _autopilot_version(self) -> Any:

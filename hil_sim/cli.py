@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["main", "build_parser", "load_sim_config"]
+__all__ = ["build_parser", "load_sim_config", "main"]
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_LINK = 0, 2, 3
 

@@ -12,7 +12,7 @@ until it gets there. Three regimes:
 * **lockstep**: a GCS sends ``UG_SIM_LOCKSTEP(time_usec = T)``, a *grant*: vehicle time may advance
   to ``T`` and no further. When the simulation has reached the grant (the last physics step not
   beyond ``T``) and every message for that interval has been sent, the server echoes
-  ``UG_SIM_LOCKSTEP`` with the reached time (:meth:`take_echo`). A grant not later than the present
+  ``UG_SIM_LOCKSTEP`` with ``T`` (:meth:`take_echo`; the present time if ``T`` was in the past). A grant not later than the present
   time is echoed at once. ``time_usec = 0`` releases lockstep: real time resumes from the present
   vehicle time. ``SimClock(lockstep=True)`` starts in lockstep with a grant of 0 (the simulator waits
   for the first grant). A client that never sends a grant (MAVSDK, MAVProxy) gets real time.
@@ -45,6 +45,7 @@ class SimClock:
         self.lockstep = lockstep
         self.max_lag_s = max_lag_s
         self.grant_s = 0.0
+        self.grant_us = 0
         self._echoed = True  # nothing to echo before the first grant
         self._anchor: tuple[float, float] | None = None  # (vehicle t0, wall t0)
         self.overruns = 0
@@ -86,6 +87,7 @@ class SimClock:
             return
         self.lockstep = True
         self.grants += 1
+        self.grant_us = max(self.grant_us, int(time_usec))
         self.grant_s = max(self.grant_s, time_usec * 1e-6, sim_t_s)
         self._echoed = False
 
@@ -94,8 +96,13 @@ class SimClock:
         return sim_t_s + dt_s > self.grant_s + 1e-9
 
     def take_echo(self, sim_t_s: float, dt_s: float) -> int | None:
-        """The reached time [us] to echo once the grant is reached (once per grant), else None."""
+        """The time [us] to echo once the grant is reached (once per grant), else None.
+
+        That is the granted time itself (every step up to it is done and nothing happens between
+        the last step and the grant), or the present time if the grant lies in the past; so a GCS
+        may wait for ``echo >= grant`` even when the grant is not a multiple of the physics step.
+        """
         if not self.lockstep or self._echoed or not self.reached(sim_t_s, dt_s):
             return None
         self._echoed = True
-        return int(round(sim_t_s * 1e6))
+        return max(self.grant_us, round(sim_t_s * 1e6))

@@ -44,16 +44,16 @@ from hil_sim.flight_stack import AttitudeSetpoint, IdleSetpoint, TrajectorySetpo
 
 __all__ = [
     "FORCE_MAGIC",
-    "Px4Mode",
-    "VehicleState",
-    "Setpoint",
-    "CommandOutcome",
-    "ParamSpec",
     "PARAM_SPECS",
+    "CommandOutcome",
     "Commander",
+    "ParamSpec",
+    "Px4Mode",
+    "Setpoint",
     "SetpointRejected",
-    "convert_position_target",
+    "VehicleState",
     "convert_attitude_target",
+    "convert_position_target",
     "tilt_from_quat",
 ]
 
@@ -372,7 +372,8 @@ class Commander:
 
     def _enter(self, mode: Px4Mode) -> None:
         st = self._state
-        if st is not None and mode in (Px4Mode.AUTO_LOITER, Px4Mode.POSCTL, Px4Mode.AUTO_LAND):
+        if st is not None and mode in (Px4Mode.AUTO_LOITER, Px4Mode.POSCTL, Px4Mode.AUTO_LAND,
+                                       Px4Mode.AUTO_RTL, Px4Mode.AUTO_TAKEOFF):
             self._hold = _Hold(st.position_m, st.yaw_rad)
         if mode is Px4Mode.AUTO_RTL:
             self._f.rtl_phase = "climb"
@@ -424,7 +425,7 @@ class Commander:
 
 def tilt_from_quat(q_wxyz: NDArray[np.float64] | tuple[float, ...]) -> float:
     """Angle between body z and world z [rad] for a (w, x, y, z) body->world quaternion."""
-    w, x, y, z = q_wxyz
+    _, x, y, _ = q_wxyz
     cz = 1.0 - 2.0 * (x * x + y * y)
     return math.acos(max(-1.0, min(1.0, cz)))
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from hil_sim.config import FaultsConfig
 
-__all__ = ["LinkFaults", "FaultStats"]
+__all__ = ["FaultStats", "LinkFaults"]
 
 T = TypeVar("T")
 

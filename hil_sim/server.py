@@ -46,7 +46,7 @@ from hil_sim.faults import LinkFaults
 from mavlink_dialect import jamming_gripper as mav
 from mavlink_dialect.codec import MavCodec
 
-__all__ = ["SimServer", "LinkInfo", "DEFAULT_LINKS"]
+__all__ = ["DEFAULT_LINKS", "LinkInfo", "SimServer"]
 
 log = logging.getLogger(__name__)
 
@@ -115,7 +115,10 @@ class SimServer:
         self._serial_pty = serial_pty
         self._camera_port = camera_port
         self._seed = seed
-        self._ap_config = autopilot or AutopilotConfig()
+        # A mission's sim: section may carry the autopilot settings (geodetic origin, params).
+        from_config = getattr(self.config, "autopilot", None)
+        self._ap_config = autopilot or (AutopilotConfig.model_validate(dict(from_config)) if isinstance(
+            from_config, dict) else from_config) or AutopilotConfig()
         self._unix_epoch_s = unix_epoch_s
         self.links: list[LinkInfo] = []
         self.pty_device: str | None = None

@@ -8,8 +8,7 @@ import casadi as cs
 import numpy as np
 import pytest
 
-from gcs.mpc import MpcConfig
-from gcs.mpc import costs
+from gcs.mpc import MpcConfig, costs
 from gcs.mpc.config import GraspWeights, PerceptionWeights, RepulsionWeights, TrackingWeights
 from gcs.mpc.ocp import _GraspView, build_ocp, euler_step
 

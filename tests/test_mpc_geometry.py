@@ -85,9 +85,10 @@ class TestCarrot:
 
 class TestParams:
     def params(self, **kw: object) -> MpcParams:
-        base = dict(p_ref_m=(1.0, 2.0, 3.0), yaw_ref_rad=0.5, v0_m_s=0.2, v_n_m_s=0.0,
-                    p_vis_m=(4.0, 5.0, 6.0), c_lock=1.0, z_safe_m=0.5,
-                    obstacles=(Ellipse(7.0, 8.0, 1.0, 2.0), Ellipse(9.0, 10.0, 3.0, 4.0)))
+        base: dict[str, object] = {
+            "p_ref_m": (1.0, 2.0, 3.0), "yaw_ref_rad": 0.5, "v0_m_s": 0.2, "v_n_m_s": 0.0,
+            "p_vis_m": (4.0, 5.0, 6.0), "c_lock": 1.0, "z_safe_m": 0.5,
+            "obstacles": (Ellipse(7.0, 8.0, 1.0, 2.0), Ellipse(9.0, 10.0, 3.0, 4.0))}
         base.update(kw)
         return MpcParams(**base)  # type: ignore[arg-type]
 

@@ -52,7 +52,7 @@ class Peer:
     def _recv_some(self) -> list[Any]:
         try:
             data, addr = self.sock.recvfrom(65536)
-        except (TimeoutError, socket.timeout):
+        except TimeoutError:
             return []
         self.peer = self.peer or addr
         msgs = self.codec.feed(data)
@@ -160,7 +160,7 @@ def takeoff_offboard(p: Peer, climb_s: float = 2.0) -> None:
 
 class TestIdentityAndStreams:
     async def test_that_heartbeat_and_default_streams_look_like_px4_onboard(self) -> None:
-        async with lockstep_sim() as (srv, p):
+        async with lockstep_sim() as (_srv, p):
             msgs = await run(p.step, 2.0)
         hb = [m for m in msgs if m.get_type() == "HEARTBEAT"]
         assert all(m.get_srcSystem() == 1 and m.get_srcComponent() == 1 for m in msgs)
@@ -186,7 +186,7 @@ class TestIdentityAndStreams:
         assert st.onboard_control_sensors_health & mav.MAV_SYS_STATUS_PREARM_CHECK
 
     async def test_that_message_interval_and_request_message_are_honoured(self) -> None:
-        async with lockstep_sim() as (srv, p):
+        async with lockstep_sim() as (_srv, p):
             ack = await run(p.command, mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_ATTITUDE, 100_000)
             assert ack.result == mav.MAV_RESULT_ACCEPTED
             ack = await run(p.command, mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_UG_GRIPPER_STATUS, -1)
@@ -363,7 +363,7 @@ class TestLockstep:
     @staticmethod
     async def _script(seed: int) -> list[tuple]:
         cfg = SimConfig()
-        async with lockstep_sim(cfg, seed=seed) as (srv, p):
+        async with lockstep_sim(cfg, seed=seed) as (_srv, p):
             await run(takeoff_offboard, p, 1.0)
             await run(p.step, 1.0, lambda q: q.velocity_body(0.5, 0.3, 0.0, 0.2))
             return [(m.time_boot_ms, m.x, m.y, m.z, m.vx) for m in p.log if m.get_type() == "LOCAL_POSITION_NED"]

@@ -267,3 +267,29 @@ class TestLinkFaults:
         f = LinkFaults(FaultsConfig(camera_dropout=0.25), seed=2)
         lost = sum(f.camera_frame_lost() for _ in range(2000))
         assert lost == pytest.approx(500, abs=60) and f.stats.camera_frames_lost == lost
+
+
+class TestReturnToLaunch:
+    def test_that_rtl_climbs_returns_over_home_and_lands(self) -> None:
+        c = Commander()
+        c.update(0.0, GROUND)
+        assert c.rtl(0.0).result == TEMP_REJECTED  # not flying
+        assert c.arm(0.0).accepted
+        far = VehicleState((10.0, 5.0, 2.0), (0, 0, 0), 0.0, 0.0, False)
+        c.update(1.0, far)
+        assert c.rtl(1.0).accepted and c.mode is Px4Mode.AUTO_RTL
+        sp = c.update(1.1, far)
+        assert sp.position_m == pytest.approx((10.0, 5.0, 0.07 + 5.0))  # RTL_RETURN_ALT above home
+        high = VehicleState((10.0, 5.0, 5.07), (0, 0, 0), 0.0, 0.0, False)
+        c.update(5.0, high)
+        sp = c.update(5.1, high)
+        assert sp.position_m == pytest.approx((0.0, 0.0, 5.07))  # then over home
+        c.update(9.0, VehicleState((0.1, 0.0, 5.07), (0, 0, 0), 0.0, 0.0, False))
+        assert c.mode is Px4Mode.AUTO_LAND
+
+
+def test_that_a_grant_between_physics_steps_is_echoed_with_the_granted_time() -> None:
+    c = SimClock(lockstep=True)
+    c.grant(33_333, 0.0, 0.0)  # 30 Hz control ticks are not multiples of the 2 ms step
+    assert not c.reached(0.030, 0.002) and c.reached(0.032, 0.002)
+    assert c.take_echo(0.032, 0.002) == 33_333

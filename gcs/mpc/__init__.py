@@ -20,6 +20,7 @@ inflated by ``config.body_radius_m``; set ``z_safe_m=FUNNEL_OFF_Z_SAFE_M`` to di
 ``c_lock=0`` to drop the perception cost and track ``yaw_ref_rad`` instead.
 """
 
+from .build_cache import MpcBuildError, cache_dir
 from .carrot import Carrot, carrot
 from .config import (
     CameraConfig,
@@ -35,28 +36,27 @@ from .obstacles import Ellipse, distance_to_ellipse, select_obstacles
 from .params import FUNNEL_OFF_Z_SAFE_M, MpcParams, pack_params
 from .solver import SolveStatus
 from .trajectory import MpcResult, TrajectoryMpc
-from .build_cache import MpcBuildError, cache_dir
 
 __all__ = [
-    "TrajectoryMpc",
-    "MpcResult",
-    "MpcParams",
-    "MpcConfig",
-    "ModelGains",
-    "PerceptionWeights",
-    "TrackingWeights",
-    "GraspWeights",
-    "RepulsionWeights",
-    "CameraConfig",
-    "SolverOptions",
-    "SolveStatus",
-    "Ellipse",
-    "distance_to_ellipse",
-    "select_obstacles",
-    "Carrot",
-    "carrot",
-    "pack_params",
     "FUNNEL_OFF_Z_SAFE_M",
+    "CameraConfig",
+    "Carrot",
+    "Ellipse",
+    "GraspWeights",
+    "ModelGains",
     "MpcBuildError",
+    "MpcConfig",
+    "MpcParams",
+    "MpcResult",
+    "PerceptionWeights",
+    "RepulsionWeights",
+    "SolveStatus",
+    "SolverOptions",
+    "TrackingWeights",
+    "TrajectoryMpc",
     "cache_dir",
+    "carrot",
+    "distance_to_ellipse",
+    "pack_params",
+    "select_obstacles",
 ]

@@ -21,7 +21,7 @@ import casadi as cs
 
 from .ocp import Ocp
 
-__all__ = ["cache_dir", "load_or_compile", "MpcBuildError"]
+__all__ = ["MpcBuildError", "cache_dir", "load_or_compile"]
 
 
 class MpcBuildError(RuntimeError):
@@ -73,7 +73,7 @@ def _quiet_fds(log_path: Path) -> Iterator[None]:
                 os.close(fd)
 
 
-def load_or_compile(ocp: Ocp):  # noqa: ANN201 (alpaqa has no stubs): -> alpaqa.CasADiProblem
+def load_or_compile(ocp: Ocp):
     """The compiled alpaqa problem for this OCP, built on first use."""
     import alpaqa
     from alpaqa import casadi_loader

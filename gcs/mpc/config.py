@@ -17,14 +17,14 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from gcs.frames import camera_to_body_rotation
 
 __all__ = [
-    "ModelGains",
-    "PerceptionWeights",
-    "TrackingWeights",
-    "GraspWeights",
-    "RepulsionWeights",
     "CameraConfig",
-    "SolverOptions",
+    "GraspWeights",
+    "ModelGains",
     "MpcConfig",
+    "PerceptionWeights",
+    "RepulsionWeights",
+    "SolverOptions",
+    "TrackingWeights",
 ]
 
 _FROZEN = ConfigDict(extra="forbid", frozen=True)

@@ -12,17 +12,17 @@ from typing import Any
 import casadi as cs
 
 __all__ = [
-    "sigmoid",
-    "pulse",
     "camera_point",
+    "effort_cost",
+    "ellipse_value",
+    "grasp_cost",
     "image_point",
     "perception_cost",
-    "tracking_cost",
-    "speed_reference",
-    "grasp_cost",
-    "ellipse_value",
+    "pulse",
     "repulsion_cost",
-    "effort_cost",
+    "sigmoid",
+    "speed_reference",
+    "tracking_cost",
 ]
 
 Expr = Any  # cs.SX | cs.DM | float

@@ -11,7 +11,7 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
-__all__ = ["Ellipse", "distance_to_ellipse", "select_obstacles", "DUMMY_DISTANCE_M"]
+__all__ = ["DUMMY_DISTANCE_M", "Ellipse", "distance_to_ellipse", "select_obstacles"]
 
 # Padding slots sit this far from the vehicle: (29) is then exactly 0 in double precision.
 DUMMY_DISTANCE_M = 100.0

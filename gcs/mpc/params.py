@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from .obstacles import Ellipse
 
-__all__ = ["MpcParams", "pack_params", "FUNNEL_OFF_Z_SAFE_M"]
+__all__ = ["FUNNEL_OFF_Z_SAFE_M", "MpcParams", "pack_params"]
 
 # With z_safe this low, c4 of (24) is 0 at any reachable altitude: the funnel is off.
 FUNNEL_OFF_Z_SAFE_M = -100.0

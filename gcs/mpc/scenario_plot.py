@@ -43,7 +43,7 @@ def plot_run(run: ScenarioRun, path: Path) -> None:
     fig = plt.figure(figsize=(13, 7))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     ax.plot(xs[:, 0], xs[:, 1], xs[:, 2], "k-", lw=1.2, label="path")
-    step = max(1, int(round(1.0 / run.config.ts_s)))
+    step = max(1, round(1.0 / run.config.ts_s))
     r_bc = cam.rotation_body_cam()
     for x in xs[::step]:
         c, s = math.cos(x[3]), math.sin(x[3])

@@ -30,7 +30,7 @@ from .config import MpcConfig, SolverOptions
 from .obstacles import Ellipse, distance_to_ellipse
 from .trajectory import MpcResult, TrajectoryMpc
 
-__all__ = ["ScenarioSpec", "ScenarioRun", "SCENARIOS", "run_scenario", "scenario_config", "target_in_fov", "main"]
+__all__ = ["SCENARIOS", "ScenarioRun", "ScenarioSpec", "main", "run_scenario", "scenario_config", "target_in_fov"]
 
 FUNNEL_RADIUS_M = 0.3  # "close in xy" for the altitude check of S3
 
@@ -177,7 +177,7 @@ def run_scenario(which: str, solver: str = "panoc", config: MpcConfig | None = N
         mpc = TrajectoryMpc(config or scenario_config(), solver=solver)
     mpc.reset()
     cfg = mpc.config
-    steps = int(round(spec.duration_s / cfg.ts_s))
+    steps = round(spec.duration_s / cfg.ts_s)
     x = np.asarray(spec.x0, dtype=float)
     xs, us, fov, results = [x], [], [target_in_fov(x, spec.p_vis_m, cfg)], []
     wall0 = time.perf_counter()

@@ -21,7 +21,7 @@ from .build_cache import load_or_compile
 from .config import SolverOptions
 from .ocp import Ocp
 
-__all__ = ["SolveStatus", "RawSolve", "Backend", "PanocBackend", "IpoptBackend", "make_backend"]
+__all__ = ["Backend", "IpoptBackend", "PanocBackend", "RawSolve", "SolveStatus", "make_backend"]
 
 SolveStatus = Literal["converged", "capped", "failed"]
 
@@ -77,7 +77,7 @@ class PanocBackend:
         self._problem.param = p
         try:
             u, stats = self._solver(self._problem, {"tolerance": self._tol}, u0.copy(), asynchronous=False)
-        except Exception as exc:  # an alpaqa error must not escape the control tick
+        except Exception as exc:  # noqa: BLE001 (an alpaqa error must not escape the control tick)
             return RawSolve(u0.copy(), "failed", f"error: {exc}", 0, 0.0)
         status, detail = self._status_map.get(stats["status"], ("failed", str(stats["status"])))
         u = np.asarray(u, dtype=float)
@@ -108,7 +108,7 @@ class IpoptBackend:
         try:
             sol = self._solver(x0=u0, p=p, lbx=self._lbx, ubx=self._ubx)
             stats = self._solver.stats()
-        except Exception as exc:  # CasADi raises on some internal failures
+        except Exception as exc:  # noqa: BLE001 (CasADi raises RuntimeError and others on internal failures)
             return RawSolve(u0.copy(), "failed", f"error: {exc}", 0, time.perf_counter() - t0)
         elapsed = time.perf_counter() - t0
         ret = str(stats.get("return_status", "unknown"))
