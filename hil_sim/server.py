@@ -132,6 +132,8 @@ class SimServer:
         self._wake = asyncio.Event()
         self._closed = asyncio.Event()
         self._next_cam_t = 0.0
+        self._stopping = False
+        self.handler_errors = 0
 
     # ---- lifetime -----------------------------------------------------------------------------
 
@@ -188,6 +190,8 @@ class SimServer:
 
     async def aclose(self) -> None:
         """Stop the loop, close links, the camera stream and the simulation (idempotent)."""
+        self._stopping = True  # the loop also ends by itself should a cancellation get lost
+        self._wake.set()
         for task in self._tasks:
             task.cancel()
         for task in self._tasks:
@@ -250,10 +254,19 @@ class SimServer:
                         self._wake.set()
                     continue
                 if self.faults.passthrough:
-                    ap.handle(msg)
+                    self._handle(msg)
                 else:
                     self.faults.uplink(self.sim.t_s, msg)
             self._flush()
+
+    def _handle(self, msg: Any) -> None:
+        """One inbound message into the autopilot; a bug there must not take the link down."""
+        try:
+            self.autopilot.handle(msg)  # type: ignore[union-attr]
+        except Exception:
+            self.handler_errors += 1
+            log.exception("simulator: error handling %s", msg.get_type())
+            self.autopilot.statustext(f"Internal error handling {msg.get_type()}")  # type: ignore[union-attr]
 
     # ---- outbound -----------------------------------------------------------------------------
 
@@ -290,13 +303,13 @@ class SimServer:
         ap.tick()
         self._flush()
         last_hb_wall = loop.time()
-        while True:
+        while not self._stopping:
             target = clock.target_s(sim.t_s, loop.time())
             n = 0
-            while sim.t_s + dt <= target + 1e-9:
+            while sim.t_s + dt <= target + 1e-9 and not self._stopping:
                 if not self.faults.passthrough:
                     for msg in self.faults.pop_uplink(sim.t_s):
-                        ap.handle(msg)  # type: ignore[arg-type]
+                        self._handle(msg)
                 sim.step()
                 self.steps += 1
                 if self.steps % every == 0:
@@ -315,10 +328,11 @@ class SimServer:
             if clock.lockstep:
                 self._wake.clear()
                 if clock.reached(sim.t_s, dt):
-                    try:
-                        await asyncio.wait_for(self._wake.wait(), timeout=1.0)
-                    except TimeoutError:
-                        pass
+                    # asyncio.timeout, not wait_for: 3.11's wait_for can swallow a cancellation
+                    # that races with the wake-up (then aclose() would wait for ever).
+                    with contextlib.suppress(TimeoutError):
+                        async with asyncio.timeout(1.0):
+                            await self._wake.wait()
                     if loop.time() - last_hb_wall >= 1.0 and clock.reached(sim.t_s, dt):
                         last_hb_wall = loop.time()
                         self._send_all(ap.streams.build(mav.MAVLINK_MSG_ID_HEARTBEAT))

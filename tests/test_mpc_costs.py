@@ -10,7 +10,7 @@ import pytest
 
 from gcs.mpc import MpcConfig, costs
 from gcs.mpc.config import GraspWeights, PerceptionWeights, RepulsionWeights, TrackingWeights
-from gcs.mpc.ocp import _GraspView, build_ocp, euler_step
+from gcs.mpc.ocp import _GraspView, build_ocp, euler_step, rollout
 
 
 def f(x) -> float:
@@ -168,6 +168,14 @@ class TestModel:
         ref = [1.0, 2.0 + 0.05, 3.0 - 0.01, math.pi / 2 + 0.02,
                0.5 + 0.1 * (1.0 - 0.5) / 0.51, 0.0, -0.1 + 0.1 * 0.1 / 0.40, 0.2 - 0.1 * 0.2 / 0.54]
         assert nxt == pytest.approx(ref, abs=1e-12)
+
+    def test_that_the_float_rollout_matches_the_casadi_model(self) -> None:
+        cfg = MpcConfig()
+        ocp = build_ocp(cfg)
+        rng = np.random.default_rng(1)
+        x0, u = rng.normal(size=8), rng.uniform(-1.0, 1.0, size=(26, 4))
+        ref = np.array(ocp.rollout_fn(u.ravel(), np.r_[x0, np.zeros(cfg.n_params - 8)])).T
+        assert np.abs(rollout(x0, u, cfg) - ref).max() < 1e-12
 
     def test_that_a_changed_weight_changes_the_formulation_hash(self) -> None:
         a = build_ocp(MpcConfig(horizon=5, n_obstacles=1))

@@ -18,6 +18,15 @@ yaw-rotated body frame (x forward, y left, z up; roll/pitch ignored): for PX4 bo
 the yaw rate. ``params_for_goal`` applies carrot chasing (44)-(47) and picks the N_o nearest obstacles
 inflated by ``config.body_radius_m``; set ``z_safe_m=FUNNEL_OFF_Z_SAFE_M`` to disable the grasp funnel,
 ``c_lock=0`` to drop the perception cost and track ``yaw_ref_rad`` instead.
+
+Warm start: each solve starts from the previous plan shifted by the elapsed vehicle time; call
+``mpc.reset()`` after a discontinuity (mode change, re-plan from scratch). Status: "converged",
+"capped" (iteration/time cap, usable) or "failed" (u = 0, hover). Caps and tolerances live in
+``MpcConfig.solver`` (``max_time_s`` 20 ms by default; raise it for lockstep runs).
+The compiled PANOC problem is cached under ``$AEROGRASP_CACHE_DIR`` (default ``~/.cache/aerograsp``),
+keyed on a hash of the formulation; the first build of a new formulation takes 10-60 s.
+The camera mount in ``MpcConfig.camera`` (default: body -y, pitched down 30 deg) must match the
+vehicle's real camera for the perception cost to mean anything.
 """
 
 from .build_cache import MpcBuildError, cache_dir

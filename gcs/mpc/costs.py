@@ -57,8 +57,8 @@ def camera_point(p_w: Expr, yaw_rad: Expr, p_vis_w: Expr, r_bc: Any, t_bc: Any) 
 
 def image_point(p_c: Expr, sp_k_s: float, sp_k_g: float) -> tuple[Expr, Expr]:
     """(13): s = (x/z*, y/z*), z* = z + pulse(z, k_s, k_g): z* -> k_g as z -> 0 (13b)."""
-    z_star = p_c[2] + pulse(p_c[2], sp_k_s, sp_k_g)
-    return p_c[0] / z_star, p_c[1] / z_star
+    inv_z = 1.0 / (p_c[2] + pulse(p_c[2], sp_k_s, sp_k_g))  # one division for both coordinates
+    return p_c[0] * inv_z, p_c[1] * inv_z
 
 
 def perception_cost(p_c: Expr, c_lock: Expr, w: Any, half_tan_h: float, half_tan_v: float) -> Expr:
@@ -67,7 +67,7 @@ def perception_cost(p_c: Expr, c_lock: Expr, w: Any, half_tan_h: float, half_tan
     Ellipse semi-axes are tan(alpha/2), the paper's stated |s| bounds (14 is read that way).
     """
     s_x, s_y = image_point(p_c, w.sp_k_s, w.sp_k_g)
-    e_fov = s_x**2 / half_tan_h**2 + s_y**2 / half_tan_v**2  # (14)
+    e_fov = s_x**2 * (1.0 / half_tan_h**2) + s_y**2 * (1.0 / half_tan_v**2)  # (14)
     c_p1 = sigmoid(e_fov, 1.0, w.k_s1, w.k_g1)  # (15)
     # Target behind the camera: c_pz in [0, 1] blends (16) convexly; the behind-the-camera level is
     # k_g2 (the paper's c_pz = sigma(-z, 0, k_s2, k_g2) with k_g2 = 1 would make "behind" cheaper than
@@ -92,13 +92,13 @@ def tracking_cost(
     p_err = cs.vertcat(p_ref[0] - p_w[0], p_ref[1] - p_w[1], p_ref[2] - p_w[2])  # (21), xyz only
     speed = cs.sqrt(v_b[0] ** 2 + v_b[1] ** 2 + v_b[2] ** 2 + w.speed_eps)
     v_err = speed - v_ref  # (22b)
-    q_err_x = 0.5 * (cs.cos(yaw_ref_rad) - cs.cos(yaw_rad))  # (19), (20)
-    q_err_y = 0.5 * (cs.sin(yaw_ref_rad) - cs.sin(yaw_rad))
+    # (19), (20): |q_err|^2 = |q(psi_ref) - q(psi)|^2 / 4 = (1 - cos(psi_ref - psi)) / 2
+    q_err2 = 0.5 * (1.0 - cs.cos(yaw_ref_rad - yaw_rad))
     return (
         w.k_t1 * cs.sumsqr(p_err)
         + w.k_t2 * v_err**2
         + w.k_t3 * v_b[3] ** 2
-        + (1.0 - c_lock) * w.k_t4 * (q_err_x**2 + q_err_y**2)
+        + (1.0 - c_lock) * w.k_t4 * q_err2
     )
 
 
@@ -113,7 +113,8 @@ def grasp_cost(p_w: Expr, v_b: Expr, p_vis_w: Expr, z_safe_m: Expr, w: Any) -> E
 
 def ellipse_value(px: Expr, py: Expr, ox: Expr, oy: Expr, osx: Expr, osy: Expr) -> Expr:
     """Left side of (28): < 1 inside the axis-aligned ellipse with full axes (osx, osy)."""
-    return (px - ox) ** 2 / (0.5 * osx) ** 2 + (py - oy) ** 2 / (0.5 * osy) ** 2
+    # Multiply by 4 / o_s^2 (parameter-only, shared across stages) instead of dividing per stage.
+    return (px - ox) ** 2 * (4.0 / osx**2) + (py - oy) ** 2 * (4.0 / osy**2)
 
 
 def repulsion_cost(px: Expr, py: Expr, obstacles: list[tuple[Expr, Expr, Expr, Expr]], w: Any) -> Expr:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -21,7 +22,7 @@ from numpy.typing import NDArray
 from . import costs
 from .config import MpcConfig
 
-__all__ = ["Ocp", "build_ocp", "euler_step", "stage_state_cost"]
+__all__ = ["Ocp", "build_ocp", "euler_step", "rollout", "stage_state_cost"]
 
 
 def euler_step(x: Any, u: Any, cfg: MpcConfig) -> Any:
@@ -37,6 +38,25 @@ def euler_step(x: Any, u: Any, cfg: MpcConfig) -> Any:
     )
     v_next = cs.vertcat(*[x[4 + i] + ts * (k[i] * u[i] - x[4 + i]) / tau[i] for i in range(4)])
     return cs.vertcat(p_next, v_next)
+
+
+def rollout(x0: NDArray[np.float64], u: NDArray[np.float64], cfg: MpcConfig) -> NDArray[np.float64]:
+    """States x_0..x_N (N + 1, 8) of (6) with forward Euler for inputs u (N, 4), on plain floats.
+
+    The same arithmetic as ``euler_step``; a float loop is ~3x cheaper per tick than calling the
+    CasADi function through its virtual machine.
+    """
+    ts = cfg.ts_s
+    x, y, z, psi, vx, vy, vz, vp = (float(v) for v in x0)
+    a0, a1, a2, a3 = (ts / t for t in cfg.model.tau_s)
+    b0, b1, b2, b3 = (ts * k / t for k, t in zip(cfg.model.k, cfg.model.tau_s, strict=True))
+    out = [(x, y, z, psi, vx, vy, vz, vp)]
+    for u0, u1, u2, u3 in np.asarray(u, dtype=float).reshape(-1, 4).tolist():
+        c, s = math.cos(psi), math.sin(psi)
+        x, y, z, psi = x + ts * (c * vx - s * vy), y + ts * (s * vx + c * vy), z + ts * vz, psi + ts * vp
+        vx, vy, vz, vp = vx + b0 * u0 - a0 * vx, vy + b1 * u1 - a1 * vy, vz + b2 * u2 - a2 * vz, vp + b3 * u3 - a3 * vp
+        out.append((x, y, z, psi, vx, vy, vz, vp))
+    return np.array(out)
 
 
 def stage_state_cost(x: Any, n: int, z: Any, cfg: MpcConfig, n_o: int) -> Any:

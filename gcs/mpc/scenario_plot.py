@@ -60,6 +60,15 @@ def plot_run(run: ScenarioRun, path: Path) -> None:
             ax.plot(ex, ey, zz, color="tab:orange", lw=1.0)
     if run.spec.name in ("1", "2"):
         ax.plot(2 * np.cos(ang), 2 * np.sin(ang), np.ones_like(ang), "b--", lw=0.8, label="reference")
+    pts = np.vstack([xs[:, :3], np.asarray(run.spec.p_vis_m)[None, :]])
+    lo, hi = pts.min(axis=0) - 0.3, pts.max(axis=0) + 0.3
+    lo[2] = min(0.0, lo[2])
+    pad = np.maximum(0.0, 2.0 - (hi - lo)) / 2.0  # at least 2 m per axis
+    lo, hi = lo - pad, hi + pad
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_zlim(lo[2], hi[2])
+    ax.set_box_aspect(tuple(hi - lo))  # equal scale on all axes, so directions read true
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
@@ -70,6 +79,7 @@ def plot_run(run: ScenarioRun, path: Path) -> None:
     for i, lab in enumerate(("x", "y", "z")):
         a1.plot(t, xs[:, i], label=f"{lab} [m]")
     a1.plot(t, np.degrees(np.unwrap(xs[:, 3])) / 100.0, label="yaw [100 deg]")
+    a1.set_ylabel("pose")
     a1.legend(fontsize=7, ncol=4)
     a1.grid(alpha=0.3)
     a2 = fig.add_subplot(3, 2, 4)
@@ -81,6 +91,7 @@ def plot_run(run: ScenarioRun, path: Path) -> None:
         a2.axhline(-b, color=st, ls=":", lw=0.8)
     a2.fill_between(t, -1.5, 1.5, where=~run.in_fov, color="red", alpha=0.1, label="target out of view")
     a2.set_ylim(-1.5, 1.5)
+    a2.set_ylabel("image s [-]")
     a2.legend(fontsize=7, ncol=3)
     a2.grid(alpha=0.3)
     a3 = fig.add_subplot(3, 2, 6)
@@ -88,6 +99,7 @@ def plot_run(run: ScenarioRun, path: Path) -> None:
     for i, lab in enumerate(("u_x [m/s]", "u_y [m/s]", "u_z [m/s]", "u_yaw [rad/s]")):
         a3.step(tu, run.inputs[:, i], where="post", label=lab)
     a3.set_xlabel("t [s]")
+    a3.set_ylabel("input")
     a3.legend(fontsize=7, ncol=4)
     a3.grid(alpha=0.3)
     fig.tight_layout()

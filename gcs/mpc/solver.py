@@ -28,13 +28,14 @@ SolveStatus = Literal["converged", "capped", "failed"]
 
 @dataclass(frozen=True, slots=True)
 class RawSolve:
-    """What a back-end returns: U (4N), status, solver detail text, iterations, solve time [s]."""
+    """What a back-end returns: U (4N), status, solver detail text, iterations, solve time [s], J(U)."""
 
     u: NDArray[np.float64]
     status: SolveStatus
     detail: str
     iterations: int
     solve_time_s: float
+    cost: float = float("nan")
 
 
 class Backend(Protocol):
@@ -83,7 +84,8 @@ class PanocBackend:
         u = np.asarray(u, dtype=float)
         if not np.all(np.isfinite(u)):
             status, detail = "failed", "not_finite"
-        return RawSolve(u, status, detail, int(stats["iterations"]), stats["elapsed_time"].total_seconds())
+        cost = float(self._problem.eval_objective(u)) if status != "failed" else float("nan")
+        return RawSolve(u, status, detail, int(stats["iterations"]), stats["elapsed_time"].total_seconds(), cost)
 
 
 class IpoptBackend:
@@ -121,7 +123,8 @@ class IpoptBackend:
             status = "failed"
         if not np.all(np.isfinite(u)):
             status = "failed"
-        return RawSolve(u, status, ret, int(stats.get("iter_count", 0)), elapsed)
+        cost = float(sol["f"]) if status != "failed" else float("nan")
+        return RawSolve(u, status, ret, int(stats.get("iter_count", 0)), elapsed, cost)
 
 
 def make_backend(name: str, ocp: Ocp, opts: SolverOptions) -> Backend:

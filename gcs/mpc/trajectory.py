@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from .carrot import carrot
 from .config import MpcConfig
 from .obstacles import Ellipse, select_obstacles
-from .ocp import Ocp, build_ocp
+from .ocp import Ocp, build_ocp, rollout
 from .params import MpcParams, pack_params
 from .solver import Backend, SolveStatus, make_backend
 
@@ -99,9 +99,11 @@ class TrajectoryMpc:
         if not 0.0 <= shift <= n_h:
             return cold, False
         prev = self._prev_u.reshape(n_h, 4)
-        q = np.clip(np.arange(n_h) + shift, 0.0, n_h - 1)
-        grid = np.arange(n_h)
-        guess = np.column_stack([np.interp(q, grid, prev[:, i]) for i in range(4)])
+        q = np.minimum(np.arange(n_h) + shift, n_h - 1)
+        i0 = np.floor(q).astype(int)
+        i1 = np.minimum(i0 + 1, n_h - 1)
+        frac = (q - i0)[:, None]
+        guess = prev[i0] * (1.0 - frac) + prev[i1] * frac
         return guess.ravel(), True
 
     def solve(self, x0: ArrayLike, params: MpcParams, t_s: float) -> MpcResult:
@@ -117,18 +119,16 @@ class TrajectoryMpc:
         if raw.status == "failed":
             self.reset()
             u_all = np.zeros((n_h, 4))
-            cost = float("nan")
         else:
             self._prev_u, self._prev_t_s = raw.u.copy(), t_s
             u_all = raw.u.reshape(n_h, 4)
-            cost = float(self.ocp.cost_fn(raw.u, p))
-        x_pred = np.asarray(self.ocp.rollout_fn(u_all.ravel(), p).full(), dtype=float).T
+        x_pred = rollout(p[:8], u_all, self.config)
         return MpcResult(
             u=u_all[0].copy(),
             U=u_all,
             X=x_pred,
             status=raw.status,
-            cost=cost,
+            cost=raw.cost,
             iterations=raw.iterations,
             solve_time_s=raw.solve_time_s,
             t_s=t_s,
@@ -167,6 +167,4 @@ class TrajectoryMpc:
 
     def step_model(self, x: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
         """The prediction model (6) with forward Euler over T_s: the plant of the numerical scenarios."""
-        from .ocp import euler_step
-
-        return np.asarray(euler_step(np.asarray(x, dtype=float), np.asarray(u, dtype=float), self.config).full(), dtype=float).ravel()
+        return rollout(np.asarray(x, dtype=float), np.asarray(u, dtype=float).reshape(1, 4), self.config)[1]
