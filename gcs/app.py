@@ -110,7 +110,8 @@ class _Flight:
         if sim is not None:
             (px, py, pz), _ = sim.payload_pose()
             row.update(payload_x_m=px, payload_y_m=py, payload_z_m=pz)
-            if self.contact_speed_truth is None and sim.penetration_m > 0.0 and not sim.payload_attached:
+            if (self.contact_speed_truth is None and self.runner.zeta == 1 and sim.penetration_m > 0.0
+                    and not sim.payload_attached):  # first touch of the payload (not the ground at home)
                 self.contact_speed_truth = abs(sim.truth().velocity_m_s[2])
         self.signals.write(row)
 
@@ -150,7 +151,7 @@ class _Flight:
     def _on_link_event(self, event: Any) -> None:
         from gcs.link import LinkLost
 
-        if isinstance(event, LinkLost):
+        if isinstance(event, LinkLost) and not self.lockstep:  # wall-clock monitor: real-time runs only
             self.link_lost = True
 
     async def close(self) -> None:
@@ -221,7 +222,11 @@ class _Flight:
             try:
                 await coro
             except CommandError as exc:
-                self.runner.handle(ev.CommandRejected(self.runner.stats.mission_time_s, name, str(exc)))
+                # only a refused OFFBOARD ends the mission; other refusals are retried by the runner
+                # (arming, landing) or harmless (a disarm before the land detector agrees)
+                log.warning("%s refused: %s", name, exc)
+                if name == "SetMode(OFFBOARD)":
+                    self.runner.handle(ev.CommandRejected(self.runner.stats.mission_time_s, name, str(exc)))
             except LinkError as exc:
                 log.warning("%s: %s", name, exc)
 

@@ -15,8 +15,8 @@ Wire contract
 * Camera: ``hil_sim.camera_stream`` TCP server (default 127.0.0.1:5601); frames are rendered only
   while a client streams.
 * Time: ``hil_sim.clock`` (real time x speed, or lockstep via UG_SIM_LOCKSTEP; the echo goes to
-  every link). While waiting for a lockstep grant the server repeats its HEARTBEAT once per wall
-  second (vehicle time unchanged), so a GCS that starts late still finds it.
+  every link). In lockstep the server sends an extra HEARTBEAT whenever a wall second passed
+  without one (waiting for a grant, or slower than real time), for wall-clock link-loss detectors.
 * Faults: ``hil_sim.faults`` on every link (vehicle-time loss/latency/outage; lockstep messages
   bypass them).
 
@@ -33,6 +33,7 @@ import asyncio
 import contextlib
 import logging
 import math
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -134,6 +135,7 @@ class SimServer:
         self._next_cam_t = 0.0
         self._stopping = False
         self.handler_errors = 0
+        self._last_hb_wall = 0.0
 
     # ---- lifetime -----------------------------------------------------------------------------
 
@@ -276,6 +278,9 @@ class SimServer:
             return
         out = ap.drain()
         t = self.sim.t_s
+        for msg in out:
+            if msg.get_msgId() == 0:  # HEARTBEAT
+                self._last_hb_wall = time.monotonic()
         if self.faults.passthrough:
             for msg in out:
                 for link in self.links:
@@ -302,7 +307,6 @@ class SimServer:
         every = max(1, round(1.0 / (dt * _AUTOPILOT_HZ)))
         ap.tick()
         self._flush()
-        last_hb_wall = loop.time()
         while not self._stopping:
             target = clock.target_s(sim.t_s, loop.time())
             n = 0
@@ -319,6 +323,7 @@ class SimServer:
                 n += 1
                 if n >= _BATCH_STEPS:
                     n = 0
+                    self._wall_heartbeat()
                     await asyncio.sleep(0)
                     target = clock.target_s(sim.t_s, loop.time())
             self._flush()
@@ -333,15 +338,26 @@ class SimServer:
                     with contextlib.suppress(TimeoutError):
                         async with asyncio.timeout(1.0):
                             await self._wake.wait()
-                    if loop.time() - last_hb_wall >= 1.0 and clock.reached(sim.t_s, dt):
-                        last_hb_wall = loop.time()
-                        self._send_all(ap.streams.build(mav.MAVLINK_MSG_ID_HEARTBEAT))
+                    if clock.reached(sim.t_s, dt):
+                        self._wall_heartbeat()
             elif clock.unthrottled:
                 await asyncio.sleep(0)
             else:
                 due = clock.wall_at(sim.t_s + dt)
                 delay = 0.001 if due is None else max(0.001, due - loop.time())
                 await asyncio.sleep(delay)
+
+    def _wall_heartbeat(self) -> None:
+        """Lockstep: a HEARTBEAT at least once per wall second, whatever the vehicle-time pace.
+
+        A GCS detects link loss on the wall clock; when lockstep runs slower than real time (camera
+        rendering) or waits for a grant, the 1 Hz vehicle-time heartbeat alone would look like a
+        lost link. The extra heartbeat carries the present state, so runs stay deterministic in
+        content (only the number of heartbeats depends on machine speed).
+        """
+        if self.clock.lockstep and time.monotonic() - self._last_hb_wall >= 1.0:
+            self._last_hb_wall = time.monotonic()
+            self._send_all(self.autopilot.streams.build(mav.MAVLINK_MSG_ID_HEARTBEAT))  # type: ignore[union-attr]
 
     async def _camera_tick(self) -> None:
         cam = self.camera

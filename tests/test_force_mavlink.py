@@ -107,11 +107,15 @@ async def _fly(time_constant_s: float) -> MavRun:
             await clock.advance(t)
         await vehicle.arm()
         await vehicle.set_mode(Px4Mode.OFFBOARD)
-        while t < 12.0:
-            send_velocity((PAYLOAD_XY[0], PAYLOAD_XY[1], z_ground + top_z + 0.4))
+        goal = (PAYLOAD_XY[0], PAYLOAD_XY[1], z_ground + top_z + 0.4)
+        while t < 4.0 or math.dist(vehicle.state.position_enu_m, goal) > 0.03:
+            send_velocity(goal)
             t += 0.02
             await clock.advance(t)
-        while vehicle.state.altitude_m - z_ground > top_z + 0.03:      # descend to 3 cm above the payload
+            assert t < 20.0, "did not reach the point above the payload"
+        # descend until the open membrane is 6 cm above the payload (the harness reads the membrane's
+        # geometry from the simulator's truth; a mission knows it from its configuration)
+        while srv.sim.truth().membrane_bottom_m[2] > top_z + 0.06:
             send_velocity((PAYLOAD_XY[0], PAYLOAD_XY[1], z_ground), vz_cap=0.15)
             t += 0.02
             await clock.advance(t)
@@ -160,10 +164,12 @@ async def _fly(time_constant_s: float) -> MavRun:
             assert t < 80.0
         weigher.start(vehicle.state.t_s)
         last_f_t = -1.0
+        t_weigh = t
         while weigher.result.verdict is GraspVerdict.PENDING:
             send_velocity((PAYLOAD_XY[0], PAYLOAD_XY[1], z_goal))
             t += 0.01
             await clock.advance(t)
+            assert t - t_weigh < 5.0, "no weighing verdict"
             g = vehicle.state.gripper
             if g.t_s > last_f_t:
                 last_f_t = g.t_s
@@ -182,7 +188,7 @@ async def _fly(time_constant_s: float) -> MavRun:
 
 @pytest.fixture(scope="module", name="mav_run")
 def fixture_mav_run() -> MavRun:
-    return asyncio.run(_fly(time_constant_s=1.5))
+    return asyncio.run(asyncio.wait_for(_fly(time_constant_s=1.5), timeout=240.0))
 
 
 @pytest.mark.slow

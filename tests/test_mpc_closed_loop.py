@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gcs.mpc import MpcConfig, SolverOptions, TrajectoryMpc
+from gcs.mpc import MpcConfig, SolverOptions, TrajectoryMpc, cache_dir
 from gcs.mpc.ocp import euler_step
 from gcs.mpc.scenarios import SCENARIOS, ScenarioRun, main, run_scenario, scenario_config
 
@@ -144,6 +144,14 @@ class TestSolve:
         params = mpc.params_for_goal(x0, spec.goal(0.0), 0.0, spec.p_vis_m, 1.0, 0.5, spec.obstacles)
         res = mpc.solve(x0, params, 0.0)
         assert (res.status, res.detail) == ("capped", "max_time")
+
+    def test_that_the_compiled_problem_lives_in_the_cache_under_its_formulation_hash(
+            self, panoc: TrajectoryMpc, monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+        folder = cache_dir() / "mpc" / panoc.ocp.name
+        assert panoc.ocp.formulation_hash[:16] in folder.name
+        assert folder.is_dir() and (folder / "alpaqa").is_dir()
+        monkeypatch.setenv("AEROGRASP_CACHE_DIR", str(tmp_path))
+        assert cache_dir() == tmp_path
 
     def test_that_an_unknown_solver_is_rejected_by_name(self) -> None:
         with pytest.raises(ValueError, match="'qp'"):

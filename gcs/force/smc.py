@@ -19,7 +19,6 @@ z'' + (c + eta/epsilon) z' + (c eta/epsilon) z = (c eta/epsilon) z_r: poles -3 a
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -80,7 +79,3 @@ class SlidingModeAltitude:
         s = vz_ref_m_s - vz_m_s
         u = mass_kg * (self.g0 + self.eta * self._reach(s)) - f_m_n
         return self._clamp(u, s)
-
-
-def finite(*values: float) -> bool:
-    return all(math.isfinite(v) for v in values)

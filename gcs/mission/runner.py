@@ -349,6 +349,7 @@ class MissionRunner:
                     out[-1] = ev.VelocitySetpoint((v[0], v[1], max(v[2], -cap)), out[-1].yaw_rate_rad_s)
                 return
         cmd = self._force_step(obs, out)
+        self._contact_stats(obs, settle=False)
         if cmd.contact:
             self._z_contact = obs.position_m[2]
             self.stats.contact_speed_m_s = abs(obs.velocity_m_s[2])
@@ -367,12 +368,14 @@ class MissionRunner:
         out.append(ev.AttitudeThrustSetpoint(self._yaw_hold, cmd.thrust_n, cmd.thrust_norm))
         return cmd
 
-    def _contact_stats(self, obs: Observation) -> None:
+    def _contact_stats(self, obs: Observation, settle: bool = True) -> None:
         f = obs.force_n
         if not math.isfinite(f):
             return
         peak = self.stats.contact_force_peak_n
         self.stats.contact_force_peak_n = f if peak is None else max(peak, f)
+        if not settle:
+            return
         if not self._settled and abs(f - self.m.grasp.nominal_force_n) < 0.1 * self.m.grasp.nominal_force_n:
             self._settled = True
         if self._settled:
@@ -495,10 +498,9 @@ class MissionRunner:
             self._fire(ev.Landed(obs.t_s, self.stats.landing_speed_m_s or 0.0))
             return
         out.append(self._hold_velocity(obs, home[:2], home[2], vmax=0.2, vz=vz))
-        still = gap < 0.03 and abs(obs.velocity_m_s[2]) < 0.05
-        self._still_since = (self._still_since if self._still_since is not None else obs.t_s) if still else None
-        if (obs.landed or (self._still_since is not None and obs.t_s - self._still_since > 0.5)) \
-                and obs.t_s - self._t_disarm_req > 1.0:
+        # PX4 disarms by itself COM_DISARM_LAND after its land detector fires; ask only if it does not
+        self._still_since = (self._still_since if self._still_since is not None else obs.t_s) if obs.landed else None
+        if self._still_since is not None and obs.t_s - self._still_since > 3.0 and obs.t_s - self._t_disarm_req > 1.0:
             self._t_disarm_req = obs.t_s
             out.append(ev.Disarm())
 

@@ -101,7 +101,7 @@ class Flight(_Model):
     cruise_speed_m_s: Pos = Field(0.5, description="v_max of the carrot law (44) [m/s]; 0.5 (overrides mpc.v_max_m_s).")
     release_height_m: Pos = Field(0.05, description="Payload bottom above ground at release [m]; 0.05.")
     land_slow_height_m: Pos = Field(0.3, description="Membrane height below which the landing slows [m]; 0.3.")
-    touchdown_speed_m_s: Pos = Field(0.15, description="Descent speed for the last land_slow_height_m [m/s]; 0.15.")
+    touchdown_speed_m_s: Pos = Field(0.12, description="Descent speed for the last land_slow_height_m [m/s]; 0.12.")
     arrive_radius_m: Pos = Field(0.15, description="xy distance that counts as arrived [m]; 0.15.")
     land_descent_m_s: Pos = Field(0.4, description="Descent speed of the final landing [m/s]; 0.4.")
 

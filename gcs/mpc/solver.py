@@ -63,8 +63,14 @@ class PanocBackend:
             "max_time": timedelta(seconds=opts.max_time_s),
             "stop_crit": pa.PANOCStopCrit.ApproxKKT,
         }
-        make = pa.ZeroFPRSolver if opts.panoc_algorithm == "zerofpr" else pa.PANOCSolver
-        self._solver = make(params, pa.LBFGSDirection({"memory": opts.panoc_lbfgs_memory}))
+        direction = pa.LBFGSDirection({"memory": opts.panoc_lbfgs_memory})
+        if opts.panoc_algorithm == "zerofpr":
+            self._solver = pa.ZeroFPRSolver(params, direction)
+        else:
+            # Eager: f and grad f in one compiled pass at every accepted point. The lazy default
+            # evaluates f, then grad f separately (which recomputes f): measured 2x slower here,
+            # with identical iterates.
+            self._solver = pa.PANOCSolver({**params, "eager_gradient_eval": True}, direction)
         self._tol = opts.panoc_tolerance
         self._status_map: dict[object, tuple[SolveStatus, str]] = {
             pa.SolverStatus.Converged: ("converged", "converged"),
