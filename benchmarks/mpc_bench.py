@@ -10,7 +10,6 @@ Compare ratios within one run: this machine is shared and absolute times drift b
     .venv/bin/python benchmarks/mpc_bench.py --json out.json
 
 Goal (issue 4), N = 26, N_o = 2: PANOC p50 <= 0.5 ms, p99 <= 2 ms, >= 15x faster than IPOPT at p50.
-The "zerofpr" row is alpaqa's ZeroFPR on the same compiled problem (SolverOptions.panoc_algorithm).
 """
 
 from __future__ import annotations
@@ -25,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from gcs.mpc import MpcConfig, SolverOptions, TrajectoryMpc
+from gcs.mpc import MpcConfig, TrajectoryMpc
 from gcs.mpc.scenarios import ScenarioRun, run_scenario
 
 
@@ -62,8 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     print("## Solve time per MPC step, N = 26, N_o = 2 (closed loop, 200 solves per scenario)\n")
     print(f"load average at start: {', '.join(f'{v:.2f}' for v in os.getloadavg())} on {os.cpu_count()} cores\n")
     base = MpcConfig(body_radius_m=0.0)
-    zerofpr = base.model_copy(update={"solver": SolverOptions(panoc_algorithm="zerofpr")})
-    mpcs = {"panoc": build(base, "panoc")[0], "zerofpr": build(zerofpr, "panoc")[0], "ipopt": build(base, "ipopt")[0]}
+    mpcs = {"panoc": build(base, "panoc")[0], "ipopt": build(base, "ipopt")[0]}
     print("| scen | solver | p50 [ms] | p90 | p99 | max | iters p50 / max | not converged | p50 / panoc p50 |"
           " max traj. dev. from PANOC [m] | behaviour |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")

@@ -334,6 +334,8 @@ class _Flight:
             commands = self.runner.step(_observation(state))
             if not self.exit_link:
                 self.execute(commands)
+                for _ in range(3):  # let spawned command tasks send before the next grant (determinism)
+                    await asyncio.sleep(0)
             progress(self.runner.phase.value, state.t_s)
             if self.runner.done:
                 if not self.embedded or self.runner.phase is Phase.DONE:

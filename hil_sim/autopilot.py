@@ -31,7 +31,7 @@ import struct
 from dataclasses import dataclass
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from hil_sim.autopilot_streams import StreamBuilder, VehicleSnapshot, snapshot_of
 from hil_sim.commander import (
@@ -63,6 +63,15 @@ class AutopilotConfig(BaseModel):
         default_factory=dict, description="per-message rate overrides, e.g. {'ATTITUDE': 50}; default PX4 onboard"
     )
     battery_capacity_s: float = Field(1200.0, gt=0.0, description="armed time from 100 % to 0 % battery [s]; default 1200")
+
+    @model_validator(mode="after")
+    def _check_params(self) -> AutopilotConfig:
+        known = {s.name for s in PARAM_SPECS}
+        unknown = sorted(set(self.params) - known)
+        if unknown:
+            msg = f"autopilot.params: unknown parameter(s) {unknown} (honoured: {sorted(known)})"
+            raise ValueError(msg)
+        return self
 
 
 @dataclass(slots=True)
@@ -102,7 +111,8 @@ class Autopilot:
         self.sim = sim
         self.config = config or AutopilotConfig()
         self.mav = mav.MAVLink(None, srcSystem=self.config.system_id, srcComponent=1)
-        self.commander = Commander()
+        self._snap: VehicleSnapshot = snapshot_of(sim)
+        self.commander = Commander(home_m=self._snap.position_m)  # home at boot; re-set at arming
         hover = getattr(sim.flight, "hover_thrust", None)
         if hover is not None:
             self.commander.params["MPC_THR_HOVER"] = round(float(hover), 4)
@@ -114,7 +124,6 @@ class Autopilot:
         self._text_id = 0
         self._grip: _GripperAction | None = None
         self._last_action = 0
-        self._snap: VehicleSnapshot = snapshot_of(sim)
         self.streams = StreamBuilder(self, self.config.stream_rates_hz)
         self._unix_epoch_s = unix_epoch_s
         self.armed_time_s = 0.0

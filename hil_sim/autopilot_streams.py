@@ -16,13 +16,14 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
-from gcs.frames import enu_to_ned, euler_from_quat, quat_enu_flu_to_ned_frd, rates_flu_to_frd
+from gcs.frames import enu_to_ned
 from mavlink_dialect import jamming_gripper as mav
 
 if TYPE_CHECKING:
     from hil_sim.autopilot import Autopilot
 
-__all__ = ["DEFAULT_RATES_HZ", "StreamBuilder", "VehicleSnapshot", "snapshot_of"]
+__all__ = ["DEFAULT_RATES_HZ", "StreamBuilder", "VehicleSnapshot", "euler_fast", "q_enu_flu_to_ned_frd_fast",
+           "snapshot_of"]
 
 _EARTH_RADIUS_M = 6_378_137.0
 
@@ -63,27 +64,53 @@ class VehicleSnapshot:
 
     @cached_property
     def q_ned_frd(self) -> tuple[float, float, float, float]:
-        q = quat_enu_flu_to_ned_frd(self.q_wxyz)
-        return (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+        return q_enu_flu_to_ned_frd_fast(self.q_wxyz)
 
     @cached_property
     def euler_ned_rad(self) -> tuple[float, float, float]:
-        return euler_from_quat(self.q_ned_frd)
+        return euler_fast(self.q_ned_frd)
 
     @cached_property
     def rates_frd_rad_s(self) -> tuple[float, float, float]:
-        r = rates_flu_to_frd(self.rates_flu_rad_s)
-        return (float(r[0]), float(r[1]), float(r[2]))
+        p, q, r = self.rates_flu_rad_s
+        return (p, -q, -r)
 
     @cached_property
     def position_ned_m(self) -> tuple[float, float, float]:
-        p = enu_to_ned(self.position_m)
-        return (float(p[0]), float(p[1]), float(p[2]))
+        e, n, u = self.position_m
+        return (n, e, -u)
 
     @cached_property
     def velocity_ned_m_s(self) -> tuple[float, float, float]:
-        v = enu_to_ned(self.velocity_m_s)
-        return (float(v[0]), float(v[1]), float(v[2]))
+        e, n, u = self.velocity_m_s
+        return (n, e, -u)
+
+
+# Pure-Python versions of gcs.frames' conversions for the 100 Hz telemetry path (numpy's overhead
+# on 4-vectors cost ~0.1 ms per call); tests/test_sim_mavlink_units.py checks them against gcs.frames.
+_S = math.sqrt(0.5)
+
+
+def q_enu_flu_to_ned_frd_fast(q: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+    """Same as gcs.frames.quat_enu_flu_to_ned_frd: q_NED_ENU * q * q_FLU_FRD, w >= 0."""
+    w, x, y, z = q
+    # q_NED_ENU = (0, s, s, 0); a * q:
+    aw, ax, ay, az = _S * (-x - y), _S * (w + z), _S * (w - z), _S * (y - x)
+    # (a) * q_FLU_FRD with q_FLU_FRD = (0, 1, 0, 0):
+    rw, rx, ry, rz = -ax, aw, az, -ay
+    n = math.sqrt(rw * rw + rx * rx + ry * ry + rz * rz)
+    if rw < 0.0:
+        n = -n
+    return (rw / n, rx / n, ry / n, rz / n)
+
+
+def euler_fast(q: tuple[float, float, float, float]) -> tuple[float, float, float]:
+    """Same as gcs.frames.euler_from_quat (intrinsic Z-Y-X roll, pitch, yaw) for a unit quaternion."""
+    w, x, y, z = q
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
 
 
 def snapshot_of(sim: Any) -> VehicleSnapshot:

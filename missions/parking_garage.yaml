@@ -38,6 +38,11 @@ flight:
 grasp:
   nominal_force_n: 2.0            # the paper's activation force
 
+camera:                           # D435 colour stream at its 424x240 mode (the simulator renders the same)
+  width_px: 424
+  height_px: 240
+  rate_hz: 10.0
+
 obstacles:   # as the MPC sees them: axis-aligned ellipses (centre, semi-axes), never overflown
   - {name: wall_west_s_0, center_m: [0.0, -5.86], semi_axes_m: [0.25, 1.39]}
   - {name: wall_west_s_1, center_m: [0.0, -3.29], semi_axes_m: [0.25, 1.39]}

@@ -136,6 +136,21 @@ class TestSolve:
         assert res.status == "capped", res.detail
         assert res.ok and np.all(np.isfinite(res.u))
 
+    @pytest.mark.parametrize("solver", ["panoc", "ipopt"])
+    def test_that_a_non_finite_cost_is_reported_as_failed_with_a_hover_command(
+            self, solver: str, panoc: TrajectoryMpc) -> None:
+        mpc = panoc if solver == "panoc" else TrajectoryMpc(scenario_config(), solver="ipopt")
+        spec = SCENARIOS["3"]
+        x0 = np.array(spec.x0)
+        mpc.reset()
+        good = mpc.solve(x0, mpc.params_for_goal(x0, spec.goal(0.0), 0.0, spec.p_vis_m, 1.0, 0.5), 0.0)
+        assert good.status == "converged"
+        # A finite but absurd target overflows the perception cost to inf/NaN.
+        bad = mpc.solve(x0, mpc.params_for_goal(x0, spec.goal(0.0), 0.0, (1e308, 0.0, 0.0), 1.0, 0.5), 0.1)
+        assert (bad.status, bad.ok) == ("failed", False), bad.detail
+        assert np.array_equal(bad.u, np.zeros(4)) and np.isnan(bad.cost)
+        assert not mpc.initial_guess(0.2)[1]  # the failed plan is not reused as a warm start
+
     def test_that_a_time_cap_is_reported_as_capped(self) -> None:
         cfg = scenario_config().model_copy(update={"solver": SolverOptions(max_time_s=1e-6)})
         mpc = TrajectoryMpc(cfg, solver="panoc")

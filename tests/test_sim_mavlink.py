@@ -399,6 +399,18 @@ class TestFaultsOnTheLink:
         assert ack is None
 
 
+    async def test_that_loss_per_direction_drops_commands_and_telemetry(self) -> None:
+        cfg = SimConfig(faults=FaultsConfig(uplink_loss=1.0, downlink_loss=0.5))
+        async with lockstep_sim(cfg, seed=3) as (srv, p):
+            p.send(p.mav.command_long_encode(1, 1, mav.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0))
+            msgs = await run(p.step, 2.0)  # the uplink loses the command; lockstep grants bypass faults
+            ack = next((m for m in msgs if m.get_type() == "COMMAND_ACK"), None)
+        assert ack is None and not srv.autopilot.commander.armed
+        n_att = sum(m.get_type() == "ATTITUDE" for m in msgs)
+        assert n_att == pytest.approx(100, abs=20)  # half of 2 s x 100 Hz
+        assert srv.faults.stats.uplink_lost >= 1 and srv.faults.stats.downlink_lost > 300
+
+
 class TestSerialPty:
     async def test_that_the_pty_carries_the_same_mavlink(self) -> None:
         peer = Peer()
@@ -601,3 +613,61 @@ class TestCameraStreamInLockstep:
             await cam.aclose()
             await srv.aclose()
             peer.close()
+
+
+class TestTcpLink:
+    async def test_that_a_tcpin_listen_url_serves_mavlink_over_tcp(self) -> None:
+        srv = SimServer(listen=["tcpin:127.0.0.1:0"], camera_port=None, speed=4.0)
+        await srv.start()
+        try:
+            reader, writer = await asyncio.open_connection("127.0.0.1", srv.udp_port(0))
+            codec = MavCodec(255, 190)
+            got: list[Any] = []
+            async with asyncio.timeout(5):
+                while not any(m.get_type() == "HEARTBEAT" for m in got):
+                    got += codec.feed(await reader.read(4096))
+            writer.write(codec.encode(codec.mav.command_long_encode(1, 1, 31337, 0, 0, 0, 0, 0, 0, 0, 0)))
+            await writer.drain()
+            async with asyncio.timeout(5):
+                ack = None
+                while ack is None:
+                    ack = next((m for m in codec.feed(await reader.read(4096)) if m.get_type() == "COMMAND_ACK"), None)
+            assert ack.command == 31337 and ack.result == mav.MAV_RESULT_UNSUPPORTED
+            writer.close()
+        finally:
+            await srv.aclose()
+
+
+class TestAttitudeThrustAndCommandInt:
+    async def test_that_attitude_thrust_setpoints_hover_at_mpc_thr_hover_and_climb_above_it(self) -> None:
+        from gcs.frames import quat_enu_flu_to_ned_frd, quat_from_yaw
+
+        async with lockstep_sim() as (srv, p):
+            await run(takeoff_offboard, p, 2.0)
+            await run(p.step, 1.0, lambda q: q.velocity_body(0, 0, 0))  # settle
+            p.send(p.mav.param_request_read_encode(1, 1, b"MPC_THR_HOVER", -1))
+            hover = (await run(p.wait_for, lambda m: m.get_type() == "PARAM_VALUE")).param_value
+            q_ned = [float(c) for c in quat_enu_flu_to_ned_frd(quat_from_yaw(srv.autopilot.snapshot.yaw_enu_rad))]
+
+            def att(thrust: float) -> Callable[[Peer], None]:
+                return lambda q: q.send(q.mav.set_attitude_target_encode(0, 1, 1, 0b0000_0111, q_ned, 0, 0, 0, thrust))
+
+            z0 = srv.sim.truth().position_m[2]
+            await run(p.step, 1.0, att(hover))
+            vz_hover = srv.sim.truth().velocity_m_s[2]
+            z1 = srv.sim.truth().position_m[2]
+            await run(p.step, 1.0, att(min(1.0, hover + 0.15)))
+            vz_climb = srv.sim.truth().velocity_m_s[2]
+            assert srv.autopilot.commander.mode is Px4Mode.OFFBOARD
+        assert abs(vz_hover) < 0.3 and abs(z1 - z0) < 0.3
+        assert vz_climb > 0.8  # 0.15 above hover: ~+2.9 m/s^2 for a second
+
+    async def test_that_command_int_takeoff_works_like_command_long(self) -> None:
+        async with lockstep_sim() as (srv, p):
+            assert (await run(p.command, mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)).result == 0
+            p.send(p.mav.command_int_encode(1, 1, mav.MAV_FRAME_GLOBAL, mav.MAV_CMD_NAV_TAKEOFF, 0, 0,
+                                            0, 0, 0, NAN, 0, 0, 300.0 + 0.066 + 1.5))  # AMSL altitude
+            ack = await run(p.wait_for, lambda m: m.get_type() == "COMMAND_ACK" and m.command == 22, 2.0)
+            assert ack.result == mav.MAV_RESULT_ACCEPTED
+            await run(p.step, 4.0)
+            assert srv.sim.truth().position_m[2] == pytest.approx(0.066 + 1.5, abs=0.15)

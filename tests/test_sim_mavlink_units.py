@@ -293,3 +293,26 @@ def test_that_a_grant_between_physics_steps_is_echoed_with_the_granted_time() ->
     c.grant(33_333, 0.0, 0.0)  # 30 Hz control ticks are not multiples of the 2 ms step
     assert not c.reached(0.030, 0.002) and c.reached(0.032, 0.002)
     assert c.take_echo(0.032, 0.002) == 33_333
+
+
+def test_that_unknown_autopilot_params_are_refused_by_name() -> None:
+    from hil_sim.autopilot import AutopilotConfig
+
+    with pytest.raises(ValueError, match="COM_OF_LOS_T"):
+        AutopilotConfig(params={"COM_OF_LOS_T": 1.0})
+
+
+def test_that_the_fast_telemetry_conversions_equal_gcs_frames() -> None:
+    import numpy as np
+
+    from gcs.frames import euler_from_quat, quat_enu_flu_to_ned_frd
+    from hil_sim.autopilot_streams import euler_fast, q_enu_flu_to_ned_frd_fast
+
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        ref = quat_enu_flu_to_ned_frd(q)
+        fast = q_enu_flu_to_ned_frd_fast(tuple(float(c) for c in q))
+        assert fast == pytest.approx(tuple(ref), abs=1e-12)
+        assert euler_fast(fast) == pytest.approx(euler_from_quat(ref), abs=1e-9)

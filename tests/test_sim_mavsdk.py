@@ -80,12 +80,11 @@ async def test_that_mavsdk_connects_on_px4_sitl_default_ports() -> None:
     from hil_sim.server import SimServer
 
     try:
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-            s.bind(("0.0.0.0", 14580))
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-            s.bind(("0.0.0.0", 14540))
+        for port in (14580, 18570, 14540):
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+                s.bind(("0.0.0.0", port))
     except OSError:
-        pytest.skip("UDP 14580/14540 busy (another simulator or PX4 SITL is running)")
+        pytest.skip("UDP 14580/18570/14540 busy (another simulator or PX4 SITL is running)")
     async with SimServer(camera_port=None) as srv:
         assert srv.udp_port(0) == 14580
         res = await _run_client("arm", "udpin://0.0.0.0:14540")

@@ -96,6 +96,7 @@ class MissionRunner:
         self._t_not_offboard: float | None = None
         self._lost_since: float | None = None
         self._near_since: float | None = None
+        self._standoff: tuple[float, float] | None = None
         self._z_contact = math.nan
         self._hover_since: float | None = None
         self._weigher: PayloadWeigher | None = None
@@ -192,6 +193,7 @@ class MissionRunner:
             self._leg = 0
             self._near_since = None
             self._lost_since = None
+            self._standoff = None
         if phase in (P.TRANSIT, P.RETURN) and self.obs is not None:
             self._yaw_hold = self.obs.yaw_rad
         if phase is P.APPROACH and isinstance(event, ev.GraspRetry):
@@ -295,8 +297,18 @@ class MissionRunner:
             return (via[self._leg][0], via[self._leg][1], alt), False
         (tx, ty, _), confirmed = self._target()
         top = self.m.payload.position_m[2]
-        z = top + self.m.vehicle.gripper_offset_m + 0.5 * self.m.grasp.engage_height_m if confirmed else alt
-        return (tx, ty, z), True
+        if confirmed:
+            self._standoff = None
+            return (tx, ty, top + self.m.vehicle.gripper_offset_m + 0.5 * self.m.grasp.engage_height_m), True
+        # not seen yet: look from a stand-off point where the camera's optical axis meets the estimate
+        # (directly above it the payload is below the field of view)
+        if self._standoff is None:
+            dx, dy = obs.position_m[0] - tx, obs.position_m[1] - ty
+            norm = math.hypot(dx, dy) or 1.0
+            pitch = math.radians(max(self.m.camera.mount_pitch_down_deg, 10.0))
+            dist = min(max((alt - top) / math.tan(pitch), 1.0), 4.0)
+            self._standoff = (tx + dx / norm * dist, ty + dy / norm * dist)
+        return (self._standoff[0], self._standoff[1], alt), True
 
     def _tick_approach(self, obs: Observation, out: list[ev.Command]) -> None:
         goal, final = self._approach_goal(obs)
@@ -317,7 +329,7 @@ class MissionRunner:
                     return
                 if d_xy < _DESCEND_RADIUS_M:
                     self._fire(ev.FunnelEntered(t))
-            elif d_xy < 1.0:
+            elif self._standoff is not None and math.dist(obs.position_m[:2], self._standoff) < 0.5:
                 self._near_since = self._near_since if self._near_since is not None else t
                 if t - self._near_since > self.m.timeouts.search_s:
                     self._fire(ev.TargetLost(t, f"payload not seen within {self.m.timeouts.search_s:g} s "
@@ -335,7 +347,8 @@ class MissionRunner:
                 self._tick_approach(obs, out)
                 return
             gap = self._membrane_gap(obs, top)
-            if gap < self.m.grasp.engage_height_m and d_xy < self.mpc.config.grasp.funnel_radius_m:
+            soft = obs.gripper_state == GRIPPER_OPEN  # a retry waits for the membrane to fluidize again
+            if gap < self.m.grasp.engage_height_m and d_xy < self.mpc.config.grasp.funnel_radius_m and soft:
                 self.zeta = 1
                 self._yaw_hold = obs.yaw_rad
                 self.estimate_at_contact_m = target
@@ -452,14 +465,19 @@ class MissionRunner:
         cmd = self._mpc(obs, goal, p_vis, 0.0, z_safe, self._yaw_hold)
         if final:
             near = math.dist(obs.position_m[:2], d.center_m) < 0.5
-            if near and obs.position_m[2] < z_rel + 0.4:  # final metres straight down, gently
+            if near and obs.position_m[2] < z_rel + 0.4:  # the final metres straight down, gently
                 cmd = self._hold_velocity(obs, d.center_m, z_rel, vmax=0.2)
-                cmd = ev.VelocitySetpoint((cmd.velocity_m_s[0], cmd.velocity_m_s[1], max(cmd.velocity_m_s[2], -0.2)), 0.0)
-            speed = math.hypot(*obs.velocity_m_s)
-            if (math.dist(obs.position_m[:2], d.center_m) < self.m.flight.arrive_radius_m
-                    and abs(obs.position_m[2] - z_rel) < 0.05 and speed < 0.15):
+                vz = max(cmd.velocity_m_s[2], -0.2)
+                if obs.position_m[2] < z_rel + 0.05:  # set it down: creep until the ground carries it
+                    vz = -0.06
+                cmd = ev.VelocitySetpoint((cmd.velocity_m_s[0], cmd.velocity_m_s[1], vz), 0.0)
+            weight_n = (self.stats.payload_mass_kg or self.m.payload.mass_kg) * _G0
+            on_ground = math.isfinite(obs.force_n) and obs.force_n > -0.5 * weight_n
+            low = obs.position_m[2] < z_rel - 0.15  # never hunt for the ground below this
+            if math.dist(obs.position_m[:2], d.center_m) < self.m.flight.arrive_radius_m \
+                    and obs.position_m[2] < z_rel + 0.05 and (on_ground or low):
                 self._fire(ev.AtDropoff(obs.t_s))
-                cmd = self._hold_velocity(obs, d.center_m, z_rel)
+                cmd = ev.VelocitySetpoint((0.0, 0.0, 0.0), 0.0)
         out.append(cmd)
 
     def _tick_release(self, obs: Observation, out: list[ev.Command]) -> None:
@@ -471,8 +489,9 @@ class MissionRunner:
             self._t_release_cmd = obs.t_s
             out.append(ev.GripperOpen())
         out.append(self._hold_velocity(obs, d.center_m, z_rel, vmax=0.2))
-        if (obs.gripper_state == GRIPPER_OPEN and not obs.payload_attached
-                and obs.t_s - (self._t_release_cmd or obs.t_s) >= 1.0):
+        since = obs.t_s - (self._t_release_cmd if self._t_release_cmd is not None else obs.t_s)
+        # the payload stands on the ground: leave once it is let go and the membrane is soft again
+        if not obs.payload_attached and since >= 1.0 and (obs.gripper_state == GRIPPER_OPEN or since >= 3.0):
             self.stats.released_xy_m = (obs.position_m[0], obs.position_m[1])
             if self.force is not None:
                 self.force.mass.clear()

@@ -150,9 +150,6 @@ class SolverOptions(BaseModel):
     panoc_tolerance: float = Field(1e-4, description="alpaqa ApproxKKT tolerance [-]; default 1e-4")
     panoc_max_iter: int = Field(1000, description="PANOC iteration cap [-]; default 1000", ge=1)
     panoc_lbfgs_memory: int = Field(10, description="L-BFGS memory [-]; default 10", ge=1)
-    panoc_algorithm: Literal["panoc", "zerofpr"] = Field(
-        "panoc", description="alpaqa solver behind 'panoc': PANOC (the paper's) or ZeroFPR; default panoc"
-    )
     max_time_s: float = Field(0.02, description="solve time cap for PANOC [s]; default 0.02", gt=0.0)
     ipopt_tol: float = Field(1e-6, description="IPOPT tol [-]; default 1e-6")
     ipopt_max_iter: int = Field(500, description="IPOPT iteration cap [-]; default 500", ge=1)

@@ -45,11 +45,7 @@ class Backend(Protocol):
 
 
 class PanocBackend:
-    """alpaqa PANOC with L-BFGS directions on the compiled single-shooting problem (the paper's).
-
-    ``SolverOptions.panoc_algorithm = "zerofpr"`` swaps in alpaqa's ZeroFPR (same problem, same
-    stopping criterion; measured fewer iterations here), for comparison in the benchmark.
-    """
+    """alpaqa PANOC with L-BFGS directions on the compiled single-shooting problem (the paper's)."""
 
     name = "panoc"
 
@@ -58,19 +54,15 @@ class PanocBackend:
 
         self._pa = pa
         self._problem = load_or_compile(ocp)
-        params = {
+        params: dict[str, object] = {
             "max_iter": opts.panoc_max_iter,
             "max_time": timedelta(seconds=opts.max_time_s),
             "stop_crit": pa.PANOCStopCrit.ApproxKKT,
         }
-        direction = pa.LBFGSDirection({"memory": opts.panoc_lbfgs_memory})
-        if opts.panoc_algorithm == "zerofpr":
-            self._solver = pa.ZeroFPRSolver(params, direction)
-        else:
-            # Eager: f and grad f in one compiled pass at every accepted point. The lazy default
-            # evaluates f, then grad f separately (which recomputes f): measured 2x slower here,
-            # with identical iterates.
-            self._solver = pa.PANOCSolver({**params, "eager_gradient_eval": True}, direction)
+        # Eager: f and grad f in one compiled pass at each new iterate. The lazy default evaluates
+        # f, then grad f separately (which recomputes f): measured 2x slower here, same iterates.
+        params["eager_gradient_eval"] = True
+        self._solver = pa.PANOCSolver(params, pa.LBFGSDirection({"memory": opts.panoc_lbfgs_memory}))
         self._tol = opts.panoc_tolerance
         self._status_map: dict[object, tuple[SolveStatus, str]] = {
             pa.SolverStatus.Converged: ("converged", "converged"),
