@@ -40,7 +40,7 @@ from gcs.mission.observation import Observation, PreflightReport
 from gcs.mission.runner import MissionRunner
 from gcs.mission.schema import Mission
 
-__all__ = ["run_mission", "fly"]
+__all__ = ["fly", "run_mission"]
 
 log = logging.getLogger(__name__)
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_LINK = 0, 1, 2, 3
@@ -77,7 +77,9 @@ class _Flight:
         self.m = mission
         self.args = args
         self.embedded = args.connect is None
-        self.lockstep = self.embedded and (args.speed is None or bool(getattr(args, "lockstep", False)))
+        # lockstep: the default for the embedded simulator; with --connect only on request (a bundled
+        # simulator started separately with `aerograsp sim --lockstep`)
+        self.lockstep = bool(getattr(args, "lockstep", False)) or (self.embedded and args.speed is None)
         stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d-%H%M%S")
         self.log_dir = Path(args.log_dir) if args.log_dir is not None else Path("runs") / f"{stamp}-{mission.name}"
         self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -107,7 +109,7 @@ class _Flight:
     # -------------------------------------------------------------------------------- logging
     def _on_row(self, row: dict[str, Any]) -> None:
         sim = self.srv.sim if self.srv is not None else None
-        if sim is not None:
+        if sim is not None and self.m.sim.payload.enabled:
             (px, py, pz), _ = sim.payload_pose()
             row.update(payload_x_m=px, payload_y_m=py, payload_z_m=pz)
             if (self.contact_speed_truth is None and self.runner.zeta == 1 and sim.penetration_m > 0.0
@@ -138,10 +140,18 @@ class _Flight:
         self.conn.add_listener(self._on_lockstep, "UG_SIM_LOCKSTEP")
         self.conn.add_event_listener(self._on_link_event)
         self.vehicle = Vehicle(self.conn)
-        if self.srv is not None and self.srv.camera is not None:
-            from gcs.perception import SimCameraSource
+        from gcs.perception import CameraSourceError, SimCameraSource
 
+        if self.srv is not None and self.srv.camera is not None:
             self.camera = SimCameraSource(port=self.srv.camera.port)
+        elif not self.embedded and self.m.sim is not None:
+            # a separately started bundled simulator: its camera stream on the default local port
+            cam = SimCameraSource(connect_timeout_s=1.0)
+            try:
+                await cam.resume()
+                self.camera = cam
+            except CameraSourceError as exc:
+                log.warning("no camera: %s", exc)
 
     def _on_lockstep(self, msg: Any) -> None:
         self.echo_t_us = max(self.echo_t_us, int(msg.time_usec))
@@ -235,9 +245,8 @@ class _Flight:
         task.add_done_callback(self.tasks.discard)
 
     def execute(self, commands: list[ev.Command]) -> None:
-        from gcs.link.setpoints import Target, attitude_thrust_msg, velocity_enu_msg
-
         from gcs import frames
+        from gcs.link.setpoints import Target, attitude_thrust_msg, velocity_enu_msg
 
         t_ms = int(self.vehicle.state.t_s * 1000)
         for c in commands:
@@ -263,6 +272,20 @@ class _Flight:
                     self._spawn(self.vehicle.gripper("open"), "GripperOpen")
 
     # ---------------------------------------------------------------------------- preflight
+    async def _while_advancing(self, coro: Any) -> Any:
+        """Await a request; in lockstep keep granting time meanwhile (a simulator with link faults
+        handles uplink messages only as vehicle time passes)."""
+        if not self.lockstep:
+            return await coro
+        task = asyncio.ensure_future(coro)
+        t = self.echo_t_us * 1e-6
+        while not task.done():
+            done, _ = await asyncio.wait({task}, timeout=0.02)
+            if not done:
+                t += 0.02
+                await self.advance(t)
+        return task.result()
+
     async def preflight(self) -> bool:
         """Link, parameters, gripper, camera. False when the link never came up (exit 3)."""
         from gcs.link import LinkError
@@ -276,12 +299,12 @@ class _Flight:
         params: dict[str, float] = {}
         for name in ("COM_OF_LOSS_T", "MPC_THR_HOVER"):
             with contextlib.suppress(LinkError):
-                params[name] = float((await self.vehicle.get_param(name)).value)
+                params[name] = float((await self._while_advancing(self.vehicle.get_param(name))).value)
         from mavlink_dialect.codec import dialect
 
         for msg_id in (dialect.MAVLINK_MSG_ID_LOCAL_POSITION_NED, dialect.MAVLINK_MSG_ID_ATTITUDE_QUATERNION):
             with contextlib.suppress(Exception):  # best effort: faster pose telemetry for the force loop
-                await self.vehicle.set_message_rate(msg_id, 100.0)
+                await self._while_advancing(self.vehicle.set_message_rate(msg_id, 100.0))
         camera_ok: bool | None = None
         if self.camera is not None:
             await self.camera.resume()
@@ -344,7 +367,8 @@ class _Flight:
                 if clock >= t_end:
                     return
             if self.camera is not None:
-                want = self.runner.phase in (Phase.PREFLIGHT, Phase.TAKEOFF, Phase.APPROACH, Phase.DESCEND)
+                # render only while the payload can be in view: not above it (descend) or after the grasp
+                want = self.runner.phase in (Phase.PREFLIGHT, Phase.APPROACH)
                 if want != self.camera.streaming:
                     await (self.camera.resume() if want else self.camera.pause())
 
@@ -354,21 +378,22 @@ class _Flight:
         st.wall_time_s = time.monotonic() - self.wall_start
         st.messages_dropped = int(self.conn.stats.dropped) if self.conn is not None else 0
         sim = self.srv.sim if self.srv is not None else None
-        if sim is not None:
+        if sim is not None and self.m.sim.payload.enabled:
             truth_bottom = self.m.sim.payload.position_m
             st.payload_prior_error_m = math.dist(truth_bottom[:2], self.m.payload.position_m[:2])
-            (px, py, pz), _ = sim.payload_pose()
+            (px, py, _), _ = sim.payload_pose()
             if st.released_xy_m is not None:
                 st.payload_final_xy_m = (px, py)
             est = self.runner.estimate_at_contact_m
             if est is not None and self.runner.perception.confirmed:
                 centre = (truth_bottom[0], truth_bottom[1], truth_bottom[2] + 0.5 * self.m.sim.payload.height_m)
                 st.payload_estimate_error_m = math.dist(est, centre)
+            if self.contact_speed_truth is not None:
+                st.contact_speed_m_s = self.contact_speed_truth
+        if sim is not None:
             st.collisions = int(sim.collisions)
             if math.isfinite(sim.min_clearance_m):
                 st.min_clearance_m = float(sim.min_clearance_m)
-            if self.contact_speed_truth is not None:
-                st.contact_speed_m_s = self.contact_speed_truth
         reason = self.runner.fsm.abort_reason
         out = make_summary(st, phases=self.runner.fsm.phases(st.mission_time_s),
                            finished=self.runner.phase is Phase.DONE, aborted_reason=reason, log_dir=self.log_dir)
@@ -432,7 +457,13 @@ async def fly(mission: Mission, args: argparse.Namespace) -> int:
         stop_progress()
         with contextlib.suppress(NotImplementedError, RuntimeError):
             loop.remove_signal_handler(signal.SIGINT)
-        summary = flight.summary()
+        try:
+            summary = flight.summary()
+        except Exception as exc:
+            log.exception("summary failed")
+            summary = make_summary(flight.runner.stats, phases=flight.runner.fsm.phases(flight.runner.stats.mission_time_s),
+                                   finished=False, aborted_reason=f"internal error while summarising: {exc}",
+                                   log_dir=flight.log_dir)
         if not link_ok:
             summary["aborted_reason"] = "link failure: no heartbeat from the vehicle within 10 s"
         await flight.close()

@@ -31,7 +31,7 @@ def _fly(tmp: Path, mission: Path | dict[str, Any], *extra: str, name: str = "ru
     log_dir = tmp / f"{name}-log"
     summary = tmp / f"{name}-summary.json"
     proc = subprocess.run([sys.executable, "-m", "gcs", "run", str(mission), "--log-dir", str(log_dir),
-                           "--summary", str(summary), *extra], capture_output=True, text=True, timeout=900, cwd=ROOT)
+                           "--summary", str(summary), *extra], capture_output=True, text=True, timeout=900, cwd=ROOT, check=False)
     data = json.loads(summary.read_text()) if summary.is_file() else {}
     return proc.returncode, data, log_dir, proc.stderr
 
@@ -125,13 +125,33 @@ class TestMissionAbortPaths:
 
     def test_that_a_failing_grasp_is_retried_once_then_aborted(self, tmp_path: Path) -> None:
         m = _load(SHORT)
-        m["sim"]["payload"]["mass_kg"] = 1.6  # heavier than the 12 N a 2 N activation holds: it slips
-        rc, s, _, _ = _fly(tmp_path, m, "--no-plots", name="heavy")
+        m["grasp"] = {"nominal_force_n": 0.4}  # below the 0.5 N activation the membrane needs to hold anything
+        rc, s, _, _ = _fly(tmp_path, m, "--no-plots", name="weak")
         assert rc == 1
         assert s["aborted_reason"].startswith("grasp failed") and "attempt 2" in s["aborted_reason"]
         names = [p["name"] for p in s["phases"]]
         assert names.count("contact") == 2 and names.count("lift") == 2
         assert names[-2:] == ["abort_land", "aborted"] and s["armed_at_end"] is False
+
+    def test_that_ctrl_c_lands_and_still_writes_the_log(self, tmp_path: Path) -> None:
+        import signal
+        import time
+
+        log_dir, summary = tmp_path / "sigint-log", tmp_path / "sigint.json"
+        proc = subprocess.Popen([sys.executable, "-m", "gcs", "run", str(SHORT), "--log-dir", str(log_dir),
+                                 "--summary", str(summary), "--no-plots"], cwd=ROOT,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        signals = log_dir / "signals.csv"
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and (not signals.is_file() or signals.stat().st_size < 60_000):
+            time.sleep(0.2)  # airborne after a few hundred rows
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+        s = json.loads(summary.read_text())
+        assert proc.returncode == 1, err[-2000:]
+        assert s["aborted_reason"] == "operator abort (Ctrl-C)"
+        assert [p["name"] for p in s["phases"]][-2:] == ["abort_land", "aborted"] and s["armed_at_end"] is False
+        assert (log_dir / "flight.tlog").stat().st_size > 0
 
     def test_that_a_broken_mission_file_exits_2_before_flying(self, tmp_path: Path) -> None:
         broken = ROOT / "tests" / "data" / "missions" / "obstacle_over_payload.yaml"

@@ -11,8 +11,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gcs.flightlog import COLUMNS, SUMMARY_KEYS, RunStats, SignalWriter, make_summary, read_signals, write_summary
-from gcs.flightlog.plots import PLOT_FILES, main as plot_main
+from gcs.flightlog import (
+    COLUMNS,
+    SUMMARY_KEYS,
+    RunStats,
+    SignalWriter,
+    make_summary,
+    read_signals,
+    write_summary,
+)
+from gcs.flightlog.plots import PLOT_FILES
+from gcs.flightlog.plots import main as plot_main
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from gcs.cli import main as cli_main
 from gcs.mission import MissionFileError, load_mission, parse_mission
 from gcs.mission.commands import validate_main
-from gcs.mission.geometry import ellipse_distance, reachable
+from gcs.mission.geometry import ClearanceMeter, ellipse_distance, reachable
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "missions"
@@ -124,6 +124,14 @@ class TestMissionGeometry:
     def test_that_distance_to_a_circle_is_exact(self) -> None:
         assert ellipse_distance((3.0, 4.0), (0.0, 0.0), (1.0, 1.0)) == pytest.approx(4.0, abs=1e-3)
         assert ellipse_distance((0.5, 0.0), (0.0, 0.0), (1.0, 1.0)) == pytest.approx(-0.5, abs=1e-3)
+
+    def test_that_the_clearance_meter_agrees_with_the_single_ellipse_distance(self) -> None:
+        ellipses = [((0.0, 0.0), (1.0, 0.5)), ((4.0, 1.0), (0.5, 2.0)), ((-3.0, -2.0), (0.3, 0.3))]
+        meter = ClearanceMeter(ellipses, samples=721)
+        for p in [(2.0, 0.5), (0.2, 0.1), (-3.0, -1.0), (10.0, 10.0)]:
+            want = min(ellipse_distance(p, c, ax) for c, ax in ellipses)
+            assert meter.distance(p) == pytest.approx(want, abs=2e-3)
+        assert ClearanceMeter([]).distance((0.0, 0.0)) == float("inf")
 
     def test_that_a_ring_with_a_gap_is_passable_and_without_is_not(self) -> None:
         ring = [((8.0, 2.0), (2.5, 0.5)), ((8.0, -2.0), (2.5, 0.5)), ((10.0, 0.0), (0.5, 2.5))]

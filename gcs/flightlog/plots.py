@@ -15,13 +15,13 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Circle, Ellipse  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import Circle, Ellipse
 
-from gcs.flightlog.signals import read_signals  # noqa: E402
+from gcs.flightlog.signals import read_signals
 
-__all__ = ["draw_all", "main", "PLOT_FILES"]
+__all__ = ["PLOT_FILES", "draw_all", "main"]
 
 PLOT_FILES = ("path.png", "velocities.png", "force.png", "position.png")
 _TEAL, _GREEN = "#008080", "#2ca02c"
@@ -50,7 +50,7 @@ def _shade_phases(ax: plt.Axes, spans: list[tuple[str, float, float]], label: bo
 
 
 def _path(sig: dict[str, np.ndarray], mission: object | None, out: Path) -> None:
-    fig, ax = plt.subplots(figsize=(8, 6))
+    fig, ax = plt.subplots(figsize=(10, 6))
     if mission is not None:
         for o in mission.obstacles:  # type: ignore[attr-defined]
             ax.add_patch(Ellipse(o.center_m, 2 * o.semi_axes_m[0], 2 * o.semi_axes_m[1], fc="#bbbbbb",
@@ -72,7 +72,7 @@ def _path(sig: dict[str, np.ndarray], mission: object | None, out: Path) -> None
     ax.set_xlabel("x (east) [m]")
     ax.set_ylabel("y (north) [m]")
     ax.set_title("Path with the obstacles known to the MPC (cf. Fig. 10c)")
-    ax.legend(loc="best", fontsize=8)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)

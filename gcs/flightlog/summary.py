@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SUMMARY_KEYS", "RunStats", "make_summary", "write_summary", "percentiles_ms"]
+__all__ = ["SUMMARY_KEYS", "RunStats", "make_summary", "percentiles_ms", "write_summary"]
 
 SUMMARY_KEYS: tuple[str, ...] = (
     "success", "grasped", "delivered", "aborted_reason", "phases", "mission_time_s", "wall_time_s",

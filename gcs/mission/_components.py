@@ -14,4 +14,4 @@ from gcs.mpc import MpcConfig
 from gcs.perception import BlobConfig, CameraConfig, TrackerConfig
 from hil_sim.config import SimConfig
 
-__all__ = ["MpcConfig", "ForceControlConfig", "CameraConfig", "BlobConfig", "TrackerConfig", "SimConfig"]
+__all__ = ["BlobConfig", "CameraConfig", "ForceControlConfig", "MpcConfig", "SimConfig", "TrackerConfig"]

@@ -18,7 +18,7 @@ from gcs.mpc import CameraConfig as MpcCameraConfig
 from gcs.mpc import Ellipse, MpcConfig
 from gcs.perception import PerceptionConfig
 
-__all__ = ["mpc_config", "force_config", "perception_config", "mpc_obstacles"]
+__all__ = ["force_config", "mpc_config", "mpc_obstacles", "perception_config"]
 
 M = TypeVar("M", bound=BaseModel)
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 import sys
 from pathlib import Path
@@ -10,7 +11,7 @@ from pathlib import Path
 from gcs.mission.errors import MissionFileError
 from gcs.mission.schema import Mission, load_mission
 
-__all__ = ["validate_main", "run_main", "describe"]
+__all__ = ["describe", "run_main", "validate_main"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_LINK = 0, 1, 2, 3
 
@@ -22,7 +23,7 @@ def describe(m: Mission, path: Path | str) -> str:
     dx, dy = m.dropoff.center_m
     legs = [(hx, hy), *m.route.approach_via_m, (px, py), *m.route.transit_via_m, (dx, dy),
             *m.route.return_via_m, (hx, hy)]
-    length = sum(math.dist(a, b) for a, b in zip(legs, legs[1:]))
+    length = sum(math.dist(a, b) for a, b in itertools.pairwise(legs))
     lines = [
         f"{path}: mission {m.name!r} (version {m.version}) is valid",
         f"  home        ({hx:.2f}, {hy:.2f}, {hz:.2f}) m, yaw {m.home.yaw_rad:.2f} rad",

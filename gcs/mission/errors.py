@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-__all__ = ["MissionError", "MissionFileError", "MissionStateError", "MissionAbort"]
+__all__ = ["MissionAbort", "MissionError", "MissionFileError", "MissionStateError"]
 
 
 class MissionError(Exception):

@@ -26,7 +26,7 @@ from enum import Enum
 from gcs.mission import events as ev
 from gcs.mission.errors import MissionStateError
 
-__all__ = ["Phase", "TRANSITIONS", "MissionFsm", "Transition"]
+__all__ = ["TRANSITIONS", "MissionFsm", "Phase", "Transition"]
 
 log = logging.getLogger(__name__)
 

@@ -13,7 +13,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-__all__ = ["ellipse_level", "inside_any", "ellipse_distance", "reachable"]
+__all__ = ["ellipse_distance", "ellipse_level", "inside_any", "reachable"]
 
 Ellipse = tuple[tuple[float, float], tuple[float, float]]  # ((cx, cy), (a, b))
 
@@ -42,6 +42,26 @@ def ellipse_distance(p_xy: Sequence[float], center: Sequence[float], semi_axes: 
     by = center[1] + semi_axes[1] * np.sin(_THETA)
     d = float(np.min(np.hypot(bx - p_xy[0], by - p_xy[1])))
     return -d if ellipse_level(p_xy, center, semi_axes) < 1.0 else d
+
+
+class ClearanceMeter:
+    """Distance from a point to the nearest of many ellipse boundaries, all at once (sampled)."""
+
+    def __init__(self, ellipses: Sequence[Ellipse], samples: int = 361) -> None:
+        th = np.linspace(0.0, 2.0 * np.pi, samples)
+        self._c = np.array([c for c, _ in ellipses], dtype=float).reshape(-1, 2)
+        self._ax = np.array([ax for _, ax in ellipses], dtype=float).reshape(-1, 2)
+        self._bx = (self._c[:, :1] + self._ax[:, :1] * np.cos(th)).ravel()
+        self._by = (self._c[:, 1:] + self._ax[:, 1:] * np.sin(th)).ravel()
+
+    def distance(self, p_xy: Sequence[float]) -> float:
+        """Signed distance to the nearest boundary [m]; negative inside an ellipse; inf without any."""
+        if self._c.size == 0:
+            return float("inf")
+        d = float(np.min(np.hypot(self._bx - p_xy[0], self._by - p_xy[1])))
+        inside = (((p_xy[0] - self._c[:, 0]) / self._ax[:, 0]) ** 2
+                  + ((p_xy[1] - self._c[:, 1]) / self._ax[:, 1]) ** 2 < 1.0).any()
+        return -d if inside else d
 
 
 def reachable(start_xy: Sequence[float], goals_xy: Sequence[Sequence[float]], ellipses: Sequence[Ellipse],

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-__all__ = ["Observation", "PreflightReport", "GRIPPER_OPEN", "GRIPPER_TRANSITION", "GRIPPER_CLOSED"]
+__all__ = ["GRIPPER_CLOSED", "GRIPPER_OPEN", "GRIPPER_TRANSITION", "Observation", "PreflightReport"]
 
 GRIPPER_OPEN, GRIPPER_TRANSITION, GRIPPER_CLOSED = 0, 1, 2  # UG_GRIPPER_STATE
 _NAN = math.nan

@@ -39,7 +39,7 @@ from gcs.force import ForceCommand, ForceController, GraspVerdict, PayloadWeighe
 from gcs.mission import events as ev
 from gcs.mission.build import force_config, mpc_config, mpc_obstacles, perception_config
 from gcs.mission.fsm import MissionFsm, Phase
-from gcs.mission.geometry import ellipse_distance
+from gcs.mission.geometry import ClearanceMeter
 from gcs.mission.observation import GRIPPER_CLOSED, GRIPPER_OPEN, Observation, PreflightReport
 from gcs.mission.schema import Mission
 from gcs.mpc import FUNNEL_OFF_Z_SAFE_M, TrajectoryMpc
@@ -73,6 +73,8 @@ class MissionRunner:
         self.fsm = MissionFsm(m.name)
         self.mpc = mpc if mpc is not None else TrajectoryMpc(mpc_config(m))
         self.obstacles = mpc_obstacles(m)
+        self._clearance = ClearanceMeter(m.ellipses())
+        self._t_clearance_next = -math.inf
         self.force_cfg = force_config(m)
         self.force: ForceController | None = None  # built in preflight (needs MPC_THR_HOVER)
         px, py, pz = m.payload.position_m
@@ -97,6 +99,7 @@ class MissionRunner:
         self._lost_since: float | None = None
         self._near_since: float | None = None
         self._standoff: tuple[float, float] | None = None
+        self._yaw_ref: float | None = None
         self._z_contact = math.nan
         self._hover_since: float | None = None
         self._weigher: PayloadWeigher | None = None
@@ -209,7 +212,8 @@ class MissionRunner:
         if obs.mode == "OFFBOARD":
             self._offboard_seen = True
             self._t_not_offboard = None
-        elif self.phase in _OFFBOARD_PHASES and self._offboard_seen:
+        elif self.phase in _OFFBOARD_PHASES and self._offboard_seen and not (
+                self.phase is P.LAND and obs.mode == "LAND" and self._t_land_req > -math.inf):
             if self._t_not_offboard is None:
                 self._t_not_offboard = obs.t_s
             elif obs.t_s - self._t_not_offboard > 0.5:
@@ -225,9 +229,10 @@ class MissionRunner:
             self._fire(ev.PhaseTimeout(obs.t_s, self.phase.value, limit))
 
     def _update_clearance(self, obs: Observation) -> None:
-        if self.obstacles and self.phase not in (P.PREFLIGHT,):
-            xy = obs.position_m[:2]
-            d = min(ellipse_distance(xy, o.center_m, o.semi_axes_m) for o in self.m.obstacles)
+        """Hull clearance to the mission's ellipses at 10 Hz (the simulator's truth replaces it there)."""
+        if self.obstacles and self.phase is not P.PREFLIGHT and obs.t_s >= self._t_clearance_next:
+            self._t_clearance_next = obs.t_s + 0.1
+            d = self._clearance.distance(obs.position_m[:2])
             self.stats.min_clearance_m = min(self.stats.min_clearance_m, d - self.m.vehicle.body_radius_m)
 
     # ---------------------------------------------------------------------------------- helpers
@@ -315,8 +320,11 @@ class MissionRunner:
         target, confirmed = self._target()
         c_lock = float(self.perception.c_lock)
         z_safe = self.m.home.position_m[2] + self.m.flight.safety_altitude_m if final else FUNNEL_OFF_Z_SAFE_M
-        bearing = math.atan2(target[1] - obs.position_m[1], target[0] - obs.position_m[0])
-        yaw_ref = bearing - math.radians(self.m.camera.mount_yaw_deg)  # point the camera at the payload
+        if math.dist(obs.position_m[:2], target[:2]) > 1.0 or self._yaw_ref is None:
+            # point the camera at the payload; near it the bearing is ill-defined, so keep the last one
+            bearing = math.atan2(target[1] - obs.position_m[1], target[0] - obs.position_m[0])
+            self._yaw_ref = bearing - math.radians(self.m.camera.mount_yaw_deg)
+        yaw_ref = self._yaw_ref
         cmd = self._mpc(obs, goal, target, c_lock, z_safe, yaw_ref)
         t = obs.t_s
         if self.phase is P.APPROACH and final:
@@ -332,8 +340,8 @@ class MissionRunner:
             elif self._standoff is not None and math.dist(obs.position_m[:2], self._standoff) < 0.5:
                 self._near_since = self._near_since if self._near_since is not None else t
                 if t - self._near_since > self.m.timeouts.search_s:
-                    self._fire(ev.TargetLost(t, f"payload not seen within {self.m.timeouts.search_s:g} s "
-                                                f"over its estimated position"))
+                    self._fire(ev.TargetLost(t, f"payload not seen within {self.m.timeouts.search_s:g} s of "
+                                                f"looking at its estimated position"))
                     return
         out.append(cmd)
 
@@ -352,7 +360,7 @@ class MissionRunner:
                 self.zeta = 1
                 self._yaw_hold = obs.yaw_rad
                 self.estimate_at_contact_m = target
-                assert self.force is not None  # noqa: S101 - built in preflight
+                assert self.force is not None
                 self.force.reset(obs.t_s)
             else:
                 self._tick_approach(obs, out)
@@ -369,7 +377,7 @@ class MissionRunner:
             self._fire(ev.ContactDetected(obs.t_s, obs.force_n, abs(obs.velocity_m_s[2])))
 
     def _force_step(self, obs: Observation, out: list[ev.Command]) -> ForceCommand:
-        assert self.force is not None  # noqa: S101 - built in preflight
+        assert self.force is not None
         new = math.isfinite(obs.force_t_s) and obs.force_t_s > self._last_force_t
         if new:
             self._last_force_t = obs.force_t_s
@@ -423,7 +431,7 @@ class MissionRunner:
             self._weigher = PayloadWeigher(self.force_cfg.grasp_min_weight_n, self.force_cfg.weigh_time_s)
             self._weigher.start(obs.t_s)
         out.append(self._hold_velocity(obs, xy, z_goal))
-        assert self._weigher is not None  # noqa: S101
+        assert self._weigher is not None
         new = math.isfinite(obs.force_t_s) and obs.force_t_s > self._last_force_t
         if new:
             self._last_force_t = obs.force_t_s
@@ -433,7 +441,7 @@ class MissionRunner:
         if res.verdict is GraspVerdict.HELD:
             self.stats.grasped = True
             self.stats.payload_mass_kg = res.payload_mass_kg
-            assert self.force is not None  # noqa: S101
+            assert self.force is not None
             self.force.mass.set_payload(res.payload_mass_kg)
             self._fire(ev.GraspConfirmed(obs.t_s, res.payload_mass_kg))
         elif res.verdict is GraspVerdict.NOT_HELD:
@@ -517,7 +525,11 @@ class MissionRunner:
             self._fire(ev.Landed(obs.t_s, self.stats.landing_speed_m_s or 0.0))
             return
         out.append(self._hold_velocity(obs, home[:2], home[2], vmax=0.2, vz=vz))
-        # PX4 disarms by itself COM_DISARM_LAND after its land detector fires; ask only if it does not
+        # on the gripper: hand over to AUTO.LAND, whose land detector idles the motors and disarms
+        # (COM_DISARM_LAND) much sooner than an OFFBOARD velocity loop pushing into the ground
+        if self.stats.landing_speed_m_s is not None and obs.t_s - self._t_land_req > 2.0 and obs.mode != "LAND":
+            self._t_land_req = obs.t_s
+            out.append(ev.Land())
         self._still_since = (self._still_since if self._still_since is not None else obs.t_s) if obs.landed else None
         if self._still_since is not None and obs.t_s - self._still_since > 3.0 and obs.t_s - self._t_disarm_req > 1.0:
             self._t_disarm_req = obs.t_s

@@ -34,8 +34,19 @@ from gcs.mission.errors import MissionFileError
 from gcs.mission.geometry import inside_any, reachable
 
 __all__ = [
-    "SUPPORTED_VERSION", "Mission", "Home", "Obstacle", "Payload", "Dropoff", "Route", "Flight", "Grasp",
-    "Timeouts", "Vehicle", "load_mission", "parse_mission",
+    "SUPPORTED_VERSION",
+    "Dropoff",
+    "Flight",
+    "Grasp",
+    "Home",
+    "Mission",
+    "Obstacle",
+    "Payload",
+    "Route",
+    "Timeouts",
+    "Vehicle",
+    "load_mission",
+    "parse_mission",
 ]
 
 SUPPORTED_VERSION = 1
