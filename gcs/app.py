@@ -128,10 +128,9 @@ class _Flight:
 
             self.conn = await MavConnection.open("udpin:127.0.0.1:0", tlog=tlog)
             port = self.conn.transport.local_address[1]
-            sim_cfg = self.m.sim
-            if "camera" not in sim_cfg.model_fields_set:  # the simulator renders with the mission's camera
-                sim_cfg = type(sim_cfg).model_validate({**sim_cfg.model_dump(), "camera": self.m.camera.model_dump()})
-            self.srv = SimServer(sim_cfg, listen=[f"udpout:127.0.0.1:{port}"], lockstep=self.lockstep,
+            from gcs.mission.build import sim_config
+
+            self.srv = SimServer(sim_config(self.m), listen=[f"udpout:127.0.0.1:{port}"], lockstep=self.lockstep,
                                  speed=float(self.args.speed or 1.0), camera_port=0, seed=int(self.args.seed))
             await self.srv.start()
         else:

@@ -102,6 +102,12 @@ class TestMissionEndToEnd:
         wall = {"wall_time_s", "mpc_solve_ms", "log_dir"}  # wall-clock measurements and paths
         assert {k: v for k, v in s1.items() if k not in wall} == {k: v for k, v in s2.items() if k not in wall}
 
+    @pytest.mark.parametrize("n", [1, 2, 3])
+    def test_that_the_paper_scenario_missions_fly(self, tmp_path: Path, n: int) -> None:
+        rc, s, _, err = _fly(tmp_path, ROOT / "missions" / f"scenario{n}.yaml", "--no-plots", name=f"s{n}")
+        assert rc == 0, err[-2000:]
+        assert s["success"] and s["collisions"] == 0 and s["payload_final_error_m"] <= 0.3
+
 
 class TestMissionAbortPaths:
     def test_that_a_link_drop_mid_flight_leaves_the_vehicle_holding(self, tmp_path: Path) -> None:

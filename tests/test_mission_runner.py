@@ -98,6 +98,12 @@ class TestMissionRunner:
         r.step(_obs(5.0, mode="LAND", armed=False))
         assert r.phase is Phase.ABORTED
 
+    def test_that_a_disarm_in_the_air_is_a_failsafe(self, mission, mpc) -> None:  # type: ignore[no-untyped-def]
+        r = _airborne(mission, mpc)
+        r.step(_obs(1.1, mode="OFFBOARD", armed=False, pos=(0.0, 0.0, 1.2)))
+        assert r.fsm.abort_reason == "autopilot failsafe: left offboard for DISARMED"
+        assert r.phase is Phase.ABORTED  # already on the ground: abort_land saw it disarmed at once
+
     def test_that_link_loss_ends_the_mission_without_commands(self, mission, mpc) -> None:  # type: ignore[no-untyped-def]
         r = _airborne(mission, mpc)
         r.handle(ev.LinkLost(2.0, 3.0))

@@ -17,6 +17,7 @@ from gcs.mission.schema import Mission
 from gcs.mpc import CameraConfig as MpcCameraConfig
 from gcs.mpc import Ellipse, MpcConfig
 from gcs.perception import PerceptionConfig
+from hil_sim.config import SimConfig
 
 __all__ = ["force_config", "mpc_config", "mpc_obstacles", "perception_config"]
 
@@ -50,3 +51,10 @@ def mpc_obstacles(m: Mission) -> list[Ellipse]:
     """The mission's ellipses in the MPC's form (full axes, eq. (28))."""
     return [Ellipse(o.center_m[0], o.center_m[1], 2.0 * o.semi_axes_m[0], 2.0 * o.semi_axes_m[1])
             for o in m.obstacles]
+
+
+def sim_config(m: Mission) -> SimConfig | None:
+    """The simulator's world; it renders with the mission's camera unless `sim.camera` is given."""
+    if m.sim is None or "camera" in m.sim.model_fields_set:
+        return m.sim
+    return _with(m.sim, camera=m.camera.model_dump())

@@ -209,6 +209,9 @@ class MissionRunner:
     # ------------------------------------------------------------------------------ supervision
     def _watch(self, obs: Observation) -> None:
         """Failsafe and timeouts: the autopilot left OFFBOARD, or a phase group took too long."""
+        if self._offboard_seen and not obs.armed and self.phase in _OFFBOARD_PHASES - {P.LAND}:
+            self._fire(ev.FailsafeEngaged(obs.t_s, "DISARMED"))  # disarmed in the air: crash or kill switch
+            return
         if obs.mode == "OFFBOARD":
             self._offboard_seen = True
             self._t_not_offboard = None
@@ -236,6 +239,13 @@ class MissionRunner:
             self.stats.min_clearance_m = min(self.stats.min_clearance_m, d - self.m.vehicle.body_radius_m)
 
     # ---------------------------------------------------------------------------------- helpers
+    @property
+    def _fc(self) -> ForceController:
+        if self.force is None:
+            msg = f"mission {self.m.name!r}: force mode in phase {self.phase.value} before a passed preflight"
+            raise RuntimeError(msg)
+        return self.force
+
     def _membrane_gap(self, obs: Observation, top_z: float) -> float:
         return obs.position_m[2] - self.m.vehicle.gripper_offset_m - top_z
 
@@ -360,8 +370,7 @@ class MissionRunner:
                 self.zeta = 1
                 self._yaw_hold = obs.yaw_rad
                 self.estimate_at_contact_m = target
-                assert self.force is not None
-                self.force.reset(obs.t_s)
+                self._fc.reset(obs.t_s)
             else:
                 self._tick_approach(obs, out)
                 if out and isinstance(out[-1], ev.VelocitySetpoint):  # cap the descent speed
@@ -377,11 +386,11 @@ class MissionRunner:
             self._fire(ev.ContactDetected(obs.t_s, obs.force_n, abs(obs.velocity_m_s[2])))
 
     def _force_step(self, obs: Observation, out: list[ev.Command]) -> ForceCommand:
-        assert self.force is not None
+        force = self._fc
         new = math.isfinite(obs.force_t_s) and obs.force_t_s > self._last_force_t
         if new:
             self._last_force_t = obs.force_t_s
-        cmd = self.force.step(obs.t_s, obs.force_n if new else None, obs.position_m[2], obs.velocity_m_s[2],
+        cmd = force.step(obs.t_s, obs.force_n if new else None, obs.position_m[2], obs.velocity_m_s[2],
                               beta=obs.beta if math.isfinite(obs.beta) else None,
                               gripper_state=obs.gripper_state if obs.gripper_state >= 0 else None,
                               f_m_t_s=obs.force_t_s if new else None)
@@ -431,7 +440,9 @@ class MissionRunner:
             self._weigher = PayloadWeigher(self.force_cfg.grasp_min_weight_n, self.force_cfg.weigh_time_s)
             self._weigher.start(obs.t_s)
         out.append(self._hold_velocity(obs, xy, z_goal))
-        assert self._weigher is not None
+        if self._weigher is None:
+            msg = f"mission {self.m.name!r}: weighing without a weigher"
+            raise RuntimeError(msg)
         new = math.isfinite(obs.force_t_s) and obs.force_t_s > self._last_force_t
         if new:
             self._last_force_t = obs.force_t_s
@@ -441,8 +452,7 @@ class MissionRunner:
         if res.verdict is GraspVerdict.HELD:
             self.stats.grasped = True
             self.stats.payload_mass_kg = res.payload_mass_kg
-            assert self.force is not None
-            self.force.mass.set_payload(res.payload_mass_kg)
+            self._fc.mass.set_payload(res.payload_mass_kg)
             self._fire(ev.GraspConfirmed(obs.t_s, res.payload_mass_kg))
         elif res.verdict is GraspVerdict.NOT_HELD:
             mass = max(-res.mean_force_n / _G0, 0.0) if math.isfinite(res.mean_force_n) else 0.0
