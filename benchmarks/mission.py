@@ -71,6 +71,16 @@ def main() -> None:
     _timed(Simulation, "step", "physics")
     _timed(Simulation, "render_camera", "rendering")
     _timed(PerceptionPipeline, "process", "perception")
+    from gcs.flightlog.signals import SignalWriter
+    from gcs.mission.runner import MissionRunner
+    from hil_sim.autopilot import Autopilot
+    from mavlink_dialect.codec import MavCodec
+
+    _timed(Autopilot, "tick", "autopilot")  # commander, flight-stack sync, telemetry streams (sim side)
+    _timed(MavCodec, "feed", "decode")  # MAVLink parsing, both ends
+    _timed(MavCodec, "encode", "encode")
+    _timed(MissionRunner, "step", "planner*")  # includes its MPC solves
+    _timed(SignalWriter, "write", "csv log")
     with tempfile.TemporaryDirectory() as tmp:
         args = argparse.Namespace(mission=opts.mission, connect=None, speed=None, lockstep=True,
                                   log_dir=Path(tmp) / "log", summary=None, seed=opts.seed, no_plots=True)
@@ -85,15 +95,17 @@ def main() -> None:
           f"wall {wall:.1f} s, real-time factor {vt / wall:.2f}")
     print(f"baseline (physics alone, same world): real-time factor {base_rtf:.1f}; "
           f"mission / baseline = {vt / wall / base_rtf:.3f}\n")
-    rest = wall - sum(TIMES.values())
+    # disjoint top-level parts; mpc, perception and csv log run inside planner*
+    rest = wall - sum(TIMES[k] for k in ("planner*", "physics", "rendering", "autopilot", "decode", "encode"))
     print(f"| {'part':<11} | {'calls':>7} | {'total s':>8} | {'share':>6} | {'per call ms':>11} |")
     print(f"|{'-' * 13}|{'-' * 9}|{'-' * 10}|{'-' * 8}|{'-' * 13}|")
-    for key in ("mpc", "physics", "rendering", "perception"):
+    for key in ("mpc", "planner*", "physics", "rendering", "perception", "autopilot", "decode", "encode", "csv log"):
         n = COUNTS[key]
         print(f"| {key:<11} | {n:>7} | {TIMES[key]:>8.2f} | {TIMES[key] / wall:>6.1%} | "
               f"{1e3 * TIMES[key] / max(n, 1):>11.3f} |")
     print(f"| {'rest':<11} | {'':>7} | {rest:>8.2f} | {rest / wall:>6.1%} | {'':>11} |")
-    print("\nrest = autopilot emulation and telemetry, MAVLink codec, UDP/TCP, asyncio, planner, CSV log")
+    print("\nplanner* = MissionRunner.step, which includes mpc and csv log (perception runs in on_frame);")
+    print("rest = UDP/TCP, asyncio, the vehicle proxy's state updates, lockstep waits, frame transfer")
 
 
 if __name__ == "__main__":
