@@ -32,13 +32,12 @@ def load_sim_config(mission: Path | None) -> Any:
 
     if mission is None:
         return SimConfig()
+    from gcs.mission.build import sim_config
     from gcs.mission.schema import load_mission
 
-    m = load_mission(mission)
-    sim = getattr(m, "sim", None)
-    if sim is None:
-        return SimConfig()
-    return sim if isinstance(sim, SimConfig) else SimConfig.model_validate(sim)
+    # The same world (and the mission's camera) as `aerograsp run` builds for the embedded sim.
+    sim = sim_config(load_mission(mission))
+    return SimConfig() if sim is None else sim
 
 
 async def _serve(args: argparse.Namespace, config: Any) -> int:

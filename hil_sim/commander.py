@@ -23,7 +23,7 @@ Rules
    >= 2 Hz: at least two within the last second and the newest younger than COM_OF_LOSS_T.
 2. In OFFBOARD, a setpoint gap longer than COM_OF_LOSS_T is a loss: the commander leaves OFFBOARD for
    the COM_OBL_RC_ACT action (no RC exists in the simulator, so the manual modes 0-2 fall back to
-   Hold, see docs/deviations.d/sim_autopilot.md).
+   Hold, see docs/deviations.md).
 3. Disarming in the air is denied unless forced (param2 = 21196); arming needs the vehicle landed,
    upright and a mode that can arm.
 4. After touchdown the vehicle is disarmed after COM_DISARM_LAND seconds (<= 0 disables it); an

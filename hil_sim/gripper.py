@@ -18,7 +18,7 @@ Theory of operation
   At a fixed x the force never rises while jamming (the air spring unloads as the membrane shrinks,
   the rigid part engages at a fixed depth), so the vehicle has to descend to keep contact, as the
   paper says, and the stiffness rises from ~0.19 N/mm (air spring) to ~4 N/mm once the descent reaches
-  the jammed filler (F_imp). See docs/deviations.d/force.md for why this and not the authors' models.
+  the jammed filler (F_imp). See docs/deviations.md for why this and not the authors' models.
 * ``GraspLogic`` decides attachment: attach when the membrane reaches CLOSED while CLOSE is
   commanded and contact was kept through the whole transition with enough activation force; the
   holding force grows with the mean activation force seen while jamming (TRIGGER: 15 N at 2.5 N);

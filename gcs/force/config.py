@@ -51,7 +51,7 @@ class ForceControlConfig(BaseModel):
     nominal_force_n: float = Field(2.0, gt=0, description="activation force to track [N], default 2")
     z_ref_min_m: float = Field(-0.02, description="lowest penetration reference (above contact) [m], default -0.02")
     z_ref_max_m: float = Field(0.08, gt=0, description="deepest penetration reference [m], default 0.08")
-    # beta-announced anticipation (see docs/deviations.d/force.md)
+    # beta-announced anticipation (see docs/deviations.md)
     shrink_feedforward_m: float = Field(0.0408, ge=0, description="membrane retraction at beta = 0 fed forward as penetration [m], default 0.0408 (x_a^u); 0 disables")
     feedforward_fade_by_stiffness: bool = Field(True, description="fade the shrink feed-forward by stiffness_ref / measured stiffness (stops it once the jammed filler carries the load), default True")
     feedforward_gate_n: float = Field(0.1, gt=0, description="the shrink feed-forward fades out as the filtered force exceeds nominal by this [N], default 0.1 (keeps it from pushing when the model is wrong)")

@@ -1,6 +1,6 @@
 """Sliding-mode altitude tracker, eqs. (35)-(40), re-derived for ENU (z up).
 
-Derivation (docs/deviations.d/force.md has the long form). Vertical dynamics in ENU, level
+Derivation (docs/deviations.md has the long form). Vertical dynamics in ENU, level
 vehicle, contact force f (compression positive, pushes the vehicle up):
 
     m z'' = u_T + f - m g0                                   (32a in ENU)

@@ -3,7 +3,7 @@
 The mission states a thing once; where it overlaps a component's config the mission wins:
 cruise speed -> MPC v_max (44c), body radius -> MPC r_B, the camera's FoV and mount -> the MPC's
 perception cost, nominal force and vehicle mass -> the force controller, payload size -> the blob
-detector, payload uncertainty -> the tracker's prior. (Recorded in docs/deviations.d/mission.md.)
+detector, payload uncertainty -> the tracker's prior. (Recorded in docs/deviations.md.)
 """
 
 from __future__ import annotations

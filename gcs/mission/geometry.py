@@ -3,7 +3,7 @@
 Obstacles are axis-aligned ellipses in the world xy-plane (ENU), given by centre and semi-axes
 (the paper's o_sx, o_sy are full axes: o_sx = 2 a). A point is inside when
 (dx/a)^2 + (dy/b)^2 < 1, eq. (28). Inflating by the body radius r_B adds r_B to each semi-axis
-(the paper adds it to the full axes; see docs/deviations.d/mission.md).
+(the paper adds it to the full axes; see docs/deviations.md).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 Every number the OCP uses lives here, so a mission YAML can override it and the compiled-problem
 cache can be keyed on it. Defaults reproduce the paper's numerical validation with the readings in
-docs/deviations.d/mpc.md.
+docs/deviations.md.
 """
 
 from __future__ import annotations

@@ -121,7 +121,7 @@ def repulsion_cost(px: Expr, py: Expr, obstacles: list[tuple[Expr, Expr, Expr, E
     """(29)-(31): J_R = k_R sum_i c_R,i (1 + (1 - e_i)^2 gate(1 - e_i)).
 
     c_R = k_g6 sigma(1 - e, 0, k_s6, 1) is (29) made non-negative; the garbled (30) is read as a
-    quadratic term active only inside the ellipse (see docs/deviations.d/mpc.md).
+    quadratic term active only inside the ellipse (see docs/deviations.md).
     """
     total: Expr = 0.0
     for ox, oy, osx, osy in obstacles:

@@ -3,7 +3,7 @@
 The plant is the prediction model (6) itself with forward Euler at T_s (as the paper's MATLAB
 simulation); the first input of each solve is applied for one T_s. Starts, references, visual targets,
 obstacle and safety altitude are the paper's; the circle speed, carrot and c_lock fade are the
-readings recorded in docs/deviations.d/mpc.md.
+readings recorded in docs/deviations.md.
 
   S1: start (2, -2, 1) m, yaw 225 deg; target (0, 0, 0); circle r = 2 m CCW at 0.2 rad/s, z = 1 m;
       obstacle o1 = (0, 2, 2, 1) m. Keeps the target in view, leaves the circle around o1.
