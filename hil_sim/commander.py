@@ -35,11 +35,11 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, field
-from enum import Enum
 
 import numpy as np
 from numpy.typing import NDArray
 
+from gcs.link.px4 import Px4Mode  # the one PX4 mode table, shared with the GCS
 from hil_sim.flight_stack import AttitudeSetpoint, IdleSetpoint, TrajectorySetpoint
 
 __all__ = [
@@ -61,35 +61,6 @@ FORCE_MAGIC = 21196  # PX4: param2 of ARM_DISARM that skips the checks
 
 # MAV_RESULT values (common.xml) used here, kept local so this module needs no dialect import.
 _ACCEPTED, _TEMP_REJECTED, _DENIED, _UNSUPPORTED, _FAILED = 0, 1, 2, 3, 4
-
-
-class Px4Mode(Enum):
-    """PX4 navigation modes the simulator runs, with (main mode, sub mode) per px4_custom_mode.h."""
-
-    MANUAL = (1, 0)
-    ALTCTL = (2, 0)
-    POSCTL = (3, 0)
-    OFFBOARD = (6, 0)
-    STABILIZED = (7, 0)
-    AUTO_READY = (4, 1)
-    AUTO_TAKEOFF = (4, 2)
-    AUTO_LOITER = (4, 3)
-    AUTO_MISSION = (4, 4)
-    AUTO_RTL = (4, 5)
-    AUTO_LAND = (4, 6)
-
-    @property
-    def custom_mode(self) -> int:
-        """HEARTBEAT.custom_mode: main mode in byte 2, sub mode in byte 3."""
-        main, sub = self.value
-        return (main << 16) | (sub << 24)
-
-    @classmethod
-    def from_main_sub(cls, main: int, sub: int) -> Px4Mode | None:
-        for m in cls:
-            if m.value == (main, sub) or (main != 4 and m.value[0] == main):
-                return m
-        return None
 
 
 # Modes this simulator can fly (no RC: MANUAL/ALTCTL/STABILIZED/MISSION are refused).

@@ -69,6 +69,15 @@ class Px4Mode(enum.Enum):
             raise ValueError(msg) from None
 
 
+    @classmethod
+    def from_main_sub(cls, main: int, sub: int) -> Px4Mode | None:
+        """The mode of MAV_CMD_DO_SET_MODE's (main, sub); non-AUTO main modes ignore sub."""
+        for m in cls:
+            if m.value == (main, sub) or (main != 4 and m.value[0] == main):
+                return m
+        return None
+
+
 _BY_CUSTOM = {m.custom_mode: m for m in Px4Mode}
 
 
