@@ -180,7 +180,7 @@ def server_rows(duration_s: float) -> list[Row]:
             return (srv.sim.t_s - s0) / (time.perf_counter() - t0)
         n = round(duration_s / 0.02)
         t0 = time.perf_counter()
-        for k in range(n):
+        for _ in range(n):
             t_us += 20_000
             sp = (2.0, 0.0, 0.0, 0.3) if fly else (0.0, 0.0, 0.0, 0.0)
             grant_until(t_us, sp)

@@ -22,6 +22,7 @@ Transport interface: ``send(bytes)`` (never blocks; drops and counts when it can
 ``await recv() -> bytes`` (raises LinkClosed when closed), ``await aclose()``.
 """
 
+from gcs.link.commands import send_command_long
 from gcs.link.connection import LinkStats, MavConnection, Subscription
 from gcs.link.errors import (
     CommandError,
@@ -37,7 +38,6 @@ from gcs.link.errors import (
 from gcs.link.events import LinkEvent, LinkLost, LinkRecovered, PeerConnected
 from gcs.link.heartbeat import HeartbeatMonitor, HeartbeatSchedule
 from gcs.link.px4 import Px4Mode, decode_px4_mode, mav_cmd_name, mav_result_name
-from gcs.link.commands import send_command_long
 from gcs.link.setpoints import Target, attitude_thrust_msg, velocity_body_msg, velocity_enu_msg
 from gcs.link.streamer import SetpointStream, SetpointStreamer
 from gcs.link.tlog import TlogWriter, use_dialect_in_mavutil
