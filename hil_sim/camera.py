@@ -11,7 +11,12 @@ software OpenGL where no GPU exists) when it loads, else TinyRenderer; the choic
 The plugin only sees bodies created after it was loaded, so call `load_egl_plugin(client_id)`
 right after `pybullet.connect`, before building the world (a renderer created on an empty world
 loads it itself; on a populated world without the plugin, "auto" falls back to TinyRenderer).
-Shadows and the segmentation mask are off (neither is needed and both cost time). Pixels are
+Shadows and the segmentation mask are off (neither is needed and both cost time). The plugin
+ignores getCameraImage's `shadow=0` and renders a 4096x4096 shadow map every frame (~55 ms of a
+60 ms 320x240 frame on llvmpipe, most of it clearing that depth texture); `load_egl_plugin`
+switches that pass off by clearing the plugin's `useShadowMap` flag, found in the module's ELF
+symbol table (logged; skipped if the symbol is missing, so a changed plugin build only gets
+slower, never wrong). Pixels are
 square only if the FoVs match the aspect ratio: the projection matrix is built from fx and fy
 directly, so the image matches the intrinsics sent with it either way.
 
@@ -24,9 +29,12 @@ into pools read at a random offset per frame (fresh draws would cost more than t
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import functools
 import importlib.util
 import logging
 import os
+import struct
 import sys
 from collections.abc import Iterator
 from typing import cast
@@ -94,7 +102,62 @@ def load_egl_plugin(client_id: int) -> bool:
     if plugin_id < 0:
         return False
     _EGL_CLIENTS.add(client_id)
+    _disable_egl_shadow_map(filename)
     return True
+
+
+@functools.cache
+def _elf_symbols(filename: str, names: tuple[str, ...]) -> dict[str, tuple[int, int, str]]:
+    """{name: (st_value, st_size, section name)} of ELF64 .symtab symbols in `names`."""
+    with open(filename, "rb") as fh:
+        data = fh.read()
+    if data[:4] != b"\x7fELF" or data[4] != 2 or data[5] != 1:  # ELF64, little-endian
+        return {}
+    (shoff,) = struct.unpack_from("<Q", data, 0x28)
+    shentsize, shnum, shstrndx = struct.unpack_from("<HHH", data, 0x3A)
+    sections = [struct.unpack_from("<IIQQQQIIQQ", data, shoff + i * shentsize) for i in range(shnum)]
+
+    def cstr(off: int) -> str:
+        return data[off : data.index(b"\0", off)].decode("ascii", "replace")
+
+    shstr_off = sections[shstrndx][4]
+    found: dict[str, tuple[int, int, str]] = {}
+    for sec in sections:
+        if sec[1] != 2:  # SHT_SYMTAB
+            continue
+        str_off = sections[sec[6]][4]
+        for i in range(sec[5] // 24):
+            st_name, _info, _other, st_shndx, st_value, st_size = struct.unpack_from(
+                "<IBBHQQ", data, sec[4] + 24 * i
+            )
+            name = cstr(str_off + st_name)
+            if name in names and 0 < st_shndx < shnum:
+                found[name] = (st_value, st_size, cstr(shstr_off + sections[st_shndx][0]))
+    return found
+
+
+def _disable_egl_shadow_map(filename: str) -> bool:
+    """Clear the loaded eglRenderer plugin's `useShadowMap` flag (see the module docstring)."""
+    try:
+        syms = _elf_symbols(filename, ("useShadowMap", "PyInit_eglRenderer"))
+        flag, anchor = syms.get("useShadowMap"), syms.get("PyInit_eglRenderer")
+        if flag is None or anchor is None or flag[1] != 1 or flag[2] != ".data":
+            log.warning("camera: eglRenderer has no useShadowMap flag; its shadow-map pass stays on (slow)")
+            return False
+        # RTLD_NOLOAD: only the copy pybullet loaded, never a second one.
+        lib = ctypes.CDLL(filename, mode=os.RTLD_NOW | os.RTLD_NOLOAD)
+        bias = cast("int", ctypes.cast(lib.PyInit_eglRenderer, ctypes.c_void_p).value) - anchor[0]
+        use_shadow_map = ctypes.c_uint8.from_address(bias + flag[0])
+        if use_shadow_map.value not in (0, 1):
+            log.warning("camera: eglRenderer's useShadowMap reads %d, left alone", use_shadow_map.value)
+            return False
+        if use_shadow_map.value:
+            use_shadow_map.value = 0
+            log.info("camera: eglRenderer's 4096x4096 shadow-map pass disabled (shadows are off)")
+        return True
+    except (OSError, ValueError, AttributeError, struct.error) as exc:
+        log.warning("camera: could not disable eglRenderer's shadow-map pass: %s", exc)
+        return False
 
 
 def unload_egl_plugin(client_id: int) -> None:
