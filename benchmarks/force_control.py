@@ -14,7 +14,7 @@ from statistics import mean
 from typing import Any
 
 from gcs.force.config import ForceControlConfig
-from gcs.force_scenario import run_force_scenario, scenario_summary
+from scenarios.force import run_force_scenario, scenario_summary
 from hil_sim.gripper import UgParams
 
 VARIANTS: dict[str, dict[str, Any]] = {

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from gcs.mpc import MpcConfig, TrajectoryMpc
-from gcs.mpc.scenarios import ScenarioRun, run_scenario
+from scenarios.mpc import ScenarioRun, run_scenario
 
 
 def stats(run: ScenarioRun) -> dict[str, Any]:

@@ -21,7 +21,7 @@ import cv2
 import numpy as np
 import pybullet as p
 
-from gcs.frames import camera_to_body_rotation, quat_from_yaw, quat_to_rotation
+from aerocommon.frames import camera_to_body_rotation, quat_from_yaw, quat_to_rotation
 from gcs.perception import CameraConfig, PerceptionConfig, PerceptionPipeline
 from hil_sim.camera import CameraRenderer, camera_pose_world, load_egl_plugin, unload_egl_plugin
 

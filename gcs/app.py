@@ -244,7 +244,7 @@ class _Flight:
         task.add_done_callback(self.tasks.discard)
 
     def execute(self, commands: list[ev.Command]) -> None:
-        from gcs import frames
+        from aerocommon import frames
         from gcs.link.setpoints import Target, attitude_thrust_msg, velocity_enu_msg
 
         t_ms = int(self.vehicle.state.t_s * 1000)

@@ -28,7 +28,7 @@ HANDLERS: dict[str, tuple[str, str]] = {
     "run": ("gcs.mission.commands", "run_main"),
     "sim": ("hil_sim.cli", "main"),
     "validate": ("gcs.mission.commands", "validate_main"),
-    "scenario": ("gcs.scenarios", "main"),
+    "scenario": ("scenarios.cli", "main"),
     "identify": ("gcs.identify", "main"),
     "plot": ("gcs.flightlog.plots", "main"),
 }

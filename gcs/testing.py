@@ -14,7 +14,7 @@ from __future__ import annotations
 import asyncio
 from collections.abc import Callable
 
-from gcs.link.transport import Transport
+from aerocommon.transport.transport import Transport
 
 __all__ = ["MemoryLink", "FakeClock"]
 

@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike
 from gcs.link.commands import NAN, send_command_long
 from gcs.link.connection import MavConnection
 from gcs.link.errors import LinkTimeout, ParamError
-from gcs.link.px4 import Px4Mode
+from aerocommon.px4 import Px4Mode
 from gcs.link.setpoints import Target, attitude_thrust_msg, velocity_body_msg, velocity_enu_msg
 from gcs.link.streamer import SetpointStreamer
 from gcs.vehicle_state import TELEMETRY_TYPES, GripperStatus, VehicleState, VehicleStateTracker

@@ -2,7 +2,7 @@
 
 :class:`VehicleStateTracker` takes received MAVLink messages (``handle(msg)``) and keeps
 a :class:`VehicleState` snapshot. PX4's NED/FRD is converted here through
-:mod:`gcs.frames`:
+:mod:`aerocommon.frames`:
 
 * LOCAL_POSITION_NED -> position/velocity ENU; ATTITUDE_QUATERNION (preferred) or
   ATTITUDE -> attitude quaternion body FLU -> world ENU, yaw REP-103, body rates FLU;
@@ -21,8 +21,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from gcs import frames
-from gcs.link.px4 import Px4Mode, decode_px4_mode
+from aerocommon import frames
+from aerocommon.px4 import Px4Mode, decode_px4_mode
 from mavlink_dialect.codec import MAVLinkMessage, dialect
 
 __all__ = ["GripperStatus", "VehicleState", "VehicleStateTracker", "TELEMETRY_TYPES"]

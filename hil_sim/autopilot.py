@@ -16,7 +16,7 @@ It never touches sockets or clocks: the server calls
 Identity: system 1, component 1, MAV_AUTOPILOT_PX4, MAV_TYPE_HEXAROTOR, PX4 custom modes. Messages
 addressed to another system (or a component other than 0/1) are ignored and counted. Every time
 field carries vehicle time (``time_boot_ms``/``time_usec`` since simulator start). World ENU and body
-FLU are converted to NED/FRD here, through ``gcs.frames``, and nowhere else in hil_sim.
+FLU are converted to NED/FRD here, through ``aerocommon.frames``, and nowhere else in hil_sim.
 
 MAV_CMD_DO_GRIPPER is answered like PX4's payload_deliverer: ACCEPTED at once when the gripper is
 already in the requested state, else IN_PROGRESS (repeated every second) then ACCEPTED when the

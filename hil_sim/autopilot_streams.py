@@ -3,7 +3,7 @@
 The default rates are PX4's ``configure_streams_to_default()`` for ``MAVLINK_MODE_ONBOARD``
 (shared/reference/px4-mavlink-facts.md §1.5), plus the dialect's UG_GRIPPER_STATUS at 100 Hz.
 SET_MESSAGE_INTERVAL changes a rate (0 = default, < 0 = stop); REQUEST_MESSAGE builds any message
-below once. Every builder converts world ENU / body FLU to PX4's NED / FRD through ``gcs.frames`` and
+below once. Every builder converts world ENU / body FLU to PX4's NED / FRD through ``aerocommon.frames`` and
 stamps vehicle time. The geodetic position is a flat-earth (local tangent plane) projection of the
 ENU position around the configured origin, ample for a flight of a few hundred metres.
 """
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
-from gcs.frames import enu_to_ned
+from aerocommon.frames import enu_to_ned
 from mavlink_dialect import jamming_gripper as mav
 
 if TYPE_CHECKING:
@@ -86,13 +86,13 @@ class VehicleSnapshot:
         return (n, e, -u)
 
 
-# Pure-Python versions of gcs.frames' conversions for the 100 Hz telemetry path (numpy's overhead
-# on 4-vectors cost ~0.1 ms per call); tests/test_sim_mavlink_units.py checks them against gcs.frames.
+# Pure-Python versions of aerocommon.frames' conversions for the 100 Hz telemetry path (numpy's overhead
+# on 4-vectors cost ~0.1 ms per call); tests/test_sim_mavlink_units.py checks them against aerocommon.frames.
 _S = math.sqrt(0.5)
 
 
 def q_enu_flu_to_ned_frd_fast(q: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
-    """Same as gcs.frames.quat_enu_flu_to_ned_frd: q_NED_ENU * q * q_FLU_FRD, w >= 0."""
+    """Same as aerocommon.frames.quat_enu_flu_to_ned_frd: q_NED_ENU * q * q_FLU_FRD, w >= 0."""
     w, x, y, z = q
     # q_NED_ENU = (0, s, s, 0); a * q:
     aw, ax, ay, az = _S * (-x - y), _S * (w + z), _S * (w - z), _S * (y - x)
@@ -105,7 +105,7 @@ def q_enu_flu_to_ned_frd_fast(q: tuple[float, float, float, float]) -> tuple[flo
 
 
 def euler_fast(q: tuple[float, float, float, float]) -> tuple[float, float, float]:
-    """Same as gcs.frames.euler_from_quat (intrinsic Z-Y-X roll, pitch, yaw) for a unit quaternion."""
+    """Same as aerocommon.frames.euler_from_quat (intrinsic Z-Y-X roll, pitch, yaw) for a unit quaternion."""
     w, x, y, z = q
     roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))

@@ -1,7 +1,7 @@
 """The simulator's D435-like RGB-D camera, rendered by pybullet.
 
 `CameraRenderer(client_id, spec).render(cam_pos_enu, R_world_cam, t_us)` returns a
-`CameraFrame` (the type the GCS decodes, from `gcs.perception.frame`). The camera pose is
+`CameraFrame` (the type the GCS decodes, from `aerocommon.camera.wire`). The camera pose is
 given in world ENU with R_world_cam's columns the optical frame's axes (x image right, y down,
 z optical axis); `camera_pose_world` computes it from the vehicle pose and the mount in the
 `CameraConfig`.
@@ -44,9 +44,9 @@ import numpy as np
 import pybullet as p
 from numpy.typing import ArrayLike, NDArray
 
-from gcs.frames import camera_to_body_rotation, quat_to_rotation
-from gcs.perception.config import CameraConfig
-from gcs.perception.frame import CameraFrame, Intrinsics
+from aerocommon.frames import camera_to_body_rotation, quat_to_rotation
+from aerocommon.camera.config import CameraConfig
+from aerocommon.camera.wire import CameraFrame, Intrinsics
 
 __all__ = ["CameraFrame", "CameraRenderer", "camera_pose_world", "load_egl_plugin", "unload_egl_plugin"]
 

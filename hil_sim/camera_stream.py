@@ -2,7 +2,7 @@
 
 Protocol (TCP on 127.0.0.1, default port 5601; all integers little-endian):
 
-- Client -> server: fixed 16-byte requests (`REQUEST_STRUCT`, coded in `gcs.perception.frame`):
+- Client -> server: fixed 16-byte requests (`REQUEST_STRUCT`, coded in `aerocommon.camera.wire`):
 
       offset size type     field
       0      4    char[4]  magic b"AGCQ"
@@ -15,7 +15,7 @@ Protocol (TCP on 127.0.0.1, default port 5601; all integers little-endian):
 - Server -> client: camera frames back to back, each a 72-byte header, then the RGB payload
   (u8 R, G, B per pixel, rows top to bottom), then the depth payload (u16 z-depth along the
   optical axis in depth units, 0 = invalid; the unit is 1 mm). Coded once, in
-  `gcs.perception.frame` (`encode_frame`, `FrameHeader.unpack`, `decode_frame`), for both ends:
+  `aerocommon.camera.wire` (`encode_frame`, `FrameHeader.unpack`, `decode_frame`), for both ends:
 
       offset size type     field
       0      4    char[4]  magic b"AGCF"
@@ -48,7 +48,7 @@ import contextlib
 import logging
 from dataclasses import dataclass, field
 
-from gcs.perception.frame import (
+from aerocommon.camera.wire import (
     CMD_START,
     CMD_STOP,
     REQUEST_STRUCT,

@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from gcs.link.px4 import Px4Mode  # the one PX4 mode table, shared with the GCS
+from aerocommon.px4 import Px4Mode  # the one PX4 mode table, shared with the GCS
 from hil_sim.flight_stack import AttitudeSetpoint, IdleSetpoint, TrajectorySetpoint
 
 __all__ = [
@@ -401,7 +401,7 @@ def tilt_from_quat(q_wxyz: NDArray[np.float64] | tuple[float, ...]) -> float:
     return math.acos(max(-1.0, min(1.0, cz)))
 
 
-# ---- MAVLink setpoint conversion (NED/FRD on the wire -> ENU/FLU here, via gcs.frames) ---------
+# ---- MAVLink setpoint conversion (NED/FRD on the wire -> ENU/FLU here, via aerocommon.frames) ---------
 
 class SetpointRejected(ValueError):
     """A setpoint message the simulator refuses (PX4 would log it); the text goes to STATUSTEXT."""
@@ -428,7 +428,7 @@ def convert_position_target(msg: object, yaw_enu_rad: float) -> Setpoint:
     Raises:
         SetpointRejected: unsupported frame or mask, non-finite or out-of-range values.
     """
-    from gcs.frames import ned_to_enu, yaw_enu_to_ned, yaw_ned_to_enu
+    from aerocommon.frames import ned_to_enu, yaw_enu_to_ned, yaw_ned_to_enu
 
     frame = int(msg.coordinate_frame)  # type: ignore[attr-defined]
     mask = int(msg.type_mask)  # type: ignore[attr-defined]
@@ -491,7 +491,7 @@ def convert_attitude_target(msg: object) -> AttitudeSetpoint:
     Raises:
         SetpointRejected: attitude or thrust ignored by the mask, bad quaternion, thrust outside [0, 1].
     """
-    from gcs.frames import quat_ned_frd_to_enu_flu
+    from aerocommon.frames import quat_ned_frd_to_enu_flu
 
     mask = int(msg.type_mask)  # type: ignore[attr-defined]
     if mask & _ATT_IGNORE_BIT or mask & _THRUST_IGNORE_BIT:

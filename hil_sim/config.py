@@ -13,7 +13,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from gcs.perception.config import CameraConfig
+from aerocommon.camera.config import CameraConfig
 from hil_sim.gripper import UgParams
 
 __all__ = [

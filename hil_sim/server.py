@@ -38,8 +38,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from gcs.link import PtyTransport, Transport, UdpTransport, open_transport
-from gcs.link.errors import LinkClosed
+from aerocommon.transport import PtyTransport, Transport, UdpTransport, open_transport
+from aerocommon.transport.errors import LinkClosed
 from hil_sim.autopilot import Autopilot, AutopilotConfig
 from hil_sim.clock import SimClock
 from hil_sim.config import SimConfig
@@ -178,7 +178,7 @@ class SimServer:
                 self.links.append(LinkInfo(f"udp bind :{bind} -> 127.0.0.1:{peer}", t, MavCodec(sysid, 1), True))
         for url in self._listen:
             if url.startswith(("udpout:", "udpout://")):
-                from gcs.link.url import parse_link_url
+                from aerocommon.transport.url import parse_link_url
 
                 u = parse_link_url(url)
                 t = await UdpTransport.open(remote=(u.host, u.port), follow_sender=True)

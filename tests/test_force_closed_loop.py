@@ -15,7 +15,7 @@ from gcs.force import (
     GraspVerdict,
     PayloadWeigher,
 )
-from gcs.force_scenario import ForcePlant, ScenarioRun, run_force_scenario, scenario_summary
+from scenarios.force import ForcePlant, ScenarioRun, run_force_scenario, scenario_summary
 from hil_sim.gripper import UgGripper, UgParams
 
 SEEDS = (0, 1, 2)

@@ -16,9 +16,9 @@ from typing import Any
 import pytest
 
 from gcs.force import ForceControlConfig, ForceController, GraspVerdict, PayloadWeigher, ThrustMapConfig
-from gcs.frames import quat_from_yaw
+from aerocommon.frames import quat_from_yaw
 from gcs.link import MavConnection
-from gcs.link.px4 import Px4Mode
+from aerocommon.px4 import Px4Mode
 from gcs.link.setpoints import Target, attitude_thrust_msg, velocity_enu_msg
 from gcs.vehicle import Vehicle
 from hil_sim.config import PayloadConfig, SimConfig

@@ -21,7 +21,7 @@ from gcs.force import (
     ThrustMapConfig,
     WeighResult,
 )
-from gcs.frames import quat_from_yaw
+from aerocommon.frames import quat_from_yaw
 from hil_sim.config import PayloadConfig, SimConfig
 from hil_sim.flight_stack import AttitudeSetpoint, TrajectorySetpoint
 from hil_sim.gripper import UgParams

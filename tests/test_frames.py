@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gcs import frames as F
+from aerocommon import frames as F
 
 finite = st.floats(-1e4, 1e4, allow_nan=False)
 vec3 = st.tuples(finite, finite, finite).map(np.array)

@@ -15,7 +15,7 @@ import pytest
 
 from gcs.mpc import MpcConfig, SolverOptions, TrajectoryMpc, cache_dir
 from gcs.mpc.ocp import euler_step
-from gcs.mpc.scenarios import SCENARIOS, ScenarioRun, main, run_scenario, scenario_config
+from scenarios.mpc import SCENARIOS, ScenarioRun, main, run_scenario, scenario_config
 
 pytestmark = pytest.mark.slow
 

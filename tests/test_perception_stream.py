@@ -24,7 +24,7 @@ from gcs.perception import (
     realsense_available,
     recorded,
 )
-from gcs.perception.frame import HEADER_STRUCT, FrameHeader, encode_request
+from aerocommon.camera.wire import HEADER_STRUCT, FrameHeader, encode_request
 from hil_sim.camera_stream import CMD_START, CameraStreamServer
 
 SPEC = test_camera(width_px=80, height_px=60)

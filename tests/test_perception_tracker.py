@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from gcs.frames import quat_from_euler, quat_from_yaw, quat_to_rotation, yaw_from_quat
+from aerocommon.frames import quat_from_euler, quat_from_yaw, quat_to_rotation, yaw_from_quat
 from gcs.perception import (
     BlobConfig,
     CameraConfig,

@@ -14,7 +14,7 @@ import pybullet as p
 import pytest
 from perception_scenes import GREEN, RED, scene, tan_half, test_camera, vehicle_looking_at
 
-from gcs.frames import quat_from_yaw
+from aerocommon.frames import quat_from_yaw
 from gcs.perception import (
     RECORD_FIELDS,
     BlobConfig,

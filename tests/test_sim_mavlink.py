@@ -640,7 +640,7 @@ class TestTcpLink:
 
 class TestAttitudeThrustAndCommandInt:
     async def test_that_attitude_thrust_setpoints_hover_at_mpc_thr_hover_and_climb_above_it(self) -> None:
-        from gcs.frames import quat_enu_flu_to_ned_frd, quat_from_yaw
+        from aerocommon.frames import quat_enu_flu_to_ned_frd, quat_from_yaw
 
         async with lockstep_sim() as (srv, p):
             await run(takeoff_offboard, p, 2.0)

@@ -305,7 +305,7 @@ def test_that_unknown_autopilot_params_are_refused_by_name() -> None:
 def test_that_the_fast_telemetry_conversions_equal_gcs_frames() -> None:
     import numpy as np
 
-    from gcs.frames import euler_from_quat, quat_enu_flu_to_ned_frd
+    from aerocommon.frames import euler_from_quat, quat_enu_flu_to_ned_frd
     from hil_sim.autopilot_streams import euler_fast, q_enu_flu_to_ned_frd_fast
 
     rng = np.random.default_rng(0)

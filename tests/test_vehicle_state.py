@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from gcs import frames
+from aerocommon import frames
 from gcs.link import Px4Mode
 from gcs.vehicle_state import VehicleStateTracker
 from mavlink_dialect.codec import MavCodec, dialect

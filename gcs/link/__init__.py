@@ -37,12 +37,12 @@ from gcs.link.errors import (
 )
 from gcs.link.events import LinkEvent, LinkLost, LinkRecovered, PeerConnected
 from gcs.link.heartbeat import HeartbeatMonitor, HeartbeatSchedule
-from gcs.link.px4 import Px4Mode, decode_px4_mode, mav_cmd_name, mav_result_name
+from aerocommon.px4 import Px4Mode, decode_px4_mode, mav_cmd_name, mav_result_name
 from gcs.link.setpoints import Target, attitude_thrust_msg, velocity_body_msg, velocity_enu_msg
 from gcs.link.streamer import SetpointStream, SetpointStreamer
 from gcs.link.tlog import TlogWriter, use_dialect_in_mavutil
-from gcs.link.transport import Transport, TransportStats
-from gcs.link.transports import (
+from aerocommon.transport.transport import Transport, TransportStats
+from aerocommon.transport.transports import (
     FdTransport,
     PtyTransport,
     SerialTransport,
@@ -51,7 +51,7 @@ from gcs.link.transports import (
     UdpTransport,
     open_transport,
 )
-from gcs.link.url import ACCEPTED_FORMS, LinkUrl, parse_link_url
+from aerocommon.transport.url import ACCEPTED_FORMS, LinkUrl, parse_link_url
 
 __all__ = [
     "ACCEPTED_FORMS", "CommandError", "CommandRejected", "CommandTimeout", "FdTransport",

@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 from gcs.link.errors import CommandRejected, CommandTimeout, LinkClosed
-from gcs.link.px4 import mav_cmd_name, mav_result_name
+from aerocommon.px4 import mav_cmd_name, mav_result_name
 from mavlink_dialect.codec import MAVLinkMessage, dialect
 
 if TYPE_CHECKING:

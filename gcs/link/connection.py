@@ -33,9 +33,9 @@ from gcs.link.errors import LinkClosed, LinkTimeout
 from gcs.link.events import LinkEvent
 from gcs.link.heartbeat import HeartbeatMonitor, HeartbeatSchedule
 from gcs.link.tlog import TlogWriter
-from gcs.link.transport import Transport
-from gcs.link.transports import open_transport
-from gcs.link.url import LinkUrl
+from aerocommon.transport.transport import Transport
+from aerocommon.transport.transports import open_transport
+from aerocommon.transport.url import LinkUrl
 from mavlink_dialect.codec import MavCodec, MAVLinkMessage, dialect, load_signing_key
 
 __all__ = ["MavConnection", "LinkStats", "Subscription"]
@@ -118,7 +118,7 @@ class Subscription:
 
 
 class MavConnection:
-    """A MAVLink 2 endpoint over any :class:`~gcs.link.transport.Transport`.
+    """A MAVLink 2 endpoint over any :class:`~aerocommon.transport.transport.Transport`.
 
     Args:
         transport: an open transport (see :func:`gcs.link.open_transport`).

@@ -1,11 +1,12 @@
 """Errors of the MAVLink link and the vehicle proxy.
 
-A flat tree split by who is at fault: the caller (a bad URL), the wire (timeouts, a
-closed transport) or the vehicle (a rejected command). Each error also subclasses the
-matching builtin so callers that only know the stdlib can still catch it.
+The transport errors (bad URL, closed or failed transport, time-out) live in the neutral layer,
+``aerocommon.transport.errors``, and are re-exported here; the command errors are the GCS's own.
 """
 
 from __future__ import annotations
+
+from aerocommon.transport.errors import LinkClosed, LinkError, LinkTimeout, LinkUrlError, TransportError
 
 __all__ = [
     "LinkError",
@@ -18,34 +19,6 @@ __all__ = [
     "CommandTimeout",
     "ParamError",
 ]
-
-
-class LinkError(Exception):
-    """Base of every error raised by ``gcs.link`` and ``gcs.vehicle``."""
-
-
-class LinkUrlError(LinkError, ValueError):
-    """A connection URL is malformed; the message lists the accepted forms."""
-
-    def __init__(self, url: str, reason: str) -> None:
-        self.url = url
-        self.reason = reason
-        from gcs.link.url import ACCEPTED_FORMS  # late import: url.py imports this module
-
-        msg = f"bad MAVLink connection URL {url!r}: {reason}; accepted forms: {ACCEPTED_FORMS}"
-        super().__init__(msg)
-
-
-class TransportError(LinkError, OSError):
-    """A transport could not be opened or failed (socket, serial port)."""
-
-
-class LinkClosed(LinkError, ConnectionError):
-    """The transport is closed (by us, or the peer ended a stream connection)."""
-
-
-class LinkTimeout(LinkError, TimeoutError):
-    """Nothing matching arrived within the time-out."""
 
 
 class CommandError(LinkError):

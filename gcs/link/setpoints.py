@@ -1,6 +1,6 @@
 """Offboard setpoint message builders: ENU/FLU in, PX4's NED/FRD on the wire.
 
-This is the boundary where our frames meet PX4's (via :mod:`gcs.frames`):
+This is the boundary where our frames meet PX4's (via :mod:`aerocommon.frames`):
 
 * body velocity (FLU: forward, left, up) -> SET_POSITION_TARGET_LOCAL_NED in
   MAV_FRAME_BODY_NED, as MAVSDK's ``set_velocity_body``. PX4 rotates vx/vy by the yaw
@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from gcs import frames
+from aerocommon import frames
 from mavlink_dialect.codec import MAVLinkMessage, dialect
 
 __all__ = [

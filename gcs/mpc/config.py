@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from gcs.frames import camera_to_body_rotation
+from aerocommon.frames import camera_to_body_rotation
 
 __all__ = [
     "CameraConfig",

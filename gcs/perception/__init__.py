@@ -11,7 +11,7 @@ Typical use (sans-IO core; the frame source is the IO edge)::
 
 from gcs.perception.config import BlobConfig, CameraConfig, PerceptionConfig, TrackerConfig
 from gcs.perception.detector import Blob, BlobDetector
-from gcs.perception.frame import CameraFrame, FrameDecodeError, Intrinsics, decode_frame, encode_frame
+from aerocommon.camera.wire import CameraFrame, FrameDecodeError, Intrinsics, decode_frame, encode_frame
 from gcs.perception.pipeline import PerceptionPipeline
 from gcs.perception.records import RECORD_FIELDS, DetectionRecord
 from gcs.perception.sources import (

@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gcs.perception.config import BlobConfig
-from gcs.perception.frame import CameraFrame
+from aerocommon.camera.wire import CameraFrame
 
 __all__ = ["REJECT_DEPTH", "REJECT_SIZE_LARGE", "REJECT_SIZE_SMALL", "Blob", "BlobDetector"]
 

@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from gcs.perception.config import PerceptionConfig
 from gcs.perception.detector import Blob, BlobDetector
-from gcs.perception.frame import CameraFrame
+from aerocommon.camera.wire import CameraFrame
 from gcs.perception.records import DetectionRecord
 from gcs.perception.tracker import PayloadTracker
 from gcs.perception.transform import CameraExtrinsics, PoseBuffer, PoseUnavailableError

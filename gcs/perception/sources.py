@@ -1,7 +1,7 @@
 """Frame sources: one interface (an async iterator of `CameraFrame`s) and its implementations.
 
 - `SimCameraSource`: the simulator's camera stream over TCP (protocol in `hil_sim.camera_stream`,
-  frame format in `gcs.perception.frame`). `pause()` / `resume()` stop and restart the stream,
+  frame format in `aerocommon.camera.wire`). `pause()` / `resume()` stop and restart the stream,
   so the simulator renders only while perception is needed.
 - `ReplaySource` / `FrameRecorder`: a flight's frames recorded to one file (wire frames back to
   back) and played back; `recorded(source, recorder)` tees a live source into a recording.
@@ -23,7 +23,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from gcs.perception.frame import (
+from aerocommon.camera.wire import (
     CMD_START,
     CMD_STOP,
     HEADER_STRUCT,

@@ -3,7 +3,7 @@
     p_world = p_body_world(t) + R_world_body(t) (p_mount_body + R_body_cam p_cam)
 
 i.e. the inverse of the paper's  C p_vis = (W T_B  B T_C)^-1  W p_vis  (text above eq. 12).
-R_body_cam comes from `gcs.frames.camera_to_body_rotation` (the mount's azimuth and pitch).
+R_body_cam comes from `aerocommon.frames.camera_to_body_rotation` (the mount's azimuth and pitch).
 Poses are telemetry samples in vehicle time; positions are interpolated linearly and
 attitudes by slerp between the two samples around the frame's time. A frame older than the
 buffer or newer than the last sample by more than `max_gap_s` has no pose: the detection is
@@ -20,7 +20,7 @@ from collections import deque
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from gcs.frames import camera_to_body_rotation, quat_to_rotation
+from aerocommon.frames import camera_to_body_rotation, quat_to_rotation
 from gcs.perception.config import CameraConfig
 
 __all__ = ["CameraExtrinsics", "PoseBuffer", "PoseUnavailableError", "slerp"]

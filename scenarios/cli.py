@@ -1,7 +1,7 @@
 """`aerograsp scenario {1,2,3,force}`: the paper's numerical validations.
 
-Scenarios 1-3 are the MPC's (Figs. 7-9, `gcs.mpc.scenarios`); `force` is the force
-control's closed-loop response of Fig. 6 (`gcs.force_scenario`).
+Scenarios 1-3 are the MPC's (Figs. 7-9, `scenarios.mpc`); `force` is the force
+control's closed-loop response of Fig. 6 (`scenarios.force`).
 """
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ import argparse
 
 def main(args: argparse.Namespace) -> int:
     if args.which == "force":
-        from gcs.force_scenario import main as force_main
+        from scenarios.force import main as force_main
 
         return force_main(args)
-    from gcs.mpc.scenarios import main as mpc_main
+    from scenarios.mpc import main as mpc_main
 
     return mpc_main(args)

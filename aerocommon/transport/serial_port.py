@@ -18,8 +18,8 @@ import errno
 import os
 import tty
 
-from gcs.link.errors import TransportError
-from gcs.link.transport import Transport
+from aerocommon.transport.errors import TransportError
+from aerocommon.transport.transport import Transport
 
 __all__ = ["FdTransport", "SerialTransport", "PtyTransport"]
 

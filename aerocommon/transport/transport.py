@@ -20,7 +20,7 @@ import asyncio
 from collections import deque
 from dataclasses import dataclass
 
-from gcs.link.errors import LinkClosed
+from aerocommon.transport.errors import LinkClosed
 
 __all__ = ["Transport", "TransportStats"]
 

@@ -26,9 +26,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .config import MpcConfig, SolverOptions
-from .obstacles import Ellipse, distance_to_ellipse
-from .trajectory import MpcResult, TrajectoryMpc
+from gcs.mpc.config import MpcConfig, SolverOptions
+from gcs.mpc.obstacles import Ellipse, distance_to_ellipse
+from gcs.mpc.trajectory import MpcResult, TrajectoryMpc
 
 __all__ = ["SCENARIOS", "ScenarioRun", "ScenarioSpec", "main", "run_scenario", "scenario_config", "target_in_fov"]
 
@@ -206,7 +206,7 @@ def main(args: Any) -> int:
     if getattr(args, "summary", None):
         Path(args.summary).write_text(json.dumps(summary, indent=2) + "\n")
     if getattr(args, "plot", None):
-        from .scenario_plot import plot_run
+        from scenarios.mpc_plot import plot_run
 
         plot_run(run, Path(args.plot))
     sm = summary["mpc_solve_ms"]

@@ -15,8 +15,8 @@ from __future__ import annotations
 import asyncio
 import socket
 
-from gcs.link.errors import TransportError
-from gcs.link.transport import Transport
+from aerocommon.transport.errors import TransportError
+from aerocommon.transport.transport import Transport
 
 __all__ = ["TcpTransport", "TcpServerTransport"]
 

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from .scenarios import ScenarioRun
+    from scenarios.mpc import ScenarioRun
 
 __all__ = ["plot_run"]
 

@@ -20,7 +20,7 @@ import re
 from dataclasses import dataclass
 from typing import Literal
 
-from gcs.link.errors import LinkUrlError
+from aerocommon.transport.errors import LinkUrlError
 
 __all__ = ["ACCEPTED_FORMS", "LinkUrl", "parse_link_url"]
 

@@ -1,12 +1,12 @@
-"""Open a transport from a connection URL (see :mod:`gcs.link.url` for the forms)."""
+"""Open a transport from a connection URL (see :mod:`aerocommon.transport.url` for the forms)."""
 
 from __future__ import annotations
 
-from gcs.link.serial_port import FdTransport, PtyTransport, SerialTransport
-from gcs.link.tcp import TcpServerTransport, TcpTransport
-from gcs.link.transport import Transport, TransportStats
-from gcs.link.udp import UdpTransport
-from gcs.link.url import LinkUrl, parse_link_url
+from aerocommon.transport.serial_port import FdTransport, PtyTransport, SerialTransport
+from aerocommon.transport.tcp import TcpServerTransport, TcpTransport
+from aerocommon.transport.transport import Transport, TransportStats
+from aerocommon.transport.udp import UdpTransport
+from aerocommon.transport.url import LinkUrl, parse_link_url
 
 __all__ = [
     "Transport", "TransportStats", "UdpTransport", "TcpTransport", "TcpServerTransport",

@@ -1,0 +1,44 @@
+"""Errors of the byte transports and URLs (the GCS adds its command errors in ``gcs.link.errors``).
+
+A flat tree split by who is at fault: the caller (a bad URL), the wire (timeouts, a
+closed transport) or the vehicle (a rejected command). Each error also subclasses the
+matching builtin so callers that only know the stdlib can still catch it.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "LinkError",
+    "LinkUrlError",
+    "LinkClosed",
+    "LinkTimeout",
+    "TransportError",
+    ]
+
+
+class LinkError(Exception):
+    """Base of every error raised by the transports, ``gcs.link`` and ``gcs.vehicle``."""
+
+
+class LinkUrlError(LinkError, ValueError):
+    """A connection URL is malformed; the message lists the accepted forms."""
+
+    def __init__(self, url: str, reason: str) -> None:
+        self.url = url
+        self.reason = reason
+        from aerocommon.transport.url import ACCEPTED_FORMS  # late import: url.py imports this module
+
+        msg = f"bad MAVLink connection URL {url!r}: {reason}; accepted forms: {ACCEPTED_FORMS}"
+        super().__init__(msg)
+
+
+class TransportError(LinkError, OSError):
+    """A transport could not be opened or failed (socket, serial port)."""
+
+
+class LinkClosed(LinkError, ConnectionError):
+    """The transport is closed (by us, or the peer ended a stream connection)."""
+
+
+class LinkTimeout(LinkError, TimeoutError):
+    """Nothing matching arrived within the time-out."""
