@@ -1,0 +1,124 @@
+"""`aerograsp view LOG_DIR [--speed X]`: replay a finished flight's signal table on the live page.
+
+Reads what `aerograsp run` leaves in the log directory: `mission.yaml` (the map: obstacles, prior,
+drop-off; the simulator's solids from its `sim:` section), `signals.csv` (the path and the plots,
+paced at X times vehicle time) and `summary.json` (the abort reason and the outcome, if present).
+The page is read-only (no control). Ctrl-C ends it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from gcs.view.feed import ViewFeed
+from gcs.view.scene import scene_from_mission, solids_from_sim_section
+
+__all__ = ["ReplayData", "load_log", "main", "replay_rows"]
+
+EXIT_OK, EXIT_BAD_INPUT = 0, 2
+
+
+class ReplayData:
+    """One flight log, loaded: the scene, the rows (dicts in COLUMNS order) and the summary."""
+
+    def __init__(self, scene: dict[str, Any], rows: list[dict[str, Any]], summary: dict[str, Any] | None) -> None:
+        self.scene, self.rows, self.summary = scene, rows, summary
+
+
+def load_log(log_dir: Path) -> ReplayData:
+    """Load a log directory. Raises ValueError naming the file when something is missing or broken."""
+    from gcs.flightlog.signals import read_signals
+    from gcs.mission.schema import load_mission
+
+    log_dir = Path(log_dir)
+    mission_file, signals_file = log_dir / "mission.yaml", log_dir / "signals.csv"
+    for f in (mission_file, signals_file):
+        if not f.is_file():
+            msg = f"{f}: not found (is {log_dir} a flight log directory from `aerograsp run`?)"
+            raise ValueError(msg)
+    mission = load_mission(mission_file)
+    raw = yaml.safe_load(mission_file.read_text(encoding="utf-8")) or {}
+    solids = solids_from_sim_section(raw.get("sim") if isinstance(raw, dict) else None)
+    try:
+        cols = read_signals(signals_file)
+    except (StopIteration, ValueError) as exc:
+        msg = f"{signals_file}: unreadable signal table ({exc or 'empty'})"
+        raise ValueError(msg) from exc
+    names = list(cols)
+    n = len(cols["t_s"]) if "t_s" in cols else 0
+    if n == 0:
+        msg = f"{signals_file}: no rows"
+        raise ValueError(msg)
+    lists = [cols[k].tolist() for k in names]
+    rows = [dict(zip(names, vals, strict=True)) for vals in zip(*lists, strict=True)]
+    summary = None
+    with contextlib.suppress(OSError, json.JSONDecodeError):
+        summary = json.loads((log_dir / "summary.json").read_text(encoding="utf-8"))
+    return ReplayData(scene_from_mission(mission, solids, live=False), rows, summary)
+
+
+async def replay_rows(feed: ViewFeed, data: ReplayData, speed: float,
+                      clock: Callable[[], float] = time.monotonic, tick_s: float = 0.02) -> None:
+    """Push the rows into the feed at `speed` times vehicle time, then mark the feed done."""
+    reason = (data.summary or {}).get("aborted_reason")
+    t0 = data.rows[0]["t_s"]
+    start = clock()
+    i, n = 0, len(data.rows)
+    while i < n:
+        t_now = t0 + (clock() - start) * speed
+        while i < n and not (data.rows[i]["t_s"] > t_now):  # NaN times are pushed at once
+            feed.push_row(data.rows[i], reason)
+            i += 1
+        await asyncio.sleep(tick_s)
+    feed.finish(data.summary)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Entry of `aerograsp view`: returns the exit code."""
+    from gcs.view.server import ViewError, ViewServer, parse_listen
+
+    speed = float(getattr(args, "speed", None) or 1.0)
+    if not (math.isfinite(speed) and speed > 0):
+        print(f"aerograsp view: --speed must be > 0 (got {speed})", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        data = load_log(Path(args.log_dir))
+        host, port = parse_listen(getattr(args, "listen", None))
+    except (ValueError, ViewError) as exc:
+        print(f"aerograsp view: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+    async def serve() -> int:
+        feed = ViewFeed(scene=data.scene)
+        server = ViewServer(feed, host, port)
+        try:
+            await server.start()
+        except ViewError as exc:
+            print(f"aerograsp view: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        print(server.banner(), flush=True)
+        print(f"replaying {args.log_dir} at {speed:g}x ({data.rows[-1]['t_s'] - data.rows[0]['t_s']:.1f} s of flight); "
+              "Ctrl-C to stop", flush=True)
+        try:
+            await replay_rows(feed, data, speed)
+            print("replay finished; the page stays up until Ctrl-C", flush=True)
+            await asyncio.Event().wait()
+        finally:
+            await server.aclose(flush_s=0.0)
+        return EXIT_OK
+
+    try:
+        return asyncio.run(serve())
+    except KeyboardInterrupt:
+        return EXIT_OK
