@@ -1,0 +1,50 @@
+"""The `aerograsp campaign` options (argparse only, so building the CLI parser stays cheap)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+__all__ = ["add_arguments"]
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer (got {text!r})") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1 (got {value})")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer (got {text!r})") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0 (got {value})")
+    return value
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("mission", type=Path, metavar="MISSION.yaml")
+    p.add_argument("--runs", type=_positive_int, required=True, metavar="N", help="number of flights")
+    p.add_argument("--vary", action="append", default=[], metavar="SPEC",
+                   help="PATH=DIST, e.g. sim.wind.gust_std_m_s=uniform:0:1, sim.payload.position_m=disk:0.5, "
+                        "sim.load_cell.bias_n=normal:0:0.2, choice:a,b,c, const:V (docs/campaigns.md); repeatable")
+    p.add_argument("--seed", type=_seed, default=0, help="campaign seed: run i flies with seed S+i (default 0)")
+    p.add_argument("--workers", type=_positive_int, metavar="K",
+                   help="flights at once (default: the core count; with --address: the cluster's CPUs)")
+    p.add_argument("--engine", choices=["local", "ray"], default="local",
+                   help="local process pool (default) or Ray (pip install 'aerograsp[cluster]')")
+    p.add_argument("--address", metavar="RAY_ADDRESS",
+                   help="Ray cluster to join: auto or ray://HOST:10001 (default: start a local Ray)")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR",
+                   help="campaign directory: campaign.sqlite, report.md, report/, runs/")
+    p.add_argument("--resume", action="store_true", help="continue the campaign in DIR, skipping finished seeds")
+    p.add_argument("--keep-logs", action="store_true",
+                   help="keep every run's flight log (tlog, signals); default: keep only mission and summary")
+    p.add_argument("--run-timeout", type=float, default=3600.0, metavar="S",
+                   help="kill a flight that takes longer than S wall seconds (default 3600)")
