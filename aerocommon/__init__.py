@@ -4,6 +4,7 @@
 - `px4`: PX4's custom-mode table and MAVLink enum names
 - `transport`: UDP/TCP/serial/pty byte transports and connection URLs
 - `camera`: the RGB-D camera's optics/mount and the camera stream's wire format
+- `types`: the shared type aliases (`Vec3`, `Vec2`)
 
 `gcs` and `hil_sim` may import this package and `mavlink_dialect`; this package imports neither of
 them (tests/test_layers.py walks the imports).

@@ -90,7 +90,8 @@ def decode_px4_mode(custom_mode: int) -> Px4Mode | None:
 
 
 def _enum_name(enum_name: str, value: int) -> str:
-    entry = dialect.enums.get(enum_name, {}).get(value)
+    entries = dialect.enums.get(enum_name)
+    entry = entries.get(value) if entries is not None else None
     return entry.name if entry is not None else f"{enum_name}_{value}"
 
 

@@ -14,8 +14,8 @@ from statistics import mean
 from typing import Any
 
 from gcs.force.config import ForceControlConfig
-from scenarios.force import run_force_scenario, scenario_summary
 from hil_sim.gripper import UgParams
+from scenarios.force import run_force_scenario, scenario_summary
 
 VARIANTS: dict[str, dict[str, Any]] = {
     "Table 2 plain (baseline)": {"shrink_feedforward_m": 0.0},

@@ -39,12 +39,12 @@ def _timed(owner: Any, name: str, key: str) -> None:
     setattr(owner, name, wrapper)
 
 
-def physics_baseline(mission: Any, duration_s: float = 10.0) -> float:
+def physics_baseline(mission: Any, world: Any, duration_s: float = 10.0) -> float:
     """Real-time factor of the bare physics (hover setpoint) on the mission's world."""
     from hil_sim.flight_stack import TrajectorySetpoint
     from hil_sim.simulation import Simulation
 
-    with Simulation(mission.sim, seed=0) as sim:
+    with Simulation(world, seed=0) as sim:
         sim.flight.arm()
         x, y, _ = mission.home.position_m
         sim.flight.set_setpoint(TrajectorySetpoint.position((x, y, 1.5)))
@@ -59,14 +59,13 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     opts = ap.parse_args()
 
-    from gcs import app
-    from gcs.mission import load_mission
+    from gcs import app, composition
     from gcs.mpc import TrajectoryMpc
     from gcs.perception import PerceptionPipeline
     from hil_sim.simulation import Simulation
 
-    mission = load_mission(opts.mission)
-    base_rtf = physics_baseline(mission)
+    mission, world = composition.load_with_sim(opts.mission)
+    base_rtf = physics_baseline(mission, world)
     _timed(TrajectoryMpc, "solve", "mpc")
     _timed(Simulation, "step", "physics")
     _timed(Simulation, "render_camera", "rendering")
@@ -85,7 +84,7 @@ def main() -> None:
         args = argparse.Namespace(mission=opts.mission, connect=None, speed=None, lockstep=True,
                                   log_dir=Path(tmp) / "log", summary=None, seed=opts.seed, no_plots=True)
         t0 = time.perf_counter()
-        rc = asyncio.run(app.fly(mission, args))
+        rc = asyncio.run(app.fly(mission, args, composition.embedded_factory(world)))
         wall = time.perf_counter() - t0
         import json
 

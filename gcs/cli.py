@@ -1,8 +1,10 @@
 """`aerograsp` command line: argument parsing and exit codes only, no logic.
 
-Each subcommand names the module and function that implements it; the module is
-imported only when the subcommand runs, so `aerograsp --help` stays fast and a part
-that is missing says so instead of breaking the others.
+Part of the composition root (with `gcs.composition`): the one place that names both the GCS and
+the simulator. Each subcommand names the module and function that implements it; the module is
+imported only when the subcommand runs, so `aerograsp --help` stays fast and a part that is missing
+says so instead of breaking the others. `run`, `validate` and `sim` go through `gcs.composition`,
+which validates a mission's `sim:` section with the simulator's model and wires the embedded simulator.
 
 Exit codes (DESIGN.md): 0 mission succeeded; 1 mission failed or aborted safely;
 2 bad input (usage, mission file); 3 link failure.
@@ -25,9 +27,9 @@ EXIT_LINK = 3
 
 # subcommand -> (module, function). The function takes the parsed Namespace, returns an exit code.
 HANDLERS: dict[str, tuple[str, str]] = {
-    "run": ("gcs.mission.commands", "run_main"),
-    "sim": ("hil_sim.cli", "main"),
-    "validate": ("gcs.mission.commands", "validate_main"),
+    "run": ("gcs.composition", "run_main"),
+    "sim": ("gcs.composition", "sim_main"),
+    "validate": ("gcs.composition", "validate_main"),
     "scenario": ("scenarios.cli", "main"),
     "identify": ("gcs.identify", "main"),
     "plot": ("gcs.flightlog.plots", "main"),

@@ -195,9 +195,9 @@ def to_yaml_snippet(fits: Sequence[AxisFit]) -> str:
 async def identify_vehicle(url: str, axes: Sequence[str], *, altitude_m: float = 2.0, amplitude: float = 0.5,
                            pre_s: float = 1.5, hold_s: float = 4.0, post_s: float = 2.0,
                            connect_timeout_s: float = 15.0) -> list[AxisFit]:
-    """Fly the step experiments over MAVLink on any PX4-like vehicle and fit each axis.
+    """Fly the step experiments over MAVLink on a vehicle of the default profile (PX4) and fit each axis.
 
-    Sequence: wait for a heartbeat, stream a zero body velocity, OFFBOARD, arm, climb to
+    Sequence: wait for a heartbeat, stream a zero body velocity, external control (PX4 OFFBOARD), arm, climb to
     ``altitude_m`` above the start, one ``StepExperiment`` per axis (body-frame velocity steps of
     ``amplitude`` m/s, yaw-rate step of ``amplitude`` rad/s; ``pre_s``/``hold_s``/``post_s`` as in
     ``StepExperiment``), then land and wait for disarm.
@@ -207,7 +207,8 @@ async def identify_vehicle(url: str, axes: Sequence[str], *, altitude_m: float =
         gcs.link.LinkError: connection, command or time-out failures.
         IdentificationError: a response that cannot be fitted.
     """
-    from gcs.link import LinkError, MavConnection, Px4Mode
+    from gcs.autopilot import FlightMode
+    from gcs.link import LinkError, MavConnection
     from gcs.vehicle import Vehicle
     from mavlink_dialect.codec import dialect
 
@@ -220,11 +221,12 @@ async def identify_vehicle(url: str, axes: Sequence[str], *, altitude_m: float =
         z0 = vehicle.state.altitude_m
         fits: list[AxisFit] = []
         try:
-            t_ready = vehicle.state.position_t_s + 1.0  # PX4 wants a live setpoint stream before OFFBOARD
+            # the autopilot wants a live setpoint stream before it grants external control
+            t_ready = vehicle.state.position_t_s + vehicle.profile.setpoints.stream_before_external_s
             while vehicle.state.position_t_s < t_ready:
                 vehicle.set_velocity_body([0.0, 0.0, 0.0])
                 await _next_sample(vehicle)
-            await vehicle.set_mode(Px4Mode.OFFBOARD)
+            await vehicle.set_mode(FlightMode.EXTERNAL)
             await vehicle.arm()
             while vehicle.state.altitude_m < z0 + altitude_m:
                 vehicle.set_velocity_body([0.0, 0.0, 0.8])

@@ -5,10 +5,12 @@
 connection listener) and offers the commands a mission needs, each a COMMAND_LONG that
 waits for its COMMAND_ACK with a time-out and retries (see :mod:`gcs.link.commands`).
 
-Setpoints are given in ENU/FLU and converted to PX4's NED/FRD at this boundary
+Setpoints are given in ENU/FLU and converted to the autopilot's NED/FRD at this boundary
 (:mod:`gcs.link.setpoints`). Setting one refreshes a streamer that re-sends the latest
 setpoint at ``setpoint_rate_hz``; if the core stops refreshing for ``deadman_s`` the
-stream stops, so PX4's own offboard-loss failsafe acts (client-side dead-man).
+stream stops, so the autopilot's own offboard-loss failsafe acts (client-side dead-man).
+What is autopilot-specific (mode encoding, setpoint-rate rule) comes from an
+:class:`~gcs.autopilot.AutopilotProfile` (default PX4).
 
 Usage::
 
@@ -17,7 +19,7 @@ Usage::
         await vehicle.wait_connected(timeout_s=10)
         await vehicle.arm()
         vehicle.set_velocity_enu([0, 0, 0.5])        # streaming starts
-        await vehicle.set_mode(Px4Mode.OFFBOARD)
+        await vehicle.set_mode(FlightMode.EXTERNAL)   # PX4: OFFBOARD
 """
 
 from __future__ import annotations
@@ -31,16 +33,16 @@ from typing import Literal
 
 from numpy.typing import ArrayLike
 
+from gcs.autopilot import PX4, AutopilotProfile, FlightMode
 from gcs.link.commands import NAN, send_command_long
 from gcs.link.connection import MavConnection
 from gcs.link.errors import LinkTimeout, ParamError
-from aerocommon.px4 import Px4Mode
 from gcs.link.setpoints import Target, attitude_thrust_msg, velocity_body_msg, velocity_enu_msg
 from gcs.link.streamer import SetpointStreamer
 from gcs.vehicle_state import TELEMETRY_TYPES, GripperStatus, VehicleState, VehicleStateTracker
 from mavlink_dialect.codec import MAVLinkMessage, dialect
 
-__all__ = ["Vehicle", "ParamValue", "VehicleState", "GripperStatus", "Px4Mode"]
+__all__ = ["Vehicle", "ParamValue", "VehicleState", "GripperStatus", "FlightMode"]
 
 _FORCE_ARM_MAGIC = 21196  # PX4: param2 of ARM_DISARM that skips the checks
 _INT_TYPES = (dialect.MAV_PARAM_TYPE_INT8, dialect.MAV_PARAM_TYPE_UINT8, dialect.MAV_PARAM_TYPE_INT16,
@@ -79,17 +81,26 @@ class Vehicle:
         in_progress_timeout_s: wait for the final ack after IN_PROGRESS [s] (3).
         setpoint_rate_hz: offboard setpoint re-send rate [Hz] (20).
         deadman_s: stop streaming when the core has not refreshed the setpoint for this long [s] (0.5).
+        profile: the autopilot family (mode encoding, setpoint rules); default PX4.
+
+    Raises:
+        ValueError: ``setpoint_rate_hz`` is not above the profile's minimum (external control would drop).
     """
 
     def __init__(self, conn: MavConnection, target_system: int = 1, target_component: int = 1, *,
                  command_timeout_s: float = 0.5, command_retries: int = 3, in_progress_timeout_s: float = 3.0,
-                 setpoint_rate_hz: float = 20.0, deadman_s: float = 0.5) -> None:
+                 setpoint_rate_hz: float = 20.0, deadman_s: float = 0.5, profile: AutopilotProfile = PX4) -> None:
+        if not setpoint_rate_hz > profile.setpoints.min_rate_hz:
+            msg = (f"setpoint_rate_hz = {setpoint_rate_hz:g} Hz: {profile.name} needs a stream faster than "
+                   f"{profile.setpoints.min_rate_hz:g} Hz to keep external control")
+            raise ValueError(msg)
         self.conn = conn
+        self.profile = profile
         self.target = Target(target_system, target_component)
         self.command_timeout_s = command_timeout_s
         self.command_retries = command_retries
         self.in_progress_timeout_s = in_progress_timeout_s
-        self.tracker = VehicleStateTracker(target_system, target_component)
+        self.tracker = VehicleStateTracker(target_system, target_component, profile)
         self.streamer = SetpointStreamer(conn, setpoint_rate_hz, deadman_s, on_trip=self._on_deadman)
         self.deadman_trips = 0
         self._changed = asyncio.Event()
@@ -170,16 +181,16 @@ class Vehicle:
         """MAV_CMD_NAV_LAND at the current position (PX4: AUTO.LAND)."""
         await self.command(dialect.MAV_CMD_NAV_LAND, [0, 0, 0, NAN, NAN, NAN, NAN])
 
-    async def set_mode(self, mode: Px4Mode | str) -> None:
-        """MAV_CMD_DO_SET_MODE with PX4's custom main/sub mode (OFFBOARD needs a live setpoint stream)."""
-        m = Px4Mode.parse(mode)
-        base = dialect.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-        if self.state.armed:
-            base |= dialect.MAV_MODE_FLAG_SAFETY_ARMED
-        await self.command(dialect.MAV_CMD_DO_SET_MODE, [base, m.main_mode, m.sub_mode])
+    async def set_mode(self, mode: FlightMode | str) -> None:
+        """MAV_CMD_DO_SET_MODE as the profile encodes it (EXTERNAL needs a live setpoint stream).
+
+        ``mode`` is a :class:`FlightMode` or a name the profile parses (``"HOLD"``, PX4's ``"AUTO.LOITER"``).
+        """
+        params = self.profile.encode_mode(self.profile.parse_mode(mode), armed=self.state.armed)
+        await self.command(dialect.MAV_CMD_DO_SET_MODE, params)
 
     async def hold(self) -> None:
-        await self.set_mode(Px4Mode.AUTO_LOITER)
+        await self.set_mode(FlightMode.HOLD)
 
     async def set_message_rate(self, message_id: int, rate_hz: float | None) -> None:
         """MAV_CMD_SET_MESSAGE_INTERVAL: ``rate_hz`` > 0, 0 to stop, None for the default rate."""
@@ -191,14 +202,19 @@ class Vehicle:
         await self.command(dialect.MAV_CMD_REQUEST_MESSAGE, [message_id, 0, 0, 0, 0, 0, 0])
 
     # -- parameters ---------------------------------------------------------------------
-    async def _param_exchange(self, name: str, build: Callable[[], MAVLinkMessage]) -> MAVLinkMessage:
+    async def _param_exchange(
+        self, name: str, build: Callable[[], MAVLinkMessage]
+    ) -> dialect.MAVLink_param_value_message:
         def is_value(m: MAVLinkMessage) -> bool:
-            return m.get_srcSystem() == self.target.system_id and m.param_id == name
+            return (isinstance(m, dialect.MAVLink_param_value_message)
+                    and m.get_srcSystem() == self.target.system_id and m.param_id == name)
 
         for _ in range(self.command_retries + 1):
             self.conn.send(build())
             try:
-                return await self.conn.wait_for("PARAM_VALUE", is_value, self.command_timeout_s)
+                pv = await self.conn.wait_for("PARAM_VALUE", is_value, self.command_timeout_s)
+                assert isinstance(pv, dialect.MAVLink_param_value_message)  # is_value checked it
+                return pv
             except LinkTimeout:
                 continue
         msg = f"parameter {name!r}: no PARAM_VALUE after {self.command_retries + 1} attempts"
@@ -287,7 +303,7 @@ class Vehicle:
                                                  q_enu_flu, thrust, body_rates_flu_rad_s))
 
     def stop_setpoints(self) -> None:
-        """Stop streaming on purpose (switch PX4 out of OFFBOARD first)."""
+        """Stop streaming on purpose (switch the autopilot out of FlightMode.EXTERNAL first)."""
         self.streamer.stop()
 
     @property

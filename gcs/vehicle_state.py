@@ -1,13 +1,14 @@
 """Vehicle state from telemetry, in ENU/FLU on the vehicle's clock (sans-IO).
 
 :class:`VehicleStateTracker` takes received MAVLink messages (``handle(msg)``) and keeps
-a :class:`VehicleState` snapshot. PX4's NED/FRD is converted here through
+a :class:`VehicleState` snapshot -- the one meaning of "vehicle state" in the GCS: what
+telemetry says, in world ENU / body FLU. The autopilot's NED/FRD is converted here through
 :mod:`aerocommon.frames`:
 
 * LOCAL_POSITION_NED -> position/velocity ENU; ATTITUDE_QUATERNION (preferred) or
   ATTITUDE -> attitude quaternion body FLU -> world ENU, yaw REP-103, body rates FLU;
 * HEARTBEAT from the autopilot (target system/component only, as MAVSDK) -> armed,
-  PX4 mode, system status; EXTENDED_SYS_STATE -> landed state;
+  flight mode (decoded by the autopilot profile into a neutral `FlightMode`), system status; EXTENDED_SYS_STATE -> landed state;
 * UG_GRIPPER_STATUS -> load-cell force (compression +), beta, state, attachment.
 
 Vehicle time ``t_s`` comes from the messages' ``time_boot_ms`` / ``time_usec`` (the
@@ -22,7 +23,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from aerocommon import frames
-from aerocommon.px4 import Px4Mode, decode_px4_mode
+from gcs.autopilot import PX4, AutopilotProfile, FlightMode
 from mavlink_dialect.codec import MAVLinkMessage, dialect
 
 __all__ = ["GripperStatus", "VehicleState", "VehicleStateTracker", "TELEMETRY_TYPES"]
@@ -67,7 +68,8 @@ class VehicleState:
     body_rates_flu_rad_s: np.ndarray = field(default_factory=_zeros)
     attitude_t_s: float = math.nan
     armed: bool = False
-    mode: Px4Mode | None = None  # None until a heartbeat (or an unknown custom mode)
+    mode: FlightMode = FlightMode.UNKNOWN  # UNKNOWN until a heartbeat (or for an undecodable custom mode)
+    mode_name: str = ""  # the autopilot's own name for it ("OFFBOARD", "AUTO.LOITER"), for logs
     custom_mode: int = 0
     base_mode: int = 0
     system_status: int = dialect.MAV_STATE_UNINIT
@@ -96,11 +98,13 @@ class VehicleStateTracker:
 
     Args:
         system_id, component_id: the autopilot whose HEARTBEATs count (PX4: 1, 1).
+        profile: decodes the HEARTBEAT's custom mode (default PX4).
     """
 
-    def __init__(self, system_id: int = 1, component_id: int = 1) -> None:
+    def __init__(self, system_id: int = 1, component_id: int = 1, profile: AutopilotProfile = PX4) -> None:
         self.system_id = system_id
         self.component_id = component_id
+        self.profile = profile
         self.state = VehicleState()
 
     def handle(self, msg: MAVLinkMessage) -> bool:
@@ -119,40 +123,40 @@ class VehicleStateTracker:
     def _t(self, t_s: float) -> float:
         return max(self.state.t_s, t_s)
 
-    def _on_heartbeat(self, m: MAVLinkMessage) -> dict:
+    def _on_heartbeat(self, m: dialect.MAVLink_heartbeat_message) -> dict[str, object]:
         if m.get_srcComponent() != self.component_id or m.type == dialect.MAV_TYPE_GCS:
             return {}
-        custom = m.base_mode & dialect.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        decoded = self.profile.decode_mode(m.base_mode, m.custom_mode)
         return dict(armed=bool(m.base_mode & dialect.MAV_MODE_FLAG_SAFETY_ARMED),
-                    mode=decode_px4_mode(m.custom_mode) if custom else None, custom_mode=m.custom_mode,
+                    mode=decoded.mode, mode_name=decoded.name, custom_mode=m.custom_mode,
                     base_mode=m.base_mode, system_status=m.system_status, autopilot=m.autopilot,
                     heartbeats=self.state.heartbeats + 1)
 
-    def _on_local_position_ned(self, m: MAVLinkMessage) -> dict:
+    def _on_local_position_ned(self, m: dialect.MAVLink_local_position_ned_message) -> dict[str, object]:
         t = m.time_boot_ms * 1e-3
         return dict(position_enu_m=frames.ned_to_enu([m.x, m.y, m.z]),
                     velocity_enu_m_s=frames.ned_to_enu([m.vx, m.vy, m.vz]), position_t_s=t, t_s=self._t(t))
 
-    def _attitude(self, t: float, q_ned_frd: np.ndarray, rates_frd: list[float]) -> dict:
+    def _attitude(self, t: float, q_ned_frd: np.ndarray, rates_frd: list[float]) -> dict[str, object]:
         q = frames.quat_ned_frd_to_enu_flu(q_ned_frd)
         roll, pitch, yaw = frames.euler_from_quat(q)
         return dict(q_enu_flu=q, roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw,
                     body_rates_flu_rad_s=frames.rates_frd_to_flu(rates_frd), attitude_t_s=t, t_s=self._t(t))
 
-    def _on_attitude_quaternion(self, m: MAVLinkMessage) -> dict:
-        q = np.array([m.q1, m.q2, m.q3, m.q4], dtype=float)
+    def _on_attitude_quaternion(self, m: dialect.MAVLink_attitude_quaternion_message) -> dict[str, object]:
+        q = np.array([m.q1, m.q2, m.q3, m.q4], dtype=np.float64)
         if not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-6:
             return {}
         return self._attitude(m.time_boot_ms * 1e-3, q, [m.rollspeed, m.pitchspeed, m.yawspeed])
 
-    def _on_attitude(self, m: MAVLinkMessage) -> dict:
+    def _on_attitude(self, m: dialect.MAVLink_attitude_message) -> dict[str, object]:
         q = frames.quat_from_euler(m.roll, m.pitch, m.yaw)
         return self._attitude(m.time_boot_ms * 1e-3, q, [m.rollspeed, m.pitchspeed, m.yawspeed])
 
-    def _on_extended_sys_state(self, m: MAVLinkMessage) -> dict:
+    def _on_extended_sys_state(self, m: dialect.MAVLink_extended_sys_state_message) -> dict[str, object]:
         return dict(landed_state=m.landed_state)
 
-    def _on_ug_gripper_status(self, m: MAVLinkMessage) -> dict:
+    def _on_ug_gripper_status(self, m: dialect.MAVLink_ug_gripper_status_message) -> dict[str, object]:
         t = m.time_usec * 1e-6
         g = GripperStatus(t_s=t, force_n=m.force, beta=m.beta, state=m.state,
                           payload_attached=bool(m.payload_attached), payload_mass_kg=m.payload_mass,

@@ -16,12 +16,12 @@ It never touches sockets or clocks: the server calls
 Identity: system 1, component 1, MAV_AUTOPILOT_PX4, MAV_TYPE_HEXAROTOR, PX4 custom modes. Messages
 addressed to another system (or a component other than 0/1) are ignored and counted. Every time
 field carries vehicle time (``time_boot_ms``/``time_usec`` since simulator start). World ENU and body
-FLU are converted to NED/FRD here, through ``aerocommon.frames``, and nowhere else in hil_sim.
+FLU meet NED/FRD only in the autopilot's modules, through ``aerocommon.frames``: inbound setpoints in
+``hil_sim.setpoint_decoding``, outbound telemetry in ``hil_sim.autopilot_streams``.
 
-MAV_CMD_DO_GRIPPER is answered like PX4's payload_deliverer: ACCEPTED at once when the gripper is
-already in the requested state, else IN_PROGRESS (repeated every second) then ACCEPTED when the
-membrane reaches the state or PD_GRIPPER_TO has passed; CANCELLED for a running action that the
-opposite action replaces; TEMPORARILY_REJECTED for a repeat of the running one; DENIED otherwise.
+Gripper commands (MAV_CMD_DO_GRIPPER as PX4's payload_deliverer, UG_GRIPPER_COMMAND) are answered
+by ``hil_sim.autopilot_gripper``; the telemetry builders and their schedule are
+``hil_sim.autopilot_streams``.
 """
 
 from __future__ import annotations
@@ -33,18 +33,11 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from aerocommon.px4 import Px4Mode
+from hil_sim.autopilot_gripper import GripperCommands
 from hil_sim.autopilot_streams import StreamBuilder, VehicleSnapshot, snapshot_of
-from hil_sim.commander import (
-    FORCE_MAGIC,
-    PARAM_SPECS,
-    Commander,
-    Px4Mode,
-    SetpointRejected,
-    VehicleState,
-    convert_attitude_target,
-    convert_position_target,
-)
-from hil_sim.gripper import GripperState
+from hil_sim.commander import FORCE_MAGIC, PARAM_SPECS, Commander, VehicleState
+from hil_sim.setpoint_decoding import SetpointRejected, convert_attitude_target, convert_position_target
 from mavlink_dialect import jamming_gripper as mav
 
 __all__ = ["Autopilot", "AutopilotConfig", "AutopilotStats"]
@@ -84,17 +77,7 @@ class AutopilotStats:
     handled: int = 0
 
 
-@dataclass(slots=True)
-class _GripperAction:
-    close: bool
-    started_s: float
-    last_progress_s: float
-    src: tuple[int, int]
-
-
 _SEV_CRITICAL, _SEV_WARNING, _SEV_INFO = mav.MAV_SEVERITY_CRITICAL, mav.MAV_SEVERITY_WARNING, mav.MAV_SEVERITY_INFO
-# MAV_RESULT_CANCELLED (6) is in common.xml but not in the generated module's enum.
-RESULT_CANCELLED = getattr(mav, "MAV_RESULT_CANCELLED", 6)
 
 
 class Autopilot:
@@ -122,8 +105,7 @@ class Autopilot:
         self._out: list[Any] = []
         self._text_last: dict[str, float] = {}
         self._text_id = 0
-        self._grip: _GripperAction | None = None
-        self._last_action = 0
+        self.gripper_commands = GripperCommands(self)
         self.streams = StreamBuilder(self, self.config.stream_rates_hz)
         self._unix_epoch_s = unix_epoch_s
         self.armed_time_s = 0.0
@@ -166,7 +148,8 @@ class Autopilot:
         for seq, chunk in enumerate(chunks):
             self.send(self.mav.statustext_encode(severity, chunk, self._text_id, seq))
 
-    def _ack(self, command: int, result: int, src: tuple[int, int], progress: int = 0) -> None:
+    def ack(self, command: int, result: int, src: tuple[int, int], progress: int = 0) -> None:
+        """Queue a COMMAND_ACK for ``command`` to the sender ``src`` (system, component)."""
         self.send(self.mav.command_ack_encode(command, result, progress, 0, src[0], src[1]))
 
     # ---- inbound ----------------------------------------------------------------------------
@@ -190,7 +173,7 @@ class Autopilot:
         elif kind in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
             self._param(msg)
         elif kind == "UG_GRIPPER_COMMAND":
-            self._ug_command(int(msg.action))
+            self.gripper_commands.ug_command(int(msg.action))
         elif kind == "PING" and tgt_sys == 0:
             self.send(self.mav.ping_encode(int(self.t_s * 1e6), msg.seq, src[0], src[1]))
         elif kind == "TIMESYNC" and msg.tc1 == 0:
@@ -218,7 +201,7 @@ class Autopilot:
         c = self.commander
         if cmd == mav.MAV_CMD_COMPONENT_ARM_DISARM:
             if not math.isfinite(p[0]) or round(p[0]) not in (0, 1):
-                self._ack(cmd, mav.MAV_RESULT_DENIED, src)
+                self.ack(cmd, mav.MAV_RESULT_DENIED, src)
                 self.statustext(f"ARM_DISARM: param1 must be 0 or 1 (got {p[0]})")
                 return
             force = math.isfinite(p[1]) and round(p[1]) == FORCE_MAGIC
@@ -230,7 +213,7 @@ class Autopilot:
             sub = int(p[2]) if math.isfinite(p[2]) else 0
             mode = Px4Mode.from_main_sub(main, sub) if base & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED else None
             if mode is None:
-                self._ack(cmd, mav.MAV_RESULT_TEMPORARILY_REJECTED, src)
+                self.ack(cmd, mav.MAV_RESULT_TEMPORARILY_REJECTED, src)
                 self.statustext(f"Mode change denied: base {base} main {main} sub {sub} unknown")
                 return
             self._finish(cmd, c.set_mode(t, mode), src)
@@ -245,88 +228,26 @@ class Autopilot:
             self._finish(cmd, c.rtl(t), src)
         elif cmd == mav.MAV_CMD_SET_MESSAGE_INTERVAL:
             ok = self.streams.set_interval(int(p[0]) if math.isfinite(p[0]) else -1, p[1])
-            self._ack(cmd, mav.MAV_RESULT_ACCEPTED if ok else mav.MAV_RESULT_UNSUPPORTED, src)
+            self.ack(cmd, mav.MAV_RESULT_ACCEPTED if ok else mav.MAV_RESULT_UNSUPPORTED, src)
         elif cmd in (mav.MAV_CMD_REQUEST_MESSAGE, mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES):
             msg_id = mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION if cmd != mav.MAV_CMD_REQUEST_MESSAGE else (
                 int(p[0]) if math.isfinite(p[0]) else -1)
             built = self.streams.build(msg_id)
-            self._ack(cmd, mav.MAV_RESULT_ACCEPTED if built is not None else mav.MAV_RESULT_UNSUPPORTED, src)
+            self.ack(cmd, mav.MAV_RESULT_ACCEPTED if built is not None else mav.MAV_RESULT_UNSUPPORTED, src)
             if built is not None:
                 self.send(built)
         elif cmd == mav.MAV_CMD_DO_GRIPPER:
-            self._do_gripper(p, src)
+            self.gripper_commands.do_gripper(p, src)
         else:
             self.stats.unsupported_commands += 1
-            self._ack(cmd, mav.MAV_RESULT_UNSUPPORTED, src)
+            self.ack(cmd, mav.MAV_RESULT_UNSUPPORTED, src)
             self.statustext(f"Command {cmd} unsupported", _SEV_WARNING)
 
     def _finish(self, cmd: int, outcome: Any, src: tuple[int, int]) -> None:
-        self._ack(cmd, outcome.result, src)
+        self.ack(cmd, outcome.result, src)
         if outcome.reason:
             self.statustext(outcome.reason)
         self._sync_flight()
-
-    # ---- gripper ----------------------------------------------------------------------------
-
-    def _gripper_state(self) -> tuple[bool, GripperState]:
-        g = self.sim.gripper
-        return bool(g.close_commanded), GripperState(int(g.state))
-
-    def _do_gripper(self, p: list[float], src: tuple[int, int]) -> None:
-        cmd = mav.MAV_CMD_DO_GRIPPER
-        if self.commander.params["PD_GRIPPER_EN"] < 0.5:
-            self._ack(cmd, mav.MAV_RESULT_FAILED, src)
-            self.statustext("Gripper: not enabled (PD_GRIPPER_EN = 0)")
-            return
-        action = round(p[1]) if math.isfinite(p[1]) else -1
-        if action not in (mav.GRIPPER_ACTION_GRAB, mav.GRIPPER_ACTION_RELEASE):
-            self._ack(cmd, mav.MAV_RESULT_DENIED, src)
-            self.statustext(f"Gripper: action {p[1]} invalid (0 release, 1 grab)")
-            return
-        close = action == mav.GRIPPER_ACTION_GRAB
-        running = self._grip
-        if running is not None and running.close == close:
-            self._ack(cmd, mav.MAV_RESULT_TEMPORARILY_REJECTED, src)
-            return
-        if running is not None:
-            self._ack(cmd, RESULT_CANCELLED, running.src)
-            self._grip = None
-        commanded, state = self._gripper_state()
-        target = GripperState.CLOSED if close else GripperState.OPEN
-        self._apply_gripper(close)
-        if commanded == close and state == target:
-            self._ack(cmd, mav.MAV_RESULT_ACCEPTED, src)
-            return
-        self._grip = _GripperAction(close, self.t_s, self.t_s, src)
-        self._ack(cmd, mav.MAV_RESULT_IN_PROGRESS, src, progress=255)
-
-    def _apply_gripper(self, close: bool) -> None:
-        self.sim.gripper_command(close)
-        self._last_action = mav.UG_GRIPPER_ACTION_CLOSE if close else mav.UG_GRIPPER_ACTION_OPEN
-
-    def _ug_command(self, action: int) -> None:
-        if action == mav.UG_GRIPPER_ACTION_CLOSE:
-            self._apply_gripper(True)
-        elif action == mav.UG_GRIPPER_ACTION_OPEN:
-            self._apply_gripper(False)
-        elif action == mav.UG_GRIPPER_ACTION_TARE:
-            self.sim.tare()
-            self._last_action = action
-        else:
-            self.statustext(f"UG_GRIPPER_COMMAND: action {action} invalid (1 close, 2 open, 3 tare)")
-
-    def _gripper_tick(self) -> None:
-        g = self._grip
-        if g is None:
-            return
-        _, state = self._gripper_state()
-        done = state == (GripperState.CLOSED if g.close else GripperState.OPEN)
-        if done or self.t_s - g.started_s >= self.commander.params["PD_GRIPPER_TO"]:
-            self._ack(mav.MAV_CMD_DO_GRIPPER, mav.MAV_RESULT_ACCEPTED, g.src)
-            self._grip = None
-        elif self.t_s - g.last_progress_s >= 1.0:
-            g.last_progress_s = self.t_s
-            self._ack(mav.MAV_CMD_DO_GRIPPER, mav.MAV_RESULT_IN_PROGRESS, g.src, progress=255)
 
     # ---- parameters -------------------------------------------------------------------------
 
@@ -396,7 +317,7 @@ class Autopilot:
         self.sim.flight.set_setpoint(sp)
         if self.commander.mode is not was_mode and self.commander.mode is Px4Mode.AUTO_LOITER:
             self.sim.flight.reset_yaw_setpoint(snap.yaw_enu_rad)
-        self._gripper_tick()
+        self.gripper_commands.tick()
         self.streams.tick(self.t_s)
 
     def _sync_flight(self) -> None:
@@ -410,7 +331,7 @@ class Autopilot:
 
     @property
     def last_gripper_action(self) -> int:
-        return self._last_action
+        return self.gripper_commands.last_action
 
     @property
     def unix_epoch_s(self) -> float:

@@ -17,6 +17,8 @@ from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
 from aerocommon.frames import enu_to_ned
+from aerocommon.px4 import Px4Mode
+from aerocommon.types import Vec3
 from mavlink_dialect import jamming_gripper as mav
 
 if TYPE_CHECKING:
@@ -54,10 +56,10 @@ class VehicleSnapshot:
     """
 
     t_s: float
-    position_m: tuple[float, float, float]
-    velocity_m_s: tuple[float, float, float]
+    position_m: Vec3
+    velocity_m_s: Vec3
     q_wxyz: tuple[float, float, float, float]
-    rates_flu_rad_s: tuple[float, float, float]
+    rates_flu_rad_s: Vec3
     yaw_enu_rad: float
     tilt_rad: float
     landed: bool
@@ -67,21 +69,21 @@ class VehicleSnapshot:
         return q_enu_flu_to_ned_frd_fast(self.q_wxyz)
 
     @cached_property
-    def euler_ned_rad(self) -> tuple[float, float, float]:
+    def euler_ned_rad(self) -> Vec3:
         return euler_fast(self.q_ned_frd)
 
     @cached_property
-    def rates_frd_rad_s(self) -> tuple[float, float, float]:
+    def rates_frd_rad_s(self) -> Vec3:
         p, q, r = self.rates_flu_rad_s
         return (p, -q, -r)
 
     @cached_property
-    def position_ned_m(self) -> tuple[float, float, float]:
+    def position_ned_m(self) -> Vec3:
         e, n, u = self.position_m
         return (n, e, -u)
 
     @cached_property
-    def velocity_ned_m_s(self) -> tuple[float, float, float]:
+    def velocity_ned_m_s(self) -> Vec3:
         e, n, u = self.velocity_m_s
         return (n, e, -u)
 
@@ -104,7 +106,7 @@ def q_enu_flu_to_ned_frd_fast(q: tuple[float, float, float, float]) -> tuple[flo
     return (rw / n, rx / n, ry / n, rz / n)
 
 
-def euler_fast(q: tuple[float, float, float, float]) -> tuple[float, float, float]:
+def euler_fast(q: tuple[float, float, float, float]) -> Vec3:
     """Same as aerocommon.frames.euler_from_quat (intrinsic Z-Y-X roll, pitch, yaw) for a unit quaternion."""
     w, x, y, z = q
     roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
@@ -193,7 +195,7 @@ class StreamBuilder:
     def _us(self) -> int:
         return round(self.ap.t_s * 1e6)
 
-    def _geodetic(self, pos_m: tuple[float, float, float]) -> tuple[int, int, int]:
+    def _geodetic(self, pos_m: Vec3) -> tuple[int, int, int]:
         cfg = self.ap.config
         lat = cfg.origin_lat_deg + math.degrees(pos_m[1] / _EARTH_RADIUS_M)
         lon = cfg.origin_lon_deg + math.degrees(pos_m[0] / (_EARTH_RADIUS_M * math.cos(math.radians(cfg.origin_lat_deg))))
@@ -204,9 +206,9 @@ class StreamBuilder:
         base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         if c.armed:
             base |= mav.MAV_MODE_FLAG_SAFETY_ARMED
-        if c.mode.value[0] in (4, 6, 3):  # auto, offboard and position control run the full cascade
+        if c.mode.main_mode in (4, 6, 3):  # auto, offboard and position control run the full cascade
             base |= mav.MAV_MODE_FLAG_STABILIZE_ENABLED | mav.MAV_MODE_FLAG_GUIDED_ENABLED
-        if c.mode.value[0] == 4:
+        if c.mode.main_mode == 4:
             base |= mav.MAV_MODE_FLAG_AUTO_ENABLED
         status = mav.MAV_STATE_STANDBY
         if c.armed:
@@ -256,8 +258,6 @@ class StreamBuilder:
         return self.ap.mav.gps_global_origin_encode(lat, lon, alt, self._us())
 
     def _extended_sys_state(self) -> Any:
-        from hil_sim.commander import Px4Mode
-
         c, s = self.ap.commander, self.ap.snapshot
         landed = mav.MAV_LANDED_STATE_ON_GROUND if (s.landed or not c.armed) else mav.MAV_LANDED_STATE_IN_AIR
         if landed == mav.MAV_LANDED_STATE_IN_AIR and c.mode is Px4Mode.AUTO_TAKEOFF:

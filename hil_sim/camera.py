@@ -44,9 +44,9 @@ import numpy as np
 import pybullet as p
 from numpy.typing import ArrayLike, NDArray
 
-from aerocommon.frames import camera_to_body_rotation, quat_to_rotation
 from aerocommon.camera.config import CameraConfig
 from aerocommon.camera.wire import CameraFrame, Intrinsics
+from aerocommon.frames import camera_to_body_rotation, quat_to_rotation
 
 __all__ = ["CameraFrame", "CameraRenderer", "camera_pose_world", "load_egl_plugin", "unload_egl_plugin"]
 

@@ -1,9 +1,12 @@
 """``aerograsp sim [MISSION.yaml] [--listen URL] [--speed X | --lockstep] [--serial-pty]``: the simulator standalone.
 
-``main(args)`` takes the parsed namespace (from ``gcs.cli`` or :func:`build_parser` for
-``python -m hil_sim``): ``mission: Path | None``, ``listen: str | list[str] | None``,
-``speed: float | None``, ``lockstep: bool``, ``serial_pty: bool`` and optionally ``seed: int`` and
-``camera_port: int``. It prints where it listens, then serves until interrupted.
+``main(args, config=None)`` takes the parsed namespace (from the composition root ``gcs.composition``
+or :func:`build_parser` for ``python -m hil_sim``): ``mission: Path | None``, ``listen: str | list[str] |
+None``, ``speed: float | None``, ``lockstep: bool``, ``serial_pty: bool`` and optionally ``seed: int``
+and ``camera_port: int``. ``config`` is the world when the caller resolved it (``aerograsp sim
+MISSION.yaml``: the mission checked as a whole, the same world ``aerograsp run`` builds); without it
+the simulator reads the file's ``sim:`` section itself (:func:`load_sim_config`). It prints where it
+listens, then serves until interrupted.
 Exit codes: 0 after Ctrl-C / SIGTERM, 2 bad input (mission file, URL), 3 a port cannot be opened.
 """
 
@@ -15,32 +18,51 @@ import contextlib
 import signal
 import sys
 from pathlib import Path
-from typing import Any
+
+import yaml
+from pydantic import ValidationError
+
+from hil_sim.config import SimConfig
 
 __all__ = ["build_parser", "load_sim_config", "main"]
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_LINK = 0, 2, 3
 
 
-def load_sim_config(mission: Path | None) -> Any:
+def load_sim_config(mission: Path | None) -> SimConfig:
     """The ``sim:`` section of a mission file as a SimConfig (a default world without a file).
 
-    Raises:
-        ValueError: the file is unreadable or invalid (the message names file, field and rule).
-    """
-    from hil_sim.config import SimConfig
+    The simulator renders with the file's top-level ``camera:`` unless ``sim.camera`` is given (as
+    ``aerograsp run`` does); the rest of the mission is the GCS's business and is not checked here.
 
+    Raises:
+        ValueError: the file is unreadable or its ``sim:`` section invalid (message names file, field, rule).
+    """
     if mission is None:
         return SimConfig()
-    from gcs.mission.build import sim_config
-    from gcs.mission.schema import load_mission
+    try:
+        data = yaml.safe_load(Path(mission).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ValueError(f"{mission}: $: cannot read file: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{mission}: $: not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{mission}: $: top level must be a mapping (got {type(data).__name__})")
+    sim = data.get("sim") or {}
+    if not isinstance(sim, dict):
+        raise ValueError(f"{mission}: $.sim: must be a mapping (got {type(sim).__name__})")
+    sim = dict(sim)
+    if "camera" not in sim and data.get("camera") is not None:
+        sim["camera"] = data["camera"]
+    try:
+        return SimConfig.model_validate(sim)
+    except ValidationError as exc:
+        err = exc.errors(include_url=False)[0]
+        where = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in err["loc"])
+        raise ValueError(f"{mission}: $.sim{where}: {err['msg']} (got {err.get('input')!r})") from None
 
-    # The same world (and the mission's camera) as `aerograsp run` builds for the embedded sim.
-    sim = sim_config(load_mission(mission))
-    return SimConfig() if sim is None else sim
 
-
-async def _serve(args: argparse.Namespace, config: Any) -> int:
+async def _serve(args: argparse.Namespace, config: SimConfig) -> int:
     from hil_sim.server import SimServer
 
     listen = getattr(args, "listen", None)
@@ -77,13 +99,17 @@ async def _serve(args: argparse.Namespace, config: Any) -> int:
     return EXIT_OK
 
 
-def main(args: argparse.Namespace) -> int:
-    """Run the simulator standalone until interrupted; return the exit code."""
-    try:
-        config = load_sim_config(getattr(args, "mission", None))
-    except ValueError as exc:
-        print(f"aerograsp sim: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+def main(args: argparse.Namespace, config: SimConfig | None = None) -> int:
+    """Run the simulator standalone until interrupted; return the exit code.
+
+    `config`: the world, if the caller resolved it; otherwise read from ``args.mission``.
+    """
+    if config is None:
+        try:
+            config = load_sim_config(getattr(args, "mission", None))
+        except ValueError as exc:
+            print(f"aerograsp sim: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
     try:
         return asyncio.run(_serve(args, config))
     except KeyboardInterrupt:

@@ -10,9 +10,9 @@ snapshot (world ENU, from the simulation). It never touches sockets or clocks. T
   each returns a :class:`CommandOutcome` with the MAV_RESULT PX4 would send and, on denial, the
   STATUSTEXT reason (PX4 answers TEMPORARILY_REJECTED for a denied transition, see
   shared/reference/px4-mavlink-facts.md §1.3);
-* :meth:`offboard_setpoint` with an already converted ENU setpoint (``hil_sim.setpoints``-style
-  dataclasses below; the MAVLink conversion lives in the autopilot). Every accepted setpoint is the
-  "offboard heartbeat" (§1.4);
+* :meth:`offboard_setpoint` with an already decoded ENU setpoint (a ``hil_sim.flight_stack``
+  setpoint; the MAVLink decoding lives in ``hil_sim.setpoint_decoding``). Every accepted setpoint
+  is the "offboard heartbeat" (§1.4);
 * :meth:`update` once per control tick: runs the mode logic (takeoff reached -> hold, touchdown ->
   idle -> auto-disarm after COM_DISARM_LAND, offboard loss after COM_OF_LOSS_T -> COM_OBL_RC_ACT) and
   returns the setpoint the flight stack must track, in ENU.
@@ -39,8 +39,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from aerocommon.px4 import Px4Mode  # the one PX4 mode table, shared with the GCS
-from hil_sim.flight_stack import AttitudeSetpoint, IdleSetpoint, TrajectorySetpoint
+from aerocommon.px4 import Px4Mode  # the one PX4 mode table
+from aerocommon.types import Vec3
+from hil_sim.flight_stack import IdleSetpoint, Setpoint, TrajectorySetpoint
 
 __all__ = [
     "FORCE_MAGIC",
@@ -48,12 +49,7 @@ __all__ = [
     "CommandOutcome",
     "Commander",
     "ParamSpec",
-    "Px4Mode",
-    "Setpoint",
-    "SetpointRejected",
     "VehicleState",
-    "convert_attitude_target",
-    "convert_position_target",
     "tilt_from_quat",
 ]
 
@@ -72,14 +68,13 @@ _RUNNABLE = {Px4Mode.POSCTL, Px4Mode.OFFBOARD, Px4Mode.AUTO_TAKEOFF, Px4Mode.AUT
 class VehicleState:
     """What the commander needs to know about the vehicle, world ENU / body FLU."""
 
-    position_m: tuple[float, float, float]
-    velocity_m_s: tuple[float, float, float]
+    position_m: Vec3
+    velocity_m_s: Vec3
     yaw_rad: float
     tilt_rad: float
     landed: bool
 
 
-Setpoint = TrajectorySetpoint | AttitudeSetpoint | IdleSetpoint
 _NAN = float("nan")
 
 
@@ -125,17 +120,13 @@ PARAM_SPECS: tuple[ParamSpec, ...] = (
 _SPEC_BY_NAME = {s.name: s for s in PARAM_SPECS}
 _READ_ONLY = {"MAV_SYS_ID", "MAV_TYPE"}
 
-# Setpoint sanity limits: beyond these a setpoint is rejected (not clamped), with a STATUSTEXT.
-MAX_SETPOINT_SPEED_M_S = 20.0
-MAX_SETPOINT_DISTANCE_M = 10_000.0
-MAX_SETPOINT_YAW_RATE_RAD_S = 10.0
 _TAKEOFF_REACHED_M = 0.15
 _RTL_REACHED_M = 0.3
 
 
 @dataclass(slots=True)
 class _Hold:
-    position_m: tuple[float, float, float]
+    position_m: Vec3
     yaw_rad: float
 
 
@@ -155,7 +146,7 @@ class Commander:
         home_m: ENU home position (the takeoff point) [m].
     """
 
-    def __init__(self, home_m: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
+    def __init__(self, home_m: Vec3 = (0.0, 0.0, 0.0)) -> None:
         self.params: dict[str, float] = {s.name: float(s.default) for s in PARAM_SPECS}
         self.armed = False
         self.mode = Px4Mode.AUTO_LOITER
@@ -388,10 +379,12 @@ class Commander:
                 self._f.rtl_phase = "return"
                 self._hold = _Hold((hx, hy, alt), hold.yaw_rad)
             return TrajectorySetpoint.position((hold.position_m[0], hold.position_m[1], alt), hold.yaw_rad)
+        target = hold.position_m
         if float(np.hypot(px - hx, py - hy)) <= _RTL_REACHED_M:
             self._enter(Px4Mode.AUTO_LAND)
-            self._hold = _Hold((hx, hy, pz), hold.yaw_rad)
-        return TrajectorySetpoint.position(self._hold.position_m, hold.yaw_rad)
+            target = (hx, hy, pz)
+            self._hold = _Hold(target, hold.yaw_rad)
+        return TrajectorySetpoint.position(target, hold.yaw_rad)
 
 
 def tilt_from_quat(q_wxyz: NDArray[np.float64] | tuple[float, ...]) -> float:
@@ -399,108 +392,3 @@ def tilt_from_quat(q_wxyz: NDArray[np.float64] | tuple[float, ...]) -> float:
     _, x, y, _ = q_wxyz
     cz = 1.0 - 2.0 * (x * x + y * y)
     return math.acos(max(-1.0, min(1.0, cz)))
-
-
-# ---- MAVLink setpoint conversion (NED/FRD on the wire -> ENU/FLU here, via aerocommon.frames) ---------
-
-class SetpointRejected(ValueError):
-    """A setpoint message the simulator refuses (PX4 would log it); the text goes to STATUSTEXT."""
-
-
-MAV_FRAME_LOCAL_NED = 1
-MAV_FRAME_BODY_NED = 8
-_POS_BITS, _VEL_BITS, _ACC_BITS = 0b111, 0b111 << 3, 0b111 << 6
-_YAW_BIT, _YAW_RATE_BIT = 1 << 10, 1 << 11
-
-
-def _finite(*vals: float) -> bool:
-    return all(math.isfinite(v) for v in vals)
-
-
-def convert_position_target(msg: object, yaw_enu_rad: float) -> Setpoint:
-    """SET_POSITION_TARGET_LOCAL_NED -> ENU setpoint, honouring type_mask as PX4 does.
-
-    Only MAV_FRAME_LOCAL_NED (1) and MAV_FRAME_BODY_NED (8) are accepted (PX4
-    mavlink_receiver). In BODY_NED vx/vy are rotated by the current yaw only and vz is world down;
-    position is not allowed in BODY_NED. Either x,y,z (position, optional velocity feed-forward)
-    or vx,vy,vz must be given; yaw or yaw rate optional.
-
-    Raises:
-        SetpointRejected: unsupported frame or mask, non-finite or out-of-range values.
-    """
-    from aerocommon.frames import ned_to_enu, yaw_enu_to_ned, yaw_ned_to_enu
-
-    frame = int(msg.coordinate_frame)  # type: ignore[attr-defined]
-    mask = int(msg.type_mask)  # type: ignore[attr-defined]
-    if frame not in (MAV_FRAME_LOCAL_NED, MAV_FRAME_BODY_NED):
-        raise SetpointRejected(f"Setpoint: coordinate frame {frame} unsupported (use 1 LOCAL_NED or 8 BODY_NED)")
-    use_pos = (mask & _POS_BITS) == 0
-    use_vel = (mask & _VEL_BITS) == 0
-    if not use_pos and not use_vel:
-        raise SetpointRejected(f"Setpoint: type_mask 0x{mask:04X} unsupported (needs x,y,z or vx,vy,vz)")
-    if use_pos and frame == MAV_FRAME_BODY_NED:
-        raise SetpointRejected("Setpoint: position not allowed in BODY_NED (frame 8)")
-    yaw_enu: float | None = None
-    yaw_rate: float | None = None
-    if not mask & _YAW_BIT:
-        if not _finite(msg.yaw):  # type: ignore[attr-defined]
-            raise SetpointRejected(f"Setpoint: yaw must be finite (got {msg.yaw})")  # type: ignore[attr-defined]
-        yaw_enu = yaw_ned_to_enu(float(msg.yaw))  # type: ignore[attr-defined]
-    if not mask & _YAW_RATE_BIT:
-        r = float(msg.yaw_rate)  # type: ignore[attr-defined]
-        if not _finite(r) or abs(r) > MAX_SETPOINT_YAW_RATE_RAD_S:
-            raise SetpointRejected(f"Setpoint: yaw rate {r:.3g} rad/s out of range (|r| <= {MAX_SETPOINT_YAW_RATE_RAD_S:g})")
-        yaw_rate = -r  # NED yaw rate is clockwise-positive about down; ENU is CCW about up
-    vel_enu: tuple[float, float, float] | None = None
-    if use_vel:
-        v = (float(msg.vx), float(msg.vy), float(msg.vz))  # type: ignore[attr-defined]
-        if not _finite(*v) or math.hypot(*v) > MAX_SETPOINT_SPEED_M_S:
-            raise SetpointRejected(f"Setpoint: velocity {math.hypot(*v):.3g} m/s out of range (|v| <= {MAX_SETPOINT_SPEED_M_S:g})")
-        if frame == MAV_FRAME_BODY_NED:
-            # Rotate forward/right by the heading (NED yaw), keep down as world down.
-            psi = yaw_enu_to_ned(yaw_enu_rad)
-            c, s = math.cos(psi), math.sin(psi)
-            v = (c * v[0] - s * v[1], s * v[0] + c * v[1], v[2])
-        e = ned_to_enu(v)
-        vel_enu = (float(e[0]), float(e[1]), float(e[2]))
-    if use_pos:
-        p = (float(msg.x), float(msg.y), float(msg.z))  # type: ignore[attr-defined]
-        if not _finite(*p) or max(abs(c) for c in p) > MAX_SETPOINT_DISTANCE_M:
-            raise SetpointRejected(f"Setpoint: position {p} m out of range (|x| <= {MAX_SETPOINT_DISTANCE_M:g} m)")
-        e = ned_to_enu(p)
-        return TrajectorySetpoint(
-            (float(e[0]), float(e[1]), float(e[2])),
-            vel_enu if vel_enu is not None else (_NAN, _NAN, _NAN),
-            yaw_enu if yaw_enu is not None else _NAN,
-            yaw_rate if (yaw_rate is not None and yaw_enu is None) else _NAN,
-        )
-    assert vel_enu is not None
-    return TrajectorySetpoint.velocity(
-        vel_enu,
-        yaw_rad=yaw_enu if yaw_enu is not None else _NAN,
-        yaw_rate_rad_s=yaw_rate if (yaw_rate is not None and yaw_enu is None) else _NAN,
-    )
-
-
-_ATT_IGNORE_BIT, _THRUST_IGNORE_BIT, _RATE_BITS = 1 << 7, 1 << 6, 0b111
-
-
-def convert_attitude_target(msg: object) -> AttitudeSetpoint:
-    """SET_ATTITUDE_TARGET (quaternion NED/FRD + normalised thrust) -> ENU/FLU attitude setpoint.
-
-    Raises:
-        SetpointRejected: attitude or thrust ignored by the mask, bad quaternion, thrust outside [0, 1].
-    """
-    from aerocommon.frames import quat_ned_frd_to_enu_flu
-
-    mask = int(msg.type_mask)  # type: ignore[attr-defined]
-    if mask & _ATT_IGNORE_BIT or mask & _THRUST_IGNORE_BIT:
-        raise SetpointRejected(f"Attitude setpoint: type_mask 0x{mask:02X} unsupported (needs attitude and thrust)")
-    q = tuple(float(c) for c in msg.q)  # type: ignore[attr-defined]
-    thrust = float(msg.thrust)  # type: ignore[attr-defined]
-    if not _finite(*q) or abs(math.sqrt(sum(c * c for c in q)) - 1.0) > 0.1:
-        raise SetpointRejected(f"Attitude setpoint: quaternion {q} is not a unit quaternion")
-    if not _finite(thrust) or not 0.0 <= thrust <= 1.0:
-        raise SetpointRejected(f"Attitude setpoint: thrust {thrust:.3g} outside [0, 1]")
-    qe = quat_ned_frd_to_enu_flu(q)
-    return AttitudeSetpoint((float(qe[0]), float(qe[1]), float(qe[2]), float(qe[3])), thrust)

@@ -2,8 +2,8 @@
 
 All models are frozen pydantic v2 models that reject unknown keys; every field states its unit and
 default. Frames: world ENU (x east, y north, z up, metres), body FLU, yaw from +x counter-clockwise.
-The mission loader composes :class:`SimConfig` into the mission schema; ``SimConfig()`` alone is a
-valid, empty-world configuration with the authors' hexacopter (``shared/reference/ug-model-facts.md``).
+A mission file's ``sim:`` section is validated with :class:`SimConfig` (the simulator knows nothing
+of the rest of the mission file); ``SimConfig()`` alone is a valid, empty-world configuration with the authors' hexacopter (``shared/reference/ug-model-facts.md``).
 """
 
 from __future__ import annotations
@@ -14,10 +14,10 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from aerocommon.camera.config import CameraConfig
+from aerocommon.types import Vec3
 from hil_sim.gripper import UgParams
 
 __all__ = [
-    "Vec3",
     "Rgba",
     "BoxObstacle",
     "CylinderObstacle",
@@ -36,7 +36,6 @@ __all__ = [
     "SimConfig",
 ]
 
-Vec3 = tuple[float, float, float]
 Rgba = tuple[float, float, float, float]
 
 _FROZEN = ConfigDict(extra="forbid", frozen=True)

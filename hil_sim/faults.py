@@ -26,6 +26,8 @@ from hil_sim.config import FaultsConfig
 __all__ = ["FaultStats", "LinkFaults"]
 
 T = TypeVar("T")
+U = TypeVar("U")  # what the uplink carries (the server queues decoded messages)
+D = TypeVar("D")  # what the downlink carries (the server queues (link, frame) pairs)
 
 
 @dataclass(slots=True)
@@ -45,7 +47,7 @@ class _Line(Generic[T]):
         self.queue: deque[tuple[float, T]] = deque()
 
 
-class LinkFaults:
+class LinkFaults(Generic[U, D]):
     """Loss, latency and outage on both directions of the simulated link.
 
     Args:
@@ -58,8 +60,8 @@ class LinkFaults:
         self._rng = np.random.default_rng(seed)
         self.stats = FaultStats()
         c = self.config
-        self._up: _Line[bytes] = _Line(c.uplink_loss, c.uplink_latency_s)
-        self._down: _Line[bytes] = _Line(c.downlink_loss, c.downlink_latency_s)
+        self._up: _Line[U] = _Line(c.uplink_loss, c.uplink_latency_s)
+        self._down: _Line[D] = _Line(c.downlink_loss, c.downlink_latency_s)
 
     @property
     def passthrough(self) -> bool:
@@ -73,7 +75,7 @@ class LinkFaults:
         c = self.config
         return c.link_drop_start_s is not None and c.link_drop_start_s <= t_s < c.link_drop_start_s + c.link_drop_duration_s
 
-    def _push(self, line: _Line[bytes], t_s: float, frame: bytes, up: bool) -> None:
+    def _push(self, line: _Line[T], t_s: float, frame: T, up: bool) -> None:
         if self.link_down(t_s):
             self.stats.dropped_by_outage += 1
             return
@@ -85,8 +87,8 @@ class LinkFaults:
             return
         line.queue.append((t_s + line.latency_s, frame))
 
-    def _pop(self, line: _Line[bytes], t_s: float) -> list[bytes]:
-        out: list[bytes] = []
+    def _pop(self, line: _Line[T], t_s: float) -> list[T]:
+        out: list[T] = []
         q = line.queue
         while q and q[0][0] <= t_s + 1e-12:
             due_s, frame = q.popleft()
@@ -96,19 +98,19 @@ class LinkFaults:
             out.append(frame)
         return out
 
-    def uplink(self, t_s: float, frame: bytes) -> None:
+    def uplink(self, t_s: float, frame: U) -> None:
         """A frame from the GCS arrived at vehicle time ``t_s``."""
         self._push(self._up, t_s, frame, up=True)
 
-    def downlink(self, t_s: float, frame: bytes) -> None:
+    def downlink(self, t_s: float, frame: D) -> None:
         """A frame for the GCS was produced at vehicle time ``t_s``."""
         self._push(self._down, t_s, frame, up=False)
 
-    def pop_uplink(self, t_s: float) -> list[bytes]:
+    def pop_uplink(self, t_s: float) -> list[U]:
         """Inbound frames due for processing by vehicle time ``t_s``."""
         return self._pop(self._up, t_s)
 
-    def pop_downlink(self, t_s: float) -> list[bytes]:
+    def pop_downlink(self, t_s: float) -> list[D]:
         """Outbound frames due for sending by vehicle time ``t_s``."""
         return self._pop(self._down, t_s)
 

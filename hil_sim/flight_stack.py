@@ -33,13 +33,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from aerocommon.types import Vec3
 from hil_sim.airframe import Mixer
 from hil_sim.config import FlightStackParams, VehicleParams
 
 __all__ = ["TrajectorySetpoint", "AttitudeSetpoint", "IdleSetpoint", "Setpoint", "FlightStack"]
 
 _NAN = float("nan")
-Vec3 = tuple[float, float, float]
 
 
 def _finite3(v: Vec3, what: str) -> None:

@@ -7,7 +7,7 @@ Wire contract
   API: ``udpin://0.0.0.0:14540`` connects exactly as to PX4 SITL) and UDP bound on **18570**
   sending to **127.0.0.1:14550** (GCS, QGroundControl). Both also answer the latest sender, so
   ``udpout://127.0.0.1:14580`` works as well.
-* ``listen=[URL, ...]`` replaces the defaults with gcs.link URL forms: ``udpout:HOST:PORT``
+* ``listen=[URL, ...]`` replaces the defaults with ``aerocommon.transport.url`` forms: ``udpout:HOST:PORT``
   (send there from an ephemeral port, answer the sender), ``udpin:HOST:PORT`` (bind, answer whoever
   sends), ``tcpin:HOST:PORT`` (TCP server), ``tcp:HOST:PORT``, ``DEVICE:BAUD`` (a real serial port).
 * ``serial_pty=True`` adds a pseudo-terminal carrying the same MAVLink, as a Pixhawk on USB
@@ -45,7 +45,7 @@ from hil_sim.clock import SimClock
 from hil_sim.config import SimConfig
 from hil_sim.faults import LinkFaults
 from mavlink_dialect import jamming_gripper as mav
-from mavlink_dialect.codec import MavCodec
+from mavlink_dialect.codec import MavCodec, MAVLinkMessage
 
 __all__ = ["DEFAULT_LINKS", "LinkInfo", "SimServer"]
 
@@ -127,7 +127,7 @@ class SimServer:
         self.camera_frames = 0
         self.sim: Any = None
         self.autopilot: Autopilot | None = None
-        self.faults = LinkFaults(self.config.faults, seed=seed + 7919)
+        self.faults: LinkFaults[MAVLinkMessage, tuple[LinkInfo, bytes]] = LinkFaults(self.config.faults, seed=seed + 7919)
         self.steps = 0
         self._tasks: list[asyncio.Task[None]] = []
         self._wake = asyncio.Event()
@@ -172,6 +172,7 @@ class SimServer:
 
     async def _open_links(self) -> None:
         sysid = self._ap_config.system_id
+        t: Transport
         if not self._listen:
             for bind, peer in DEFAULT_LINKS:
                 t = await UdpTransport.open(local=("0.0.0.0", bind), remote=("127.0.0.1", peer), follow_sender=True)
@@ -250,7 +251,7 @@ class SimServer:
             if link.datagrams:
                 _drop_partial_frame(link.codec)
             for msg in link.codec.feed(data):
-                if msg.get_msgId() == mav.MAVLINK_MSG_ID_UG_SIM_LOCKSTEP:
+                if isinstance(msg, mav.MAVLink_ug_sim_lockstep_message):
                     if msg.target_system in (0, self._ap_config.system_id):
                         self.clock.grant(int(msg.time_usec), self.sim.t_s, loop.time())
                         self._wake.set()
@@ -288,9 +289,9 @@ class SimServer:
             return
         for msg in out:
             for link in self.links:
-                self.faults.downlink(t, (link, link.codec.encode(msg)))  # type: ignore[arg-type]
+                self.faults.downlink(t, (link, link.codec.encode(msg)))
         for item in self.faults.pop_downlink(t):
-            link, frame = item  # type: ignore[misc]
+            link, frame = item
             link.transport.send(frame)
 
     def _send_all(self, msg: Any) -> None:

@@ -38,15 +38,13 @@ pybullet DIRECT world; ``egl`` loads pybullet's EGL renderer plugin first (defau
 * ``sim.camera_pose(spec)`` and ``sim.render_camera(spec=None, t_us=None)`` -> CameraFrame.
 * ``sim.close()``                   disconnects pybullet (also on garbage collection).
 
-Gripper in physics (eqs. (1)-(3))
----------------------------------
-The membrane is an equivalent of the prismatic joint: five rays along -z_body from the housing hard
-stop (``travel_m`` above the open membrane's lowest point) find the surface below; the deepest gives
-the penetration ``x`` of the open membrane; ``F = UgGripper.force_n(x) + damping * dx/dt`` (compression
-only) pushes the body up along z_body and the touched body down, with a bounded viscous lateral
-friction. When :class:`~hil_sim.gripper.GraspLogic` says attached, a fixed constraint holds the
-payload; its reaction along z_body is what the load cell reads (tension negative); when the logic says
-dropped/released the constraint is removed.
+Parts
+-----
+``Simulation`` owns the pybullet client, the vehicle body and the step: airframe thrust and torques,
+drag on the air-relative velocity, wind gusts, and the flight stack at the control rate. The
+membrane's contact force and the grasp constraint (eqs. (1)-(3)) are :mod:`hil_sim.membrane`;
+collisions and clearance (truth for the summary) are :mod:`hil_sim.obstacle_metrics`; the scenery
+is :mod:`hil_sim.world`; the load cell is :mod:`hil_sim.sensors`.
 """
 
 from __future__ import annotations
@@ -58,19 +56,17 @@ from typing import Any
 import numpy as np
 import pybullet as p
 
+from aerocommon.types import Vec3
 from hil_sim.airframe import Airframe
 from hil_sim.config import SimConfig
 from hil_sim.flight_stack import FlightStack
 from hil_sim.gripper import GraspLogic, UgGripper
+from hil_sim.membrane import MembraneContact, equilibrium_penetration
+from hil_sim.obstacle_metrics import ObstacleMetrics
 from hil_sim.sensors import LoadCell
 from hil_sim.world import World
 
 __all__ = ["Simulation", "Truth"]
-
-Vec3 = tuple[float, float, float]
-_RAY_EPS_M = 0.002  # rays reach this far below the open membrane to see first touch
-_BROADPHASE_MARGIN_M = 0.3  # AABB margin around the membrane for the broadphase query
-_BP_REUSE_M = 0.2  # a broadphase answer stays valid while the vehicle moves less than this per axis
 
 
 @dataclass(frozen=True, slots=True)
@@ -123,8 +119,6 @@ class Simulation:
         )
         self.world = World.build(cid, cfg)
         self._payload_id = self.world.payload_id
-        self._static_ids = self.world.static_ids
-        self._obstacle_ids = self.world.obstacle_ids
 
         # Models.
         self.gripper = UgGripper(cfg.gripper)
@@ -132,38 +126,16 @@ class Simulation:
         self.airframe = Airframe(cfg.vehicle, self.dt_s)
         self.flight = FlightStack(cfg.vehicle, cfg.flight_stack, ph.gravity_m_s2)
         self.load_cell = LoadCell(cfg.load_cell, self._rng)
-        gm = cfg.gripper_mount
-        self._offset_m = gm.membrane_offset_m
+        self._offset_m = cfg.gripper_mount.membrane_offset_m
         self._travel_m = cfg.gripper.travel_m
-        self._ray_len = self._travel_m + _RAY_EPS_M
-        rr = 0.5 * gm.membrane_radius_m
-        self._ray_xy = [(0.0, 0.0), (rr, 0.0), (-rr, 0.0), (0.0, rr), (0.0, -rr)]
-        self._damping = gm.damping_n_s_m
-        self._mu = gm.friction_coefficient
-        self._lat_c = gm.lateral_damping_n_s_m
 
         self.vehicle_id = self._make_vehicle()
-        self._ground = self.world.ground_id is not None
-        self._bp_ignore = {self.vehicle_id} | ({self.world.ground_id} if self._ground else set())
-        self._bp_cache: tuple[float, float, float, bool] | None = None
+        self.membrane = MembraneContact(cid, self.vehicle_id, self.world, cfg, self.gripper, self.grasp, self.dt_s)
+        self.obstacles = ObstacleMetrics(cid, self.vehicle_id, self.world.obstacle_ids, ph)
         # Wind (Gauss-Markov gusts, updated at the control rate).
         self._wind_steady = cfg.wind.steady_m_s
         self._gust = [0.0, 0.0, 0.0]
         self.wind_m_s: Vec3 = tuple(cfg.wind.steady_m_s)  # type: ignore[assignment]
-        # Contact / summary state.
-        self.penetration_m = 0.0
-        self.contact_force_n = 0.0
-        self._contact_body: int | None = None
-        self._x_prev = 0.0
-        self._constraint: int | None = None
-        self.collisions = 0
-        self._last_hit_t_s = -math.inf
-        self.min_clearance_m = math.inf
-        self.clearance_m = math.inf
-        self.on_ground = True
-        self._touching = True  # starts resting on its membrane
-        self.first_payload_contact_speed_m_s: float | None = None
-        self.last_touchdown_speed_m_s: float | None = None
         self._acc: Vec3 = (0.0, 0.0, 0.0)
         self._v_prev: Vec3 = (0.0, 0.0, 0.0)
         self._camera: Any = None
@@ -195,7 +167,7 @@ class Simulation:
             physicsClientId=cid,
         )
         # Start resting on the membrane at the static equilibrium (no bounce on the first step).
-        x_eq = self._equilibrium_penetration(v.mass_kg * self.config.physics.gravity_m_s2)
+        x_eq = equilibrium_penetration(self.gripper, self._travel_m, v.mass_kg * self.config.physics.gravity_m_s2)
         sx, sy, sz = v.start_position_m
         z0 = sz + self._offset_m - x_eq
         orn = p.getQuaternionFromEuler([0.0, 0.0, v.start_yaw_rad])
@@ -207,18 +179,6 @@ class Simulation:
             lateralFriction=0.8, physicsClientId=cid,
         )
         return body
-
-    def _equilibrium_penetration(self, load_n: float) -> float:
-        lo, hi = 0.0, self._travel_m
-        if self.gripper.force_n(hi) < load_n:
-            return hi
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            if self.gripper.force_n(mid) < load_n:
-                lo = mid
-            else:
-                hi = mid
-        return 0.5 * (lo + hi)
 
     # -- stepping -----------------------------------------------------------------------------
     def _read_state(self) -> None:
@@ -233,7 +193,6 @@ class Simulation:
         if self._step_count % self._control_every == 0:
             self._control_tick()
         r = self._rot
-        zx, zy, zz = r[2], r[5], r[8]
         thrust, tx, ty, tz = self.airframe.step()
         # Linear drag on the air-relative velocity, in body axes.
         wx, wy, wz = self.wind_m_s
@@ -254,20 +213,16 @@ class Simulation:
             r[6] * tx + r[7] * ty + r[8] * tz,
         )
         p.applyExternalTorque(b, -1, torque, p.WORLD_FRAME, physicsClientId=cid)
-        self._membrane_contact(zx, zy, zz)
+        self.membrane.apply(self._pos, r, self._vel)
         p.stepSimulation(physicsClientId=cid)
         self._step_count += 1
         self.t_s = self._step_count * self.dt_s
         self._v_prev = self._vel
         self._read_state()
-        if self._constraint is not None:
-            fz = p.getConstraintState(self._constraint, physicsClientId=cid)
-            r = self._rot
-            # Reaction on the vehicle (parent) in world axes, projected on z_body: tension < 0.
-            self.contact_force_n = fz[0] * r[2] + fz[1] * r[5] + fz[2] * r[8]
-        self.load_cell.update(self.t_s, self.contact_force_n)
+        self.membrane.read_constraint(self._rot)
+        self.load_cell.update(self.t_s, self.membrane.contact_force_n)
         if self._step_count % self._clear_every == 0:
-            self._update_clearance()
+            self.obstacles.update_clearance(self._pos)
 
     def step_for(self, duration_s: float) -> None:
         """Step until ``duration_s`` of vehicle time has passed (rounded to whole steps)."""
@@ -294,150 +249,44 @@ class Simulation:
             self.airframe.stop()
         else:
             self.airframe.command(cmd)
-        self._update_grasp()
-        self._update_collisions()
+        self.membrane.update_grasp(self.t_s, self._pos, self._orn)
+        self.obstacles.update_collisions(self.t_s)
 
     # -- gripper ------------------------------------------------------------------------------
-    def _membrane_contact(self, zx: float, zy: float, zz: float) -> None:
-        """Ray-cast the membrane's penetration, apply F_ug (eq. (1)) + damping + lateral friction."""
-        cid = self.client_id
-        r = self._rot
-        px, py, pz = self._pos
-        if not self._surface_possible(px, py, pz, zz):
-            self.penetration_m = 0.0
-            self._contact_body = None
-            if self._constraint is None:
-                self.contact_force_n = 0.0
-            self._x_prev = 0.0
-            self.on_ground = False
-            self._touching = False
-            return
-        top = self._offset_m - self._travel_m
-        bottom = self._offset_m + _RAY_EPS_M
-        froms, tos = [], []
-        for ox, oy in self._ray_xy:
-            cx = px + r[0] * ox + r[1] * oy
-            cy = py + r[3] * ox + r[4] * oy
-            cz = pz + r[6] * ox + r[7] * oy
-            froms.append((cx - zx * top, cy - zy * top, cz - zz * top))
-            tos.append((cx - zx * bottom, cy - zy * bottom, cz - zz * bottom))
-        hits = p.rayTestBatch(froms, tos, physicsClientId=cid)
-        best_x, best = -1.0, None
-        for h in hits:
-            hid = h[0]
-            if hid < 0 or hid == self.vehicle_id:
-                continue
-            if self._constraint is not None and hid == self._payload_id:
-                continue  # attached: the payload hangs inside the jammed membrane
-            x = self._travel_m - h[2] * self._ray_len
-            if x > best_x:
-                best_x, best = x, h
-        if best is None or not self.gripper.in_contact(best_x):
-            self.penetration_m = max(0.0, best_x)
-            self._contact_body = None if best is None else best[0]
-            if self._constraint is None:
-                self.contact_force_n = 0.0
-            self._x_prev = self.penetration_m
-            self.on_ground = False
-            self._touching = False
-            return
-        x = best_x
-        prev_body = self._contact_body
-        xdot = (x - self._x_prev) / self.dt_s if prev_body == best[0] else 0.0
-        if not self._touching:
-            # First touch after being free: record the speed along -z_body for the mission summary.
-            v = self._vel
-            speed = -(v[0] * zx + v[1] * zy + v[2] * zz)
-            if best[0] == self._payload_id and self.first_payload_contact_speed_m_s is None:
-                self.first_payload_contact_speed_m_s = speed
-            if best[0] in self._static_ids:
-                self.last_touchdown_speed_m_s = speed
-        self._touching = True
-        self._x_prev = x
-        self._contact_body = best[0]
-        self.penetration_m = x
-        fn = self.gripper.force_n(x) + self._damping * xdot
-        fn = max(0.0, fn)
-        if self._constraint is None:
-            self.contact_force_n = fn
-        self.on_ground = best[0] in self._static_ids
-        # Lateral viscous friction bounded by mu * F_n (the membrane grips what it presses on).
-        vx, vy, vz = self._vel
-        vn = vx * zx + vy * zy + vz * zz
-        lx, ly, lz = vx - vn * zx, vy - vn * zy, vz - vn * zz
-        lat = math.sqrt(lx * lx + ly * ly + lz * lz)
-        fl = min(self._lat_c * lat, self._mu * fn)
-        k = -fl / lat if lat > 1e-9 else 0.0
-        fx, fy, fz = zx * fn + k * lx, zy * fn + k * ly, zz * fn + k * lz
-        hp = best[3]
-        p.applyExternalForce(self.vehicle_id, -1, (fx, fy, fz), hp, p.WORLD_FRAME, physicsClientId=cid)
-        if best[0] not in self._static_ids:
-            # External forces do not wake a sleeping body (the payload sleeps at rest, see world.py).
-            p.changeDynamics(best[0], -1, activationState=p.ACTIVATION_STATE_WAKE_UP, physicsClientId=cid)
-            p.applyExternalForce(best[0], -1, (-fx, -fy, -fz), hp, p.WORLD_FRAME, physicsClientId=cid)
-
-    def _surface_possible(self, px: float, py: float, pz: float, zz: float) -> bool:
-        """Cheap broadphase: can anything be under the membrane? (Saves the ray batch in free flight.)
-
-        The ground plane is checked analytically; other bodies with a pybullet AABB query around the
-        membrane, cached while the vehicle stays within ``_BROADPHASE_MARGIN_M`` of the query point.
-        """
-        if self._ground and pz - zz * self._offset_m < _BROADPHASE_MARGIN_M:
-            return True
-        c = self._bp_cache
-        reuse = _BP_REUSE_M
-        if c is not None and abs(px - c[0]) < reuse and abs(py - c[1]) < reuse and abs(pz - c[2]) < reuse:
-            return c[3]
-        m = _BROADPHASE_MARGIN_M + self.config.gripper_mount.membrane_radius_m
-        lo_z = pz - self._offset_m - _RAY_EPS_M - _BROADPHASE_MARGIN_M
-        hi_z = pz - self._offset_m + self._travel_m + _BROADPHASE_MARGIN_M
-        found = p.getOverlappingObjects(
-            [px - m, py - m, lo_z], [px + m, py + m, hi_z], physicsClientId=self.client_id
-        )
-        ignore = self._bp_ignore
-        if self._constraint is not None and self._payload_id is not None:
-            ignore = ignore | {self._payload_id}  # the rays skip an attached payload anyway
-        possible = any(b not in ignore for b, _ in found) if found else False
-        self._bp_cache = (px, py, pz, possible)
-        return possible
-
-    def _update_grasp(self) -> None:
-        in_contact = self._contact_body == self._payload_id and self._payload_id is not None
-        if self._constraint is not None:
-            in_contact = True
-        attached = self.grasp.update(
-            self.t_s, in_contact, self.contact_force_n, self.gripper.state, self.gripper.close_commanded
-        )
-        if attached and self._constraint is None and self._payload_id is not None:
-            self._attach()
-        elif not attached and self._constraint is not None:
-            p.removeConstraint(self._constraint, physicsClientId=self.client_id)
-            self._constraint = None
-            self.contact_force_n = 0.0
-
-    def _attach(self) -> None:
-        cid = self.client_id
-        p.changeDynamics(self._payload_id, -1, activationState=p.ACTIVATION_STATE_WAKE_UP, physicsClientId=cid)
-        ppos, porn = p.getBasePositionAndOrientation(self._payload_id, physicsClientId=cid)
-        inv_pos, inv_orn = p.invertTransform(self._pos, self._orn)
-        rel_pos, rel_orn = p.multiplyTransforms(inv_pos, inv_orn, ppos, porn)
-        self._constraint = p.createConstraint(
-            self.vehicle_id, -1, self._payload_id, -1, p.JOINT_FIXED, [0.0, 0.0, 0.0],
-            rel_pos, [0.0, 0.0, 0.0], parentFrameOrientation=rel_orn, physicsClientId=cid,
-        )
-        p.changeConstraint(self._constraint, maxForce=1e4, physicsClientId=cid)
-
     def gripper_command(self, close: bool) -> None:
         """CLOSE (jam, beta -> 0) or OPEN (fluidize, release)."""
         self.gripper.command(close)
 
     @property
     def payload_attached(self) -> bool:
-        return self._constraint is not None
+        return self.membrane.constraint is not None
 
     @property
     def grasp_event(self) -> str | None:
         return self.grasp.last_event
+
+    @property
+    def contact_force_n(self) -> float:
+        """Membrane force this step [N] (the constraint's reaction while attached); no noise."""
+        return self.membrane.contact_force_n
+
+    @property
+    def penetration_m(self) -> float:
+        """Open-membrane penetration x of eq. (1) [m] (0 without contact)."""
+        return self.membrane.penetration_m
+
+    @property
+    def on_ground(self) -> bool:
+        """The membrane touches the ground or an obstacle."""
+        return self.membrane.on_ground
+
+    @property
+    def first_payload_contact_speed_m_s(self) -> float | None:
+        return self.membrane.first_payload_contact_speed_m_s
+
+    @property
+    def last_touchdown_speed_m_s(self) -> float | None:
+        return self.membrane.last_touchdown_speed_m_s
 
     def payload_pose(self) -> tuple[Vec3, tuple[float, float, float, float]]:
         """Payload centre position (ENU) [m] and orientation (wxyz); raises if there is no payload."""
@@ -480,7 +329,7 @@ class Simulation:
         return Truth(
             t_s=self.t_s,
             position_m=(px, py, pz),
-            velocity_m_s=tuple(self._vel),  # type: ignore[arg-type]
+            velocity_m_s=tuple(self._vel),
             q_wxyz=self._q_wxyz(),
             rates_flu_rad_s=self._rates_flu(),
             acceleration_m_s2=self._acc,
@@ -491,34 +340,17 @@ class Simulation:
         )
 
     # -- summary: collisions and clearance ------------------------------------------------------
-    def _update_collisions(self) -> None:
-        if not self._obstacle_ids:
-            return
-        hit = any(
-            c[2] in self._obstacle_ids
-            for c in p.getContactPoints(bodyA=self.vehicle_id, physicsClientId=self.client_id)
-        )
-        if hit:
-            # Bounces within the debounce window belong to the same collision.
-            if self.t_s - self._last_hit_t_s > self.config.physics.collision_debounce_s:
-                self.collisions += 1
-            self._last_hit_t_s = self.t_s
+    @property
+    def collisions(self) -> int:
+        return self.obstacles.collisions
 
-    def _update_clearance(self) -> None:
-        if not self._obstacle_ids:
-            return
-        cid, rng = self.client_id, self.config.physics.clearance_range_m
-        px, py, pz = self._pos
-        cand = p.getOverlappingObjects(
-            [px - rng, py - rng, pz - rng], [px + rng, py + rng, pz + rng], physicsClientId=cid
-        )
-        nearest = math.inf
-        for body, _link in cand or ():
-            if body in self._obstacle_ids:
-                for pt in p.getClosestPoints(self.vehicle_id, body, rng, physicsClientId=cid):
-                    nearest = min(nearest, max(0.0, pt[8]))
-        self.clearance_m = nearest
-        self.min_clearance_m = min(self.min_clearance_m, nearest)
+    @property
+    def min_clearance_m(self) -> float:
+        return self.obstacles.min_clearance_m
+
+    @property
+    def clearance_m(self) -> float:
+        return self.obstacles.clearance_m
 
     # -- camera hook --------------------------------------------------------------------------
     def camera_pose(self, spec: Any = None) -> tuple[Any, Any]:

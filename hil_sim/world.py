@@ -81,7 +81,7 @@ class World:
                 pl.mass_kg, col, vis, basePosition=[x, y, z + h / 2.0], physicsClientId=cid
             )
             # Sleeping at rest halves the step cost of a payload standing on the ground; whoever
-            # pushes it with an external force must wake it (hil_sim.simulation does).
+            # pushes it with an external force must wake it (hil_sim.membrane does).
             p.changeDynamics(
                 world.payload_id, -1, lateralFriction=pl.lateral_friction, linearDamping=0.0,
                 angularDamping=0.0, activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING, physicsClientId=cid,

@@ -14,6 +14,7 @@ readings recorded in docs/deviations.md.
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import sys
@@ -191,11 +192,11 @@ def run_scenario(which: str, solver: str = "panoc", config: MpcConfig | None = N
         us.append(res.u)
         fov.append(target_in_fov(x, spec.p_vis_m, cfg))
         results.append(res)
-    return ScenarioRun(spec, cfg, mpc.solver_name, np.arange(steps) * cfg.ts_s, np.array(xs), np.array(us),
+    return ScenarioRun(spec, cfg, mpc.solver_name, np.arange(steps, dtype=np.float64) * cfg.ts_s, np.array(xs), np.array(us),
                        np.array(fov), results, time.perf_counter() - wall0)
 
 
-def main(args: Any) -> int:
+def main(args: argparse.Namespace) -> int:
     """CLI hook for ``aerograsp scenario {1,2,3}``: 0 when the acceptance checks pass, else 1."""
     which = str(args.which)
     if which not in SCENARIOS:

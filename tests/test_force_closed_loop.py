@@ -15,8 +15,8 @@ from gcs.force import (
     GraspVerdict,
     PayloadWeigher,
 )
-from scenarios.force import ForcePlant, ScenarioRun, run_force_scenario, scenario_summary
 from hil_sim.gripper import UgGripper, UgParams
+from scenarios.force import ForcePlant, ScenarioRun, run_force_scenario, scenario_summary
 
 SEEDS = (0, 1, 2)
 

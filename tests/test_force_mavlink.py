@@ -15,10 +15,10 @@ from typing import Any
 
 import pytest
 
-from gcs.force import ForceControlConfig, ForceController, GraspVerdict, PayloadWeigher, ThrustMapConfig
 from aerocommon.frames import quat_from_yaw
-from gcs.link import MavConnection
 from aerocommon.px4 import Px4Mode
+from gcs.force import ForceControlConfig, ForceController, GraspVerdict, PayloadWeigher, ThrustMapConfig
+from gcs.link import MavConnection
 from gcs.link.setpoints import Target, attitude_thrust_msg, velocity_enu_msg
 from gcs.vehicle import Vehicle
 from hil_sim.config import PayloadConfig, SimConfig

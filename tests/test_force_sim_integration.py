@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import pytest
 
+from aerocommon.frames import quat_from_yaw
 from gcs.force import (
     ForceControlConfig,
     ForceController,
@@ -21,7 +22,6 @@ from gcs.force import (
     ThrustMapConfig,
     WeighResult,
 )
-from aerocommon.frames import quat_from_yaw
 from hil_sim.config import PayloadConfig, SimConfig
 from hil_sim.flight_stack import AttitudeSetpoint, TrajectorySetpoint
 from hil_sim.gripper import UgParams

@@ -43,9 +43,9 @@ class TestMissionFsm:
 
     @pytest.mark.parametrize(("event", "target", "reason"), [
         (ev.LinkLost(30.0, 3.2), Phase.ABORTED, "link lost: no heartbeat for 3.2 s"),
-        (ev.CommandRejected(30.0, "SetMode(OFFBOARD)", "TEMPORARILY_REJECTED"), Phase.ABORT_LAND,
-         "command rejected: SetMode(OFFBOARD) (TEMPORARILY_REJECTED)"),
-        (ev.FailsafeEngaged(30.0, "POSCTL"), Phase.ABORT_LAND, "autopilot failsafe: left offboard for POSCTL"),
+        (ev.CommandRejected(30.0, "SetMode(EXTERNAL)", "TEMPORARILY_REJECTED"), Phase.ABORT_LAND,
+         "command rejected: SetMode(EXTERNAL) (TEMPORARILY_REJECTED)"),
+        (ev.FailsafeEngaged(30.0, "POSITION"), Phase.ABORT_LAND, "autopilot failsafe: left external control for POSITION"),
         (ev.PhaseTimeout(30.0, "approach", 180.0), Phase.ABORT_LAND, "timeout: approach took longer than 180.0 s"),
         (ev.TargetLost(30.0, "no detection for 8.0 s"), Phase.ABORT_LAND, "target lost: no detection for 8.0 s"),
         (ev.OperatorAbort(30.0), Phase.ABORT_LAND, "operator abort"),

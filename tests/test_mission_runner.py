@@ -10,16 +10,18 @@ from pathlib import Path
 
 import pytest
 
+from gcs.autopilot import FlightMode
 from gcs.mission import events as ev
 from gcs.mission import load_mission
 from gcs.mission.build import mpc_config
 from gcs.mission.fsm import Phase
 from gcs.mission.observation import Observation, PreflightReport
-from gcs.mission.runner import MissionRunner
+from gcs.mission.runner import PHASE_HANDLERS, MissionRunner
 from gcs.mpc import TrajectoryMpc
 
 ROOT = Path(__file__).resolve().parents[1]
-GOOD = {"COM_OF_LOSS_T": 1.0, "MPC_THR_HOVER": 0.5}
+GOOD = {"COM_OF_LOSS_T": 1.0, "MPC_THR_HOVER": 0.5}  # as the IO layer reads them: PX4 names
+EXT = FlightMode.EXTERNAL
 
 
 @pytest.fixture(name="mission", scope="module")
@@ -32,7 +34,7 @@ def fixture_mpc(mission):  # type: ignore[no-untyped-def]
     return TrajectoryMpc(mpc_config(mission))
 
 
-def _obs(t: float, pos=(0.0, 0.0, 0.07), vel=(0.0, 0.0, 0.0), mode: str = "", armed: bool = False,
+def _obs(t: float, pos=(0.0, 0.0, 0.07), vel=(0.0, 0.0, 0.0), mode: FlightMode = FlightMode.UNKNOWN, armed: bool = False,
          **kw: object) -> Observation:
     return Observation(t_s=t, position_m=pos, velocity_m_s=vel, q_wxyz=(1.0, 0.0, 0.0, 0.0), yaw_rad=0.0,
                        mode=mode, armed=armed, gripper_state=0, **kw)  # type: ignore[arg-type]
@@ -42,9 +44,20 @@ def _airborne(mission, mpc) -> MissionRunner:  # type: ignore[no-untyped-def]
     r = MissionRunner(mission, mpc=mpc)
     r.preflight(PreflightReport(True, GOOD, 0, True), 0.0)
     r.step(_obs(0.0))
-    r.step(_obs(1.0, mode="OFFBOARD", armed=True, pos=(0.0, 0.0, 1.2)))
+    r.step(_obs(1.0, mode=EXT, armed=True, pos=(0.0, 0.0, 1.2)))
     assert r.phase is Phase.APPROACH
     return r
+
+
+class TestPhaseHandlers:
+    def test_that_every_non_terminal_phase_has_a_handler_and_terminal_ones_none(self) -> None:
+        terminal = {Phase.DONE, Phase.ABORTED}
+        missing = [p.value for p in Phase if p not in terminal and p not in PHASE_HANDLERS]
+        assert missing == [], f"phases without a handler in PHASE_HANDLERS: {missing}"
+        assert not terminal & PHASE_HANDLERS.keys()
+
+    def test_that_each_handler_is_named_after_its_phase(self) -> None:
+        assert all(h.__name__ == f"tick_{p.value}" for p, h in PHASE_HANDLERS.items())
 
 
 class TestMissionRunner:
@@ -62,65 +75,66 @@ class TestMissionRunner:
         assert words in r.fsm.abort_reason
         assert r.step(_obs(0.3)) == []
 
-    def test_that_takeoff_streams_then_switches_to_offboard_then_arms_then_climbs(self, mission, mpc) -> None:  # type: ignore[no-untyped-def]
+    def test_that_takeoff_streams_then_requests_external_control_then_arms_then_climbs(self, mission, mpc) -> None:  # type: ignore[no-untyped-def]
         r = MissionRunner(mission, mpc=mpc)
         r.preflight(PreflightReport(True, GOOD, 0, True), 0.0)
         first = r.step(_obs(0.0))
         assert first == [ev.VelocitySetpoint((0.0, 0.0, 0.0), 0.0)]  # the stream precedes the mode switch
-        assert ev.SetMode("OFFBOARD") not in r.step(_obs(0.4))
-        assert ev.SetMode("OFFBOARD") in r.step(_obs(0.5))
-        assert ev.SetMode("OFFBOARD") not in r.step(_obs(0.6))  # not repeated within 1 s
-        assert ev.Arm() in r.step(_obs(0.7, mode="OFFBOARD"))
-        climb = r.step(_obs(0.8, mode="OFFBOARD", armed=True))
+        assert ev.SetMode(EXT) not in r.step(_obs(0.4))
+        assert ev.SetMode(EXT) in r.step(_obs(0.5))
+        assert ev.SetMode(EXT) not in r.step(_obs(0.6))  # not repeated within 1 s
+        assert ev.Arm() in r.step(_obs(0.7, mode=EXT))
+        climb = r.step(_obs(0.8, mode=EXT, armed=True))
         assert isinstance(climb[0], ev.VelocitySetpoint) and climb[0].velocity_m_s[2] > 0.3
         assert r.phase is Phase.TAKEOFF
-        r.step(_obs(3.0, mode="OFFBOARD", armed=True, pos=(0.0, 0.0, 1.15)))
+        r.step(_obs(3.0, mode=EXT, armed=True, pos=(0.0, 0.0, 1.15)))
         assert r.phase is Phase.APPROACH
 
     def test_that_the_mpc_flies_towards_the_payload_in_world_enu(self, mission, mpc) -> None:  # type: ignore[no-untyped-def]
         r = _airborne(mission, mpc)
-        cmd = r.step(_obs(1.1, mode="OFFBOARD", armed=True, pos=(0.0, 0.0, 1.2)))[0]
+        cmd = r.step(_obs(1.1, mode=EXT, armed=True, pos=(0.0, 0.0, 1.2)))[0]
         assert isinstance(cmd, ev.VelocitySetpoint)
         tx, ty, _ = mission.payload.position_m
         v = cmd.velocity_m_s
         assert (v[0] * tx + v[1] * ty) / math.hypot(tx, ty) > 0.05  # heading for the payload
         assert r.stats.mpc_solve_s
 
-    def test_that_leaving_offboard_is_a_failsafe_that_lands(self, mission, mpc) -> None:  # type: ignore[no-untyped-def]
+    def test_that_leaving_external_control_is_a_failsafe_that_lands(self, mission, mpc) -> None:  # type: ignore[no-untyped-def]
         r = _airborne(mission, mpc)
-        r.step(_obs(1.1, mode="HOLD", armed=True, pos=(0.0, 0.0, 1.2)))
+        r.step(_obs(1.1, mode=FlightMode.HOLD, armed=True, pos=(0.0, 0.0, 1.2)))
         assert r.phase is Phase.APPROACH  # a short glitch is tolerated
-        out = r.step(_obs(1.7, mode="HOLD", armed=True, pos=(0.0, 0.0, 1.2)))
-        assert r.phase is Phase.ABORT_LAND and "left offboard for HOLD" in r.fsm.abort_reason
+        out = r.step(_obs(1.7, mode=FlightMode.HOLD, armed=True, pos=(0.0, 0.0, 1.2)))
+        assert r.phase is Phase.ABORT_LAND and "left external control for HOLD" in r.fsm.abort_reason
         assert ev.Land() in out  # at once, then every 2 s while the mode is not LAND
-        assert ev.Land() not in r.step(_obs(1.8, mode="HOLD", armed=True, pos=(0.0, 0.0, 1.2)))
-        assert ev.Land() in r.step(_obs(3.8, mode="HOLD", armed=True, pos=(0.0, 0.0, 1.2)))
-        r.step(_obs(5.0, mode="LAND", armed=False))
+        assert ev.Land() not in r.step(_obs(1.8, mode=FlightMode.HOLD, armed=True, pos=(0.0, 0.0, 1.2)))
+        assert ev.Land() in r.step(_obs(3.8, mode=FlightMode.HOLD, armed=True, pos=(0.0, 0.0, 1.2)))
+        r.step(_obs(5.0, mode=FlightMode.LAND, armed=False))
         assert r.phase is Phase.ABORTED
 
     def test_that_a_disarm_in_the_air_is_a_failsafe(self, mission, mpc) -> None:  # type: ignore[no-untyped-def]
         r = _airborne(mission, mpc)
-        r.step(_obs(1.1, mode="OFFBOARD", armed=False, pos=(0.0, 0.0, 1.2)))
-        assert r.fsm.abort_reason == "autopilot failsafe: left offboard for DISARMED"
+        r.step(_obs(1.1, mode=EXT, armed=False, pos=(0.0, 0.0, 1.2)))
+        assert r.fsm.abort_reason == "autopilot failsafe: left external control for DISARMED"
         assert r.phase is Phase.ABORTED  # already on the ground: abort_land saw it disarmed at once
 
     def test_that_link_loss_ends_the_mission_without_commands(self, mission, mpc) -> None:  # type: ignore[no-untyped-def]
         r = _airborne(mission, mpc)
         r.handle(ev.LinkLost(2.0, 3.0))
         assert r.phase is Phase.ABORTED and r.fsm.abort_reason.startswith("link lost")
-        assert r.step(_obs(2.1, mode="OFFBOARD", armed=True)) == []
+        assert r.step(_obs(2.1, mode=EXT, armed=True)) == []
         r.handle(ev.OperatorAbort(2.2))  # after the end nothing changes
         assert r.fsm.abort_reason.startswith("link lost")
 
     def test_that_an_unseen_payload_is_searched_from_a_stand_off_then_abandoned(self, mission, mpc) -> None:  # type: ignore[no-untyped-def]
         r = _airborne(mission, mpc)
-        r.step(_obs(1.1, mode="OFFBOARD", armed=True, pos=(0.0, 0.0, 1.2)))
-        sx, sy = r._standoff
+        r.step(_obs(1.1, mode=EXT, armed=True, pos=(0.0, 0.0, 1.2)))
+        assert r.guidance.legs.standoff is not None
+        sx, sy = r.guidance.legs.standoff
         px, py, _ = mission.payload.position_m
         assert 1.0 <= math.dist((sx, sy), (px, py)) <= 4.0
         t = 2.0
         while r.phase is Phase.APPROACH and t < 40.0:
-            r.step(_obs(t, mode="OFFBOARD", armed=True, pos=(sx, sy, 1.2)))
+            r.step(_obs(t, mode=EXT, armed=True, pos=(sx, sy, 1.2)))
             t += 0.5
         assert r.phase is Phase.ABORT_LAND
         assert f"not seen within {mission.timeouts.search_s:g} s" in r.fsm.abort_reason

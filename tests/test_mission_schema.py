@@ -12,8 +12,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gcs.cli import main as cli_main
+from gcs.composition import load_with_sim, sim_config, validate_main
 from gcs.mission import MissionFileError, load_mission, parse_mission
-from gcs.mission.commands import validate_main
 from gcs.mission.geometry import ClearanceMeter, ellipse_distance, reachable
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -24,14 +24,15 @@ MISSIONS = sorted((ROOT / "missions").glob("*.yaml"))
 class TestMissionSchema:
     @pytest.mark.parametrize("path", MISSIONS, ids=[p.stem for p in MISSIONS])
     def test_that_every_shipped_mission_validates(self, path: Path) -> None:
-        m = load_mission(path)
+        m, sim = load_with_sim(path)
         assert m.version == 1
-        assert m.sim is not None
+        assert m.sim is not None and sim is not None
         assert m.grasp.nominal_force_n == 2.0
 
     def test_that_the_parking_garage_matches_the_paper(self) -> None:
-        m = load_mission(ROOT / "missions" / "parking_garage.yaml")
-        truth = m.sim.payload
+        m, sim = load_with_sim(ROOT / "missions" / "parking_garage.yaml")
+        assert sim is not None
+        truth = sim.payload
         prior_error = math.dist(truth.position_m[:2], m.payload.position_m[:2])
         assert prior_error <= 0.5  # "known only to +-0.5 m"
         assert truth.mass_kg == pytest.approx(0.2)
@@ -90,16 +91,33 @@ class TestMissionSchema:
     def test_that_sim_start_must_match_home(self) -> None:
         data = yaml.safe_load((DATA / "base.yaml").read_text())
         data["sim"] = {"vehicle": {"start_position_m": [1.0, 0.0, 0.0]}}
-        with pytest.raises(MissionFileError) as info:
-            parse_mission(data, "x.yaml")
+        m = parse_mission(data, "x.yaml")  # the mission format itself leaves `sim:` to the simulator
+        with pytest.raises(MissionFileError, match="must match") as info:
+            sim_config(m, "x.yaml")
         assert info.value.path == "$.sim.vehicle.start_position_m"
 
     def test_that_a_sim_section_error_is_located_inside_sim(self) -> None:
         data = yaml.safe_load((DATA / "base.yaml").read_text())
         data["sim"] = {"payload": {"mass_kg": -0.2}}
         with pytest.raises(MissionFileError) as info:
-            parse_mission(data, "x.yaml")
+            sim_config(parse_mission(data, "x.yaml"), "x.yaml")
         assert info.value.path == "$.sim.payload.mass_kg"
+        assert str(info.value) == "x.yaml: $.sim.payload.mass_kg: must be > 0.0 (got -0.2)"
+
+    @pytest.mark.parametrize("path", MISSIONS, ids=[p.stem for p in MISSIONS])
+    def test_that_the_standalone_simulator_builds_the_same_world(self, path: Path) -> None:
+        from hil_sim.cli import load_sim_config  # reads the file's sim: (and camera:) without the GCS
+
+        assert load_sim_config(path) == load_with_sim(path)[1]
+
+    def test_that_validate_refuses_a_bad_sim_section(self, tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+        data = yaml.safe_load((DATA / "base.yaml").read_text())
+        data["sim"] = {"world": {"obstacles": "many"}}
+        bad = tmp_path / "bad_sim.yaml"
+        bad.write_text(yaml.safe_dump(data))
+        assert cli_main(["validate", str(bad)]) == 2
+        assert f"{bad}: $.sim.world.obstacles: " in capsys.readouterr().err
 
     def test_that_models_are_frozen(self) -> None:
         m = load_mission(DATA / "base.yaml")

@@ -9,22 +9,24 @@ import numpy as np
 import pytest
 from perception_scenes import scene, test_camera, vehicle_looking_at
 
+from aerocommon.camera.wire import HEADER_STRUCT, FrameHeader, encode_request
 from gcs.perception import (
     CameraFrame,
     CameraSourceError,
     FrameDecodeError,
     FrameRecorder,
     FrameSource,
+    FrameSourceConfig,
     Intrinsics,
     RealSenseSource,
     ReplaySource,
     SimCameraSource,
     decode_frame,
     encode_frame,
+    make_frame_source,
     realsense_available,
     recorded,
 )
-from aerocommon.camera.wire import HEADER_STRUCT, FrameHeader, encode_request
 from hil_sim.camera_stream import CMD_START, CameraStreamServer
 
 SPEC = test_camera(width_px=80, height_px=60)
@@ -113,12 +115,12 @@ class TestSimCameraStream:
                 for got, sent in zip(frames, rendered, strict=False):
                     _assert_same(got, sent)
                 assert frames[0].intrinsics == cam.intrinsics
-                await client.pause()
+                await client.stop()
                 await _until(lambda: not server.wants_frames(), "stream stopped")
                 n = len(rendered)
                 await asyncio.sleep(0.05)
                 assert len(rendered) == n
-                await client.resume()
+                await client.start()
                 more = await client.read_frame()
                 assert more is not None and more.seq > frames[-1].seq
                 await client.aclose()
@@ -149,7 +151,7 @@ class TestSimCameraStream:
             await w1.drain()
             assert await r1.read() == b""  # closed by the server
             good = SimCameraSource(port=server.port)
-            await good.resume()
+            await good.start()
             await _until(server.wants_frames, "good client started")
             server.publish(_synthetic_frame(5, 1000))
             f = await good.read_frame()
@@ -160,7 +162,7 @@ class TestSimCameraStream:
         async with CameraStreamServer(port=0) as server:
             port = server.port
         with pytest.raises(CameraSourceError, match=f"tcp:127.0.0.1:{port}"):
-            await SimCameraSource(port=port, connect_timeout_s=2.0).resume()
+            await SimCameraSource(port=port, connect_timeout_s=2.0).start()
 
 
 class TestReplay:
@@ -190,6 +192,34 @@ class TestReplay:
         assert len(replayed) == 5
         for a, b in zip(frames, replayed, strict=True):
             _assert_same(a, b)
+
+    async def test_that_a_replay_is_a_frame_source_that_pauses_on_stop(self, tmp_path: Path) -> None:
+        path = tmp_path / "camera.agcf"
+        with FrameRecorder(path) as rec:
+            for k in range(3):
+                rec.write(_synthetic_frame(k, 1000 * k))
+        src = make_frame_source(FrameSourceConfig(kind="replay", path=path))
+        assert isinstance(src, ReplaySource) and isinstance(src, FrameSource)
+        await src.start()
+        first = await src.read_frame()
+        await src.stop()
+        assert first is not None and first.seq == 0 and not src.streaming
+        with pytest.raises(TimeoutError):  # stopped: the next frame waits for start()
+            await asyncio.wait_for(src.read_frame(), 0.05)
+        await src.start()
+        rest = [await src.read_frame(), await src.read_frame(), await src.read_frame()]
+        await src.aclose()
+        assert [f.seq for f in rest if f is not None] == [1, 2] and rest[-1] is None
+
+    def test_that_the_factory_builds_each_source_or_names_what_is_missing(self, tmp_path: Path) -> None:
+        sim = make_frame_source(FrameSourceConfig(kind="sim", port=6123))
+        assert isinstance(sim, SimCameraSource) and isinstance(sim, FrameSource) and not sim.streaming
+        with pytest.raises(CameraSourceError, match="no recording"):
+            make_frame_source(FrameSourceConfig(kind="replay"))
+        with pytest.raises(CameraSourceError, match="no such file"):
+            make_frame_source(FrameSourceConfig(kind="replay", path=tmp_path / "nope.agcf"))
+        with pytest.raises(CameraSourceError, match="time map"):
+            make_frame_source(FrameSourceConfig(kind="realsense"))
 
     def test_that_a_missing_recording_is_named(self, tmp_path: Path) -> None:
         with pytest.raises(CameraSourceError, match="no such file"):

@@ -18,8 +18,9 @@ from typing import Any
 
 import pytest
 
-from hil_sim.autopilot import RESULT_CANCELLED, AutopilotConfig
-from hil_sim.commander import Px4Mode
+from aerocommon.px4 import Px4Mode
+from hil_sim.autopilot import AutopilotConfig
+from hil_sim.autopilot_gripper import RESULT_CANCELLED
 from hil_sim.config import FaultsConfig, SimConfig, VehicleParams
 from hil_sim.server import SimServer
 from mavlink_dialect import jamming_gripper as mav
@@ -589,7 +590,7 @@ class TestCameraStreamInLockstep:
             assert await run(peer.wait_for, lambda m: m.get_type() == "HEARTBEAT", 5.0)
             await run(peer.step, 0.5)
             assert srv.camera_frames == 0  # nobody asked: nothing rendered
-            await cam.resume()
+            await cam.start()
             for _ in range(100):
                 if srv.camera.wants_frames():
                     break
@@ -601,7 +602,7 @@ class TestCameraStreamInLockstep:
             frames = [await asyncio.wait_for(cam.read_frame(), 5) for _ in range(echo.camera_frames)]
             ts = [f.t_us for f in frames]
             assert ts == sorted(ts) and 500_000 <= ts[0] and ts[-1] <= 1_500_000
-            await cam.pause()
+            await cam.stop()
             for _ in range(100):
                 if not srv.camera.wants_frames():
                     break

@@ -10,18 +10,13 @@ from types import SimpleNamespace
 
 import pytest
 
+from aerocommon.px4 import Px4Mode
 from hil_sim.clock import SimClock
-from hil_sim.commander import (
-    Commander,
-    Px4Mode,
-    SetpointRejected,
-    VehicleState,
-    convert_attitude_target,
-    convert_position_target,
-)
+from hil_sim.commander import Commander, VehicleState
 from hil_sim.config import FaultsConfig
 from hil_sim.faults import LinkFaults
 from hil_sim.flight_stack import IdleSetpoint, TrajectorySetpoint
+from hil_sim.setpoint_decoding import SetpointRejected, convert_attitude_target, convert_position_target
 
 ACCEPTED, TEMP_REJECTED = 0, 1
 NAN = float("nan")

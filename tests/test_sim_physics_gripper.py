@@ -9,7 +9,8 @@ import pytest
 
 from hil_sim.config import PayloadConfig, SimConfig
 from hil_sim.flight_stack import AttitudeSetpoint, TrajectorySetpoint
-from hil_sim.gripper import GripperState, UgParams
+from hil_sim.gripper import GripperState, UgGripper, UgParams
+from hil_sim.membrane import equilibrium_penetration
 from hil_sim.simulation import Simulation
 
 NAN = float("nan")
@@ -53,6 +54,28 @@ def mean_over(sim: Simulation, duration_s: float, fn: object) -> float:
         sim.step()
         vals.append(fn())  # type: ignore[operator]
     return float(np.mean(vals))
+
+
+class TestEquilibriumPenetration:
+    def test_that_the_open_membrane_carries_the_load_at_the_equilibrium(self) -> None:
+        g = UgGripper(UgParams(payload_diameter_m=D_M))
+        travel = g.params.travel_m
+        for load_n in (1.0, 5.0, 13.0):
+            x = equilibrium_penetration(g, travel, load_n)
+            assert 0.0 < x < travel
+            assert g.force_n(x) == pytest.approx(load_n, rel=1e-6)
+
+    def test_that_a_load_beyond_the_full_travel_stops_at_the_hard_stop(self) -> None:
+        g = UgGripper(UgParams(payload_diameter_m=D_M))
+        travel = g.params.travel_m
+        assert equilibrium_penetration(g, travel, g.force_n(travel) + 1.0) == travel
+
+    def test_that_the_vehicle_starts_at_rest_on_its_membrane(self) -> None:
+        with make_sim() as sim:
+            weight_n = sim.config.vehicle.mass_kg * sim.config.physics.gravity_m_s2
+            sim.step()
+            assert sim.contact_force_n == pytest.approx(weight_n, rel=0.02)
+            assert sim.on_ground
 
 
 class TestGripperInPhysics:

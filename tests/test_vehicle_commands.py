@@ -10,13 +10,14 @@ from dataclasses import dataclass, field
 
 import pytest
 
+from aerocommon.px4 import Px4Mode
+from gcs.autopilot import FlightMode
 from gcs.link import (
     CommandRejected,
     CommandTimeout,
     LinkTimeout,
     MavConnection,
     ParamError,
-    Px4Mode,
     UdpTransport,
     open_transport,
 )
@@ -112,7 +113,7 @@ class TestVehicleCommands:
             assert (cmd.command, cmd.confirmation, cmd.param1, cmd.param2) == (400, 0, 1.0, 0.0)
             assert math.isnan(cmd.param3) and (cmd.target_system, cmd.target_component) == (1, 1)
             state = await vehicle.wait_until(lambda s: s.armed, 2, "armed")
-            assert state.mode is Px4Mode.POSCTL
+            assert state.mode is FlightMode.POSITION and state.mode.pilot
 
     async def test_that_a_lost_ack_is_retried_with_increasing_confirmation(self) -> None:
         async with vehicle_and_autopilot() as (vehicle, ap):
@@ -155,11 +156,11 @@ class TestVehicleCommands:
                 await vehicle.gripper("open", via="do_gripper", in_progress_timeout_s=0.3)
             assert len(ap.commands) == 1
 
-    async def test_that_set_mode_sends_px4_main_and_sub_modes_with_the_armed_flag(self) -> None:
+    async def test_that_set_mode_sends_the_profiles_px4_main_and_sub_modes_with_the_armed_flag(self) -> None:
         async with vehicle_and_autopilot() as (vehicle, ap):
             ap.armed = True
             await vehicle.wait_until(lambda s: s.armed, 2, "armed")
-            await vehicle.set_mode(Px4Mode.AUTO_LOITER)
+            await vehicle.set_mode(FlightMode.HOLD)
             await vehicle.set_mode("offboard")
             hold, off = ap.commands
             assert (hold.param1, hold.param2, hold.param3) == (1 | 128, 4, 3)

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from aerocommon import frames
-from gcs.link import Px4Mode
+from aerocommon.px4 import Px4Mode
+from gcs.autopilot import FlightMode
 from gcs.vehicle_state import VehicleStateTracker
 from mavlink_dialect.codec import MavCodec, dialect
 
@@ -50,18 +51,19 @@ class TestVehicleStateTracker:
         assert a.state.yaw_rad == pytest.approx(frames.yaw_ned_to_enu(yaw), abs=1e-6)
         assert a.state.pitch_rad == pytest.approx(-pitch, abs=1e-6)  # nose up: + in FRD, - in FLU
 
-    def test_that_the_autopilot_heartbeat_gives_armed_and_the_px4_mode(self, px4) -> None:
+    def test_that_the_autopilot_heartbeat_gives_armed_and_the_neutral_mode(self, px4) -> None:
         t = VehicleStateTracker()
         base = dialect.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | dialect.MAV_MODE_FLAG_SAFETY_ARMED
         _feed(t, px4, px4.mav.heartbeat_encode(2, 12, base, Px4Mode.OFFBOARD.custom_mode, 4))
-        assert t.state.armed and t.state.mode is Px4Mode.OFFBOARD and t.state.heartbeats == 1
+        assert t.state.armed and t.state.mode is FlightMode.EXTERNAL and t.state.heartbeats == 1
+        assert t.state.mode_name == "OFFBOARD"  # PX4's own name, for the log
 
     def test_that_heartbeats_from_other_components_or_systems_are_ignored(self) -> None:
         t = VehicleStateTracker()
         camera, other = MavCodec(1, 100), MavCodec(2, 1)
         for c in (camera, other):
             assert not _feed(t, c, c.mav.heartbeat_encode(2, 12, 129, Px4Mode.AUTO_LAND.custom_mode, 4))
-        assert not t.state.armed and t.state.mode is None
+        assert not t.state.armed and t.state.mode is FlightMode.UNKNOWN and t.state.mode_name == ""
 
     def test_that_landed_state_and_gripper_status_are_tracked(self, px4) -> None:
         t = VehicleStateTracker()

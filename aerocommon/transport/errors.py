@@ -1,8 +1,9 @@
-"""Errors of the byte transports and URLs (the GCS adds its command errors in ``gcs.link.errors``).
+"""Errors of the byte transports and URLs, the root of the link error tree.
 
-A flat tree split by who is at fault: the caller (a bad URL), the wire (timeouts, a
-closed transport) or the vehicle (a rejected command). Each error also subclasses the
-matching builtin so callers that only know the stdlib can still catch it.
+A flat tree split by who is at fault: the caller (a bad URL), the wire (timeouts, a closed
+transport) or the vehicle (a rejected command: ``CommandError``, which the GCS adds in
+``gcs.link.errors`` since only the GCS sends commands). Each error also subclasses the matching
+builtin so callers that only know the stdlib can still catch it.
 """
 
 from __future__ import annotations

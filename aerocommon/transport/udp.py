@@ -75,7 +75,7 @@ class UdpTransport(Transport):
             if remote is not None:
                 infos = await loop.getaddrinfo(remote[0], remote[1], type=socket.SOCK_DGRAM)
                 family, _, _, _, sockaddr = infos[0]
-                remote = (sockaddr[0], sockaddr[1])
+                remote = (str(sockaddr[0]), int(sockaddr[1]))
                 if local is None:
                     local = ("::" if family == socket.AF_INET6 else "0.0.0.0", 0)
             assert local is not None

@@ -12,9 +12,10 @@ G0_M_S2 = 9.80665
 
 
 class ThrustMapConfig(BaseModel):
-    """u_T [N] -> PX4 normalised thrust (SET_ATTITUDE_TARGET) for a level vehicle.
+    """u_T [N] -> the autopilot's normalised thrust (SET_ATTITUDE_TARGET) for a level vehicle.
 
-    PX4's thrust is taken as linear in the normalised command: hover_thrust (MPC_THR_HOVER) of the
+    Thrust is taken as linear in the normalised command: hover_thrust (`gcs.autopilot.ParamKey.HOVER_THRUST`,
+    PX4 MPC_THR_HOVER) of the
     empty vehicle of ``empty_mass_kg`` gives m g0; with ``max_thrust_n`` set, u_T / max_thrust_n is
     used instead (both describe the propulsion, not the payload).
     """

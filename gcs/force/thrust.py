@@ -1,4 +1,4 @@
-"""Thrust mapping u_T [N] -> PX4 normalised thrust, and the payload-mass feed-forward state."""
+"""Thrust mapping u_T [N] -> the autopilot's normalised thrust, and the payload-mass feed-forward state."""
 
 from __future__ import annotations
 
@@ -17,7 +17,9 @@ class NormalisedThrust:
 
 
 class ThrustMapping:
-    """Linear map u_T [N] <-> normalised thrust for a level vehicle (PX4 MPC_THR_HOVER model).
+    """Linear map u_T [N] <-> normalised thrust for a level vehicle (hover-thrust model).
+
+    The hover thrust is the autopilot's `ParamKey.HOVER_THRUST` (PX4: MPC_THR_HOVER), read at preflight.
 
     Newtons per unit command: max_thrust_n if configured, else m_empty g0 / hover_thrust. The scale
     describes the propulsion, so it does not change with the payload (the payload enters u_T).

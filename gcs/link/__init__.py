@@ -22,6 +22,18 @@ Transport interface: ``send(bytes)`` (never blocks; drops and counts when it can
 ``await recv() -> bytes`` (raises LinkClosed when closed), ``await aclose()``.
 """
 
+from aerocommon.px4 import Px4Mode, decode_px4_mode, mav_cmd_name, mav_result_name
+from aerocommon.transport.transport import Transport, TransportStats
+from aerocommon.transport.transports import (
+    FdTransport,
+    PtyTransport,
+    SerialTransport,
+    TcpServerTransport,
+    TcpTransport,
+    UdpTransport,
+    open_transport,
+)
+from aerocommon.transport.url import ACCEPTED_FORMS, LinkUrl, parse_link_url
 from gcs.link.commands import send_command_long
 from gcs.link.connection import LinkStats, MavConnection, Subscription
 from gcs.link.errors import (
@@ -37,21 +49,9 @@ from gcs.link.errors import (
 )
 from gcs.link.events import LinkEvent, LinkLost, LinkRecovered, PeerConnected
 from gcs.link.heartbeat import HeartbeatMonitor, HeartbeatSchedule
-from aerocommon.px4 import Px4Mode, decode_px4_mode, mav_cmd_name, mav_result_name
 from gcs.link.setpoints import Target, attitude_thrust_msg, velocity_body_msg, velocity_enu_msg
 from gcs.link.streamer import SetpointStream, SetpointStreamer
 from gcs.link.tlog import TlogWriter, use_dialect_in_mavutil
-from aerocommon.transport.transport import Transport, TransportStats
-from aerocommon.transport.transports import (
-    FdTransport,
-    PtyTransport,
-    SerialTransport,
-    TcpServerTransport,
-    TcpTransport,
-    UdpTransport,
-    open_transport,
-)
-from aerocommon.transport.url import ACCEPTED_FORMS, LinkUrl, parse_link_url
 
 __all__ = [
     "ACCEPTED_FORMS", "CommandError", "CommandRejected", "CommandTimeout", "FdTransport",

@@ -15,8 +15,8 @@ import math
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
-from gcs.link.errors import CommandRejected, CommandTimeout, LinkClosed
 from aerocommon.px4 import mav_cmd_name, mav_result_name
+from gcs.link.errors import CommandRejected, CommandTimeout, LinkClosed
 from mavlink_dialect.codec import MAVLinkMessage, dialect
 
 if TYPE_CHECKING:
@@ -25,6 +25,8 @@ if TYPE_CHECKING:
 __all__ = ["send_command_long", "NAN"]
 
 NAN = math.nan
+
+CommandAck = dialect.MAVLink_command_ack_message
 
 
 async def send_command_long(
@@ -38,7 +40,7 @@ async def send_command_long(
     retries: int = 3,
     in_progress_timeout_s: float = 3.0,
     on_progress: Callable[[MAVLinkMessage], None] | None = None,
-) -> MAVLinkMessage:
+) -> CommandAck:
     """Send a command and return its ACCEPTED COMMAND_ACK.
 
     Args:
@@ -58,7 +60,7 @@ async def send_command_long(
     p = [float(v) for v in params] + [NAN] * (7 - len(params))
     own_system = conn.codec.system_id
 
-    def is_ack(m: MAVLinkMessage) -> bool:
+    def is_ack(m: CommandAck) -> bool:
         return (m.command == command and m.get_srcSystem() == target_system
                 and (target_component == 0 or m.get_srcComponent() == target_component)
                 and m.target_system in (0, own_system))
@@ -85,13 +87,13 @@ async def send_command_long(
     raise CommandTimeout(command, mav_cmd_name(command), attempts, timeout_s)
 
 
-async def _next_ack(acks: Subscription, is_ack: Callable[[MAVLinkMessage], bool],
-                    timeout_s: float) -> MAVLinkMessage | None:
+async def _next_ack(acks: Subscription, is_ack: Callable[[CommandAck], bool],
+                    timeout_s: float) -> CommandAck | None:
     """The next matching ack within ``timeout_s`` (None on time-out)."""
     try:
         async with asyncio.timeout(timeout_s):
             async for m in acks:
-                if is_ack(m):
+                if isinstance(m, CommandAck) and is_ack(m):
                     return m
     except TimeoutError:
         return None

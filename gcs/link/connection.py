@@ -29,13 +29,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from aerocommon.transport.transport import Transport
+from aerocommon.transport.transports import open_transport
+from aerocommon.transport.url import LinkUrl
 from gcs.link.errors import LinkClosed, LinkTimeout
 from gcs.link.events import LinkEvent
 from gcs.link.heartbeat import HeartbeatMonitor, HeartbeatSchedule
 from gcs.link.tlog import TlogWriter
-from aerocommon.transport.transport import Transport
-from aerocommon.transport.transports import open_transport
-from aerocommon.transport.url import LinkUrl
 from mavlink_dialect.codec import MavCodec, MAVLinkMessage, dialect, load_signing_key
 
 __all__ = ["MavConnection", "LinkStats", "Subscription"]
@@ -381,7 +381,7 @@ class MavConnection:
         msgs = self.codec.feed(data)
         stamp = time.time()
         for msg in msgs:
-            msg._timestamp = stamp
+            msg._timestamp = stamp  # type: ignore[attr-defined]  # mavutil's attribute; the generated class does not declare it
             if self.tlog is not None:
                 self.tlog.write(bytes(msg.get_msgbuf()), stamp)
             self._dispatch(msg)

@@ -16,7 +16,6 @@ Type masks (common.xml POSITION_TARGET_TYPEMASK; a set bit means "ignore").
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -53,7 +52,7 @@ def _vec3(v: ArrayLike, name: str) -> np.ndarray:
     return a
 
 
-def velocity_body_msg(mav: Any, target: Target, time_boot_ms: int, vel_flu_m_s: ArrayLike,
+def velocity_body_msg(mav: dialect.MAVLink, target: Target, time_boot_ms: int, vel_flu_m_s: ArrayLike,
                       yaw_rate_rad_s: float = 0.0, *, frame: int = dialect.MAV_FRAME_BODY_NED) -> MAVLinkMessage:
     """Velocity in the yaw-aligned body frame (FLU) [m/s] with a yaw rate (CCW +) [rad/s]."""
     v = frames.flu_to_frd(_vec3(vel_flu_m_s, "vel_flu_m_s"))
@@ -62,7 +61,7 @@ def velocity_body_msg(mav: Any, target: Target, time_boot_ms: int, vel_flu_m_s: 
         0.0, 0.0, 0.0, v[0], v[1], v[2], 0.0, 0.0, 0.0, 0.0, -float(yaw_rate_rad_s))
 
 
-def velocity_enu_msg(mav: Any, target: Target, time_boot_ms: int, vel_enu_m_s: ArrayLike,
+def velocity_enu_msg(mav: dialect.MAVLink, target: Target, time_boot_ms: int, vel_enu_m_s: ArrayLike,
                      yaw_rad: float | None = None, yaw_rate_rad_s: float | None = None) -> MAVLinkMessage:
     """World velocity ENU [m/s] with either a yaw (REP-103) [rad], a yaw rate (CCW +) [rad/s], or neither."""
     if yaw_rad is not None and yaw_rate_rad_s is not None:
@@ -79,7 +78,7 @@ def velocity_enu_msg(mav: Any, target: Target, time_boot_ms: int, vel_enu_m_s: A
         0.0, 0.0, 0.0, v[0], v[1], v[2], 0.0, 0.0, 0.0, yaw, rate)
 
 
-def attitude_thrust_msg(mav: Any, target: Target, time_boot_ms: int, q_enu_flu: ArrayLike, thrust: float,
+def attitude_thrust_msg(mav: dialect.MAVLink, target: Target, time_boot_ms: int, q_enu_flu: ArrayLike, thrust: float,
                         body_rates_flu_rad_s: ArrayLike | None = None) -> MAVLinkMessage:
     """Attitude (w, x, y, z; body FLU -> world ENU) and normalised thrust in [0, 1]."""
     if not 0.0 <= thrust <= 1.0:

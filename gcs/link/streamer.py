@@ -2,13 +2,14 @@
 
 Theory of operation
 -------------------
-PX4 keeps OFFBOARD only while setpoints keep coming (COM_OF_LOSS_T, 1 s by default);
+An autopilot keeps external control (PX4 OFFBOARD) only while setpoints keep coming (PX4:
+within COM_OF_LOSS_T, 1 s by default; `gcs.autopilot.SetpointRules` holds the rate rule);
 the stream itself is the offboard heartbeat. :class:`SetpointStream` is the sans-IO
 rule: the core ``update(now, msg)``s the latest setpoint whenever it has a new one; the
 stream asks to be woken every ``1 / rate_hz`` (``get_timer``) and ``handle_timer(now)``
 returns the message to (re-)send. If the core has not refreshed the setpoint for
 ``deadman_s`` the stream stops sending (``tripped``): a stalled core must not keep
-the vehicle flying on a stale command; PX4's offboard-loss failsafe takes over. The
+the vehicle flying on a stale command; the autopilot's offboard-loss failsafe takes over. The
 next ``update`` resumes the stream.
 
 :class:`SetpointStreamer` runs that rule on a :class:`MavConnection` in a task.
@@ -36,7 +37,7 @@ class SetpointStream:
     """Re-send the latest setpoint at ``rate_hz``; stop when it is older than ``deadman_s``.
 
     Args:
-        rate_hz: send rate [Hz] (MAVSDK streams at 20 Hz; PX4 needs > 2 Hz).
+        rate_hz: send rate [Hz] (MAVSDK streams at 20 Hz; the profile's `min_rate_hz` is the floor, PX4: > 2 Hz).
         deadman_s: age of the latest setpoint after which sending stops [s].
     """
 
@@ -66,7 +67,7 @@ class SetpointStream:
             self._next_t_s = now
 
     def stop(self) -> None:
-        """Stop streaming (e.g. leaving OFFBOARD on purpose); ``update`` restarts."""
+        """Stop streaming (e.g. leaving external control on purpose); ``update`` restarts."""
         self.setpoint = None
         self.updated_t_s = None
         self._next_t_s = None

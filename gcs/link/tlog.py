@@ -78,6 +78,6 @@ def use_dialect_in_mavutil() -> None:
     from mavlink_dialect import jamming_gripper
 
     sys.modules["pymavlink.dialects.v20.jamming_gripper"] = jamming_gripper
-    v20.jamming_gripper = jamming_gripper  # type: ignore[attr-defined]
+    v20.jamming_gripper = jamming_gripper
     mavutil.mavlink = jamming_gripper
     mavutil.current_dialect = "jamming_gripper"

@@ -4,6 +4,8 @@ The mission states a thing once; where it overlaps a component's config the miss
 cruise speed -> MPC v_max (44c), body radius -> MPC r_B, the camera's FoV and mount -> the MPC's
 perception cost, nominal force and vehicle mass -> the force controller, payload size -> the blob
 detector, payload uncertainty -> the tracker's prior. (Recorded in docs/deviations.md.)
+The simulator's world (`sim:` with the mission's camera) is built by the composition root,
+`gcs.composition.sim_config`, since the GCS side does not import the simulator.
 """
 
 from __future__ import annotations
@@ -17,7 +19,6 @@ from gcs.mission.schema import Mission
 from gcs.mpc import CameraConfig as MpcCameraConfig
 from gcs.mpc import Ellipse, MpcConfig
 from gcs.perception import PerceptionConfig
-from hil_sim.config import SimConfig
 
 __all__ = ["force_config", "mpc_config", "mpc_obstacles", "perception_config"]
 
@@ -51,10 +52,3 @@ def mpc_obstacles(m: Mission) -> list[Ellipse]:
     """The mission's ellipses in the MPC's form (full axes, eq. (28))."""
     return [Ellipse(o.center_m[0], o.center_m[1], 2.0 * o.semi_axes_m[0], 2.0 * o.semi_axes_m[1])
             for o in m.obstacles]
-
-
-def sim_config(m: Mission) -> SimConfig | None:
-    """The simulator's world; it renders with the mission's camera unless `sim.camera` is given."""
-    if m.sim is None or "camera" in m.sim.model_fields_set:
-        return m.sim
-    return _with(m.sim, camera=m.camera.model_dump())

@@ -1,4 +1,9 @@
-"""`aerograsp validate` and `aerograsp run` handlers (the CLI parses; these return exit codes)."""
+"""`aerograsp validate` and `aerograsp run` handlers (the CLI parses; these return exit codes).
+
+The `sim:` section is the simulator's business: the composition root (`gcs.composition`) passes
+the hook that validates it (`resolve_sim`, raising `MissionFileError` at `$.sim...`) and, for
+`describe`, the few facts about it that the summary prints (`SimFacts`).
+"""
 
 from __future__ import annotations
 
@@ -6,18 +11,31 @@ import argparse
 import itertools
 import math
 import sys
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TypeVar
 
 from gcs.mission.errors import MissionFileError
 from gcs.mission.schema import Mission, load_mission
 
-__all__ = ["describe", "run_main", "validate_main"]
+__all__ = ["SimFacts", "describe", "run_main", "validate_main"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_LINK = 0, 1, 2, 3
 
+S = TypeVar("S")
 
-def describe(m: Mission, path: Path | str) -> str:
-    """A readable multi-line summary of a valid mission."""
+
+@dataclass(frozen=True, slots=True)
+class SimFacts:
+    """What `describe` prints about a mission's simulated world."""
+
+    solids: int  # static obstacles of the simulated world
+    payload_truth_m: tuple[float, float, float]  # where the simulator places the payload, ENU [m]
+
+
+def describe(m: Mission, path: Path | str, sim: SimFacts | None = None) -> str:
+    """A readable multi-line summary of a valid mission (`sim`: facts of its validated `sim:` section)."""
     hx, hy, hz = m.home.position_m
     px, py, pz = m.payload.position_m
     dx, dy = m.dropoff.center_m
@@ -36,38 +54,47 @@ def describe(m: Mission, path: Path | str) -> str:
         f"  grasp       {m.grasp.nominal_force_n} N nominal, {m.grasp.max_attempts} attempt(s)",
         f"  route       {len(legs) - 1} legs, {length:.1f} m in the plane",
     ]
-    if m.sim is None:
+    if sim is None:
         lines.append("  sim         none (real vehicle only: use --connect)")
     else:
-        n = len(m.sim.world.obstacles) if hasattr(m.sim, "world") else "?"
-        tx, ty, tz = m.sim.payload.position_m if hasattr(m.sim, "payload") else (math.nan,) * 3
-        lines.append(f"  sim         {n} solids; payload truth ({tx:.2f}, {ty:.2f}, {tz:.2f}) m, "
+        tx, ty, tz = sim.payload_truth_m
+        lines.append(f"  sim         {sim.solids} solids; payload truth ({tx:.2f}, {ty:.2f}, {tz:.2f}) m, "
                      f"{math.dist((tx, ty), (px, py)):.2f} m from the estimate")
     return "\n".join(lines)
 
 
-def validate_main(args: argparse.Namespace) -> int:
-    """`aerograsp validate MISSION.yaml`: 0 and a summary when valid, 2 and the error otherwise."""
+def _load(verb: str, path: Path, resolve_sim: Callable[[Mission, Path], S | None]) -> tuple[Mission, S | None] | None:
+    """The mission and its resolved `sim:` section, or None after printing the file error."""
     try:
-        mission = load_mission(args.mission)
+        mission = load_mission(path)
+        return mission, resolve_sim(mission, path)
     except MissionFileError as exc:
-        print(f"aerograsp validate: {exc}", file=sys.stderr)
+        print(f"aerograsp {verb}: {exc}", file=sys.stderr)
+        return None
+
+
+def validate_main(args: argparse.Namespace, resolve_sim: Callable[[Mission, Path], SimFacts | None]) -> int:
+    """`aerograsp validate MISSION.yaml`: 0 and a summary when valid, 2 and the error otherwise."""
+    loaded = _load("validate", args.mission, resolve_sim)
+    if loaded is None:
         return EXIT_BAD_INPUT
-    print(describe(mission, args.mission))
+    mission, facts = loaded
+    print(describe(mission, args.mission, facts))
     return EXIT_OK
 
 
-def run_main(args: argparse.Namespace) -> int:
-    """`aerograsp run MISSION.yaml [...]`: fly the mission; exit codes per DESIGN.md."""
-    try:
-        mission = load_mission(args.mission)
-    except MissionFileError as exc:
-        print(f"aerograsp run: {exc}", file=sys.stderr)
+def run_main(args: argparse.Namespace, resolve_sim: Callable[[Mission, Path], S | None],
+             fly: Callable[[Mission, S | None, argparse.Namespace], int]) -> int:
+    """`aerograsp run MISSION.yaml [...]`: fly the mission; exit codes per DESIGN.md.
+
+    `resolve_sim` validates the `sim:` section (None without one); `fly` gets its result.
+    """
+    loaded = _load("run", args.mission, resolve_sim)
+    if loaded is None:
         return EXIT_BAD_INPUT
-    if getattr(args, "connect", None) is None and mission.sim is None:
+    mission, sim = loaded
+    if getattr(args, "connect", None) is None and sim is None:
         print(f"aerograsp run: {args.mission}: $.sim: the mission has no sim: section; give --connect URL "
               "to fly a real vehicle", file=sys.stderr)
         return EXIT_BAD_INPUT
-    from gcs.app import run_mission  # heavy imports only when flying
-
-    return run_mission(mission, args)
+    return fly(mission, sim, args)

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from gcs.autopilot import FlightMode
+
 __all__ = [
     # events
     "Event", "PreflightPassed", "PreflightFailed", "TakeoffReached", "TargetLocked", "TargetLost",
@@ -140,7 +142,7 @@ class LinkLost(Event):
 
 @dataclass(frozen=True, slots=True)
 class CommandRejected(Event):
-    """The vehicle refused a command (e.g. OFFBOARD), after the proxy's retries."""
+    """The vehicle refused a command (e.g. SetMode(EXTERNAL)), after the proxy's retries."""
 
     command: str
     result: str
@@ -150,7 +152,7 @@ class CommandRejected(Event):
 class FailsafeEngaged(Event):
     """The autopilot left the commanded mode on its own (offboard loss, battery, ...)."""
 
-    mode: str
+    mode: str  # the FlightMode it went to, or "DISARMED"
 
 
 @dataclass(frozen=True, slots=True)
@@ -186,7 +188,7 @@ class Disarm(Command):
 
 @dataclass(frozen=True, slots=True)
 class SetMode(Command):
-    mode: str  # "OFFBOARD", "HOLD", "LAND"
+    mode: FlightMode  # EXTERNAL, HOLD, LAND; the vehicle proxy's profile encodes it
 
 
 @dataclass(frozen=True, slots=True)

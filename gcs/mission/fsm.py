@@ -103,7 +103,7 @@ def abort_reason(event: ev.Event) -> str:
         case ev.CommandRejected(command=c, result=r):
             return f"command rejected: {c} ({r})"
         case ev.FailsafeEngaged(mode=m):
-            return f"autopilot failsafe: left offboard for {m}"
+            return f"autopilot failsafe: left external control for {m}"
         case ev.PhaseTimeout(phase=p, limit_s=lim):
             return f"timeout: {p} took longer than {lim:.1f} s"
         case ev.OperatorAbort(reason=r):

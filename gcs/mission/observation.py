@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from gcs.autopilot import FlightMode
+
 __all__ = ["GRIPPER_CLOSED", "GRIPPER_OPEN", "GRIPPER_TRANSITION", "Observation", "PreflightReport"]
 
 GRIPPER_OPEN, GRIPPER_TRANSITION, GRIPPER_CLOSED = 0, 1, 2  # UG_GRIPPER_STATE
@@ -24,7 +26,7 @@ class Observation:
         position_m, velocity_m_s: body origin, world ENU [m], [m/s].
         q_wxyz: attitude, body FLU -> world ENU.
         yaw_rad, yaw_rate_rad_s: heading ENU (from +x CCW) and its rate.
-        armed, mode: autopilot state; mode is the PX4 main mode name ("OFFBOARD", "HOLD", "LAND", ...).
+        armed, mode: autopilot state; mode is the neutral `FlightMode` (EXTERNAL, HOLD, LAND, ...).
         landed: the autopilot's land detector (None when unknown).
         force_n, force_t_s: latest load-cell sample [N] (compression positive) and its vehicle time.
         beta, gripper_state, payload_attached, payload_mass_kg: UG_GRIPPER_STATUS.
@@ -37,7 +39,7 @@ class Observation:
     yaw_rad: float
     yaw_rate_rad_s: float = 0.0
     armed: bool = False
-    mode: str = ""
+    mode: FlightMode = FlightMode.UNKNOWN
     landed: bool | None = None
     force_n: float = _NAN
     force_t_s: float = _NAN
@@ -53,7 +55,8 @@ class PreflightReport:
 
     Attributes:
         link_ok: a heartbeat from the autopilot was seen.
-        params: parameter values read from the autopilot (e.g. COM_OF_LOSS_T, MPC_THR_HOVER); a
+        params: parameter values read from the autopilot, by the autopilot's own names (the runner
+            looks up `profile.param_name(ParamKey...)`; PX4: COM_OF_LOSS_T, MPC_THR_HOVER); a
             parameter that could not be read is absent.
         gripper_state: UG_GRIPPER_STATUS state, -1 when no status was received.
         camera_ok: the camera stream delivered a frame (or None when the mission has no camera).

@@ -10,8 +10,9 @@ Rules, in the order the loader applies them:
      inflated by the body radius, and the payload and drop-off must be reachable from home in the plane.
 
 Frames: world ENU, metres, yaw in rad from +x counter-clockwise (DESIGN.md). The controller sections
-(`mpc`, `force`, `camera`, `blob`) and the simulator's `sim:` section are the other units' config
-models, composed here (see `_components.py`).
+(`mpc`, `force`, `camera`, `blob`, `tracker`) are the other units' config models, composed here (see
+`_components.py`). The simulator's `sim:` section stays a raw mapping here: the composition root
+(`gcs.composition.sim_config`) validates it with the simulator's own model, errors located at `$.sim...`.
 """
 
 from __future__ import annotations
@@ -27,10 +28,9 @@ from gcs.mission._components import (
     CameraConfig,
     ForceControlConfig,
     MpcConfig,
-    SimConfig,
     TrackerConfig,
 )
-from gcs.mission.errors import MissionFileError
+from gcs.mission.errors import MissionFileError, from_validation_error
 from gcs.mission.geometry import inside_any, reachable
 
 __all__ = [
@@ -174,7 +174,10 @@ class Mission(_Model):
     camera: CameraConfig = Field(default_factory=CameraConfig, description="Camera size, FoV, mount.")
     blob: BlobConfig = Field(default_factory=BlobConfig, description="Blob detector settings.")
     tracker: TrackerConfig = Field(default_factory=TrackerConfig, description="Payload tracker (c_lock).")
-    sim: SimConfig | None = Field(None, description="Simulator ground truth; None for a real vehicle.")
+    # kept raw: the simulator's own model (hil_sim.config.SimConfig) validates it at the composition
+    # root (gcs.composition.sim_config), so the mission format does not import the simulator
+    sim: dict[str, Any] | None = Field(None, description="Simulator world and ground truth (hil_sim's "
+                                       "SimConfig); None for a real vehicle.")
 
     @model_validator(mode="after")
     def _altitudes(self) -> Mission:
@@ -189,63 +192,6 @@ class Mission(_Model):
 
 
 # ---------------------------------------------------------------------------------------------- loading
-
-_RULES: dict[str, str] = {
-    "missing": "required field is missing",
-    "extra_forbidden": "unknown key (not part of the mission format)",
-    "float_parsing": "must be a number",
-    "float_type": "must be a number",
-    "int_parsing": "must be an integer",
-    "int_type": "must be an integer",
-    "int_from_float": "must be an integer",
-    "string_type": "must be a string",
-    "bool_parsing": "must be true or false",
-    "bool_type": "must be true or false",
-    "tuple_type": "must be a list",
-    "list_type": "must be a list",
-    "dict_type": "must be a mapping",
-    "model_type": "must be a mapping",
-    "model_attributes_type": "must be a mapping",
-    "too_short": "has too few items",
-    "too_long": "has too many items",
-}
-_BOUNDS = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}
-
-
-def _json_path(loc: tuple[Any, ...]) -> str:
-    out = "$"
-    for part in loc:
-        out += f"[{part}]" if isinstance(part, int) else f".{part}"
-    return out
-
-
-def _rule(err: Any) -> str:
-    kind = err["type"]
-    ctx = err.get("ctx") or {}
-    if kind in _BOUNDS:
-        bound = next(iter(ctx.values()), "?")
-        return f"must be {_BOUNDS[kind]} {bound}"
-    if kind in ("too_short", "too_long"):
-        want = ctx.get("min_length") if kind == "too_short" else ctx.get("max_length")
-        return f"must have {want} items"
-    if kind == "literal_error":
-        return f"must be one of {ctx.get('expected', '?')}"
-    if kind == "value_error":
-        return str(ctx.get("error", err["msg"]))
-    return _RULES.get(kind, err["msg"][0].lower() + err["msg"][1:])
-
-
-def _from_validation(file: Path | str, exc: ValidationError) -> MissionFileError:
-    err = exc.errors(include_url=False)[0]
-    loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and p.startswith("function-")))
-    # pydantic adds the chosen union member / model name to the location; drop those noise parts
-    loc = tuple(p for p in loc if p not in ("SimConfig", "dict[str,any]"))
-    missing = err["type"] == "missing"
-    error = MissionFileError(file, _json_path(loc), _rule(err), None if missing else err.get("input"),
-                             show_value=not missing)
-    error.all_errors = exc.errors(include_url=False)  # type: ignore[attr-defined]
-    return error
-
 
 def parse_mission(data: Any, file: Path | str = "<string>") -> Mission:
     """Validate already-parsed YAML data (a mapping) into a `Mission`.
@@ -264,7 +210,7 @@ def parse_mission(data: Any, file: Path | str = "<string>") -> Mission:
     try:
         mission = Mission.model_validate(data)
     except ValidationError as exc:
-        raise _from_validation(file, exc) from None
+        raise from_validation_error(file, exc) from None
     _check_geometry(mission, file)
     return mission
 
@@ -291,11 +237,6 @@ def load_mission(path: Path | str) -> Mission:
 
 
 def _check_geometry(m: Mission, file: Path | str) -> None:
-    if m.sim is not None and hasattr(m.sim, "vehicle"):
-        start = m.sim.vehicle.start_position_m
-        if max(abs(start[0] - m.home.position_m[0]), abs(start[1] - m.home.position_m[1])) > 0.05:
-            rule = f"must match $.home.position_m {list(m.home.position_m)} in xy (the sim starts the vehicle there)"
-            raise MissionFileError(file, "$.sim.vehicle.start_position_m", rule, list(start))
     ellipses = m.ellipses()
     r_b = m.vehicle.body_radius_m
     points = {

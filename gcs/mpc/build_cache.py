@@ -16,10 +16,14 @@ import os
 import sys
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import casadi as cs
 
 from .ocp import Ocp
+
+if TYPE_CHECKING:
+    import alpaqa  # ships .pyi files but no py.typed marker, so mypy sees it as untyped (Any)
 
 __all__ = ["MpcBuildError", "cache_dir", "load_or_compile"]
 
@@ -40,7 +44,7 @@ def _build_env(alpaqa_dir: Path) -> Iterator[None]:
     saved = {k: os.environ.get(k) for k in ("ALPAQA_CACHE_DIR", "PATH")}
     os.environ["ALPAQA_CACHE_DIR"] = str(alpaqa_dir)
     with contextlib.suppress(ImportError):
-        import ninja  # type: ignore[import-untyped]
+        import ninja
 
         os.environ["PATH"] = ninja.BIN_DIR + os.pathsep + os.environ.get("PATH", "")
     try:
@@ -73,7 +77,7 @@ def _quiet_fds(log_path: Path) -> Iterator[None]:
                 os.close(fd)
 
 
-def load_or_compile(ocp: Ocp):
+def load_or_compile(ocp: Ocp) -> alpaqa.CasADiProblem:
     """The compiled alpaqa problem for this OCP, built on first use."""
     import alpaqa
     from alpaqa import casadi_loader

@@ -7,9 +7,14 @@ accepts. World frame ENU, body FLU, camera optical (x right, y down, z forward).
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Sequence
+from typing import Protocol
 
 import casadi as cs
+import numpy as np
+from numpy.typing import NDArray
+
+from .config import PerceptionWeights, RepulsionWeights, TrackingWeights
 
 __all__ = [
     "camera_point",
@@ -25,7 +30,27 @@ __all__ = [
     "tracking_cost",
 ]
 
-Expr = Any  # cs.SX | cs.DM | float
+Expr = cs.SX | cs.DM | float  # a scalar: symbolic in the OCP, numeric in tests
+Vector = cs.SX | cs.DM  # a column vector, indexed by component
+
+
+class GraspGains(Protocol):
+    """The gains grasp_cost reads: GraspWeights, or the OCP's view with k_s5 resolved once."""
+
+    @property
+    def k_g1(self) -> float: ...
+    @property
+    def k_g2(self) -> float: ...
+    @property
+    def k_g3(self) -> float: ...
+    @property
+    def k_s4(self) -> float: ...
+    @property
+    def k_g4(self) -> float: ...
+    @property
+    def k_s5(self) -> float: ...
+    @property
+    def k_g5(self) -> float: ...
 
 
 def sigmoid(x: Expr, x0: Expr, k_s: float, k_g: float) -> Expr:
@@ -45,7 +70,9 @@ def pulse(x: Expr, k_s: float, k_g: float) -> Expr:
     return k_g * (1.0 - th * th)
 
 
-def camera_point(p_w: Expr, yaw_rad: Expr, p_vis_w: Expr, r_bc: Any, t_bc: Any) -> Expr:
+def camera_point(
+    p_w: Vector, yaw_rad: Expr, p_vis_w: Vector, r_bc: NDArray[np.float64], t_bc: NDArray[np.float64]
+) -> Vector:
     """C_p_vis = (W_T_B B_T_C)^-1 W_p_vis, with W_T_B the yaw-only pose (roll, pitch ignored)."""
     d = cs.vertcat(p_vis_w[0] - p_w[0], p_vis_w[1] - p_w[1], p_vis_w[2] - p_w[2])
     c, s = cs.cos(yaw_rad), cs.sin(yaw_rad)
@@ -55,13 +82,13 @@ def camera_point(p_w: Expr, yaw_rad: Expr, p_vis_w: Expr, r_bc: Any, t_bc: Any) 
     return cs.mtimes(cs.DM(r_bc).T, rel)
 
 
-def image_point(p_c: Expr, sp_k_s: float, sp_k_g: float) -> tuple[Expr, Expr]:
+def image_point(p_c: Vector, sp_k_s: float, sp_k_g: float) -> tuple[Expr, Expr]:
     """(13): s = (x/z*, y/z*), z* = z + pulse(z, k_s, k_g): z* -> k_g as z -> 0 (13b)."""
     inv_z = 1.0 / (p_c[2] + pulse(p_c[2], sp_k_s, sp_k_g))  # one division for both coordinates
     return p_c[0] * inv_z, p_c[1] * inv_z
 
 
-def perception_cost(p_c: Expr, c_lock: Expr, w: Any, half_tan_h: float, half_tan_v: float) -> Expr:
+def perception_cost(p_c: Vector, c_lock: Expr, w: PerceptionWeights, half_tan_h: float, half_tan_v: float) -> Expr:
     """(14)-(18): J_P = k_P c_lock c_p for the target at camera-frame point p_c.
 
     Ellipse semi-axes are tan(alpha/2), the paper's stated |s| bounds (14 is read that way).
@@ -86,7 +113,8 @@ def speed_reference(n: int, horizon: int, v0: Expr, v_n: Expr) -> Expr:
 
 
 def tracking_cost(
-    p_w: Expr, yaw_rad: Expr, v_b: Expr, p_ref: Expr, yaw_ref_rad: Expr, v_ref: Expr, c_lock: Expr, w: Any
+    p_w: Vector, yaw_rad: Expr, v_b: Vector, p_ref: Vector, yaw_ref_rad: Expr, v_ref: Expr, c_lock: Expr,
+    w: TrackingWeights,
 ) -> Expr:
     """(19)-(23): J_T = k_T1 |p_err|^2 + k_T2 v_err^2 + k_T3 psi_dot^2 + (1 - c_lock) k_T4 |q_err|^2."""
     p_err = cs.vertcat(p_ref[0] - p_w[0], p_ref[1] - p_w[1], p_ref[2] - p_w[2])  # (21), xyz only
@@ -102,7 +130,7 @@ def tracking_cost(
     )
 
 
-def grasp_cost(p_w: Expr, v_b: Expr, p_vis_w: Expr, z_safe_m: Expr, w: Any) -> Expr:
+def grasp_cost(p_w: Vector, v_b: Vector, p_vis_w: Vector, z_safe_m: Expr, w: GraspGains) -> Expr:
     """(24)-(27): stay above z_safe unless within the funnel around the target's xy; slow down in it."""
     c4 = 1.0 - sigmoid(p_w[2], z_safe_m, w.k_s4, w.k_g4)  # (24)
     d2 = (p_vis_w[0] - p_w[0]) ** 2 + (p_vis_w[1] - p_w[1]) ** 2
@@ -117,7 +145,7 @@ def ellipse_value(px: Expr, py: Expr, ox: Expr, oy: Expr, osx: Expr, osy: Expr) 
     return (px - ox) ** 2 * (4.0 / osx**2) + (py - oy) ** 2 * (4.0 / osy**2)
 
 
-def repulsion_cost(px: Expr, py: Expr, obstacles: list[tuple[Expr, Expr, Expr, Expr]], w: Any) -> Expr:
+def repulsion_cost(px: Expr, py: Expr, obstacles: Sequence[tuple[Expr, Expr, Expr, Expr]], w: RepulsionWeights) -> Expr:
     """(29)-(31): J_R = k_R sum_i c_R,i (1 + (1 - e_i)^2 gate(1 - e_i)).
 
     c_R = k_g6 sigma(1 - e, 0, k_s6, 1) is (29) made non-negative; the garbled (30) is read as a
@@ -131,6 +159,6 @@ def repulsion_cost(px: Expr, py: Expr, obstacles: list[tuple[Expr, Expr, Expr, E
     return w.k_r * total  # (31)
 
 
-def effort_cost(u: Expr, q_u: tuple[float, float, float, float]) -> Expr:
+def effort_cost(u: Vector, q_u: tuple[float, float, float, float]) -> Expr:
     """(43): u^T Q_u u with diagonal Q_u."""
     return sum(q_u[i] * u[i] ** 2 for i in range(4))

@@ -13,7 +13,6 @@ import functools
 import hashlib
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import casadi as cs
 import numpy as np
@@ -25,7 +24,7 @@ from .config import MpcConfig
 __all__ = ["Ocp", "build_ocp", "euler_step", "rollout", "stage_state_cost"]
 
 
-def euler_step(x: Any, u: Any, cfg: MpcConfig) -> Any:
+def euler_step(x: costs.Vector | NDArray[np.float64], u: costs.Vector | NDArray[np.float64], cfg: MpcConfig) -> costs.Vector:
     """(6) integrated with forward Euler over T_s: x = (p_xyz, yaw, v_xyz, v_yaw), u in body frame."""
     ts = cfg.ts_s
     k, tau = cfg.model.k, cfg.model.tau_s
@@ -59,7 +58,7 @@ def rollout(x0: NDArray[np.float64], u: NDArray[np.float64], cfg: MpcConfig) -> 
     return np.array(out)
 
 
-def stage_state_cost(x: Any, n: int, z: Any, cfg: MpcConfig, n_o: int) -> Any:
+def stage_state_cost(x: costs.Vector, n: int, z: cs.SX, cfg: MpcConfig, n_o: int) -> costs.Expr:
     """J_P + J_T + J_G + J_R of (42) at state x of stage n, parameters z of (5)."""
     p_w, yaw, v_b = x[0:3], x[3], x[4:8]
     p_ref, yaw_ref, v0, v_n = z[0:3], z[3], z[4], z[5]
@@ -129,9 +128,9 @@ def _build_cached(cfg: MpcConfig) -> Ocp:
     n_h, n_o = cfg.horizon, cfg.n_obstacles
     u = cs.SX.sym("U", 4 * n_h)
     p = cs.SX.sym("P", cfg.n_params)
-    x = p[0:8]
+    x: costs.Vector = p[0:8]
     z = p[8:]
-    total = 0
+    total = cs.SX(0)
     xs = [x]
     for n in range(n_h):
         u_n = u[4 * n : 4 * n + 4]

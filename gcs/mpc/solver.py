@@ -93,7 +93,7 @@ class IpoptBackend:
 
     def __init__(self, ocp: Ocp, opts: SolverOptions) -> None:
         nlp = {"x": ocp.u_sym, "p": ocp.p_sym, "f": ocp.cost_expr}
-        ipopt = {
+        ipopt: dict[str, str | int | float] = {
             "tol": opts.ipopt_tol,
             "max_iter": opts.ipopt_max_iter,
             "max_wall_time": opts.ipopt_max_time_s,

@@ -167,4 +167,6 @@ class TrajectoryMpc:
 
     def step_model(self, x: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
         """The prediction model (6) with forward Euler over T_s: the plant of the numerical scenarios."""
-        return rollout(np.asarray(x, dtype=float), np.asarray(u, dtype=float).reshape(1, 4), self.config)[1]
+        x_next: NDArray[np.float64] = rollout(np.asarray(x, dtype=float), np.asarray(u, dtype=float).reshape(1, 4),
+                                              self.config)[1]
+        return x_next

@@ -9,19 +9,20 @@ Typical use (sans-IO core; the frame source is the IO edge)::
     pipeline.c_lock, pipeline.estimate_enu_m, pipeline.confirmed
 """
 
+from aerocommon.camera.wire import CameraFrame, FrameDecodeError, Intrinsics, decode_frame, encode_frame
 from gcs.perception.config import BlobConfig, CameraConfig, PerceptionConfig, TrackerConfig
 from gcs.perception.detector import Blob, BlobDetector
-from aerocommon.camera.wire import CameraFrame, FrameDecodeError, Intrinsics, decode_frame, encode_frame
 from gcs.perception.pipeline import PerceptionPipeline
+from gcs.perception.realsense import RealSenseSource, realsense_available
 from gcs.perception.records import RECORD_FIELDS, DetectionRecord
 from gcs.perception.sources import (
     CameraSourceError,
     FrameRecorder,
     FrameSource,
-    RealSenseSource,
+    FrameSourceConfig,
     ReplaySource,
     SimCameraSource,
-    realsense_available,
+    make_frame_source,
     recorded,
 )
 from gcs.perception.tracker import PayloadTracker
@@ -40,6 +41,7 @@ __all__ = [
     "FrameDecodeError",
     "FrameRecorder",
     "FrameSource",
+    "FrameSourceConfig",
     "Intrinsics",
     "PayloadTracker",
     "PerceptionConfig",
@@ -52,6 +54,7 @@ __all__ = [
     "TrackerConfig",
     "decode_frame",
     "encode_frame",
+    "make_frame_source",
     "realsense_available",
     "recorded",
 ]

@@ -7,8 +7,6 @@ these models (`PerceptionConfig` holds all three).
 
 from __future__ import annotations
 
-import math
-
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from aerocommon.camera.config import CameraConfig

@@ -34,8 +34,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from gcs.perception.config import BlobConfig
 from aerocommon.camera.wire import CameraFrame
+from gcs.perception.config import BlobConfig
 
 __all__ = ["REJECT_DEPTH", "REJECT_SIZE_LARGE", "REJECT_SIZE_SMALL", "Blob", "BlobDetector"]
 

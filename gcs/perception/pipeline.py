@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from aerocommon.camera.wire import CameraFrame
 from gcs.perception.config import PerceptionConfig
 from gcs.perception.detector import Blob, BlobDetector
-from aerocommon.camera.wire import CameraFrame
 from gcs.perception.records import DetectionRecord
 from gcs.perception.tracker import PayloadTracker
 from gcs.perception.transform import CameraExtrinsics, PoseBuffer, PoseUnavailableError

@@ -1,11 +1,16 @@
-"""Frame sources: one interface (an async iterator of `CameraFrame`s) and its implementations.
+"""Frame sources: one protocol (`FrameSource`), its implementations and the factory that builds them.
 
-- `SimCameraSource`: the simulator's camera stream over TCP (protocol in `hil_sim.camera_stream`,
-  frame format in `aerocommon.camera.wire`). `pause()` / `resume()` stop and restart the stream,
-  so the simulator renders only while perception is needed.
+Every source speaks `FrameSource`: `start()` / `stop()` streaming, `await read_frame()` for the next
+frame (None at the end of the stream), `aclose()`; `async for frame in source` starts it and reads
+until the end. The GCS (`gcs.app`) uses only this protocol and builds a source with
+`make_frame_source(FrameSourceConfig(...))`, so a new camera is one class plus one case there.
+
+- `SimCameraSource`: the simulator's camera stream over TCP (the frame format and the start/stop
+  requests are `aerocommon.camera.wire`). `stop()` asks the simulator to stop rendering for us.
 - `ReplaySource` / `FrameRecorder`: a flight's frames recorded to one file (wire frames back to
-  back) and played back; `recorded(source, recorder)` tees a live source into a recording.
-- `RealSenseSource`: an Intel RealSense via `pyrealsense2`, only when that package imports.
+  back) and played back; `recorded(frames, recorder)` tees a live source into a recording.
+- `RealSenseSource` (`gcs.perception.realsense`): an Intel RealSense via `pyrealsense2` (hardware
+  only; without the package or a device it raises `CameraSourceError` saying so).
 
 This is the IO edge: the pipeline behind it only sees frames stamped with vehicle time.
 """
@@ -15,13 +20,12 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import os
-import time
-from collections.abc import AsyncIterator, Callable
+from collections.abc import AsyncIterable, AsyncIterator, Callable
 from pathlib import Path
 from types import TracebackType
-from typing import Any, Protocol, runtime_checkable
+from typing import Literal, Protocol, runtime_checkable
 
-import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
 
 from aerocommon.camera.wire import (
     CMD_START,
@@ -29,24 +33,26 @@ from aerocommon.camera.wire import (
     HEADER_STRUCT,
     CameraFrame,
     FrameHeader,
-    Intrinsics,
     decode_frame,
     encode_frame,
     encode_request,
 )
 
 __all__ = [
+    "DEFAULT_STREAM_PORT",
     "CameraSourceError",
     "FrameRecorder",
     "FrameSource",
-    "RealSenseSource",
+    "FrameSourceConfig",
     "ReplaySource",
     "SimCameraSource",
-    "realsense_available",
+    "frames_of",
+    "make_frame_source",
     "recorded",
 ]
 
-_DEFAULT_PORT = 5601  # hil_sim.camera_stream.DEFAULT_PORT (the GCS does not import the simulator)
+# the bundled simulator's default camera-stream port (`aerograsp sim`, DESIGN.md); a contract number
+DEFAULT_STREAM_PORT = 5601
 
 
 class CameraSourceError(ConnectionError):
@@ -55,11 +61,38 @@ class CameraSourceError(ConnectionError):
 
 @runtime_checkable
 class FrameSource(Protocol):
-    """Anything that yields camera frames: `async for frame in source`, then `await source.aclose()`."""
+    """A camera: start/stop streaming, read the next frame, close."""
+
+    @property
+    def streaming(self) -> bool:
+        """True between `start()` and `stop()`."""
+        ...
+
+    async def start(self) -> None:
+        """Begin streaming (opens the connection, file or device on first use)."""
+        ...
+
+    async def stop(self) -> None:
+        """Stop streaming; frames already in flight may still be read."""
+        ...
+
+    async def read_frame(self) -> CameraFrame | None:
+        """The next frame (waits for it); None when the stream has ended."""
+        ...
+
+    async def aclose(self) -> None:
+        """Stop and release the connection, file or device."""
+        ...
 
     def __aiter__(self) -> AsyncIterator[CameraFrame]: ...
 
-    async def aclose(self) -> None: ...
+
+async def frames_of(source: FrameSource) -> AsyncIterator[CameraFrame]:
+    """`async for` over a source: start it, read until the stream ends (sources' `__aiter__`)."""
+    if not source.streaming:
+        await source.start()
+    while (frame := await source.read_frame()) is not None:
+        yield frame
 
 
 class SimCameraSource:
@@ -74,7 +107,7 @@ class SimCameraSource:
     def __init__(
         self,
         host: str = "127.0.0.1",
-        port: int = _DEFAULT_PORT,
+        port: int = DEFAULT_STREAM_PORT,
         rate_hz: float = 0.0,
         connect_timeout_s: float = 5.0,
     ) -> None:
@@ -94,7 +127,7 @@ class SimCameraSource:
             msg = f"camera stream tcp:{self._host}:{self._port}: cannot connect ({exc or 'timed out'})"
             raise CameraSourceError(msg) from exc
 
-    async def resume(self) -> None:
+    async def start(self) -> None:
         """Ask for frames (connects on first use)."""
         if self._writer is None:
             await self._connect()
@@ -106,7 +139,7 @@ class SimCameraSource:
         await writer.drain()
         self.streaming = True
 
-    async def pause(self) -> None:
+    async def stop(self) -> None:
         """Ask the simulator to stop rendering for us (frames already on the wire still arrive)."""
         if self._writer is not None and self.streaming:
             self._writer.write(encode_request(CMD_STOP, self._rate_hz))
@@ -114,23 +147,14 @@ class SimCameraSource:
         self.streaming = False
 
     def __aiter__(self) -> AsyncIterator[CameraFrame]:
-        return self._frames()
-
-    async def _frames(self) -> AsyncIterator[CameraFrame]:
-        if not self.streaming:
-            await self.resume()
-        while True:
-            frame = await self.read_frame()
-            if frame is None:
-                return
-            yield frame
+        return frames_of(self)
 
     async def read_frame(self) -> CameraFrame | None:
         """The next frame, or None when the simulator closed the stream."""
         if self._reader is None:
-            await self.resume()
+            await self.start()
         reader = self._reader
-        if reader is None:  # pragma: no cover - resume either connects or raises
+        if reader is None:  # pragma: no cover - start either connects or raises
             msg = f"camera stream tcp:{self._host}:{self._port}: not connected"
             raise CameraSourceError(msg)
         try:
@@ -197,24 +221,28 @@ class ReplaySource:
             raise CameraSourceError(msg)
         self._realtime = realtime
         self._file = self.path.open("rb")
+        self._running = asyncio.Event()
+        self._first: tuple[int, float] | None = None  # (frame t_us, loop time) of the first frame played
+
+    @property
+    def streaming(self) -> bool:
+        return self._running.is_set()
+
+    async def start(self) -> None:
+        """Play (again, from where it stopped)."""
+        self._running.set()
+
+    async def stop(self) -> None:
+        """Pause: `read_frame` waits until `start()`."""
+        self._running.clear()
+        self._first = None  # realtime pacing restarts at the next frame
 
     def __aiter__(self) -> AsyncIterator[CameraFrame]:
-        return self._frames()
+        return frames_of(self)
 
-    async def _frames(self) -> AsyncIterator[CameraFrame]:
-        loop = asyncio.get_running_loop()
-        first: tuple[int, float] | None = None
-        while (frame := self.read_frame()) is not None:
-            if self._realtime:
-                if first is None:
-                    first = (frame.t_us, loop.time())
-                await asyncio.sleep(max(0.0, first[1] + (frame.t_us - first[0]) * 1e-6 - loop.time()))
-            else:
-                await asyncio.sleep(0)  # let other tasks run between frames
-            yield frame
-
-    def read_frame(self) -> CameraFrame | None:
+    async def read_frame(self) -> CameraFrame | None:
         """The next recorded frame, or None at the end of the file (a truncated tail is ignored)."""
+        await self._running.wait()
         head = self._file.read(HEADER_STRUCT.size)
         if len(head) < HEADER_STRUCT.size:
             return None
@@ -222,85 +250,70 @@ class ReplaySource:
         payload = self._file.read(header.payload_size)
         if len(payload) < header.payload_size:
             return None
-        return decode_frame(header, payload)
+        frame = decode_frame(header, payload)
+        loop = asyncio.get_running_loop()
+        if self._realtime:
+            if self._first is None:
+                self._first = (frame.t_us, loop.time())
+            await asyncio.sleep(max(0.0, self._first[1] + (frame.t_us - self._first[0]) * 1e-6 - loop.time()))
+        else:
+            await asyncio.sleep(0)  # let other tasks run between frames
+        return frame
 
     async def aclose(self) -> None:
         """Close the file."""
+        self._running.clear()
         self._file.close()
 
 
-async def recorded(source: FrameSource, recorder: FrameRecorder) -> AsyncIterator[CameraFrame]:
-    """Yield the frames of `source`, writing each to `recorder` first."""
+async def recorded(source: AsyncIterable[CameraFrame], recorder: FrameRecorder) -> AsyncIterator[CameraFrame]:
+    """Yield the frames of `source` (e.g. a `FrameSource`), writing each to `recorder` first."""
     async for frame in source:
         recorder.write(frame)
         yield frame
 
 
-def realsense_available() -> bool:
-    """True when `pyrealsense2` imports."""
-    try:
-        import pyrealsense2  # noqa: F401
-    except ImportError:
-        return False
-    return True
+# ----------------------------------------------------------------------------------------- factory
+
+class FrameSourceConfig(BaseModel):
+    """Which camera the GCS reads, and how (`make_frame_source` builds it)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    kind: Literal["sim", "replay", "realsense"] = Field("sim", description="sim stream, replay file or RealSense.")
+    host: str = Field("127.0.0.1", description="sim: camera stream host.")
+    port: int = Field(DEFAULT_STREAM_PORT, ge=0, le=65535, description="sim: camera stream TCP port; 5601.")
+    rate_hz: float = Field(0.0, ge=0.0, description="sim: frame rate to ask for (0 = the camera's); realsense: "
+                           "stream rate (0 = 30 Hz).")
+    connect_timeout_s: float = Field(5.0, gt=0.0, description="sim: how long to wait for the connection [s].")
+    path: Path | None = Field(None, description="replay: the recording.")
+    realtime: bool = Field(False, description="replay: pace frames by their timestamps.")
+    width_px: int = Field(640, gt=0, description="realsense: stream width.")
+    height_px: int = Field(480, gt=0, description="realsense: stream height.")
 
 
-class RealSenseSource:
-    """An Intel RealSense (D435) RGB + depth aligned to colour, via `pyrealsense2`.
+def make_frame_source(cfg: FrameSourceConfig, *,
+                      vehicle_time_us: Callable[[float], int] | None = None) -> FrameSource:
+    """The frame source `cfg` names (not started yet).
 
-    Args:
-        width_px, height_px, rate_hz: stream profile for both colour and depth.
-        vehicle_time_us: maps the host's monotonic clock [s] to vehicle time [us] (the link's
-            time sync); frames are stamped with it when they arrive.
+    `vehicle_time_us` maps host monotonic time to vehicle time; sources that stamp frames on the host
+    (RealSense) need it.
 
     Raises:
-        CameraSourceError: `pyrealsense2` is not installed or no device starts.
+        CameraSourceError: the source cannot be built (missing file, package or clock map).
     """
+    match cfg.kind:
+        case "sim":
+            return SimCameraSource(cfg.host, cfg.port, rate_hz=cfg.rate_hz, connect_timeout_s=cfg.connect_timeout_s)
+        case "replay":
+            if cfg.path is None:
+                msg = "camera replay: no recording given (path)"
+                raise CameraSourceError(msg)
+            return ReplaySource(cfg.path, realtime=cfg.realtime)
+        case "realsense":
+            from gcs.perception.realsense import RealSenseSource  # hardware only: imported on demand
 
-    def __init__(
-        self, width_px: int, height_px: int, rate_hz: int, vehicle_time_us: Callable[[float], int]
-    ) -> None:
-        try:
-            import pyrealsense2 as rs
-        except ImportError as exc:
-            msg = (
-                "RealSense source: the 'pyrealsense2' package is not installed "
-                "(pip install pyrealsense2); use the simulator's stream or a replay instead"
-            )
-            raise CameraSourceError(msg) from exc
-        self._rs: Any = rs
-        self._to_vehicle_us = vehicle_time_us
-        self._pipe = rs.pipeline()
-        cfg = rs.config()
-        cfg.enable_stream(rs.stream.color, width_px, height_px, rs.format.rgb8, rate_hz)
-        cfg.enable_stream(rs.stream.depth, width_px, height_px, rs.format.z16, rate_hz)
-        try:
-            profile = self._pipe.start(cfg)
-        except RuntimeError as exc:
-            msg = f"RealSense source: cannot start {width_px}x{height_px}@{rate_hz} Hz ({exc})"
-            raise CameraSourceError(msg) from exc
-        self._depth_scale = float(profile.get_device().first_depth_sensor().get_depth_scale())
-        self._align = rs.align(rs.stream.color)
-        vp = profile.get_stream(rs.stream.color).as_video_stream_profile().get_intrinsics()
-        self.intrinsics = Intrinsics(vp.width, vp.height, vp.fx, vp.fy, vp.ppx, vp.ppy)
-        self._seq = 0
-
-    def _wait(self) -> CameraFrame:
-        frames = self._align.process(self._pipe.wait_for_frames())
-        t_us = self._to_vehicle_us(time.monotonic())
-        rgb = np.asanyarray(frames.get_color_frame().get_data()).copy()
-        depth = np.asanyarray(frames.get_depth_frame().get_data()).astype(np.float32) * self._depth_scale
-        frame = CameraFrame(t_us, self._seq, self.intrinsics, rgb, depth)
-        self._seq += 1
-        return frame
-
-    def __aiter__(self) -> AsyncIterator[CameraFrame]:
-        return self._frames()
-
-    async def _frames(self) -> AsyncIterator[CameraFrame]:
-        while True:
-            yield await asyncio.to_thread(self._wait)  # wait_for_frames blocks
-
-    async def aclose(self) -> None:
-        """Stop the device's pipeline."""
-        self._pipe.stop()
+            if vehicle_time_us is None:
+                msg = "RealSense source: needs the link's host -> vehicle time map to stamp frames"
+                raise CameraSourceError(msg)
+            return RealSenseSource(cfg.width_px, cfg.height_px, int(cfg.rate_hz or 30), vehicle_time_us)

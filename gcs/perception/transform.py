@@ -116,7 +116,8 @@ class CameraExtrinsics:
         """World ENU point of an optical-frame point, for the given vehicle pose."""
         r_wb = quat_to_rotation(q_world_body_wxyz)
         p_body = self.p_body_cam + self.r_body_cam @ np.asarray(p_cam_m, dtype=float)
-        return np.asarray(body_pos_enu_m, dtype=float) + r_wb @ p_body
+        p_world: Vec = np.asarray(body_pos_enu_m, dtype=float) + r_wb @ p_body
+        return p_world
 
     def world_to_cam(
         self, p_world_m: ArrayLike, body_pos_enu_m: ArrayLike, q_world_body_wxyz: ArrayLike
@@ -124,4 +125,5 @@ class CameraExtrinsics:
         """Optical-frame point of a world ENU point: C p_vis = (W T_B  B T_C)^-1 W p_vis."""
         r_wb = quat_to_rotation(q_world_body_wxyz)
         p_body = r_wb.T @ (np.asarray(p_world_m, dtype=float) - np.asarray(body_pos_enu_m, dtype=float))
-        return self.r_body_cam.T @ (p_body - self.p_body_cam)
+        p_cam: Vec = self.r_body_cam.T @ (p_body - self.p_body_cam)
+        return p_cam

@@ -1,0 +1,177 @@
+"""The composition root: the one gcs module besides `gcs/cli.py` that may import `hil_sim`.
+
+It puts the GCS and the bundled simulator together, and nothing else does (tests/test_layers.py):
+
+* `sim_config(mission, file)`: a mission's raw `sim:` section validated by the simulator's own model
+  (`hil_sim.config.SimConfig`; errors name `$.sim...` like the rest of the file), rendering with the
+  mission's camera unless `sim.camera` is given, and its start checked against `home`.
+* `EmbeddedSimulator` / `SimulationTruth`: `hil_sim.server.SimServer` behind the GCS's protocols
+  (`gcs.embedded.EmbeddedSim`, `TruthSource`), so `gcs.app` flies it without importing it.
+* The `aerograsp validate | run | sim` handlers: the GCS's command logic (`gcs.mission.commands`,
+  `gcs.app`) and the simulator's (`hil_sim.cli`) with the sim-specific parts plugged in.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from gcs.embedded import EmbeddedSim, EmbeddedSimFactory, TruthSource
+from gcs.mission import commands
+from gcs.mission.errors import MissionFileError, from_validation_error
+from gcs.mission.schema import Mission, load_mission
+from hil_sim.config import SimConfig
+from hil_sim.server import SimServer
+
+__all__ = [
+    "EmbeddedSimulator", "SimulationTruth", "embedded_factory", "load_with_sim", "run_main", "sim_config", "sim_facts",
+    "sim_main", "validate_main",
+]
+
+Vec3 = tuple[float, float, float]
+_START_TOLERANCE_M = 0.05
+
+
+def sim_config(m: Mission, file: Path | str = "<string>") -> SimConfig | None:
+    """The simulator's world for a mission (None without `sim:`); it renders with the mission's
+    camera unless `sim.camera` is given.
+
+    Raises:
+        MissionFileError: the section breaks the simulator's model or starts the vehicle off `home`.
+    """
+    if m.sim is None:
+        return None
+    data = dict(m.sim)
+    data.setdefault("camera", m.camera.model_dump())
+    try:
+        cfg = SimConfig.model_validate(data)
+    except ValidationError as exc:
+        raise from_validation_error(file, exc, prefix=("sim",)) from None
+    start = cfg.vehicle.start_position_m
+    if max(abs(start[0] - m.home.position_m[0]), abs(start[1] - m.home.position_m[1])) > _START_TOLERANCE_M:
+        rule = f"must match $.home.position_m {list(m.home.position_m)} in xy (the sim starts the vehicle there)"
+        raise MissionFileError(file, "$.sim.vehicle.start_position_m", rule, list(start))
+    return cfg
+
+
+def load_with_sim(path: Path | str) -> tuple[Mission, SimConfig | None]:
+    """Load a mission file and its simulator world (`MissionFileError` for either)."""
+    mission = load_mission(path)
+    return mission, sim_config(mission, path)
+
+
+def sim_facts(cfg: SimConfig | None) -> commands.SimFacts | None:
+    """What `aerograsp validate` prints about the simulated world."""
+    if cfg is None:
+        return None
+    return commands.SimFacts(solids=len(cfg.world.obstacles), payload_truth_m=cfg.payload.position_m)
+
+
+# ------------------------------------------------------------------------ the embedded simulator
+
+class SimulationTruth:
+    """`gcs.embedded.TruthSource` over a running `hil_sim` server (config + live simulation)."""
+
+    def __init__(self, server: SimServer) -> None:
+        self._server = server
+        self._payload = server.config.payload
+
+    @property
+    def payload_enabled(self) -> bool:
+        return bool(self._payload.enabled)
+
+    @property
+    def payload_placed_m(self) -> Vec3:
+        return self._payload.position_m
+
+    @property
+    def payload_height_m(self) -> float:
+        return float(self._payload.height_m)
+
+    def payload_position_m(self) -> Vec3:
+        (x, y, z), _ = self._server.sim.payload_pose()
+        return (float(x), float(y), float(z))
+
+    def touching_free_payload(self) -> bool:
+        sim = self._server.sim
+        return bool(sim.penetration_m > 0.0 and not sim.payload_attached)
+
+    def vertical_speed_m_s(self) -> float:
+        return abs(float(self._server.sim.truth().velocity_m_s[2]))
+
+    @property
+    def collisions(self) -> int:
+        return int(self._server.sim.collisions)
+
+    @property
+    def min_clearance_m(self) -> float:
+        return float(self._server.sim.min_clearance_m)
+
+
+class EmbeddedSimulator:
+    """`gcs.embedded.EmbeddedSim`: the bundled simulator in-process, camera stream on an ephemeral port."""
+
+    def __init__(self, config: SimConfig, *, send_to: str, lockstep: bool, speed: float, seed: int) -> None:
+        self._server = SimServer(config, listen=[send_to], lockstep=lockstep, speed=speed, camera_port=0, seed=seed)
+        self._truth = SimulationTruth(self._server)
+
+    async def start(self) -> None:
+        await self._server.start()
+
+    async def aclose(self) -> None:
+        await self._server.aclose()
+
+    @property
+    def camera_port(self) -> int | None:
+        camera = self._server.camera
+        return None if camera is None else int(camera.port)
+
+    @property
+    def truth(self) -> TruthSource | None:
+        return self._truth if self._server.sim is not None else None
+
+
+def embedded_factory(config: SimConfig) -> EmbeddedSimFactory:
+    """`gcs.embedded.EmbeddedSimFactory` for one world: what `gcs.app.fly` starts without --connect."""
+
+    def build(*, send_to: str, lockstep: bool, speed: float, seed: int) -> EmbeddedSim:
+        return EmbeddedSimulator(config, send_to=send_to, lockstep=lockstep, speed=speed, seed=seed)
+
+    return build
+
+
+# ------------------------------------------------------------------------------ command handlers
+
+def validate_main(args: argparse.Namespace) -> int:
+    """`aerograsp validate MISSION.yaml` (the mission and its `sim:` section)."""
+    return commands.validate_main(args, lambda m, path: sim_facts(sim_config(m, path)))
+
+
+def _fly(mission: Mission, sim: SimConfig | None, args: argparse.Namespace) -> int:
+    from gcs.app import run_mission  # heavy imports only when flying
+
+    embedded = embedded_factory(sim) if sim is not None and getattr(args, "connect", None) is None else None
+    return run_mission(mission, args, embedded=embedded)
+
+
+def run_main(args: argparse.Namespace) -> int:
+    """`aerograsp run MISSION.yaml [...]`: the embedded simulator unless --connect."""
+    return commands.run_main(args, sim_config, _fly)
+
+
+def sim_main(args: argparse.Namespace) -> int:
+    """`aerograsp sim [MISSION.yaml]`: the simulator standalone on the world `aerograsp run` would build."""
+    from hil_sim.cli import main
+
+    path = getattr(args, "mission", None)
+    if path is None:
+        return main(args)
+    try:
+        _, cfg = load_with_sim(path)
+    except MissionFileError as exc:
+        print(f"aerograsp sim: {exc}", file=sys.stderr)
+        return commands.EXIT_BAD_INPUT
+    return main(args, config=cfg if cfg is not None else SimConfig())

@@ -1,0 +1,317 @@
+"""One flight: the connection, the optional embedded simulator and camera, the runner and the log.
+
+`Flight` owns the IO around the sans-IO `MissionRunner`: it opens the link (and starts the embedded
+simulator the composition root built, if any), runs the preflight queries, then the control loop
+on vehicle time (`LockstepClock` in lockstep, the autopilot's telemetry time otherwise), and
+finally summarises the run. `gcs.app.fly` drives it; see that module for the wire contract.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import datetime as dt
+import logging
+import math
+import time
+from collections.abc import Awaitable, Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
+from gcs.autopilot import PX4, AutopilotProfile
+from gcs.command_executor import CommandExecutor
+from gcs.embedded import EmbeddedSim, EmbeddedSimFactory, TruthJudge
+from gcs.flightlog.signals import SignalWriter
+from gcs.flightlog.summary import make_summary
+from gcs.frame_feed import FrameFeed
+from gcs.link import LinkError, LinkEvent, LinkLost, MavConnection, UdpTransport
+from gcs.lockstep import LockstepClock
+from gcs.mission import events as ev
+from gcs.mission.build import mpc_config
+from gcs.mission.fsm import Phase
+from gcs.mission.observation import Observation, PreflightReport
+from gcs.mission.runner import MissionRunner
+from gcs.mission.schema import Mission
+from gcs.mpc import TrajectoryMpc
+from gcs.perception import CameraSourceError, FrameSourceConfig, make_frame_source
+from gcs.vehicle import Vehicle
+from gcs.vehicle_state import VehicleState
+from mavlink_dialect.codec import dialect
+
+__all__ = ["Flight", "Progress", "observation"]
+
+log = logging.getLogger(__name__)
+T = TypeVar("T")
+Progress = Callable[[str, float], None]  # (phase, vehicle time [s])
+
+_POST_ABORT_S = 3.0  # keep simulating after an abort so the failsafe's safe state shows in the log
+_FRAME_WAIT_S = 2.0  # lockstep: longest wait for the frames an echo announced
+
+
+def observation(state: VehicleState) -> Observation:
+    """The runner's input from the vehicle proxy's state (ENU, SI)."""
+    g = state.gripper
+    p, v, q = state.position_enu_m, state.velocity_enu_m_s, state.q_enu_flu
+    landed = None if state.landed_state == dialect.MAV_LANDED_STATE_UNDEFINED else state.on_ground
+    return Observation(
+        t_s=state.t_s, position_m=(float(p[0]), float(p[1]), float(p[2])),
+        velocity_m_s=(float(v[0]), float(v[1]), float(v[2])),
+        q_wxyz=(float(q[0]), float(q[1]), float(q[2]), float(q[3])), yaw_rad=state.yaw_rad,
+        yaw_rate_rad_s=float(state.body_rates_flu_rad_s[2]), armed=state.armed, mode=state.mode, landed=landed,
+        force_n=g.force_n, force_t_s=g.t_s, beta=g.beta, gripper_state=int(g.state),
+        payload_attached=g.payload_attached, payload_mass_kg=g.payload_mass_kg)
+
+
+class Flight:
+    """One run. `embedded` builds the simulator when flying without `--connect` (composition root)."""
+
+    def __init__(self, mission: Mission, args: argparse.Namespace, embedded: EmbeddedSimFactory | None = None,
+                 *, profile: AutopilotProfile = PX4) -> None:
+        self.m = mission
+        self.args = args
+        self.profile = profile
+        self.embedded = args.connect is None
+        # lockstep: the default for the embedded simulator; with --connect only on request (a bundled
+        # simulator started separately with `aerograsp sim --lockstep`)
+        self.lockstep = bool(getattr(args, "lockstep", False)) or (self.embedded and args.speed is None)
+        self.speed = float(args.speed or 1.0)
+        stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d-%H%M%S")
+        self.log_dir = Path(args.log_dir) if args.log_dir is not None else Path("runs") / f"{stamp}-{mission.name}"
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.signals = SignalWriter(self.log_dir / "signals.csv")
+        self._sim_factory = embedded
+        self.sim: EmbeddedSim | None = None
+        self.judge: TruthJudge | None = None  # simulator truth, for the summary only
+        self._conn: MavConnection | None = None
+        self._vehicle: Vehicle | None = None
+        self._executor: CommandExecutor | None = None
+        self.clock: LockstepClock | None = None  # set in lockstep
+        self.feed: FrameFeed | None = None  # set with a camera
+        self.link_lost = False
+        self.exit_link = False
+        self.wall_start = time.monotonic()
+        cfg = mpc_config(mission)
+        if self.lockstep:  # deterministic: no wall-clock cap inside the solver
+            cfg = type(cfg).model_validate({**cfg.model_dump(), "solver": {**cfg.solver.model_dump(), "max_time_s": 5.0}})
+        self.runner = MissionRunner(mission, mpc=TrajectoryMpc(cfg), on_row=self._on_row)
+
+    @property
+    def conn(self) -> MavConnection:
+        if self._conn is None:
+            msg = "flight not open"
+            raise RuntimeError(msg)
+        return self._conn
+
+    @property
+    def vehicle(self) -> Vehicle:
+        if self._vehicle is None:
+            msg = "flight not open"
+            raise RuntimeError(msg)
+        return self._vehicle
+
+    def _on_row(self, row: dict[str, Any]) -> None:
+        if self.judge is not None:
+            self.judge.on_row(row, force_mode=self.runner.zeta == 1)
+        self.signals.write(row)
+
+    # -------------------------------------------------------------------------------- set-up
+    async def open(self) -> None:
+        tlog = self.log_dir / "flight.tlog"
+        if self.embedded:
+            if self._sim_factory is None:
+                msg = "no embedded simulator to fly (give --connect URL, or run through gcs.composition)"
+                raise ValueError(msg)
+            self._conn = conn = await MavConnection.open("udpin:127.0.0.1:0", tlog=tlog)
+            transport = conn.transport
+            if not isinstance(transport, UdpTransport):  # pragma: no cover - udpin: always is
+                msg = f"udpin: gave a {type(transport).__name__}"
+                raise TypeError(msg)
+            port = transport.local_address[1]
+            self.sim = self._sim_factory(send_to=f"udpout:127.0.0.1:{port}", lockstep=self.lockstep,
+                                         speed=self.speed, seed=int(self.args.seed))
+            self.judge = TruthJudge(self.sim)
+            await self.sim.start()
+        else:
+            self._conn = conn = await MavConnection.open(self.args.connect, tlog=tlog)
+        conn.start()
+        if self.lockstep:
+            self.clock = LockstepClock(conn)
+        conn.add_event_listener(self._on_link_event)
+        self._vehicle = Vehicle(conn, profile=self.profile)
+        self._executor = CommandExecutor(conn, self._vehicle, self._on_rejected)
+        await self._open_camera()
+
+    def _camera_config(self) -> FrameSourceConfig | None:
+        if self.sim is not None:
+            port = self.sim.camera_port
+            return None if port is None else FrameSourceConfig(kind="sim", port=port)
+        if not self.embedded and self.m.sim is not None:
+            # a separately started bundled simulator: its camera stream on the default local port
+            return FrameSourceConfig(kind="sim", connect_timeout_s=1.0)
+        return None
+
+    async def _open_camera(self) -> None:
+        cfg = self._camera_config()
+        if cfg is None:
+            return
+        source = make_frame_source(cfg)
+        if not self.embedded:  # optional: fly without a camera if nothing answers
+            try:
+                await source.start()
+            except CameraSourceError as exc:
+                log.warning("no camera: %s", exc)
+                return
+        self.feed = FrameFeed(source)
+
+    def _on_link_event(self, event: LinkEvent) -> None:
+        if isinstance(event, LinkLost) and not self.lockstep:  # wall-clock monitor: real-time runs only
+            self.link_lost = True
+
+    def _on_rejected(self, command: ev.Command, name: str, result: str) -> None:
+        self.runner.handle(ev.CommandRejected(self.runner.stats.mission_time_s, name, result))
+
+    async def close(self) -> None:
+        if self._executor is not None:
+            await self._executor.aclose()
+        if self.feed is not None:
+            with contextlib.suppress(Exception):
+                await self.feed.source.aclose()
+        if self._vehicle is not None:
+            with contextlib.suppress(Exception):
+                await self._vehicle.aclose()
+        if self._conn is not None:
+            if self.clock is not None:
+                with contextlib.suppress(Exception):
+                    self.clock.release()
+            await self._conn.aclose()
+        if self.sim is not None:
+            await self.sim.aclose()
+        self.signals.close()
+
+    # ------------------------------------------------------------------------------ time base
+    async def advance(self, t_s: float) -> None:
+        """Lockstep: grant vehicle time up to t_s and wait for the echo and its camera frames."""
+        if self.clock is None:
+            msg = "advance() needs the lockstep clock"
+            raise RuntimeError(msg)
+        if not await self.clock.grant(t_s):
+            self.link_lost = True
+            return
+        if self.feed is not None:
+            await self.feed.wait_for(self.clock.echo_frames, _FRAME_WAIT_S)
+        await asyncio.sleep(0)  # let the reader deliver telemetry queued with the echo
+
+    async def _while_advancing(self, request: Awaitable[T]) -> T:
+        """Await a request; in lockstep keep granting time meanwhile (a simulator with link faults
+        handles uplink messages only as vehicle time passes)."""
+        if self.clock is None:
+            return await request
+        task = asyncio.ensure_future(request)
+        t = self.clock.t_s
+        while not task.done():
+            done, _ = await asyncio.wait({task}, timeout=0.02)
+            if not done:
+                t += 0.02
+                await self.advance(t)
+        return task.result()
+
+    # ---------------------------------------------------------------------------- preflight
+    async def preflight(self) -> bool:
+        """Link, parameters, gripper, camera. False when the link never came up (exit 3)."""
+        vehicle = self.vehicle
+        if self.lockstep:
+            await self.advance(0.05)
+        try:
+            await vehicle.wait_connected(timeout_s=10.0)
+        except LinkError:
+            return False
+        params: dict[str, float] = {}
+        for name in (self.profile.param_name(k) for k in self.profile.preflight_params):
+            with contextlib.suppress(LinkError):
+                params[name] = float((await self._while_advancing(vehicle.get_param(name))).value)
+        for msg_id in (dialect.MAVLINK_MSG_ID_LOCAL_POSITION_NED, dialect.MAVLINK_MSG_ID_ATTITUDE_QUATERNION):
+            with contextlib.suppress(Exception):  # best effort: faster pose telemetry for the force loop
+                await self._while_advancing(vehicle.set_message_rate(msg_id, 100.0))
+        camera_ok: bool | None = None
+        if self.feed is not None:
+            await self.feed.source.start()
+            t = vehicle.state.t_s
+            for k in range(40):
+                if self.feed.received:
+                    break
+                if self.lockstep:
+                    await self.advance(t + 0.05 * (k + 1))
+                else:
+                    await asyncio.sleep(0.05)
+            camera_ok = self.feed.received > 0
+        elif self.embedded:
+            camera_ok = False
+        if self.lockstep:
+            await self.advance(vehicle.state.t_s + 0.05)
+        state = vehicle.state
+        report = PreflightReport(link_ok=state.heartbeats > 0, params=params, gripper_state=int(state.gripper.state)
+                                 if math.isfinite(state.gripper.t_s) else -1, camera_ok=camera_ok)
+        self.runner.preflight(report, state.t_s)
+        return True
+
+    # ---------------------------------------------------------------------------------- loop
+    async def loop(self, progress: Progress) -> None:
+        vehicle = self.vehicle
+        dt_s = 1.0 / self.m.vehicle.control_rate_hz
+        t_next = vehicle.state.t_s
+        t_end: float | None = None
+        last_hb, hb_t = vehicle.state.heartbeats, vehicle.state.t_s
+        while True:
+            t_next = round((t_next + dt_s) / dt_s) * dt_s
+            if self.lockstep:
+                await self.advance(t_next)
+            else:
+                await asyncio.sleep(dt_s / self.speed)
+            state = vehicle.state
+            # link watchdog on vehicle time in lockstep (deterministic); the link's own monitor otherwise
+            clock = self.clock.t_s if self.clock is not None else state.t_s
+            if state.heartbeats != last_hb:
+                last_hb, hb_t = state.heartbeats, clock
+            silent = clock - hb_t
+            if (self.link_lost or (self.lockstep and silent > self.m.timeouts.link_lost_s)) and not self.runner.done:
+                self.exit_link = True
+                self.runner.handle(ev.LinkLost(state.t_s, max(silent, self.m.timeouts.link_lost_s)))
+            if self.feed is not None:
+                for frame in self.feed.take():
+                    self.runner.on_frame(frame)
+            commands = self.runner.step(observation(state))
+            if not self.exit_link and self._executor is not None:
+                self._executor.execute(commands)
+                for _ in range(3):  # let spawned command tasks send before the next grant (determinism)
+                    await asyncio.sleep(0)
+            progress(self.runner.phase.value, state.t_s)
+            if self.runner.done:
+                if not self.embedded or self.runner.phase is Phase.DONE:
+                    return
+                t_end = t_end if t_end is not None else clock + _POST_ABORT_S
+                if clock >= t_end:
+                    return
+            if self.feed is not None:
+                # render only while the payload can be in view: not above it (descend) or after the grasp
+                want = self.runner.phase in (Phase.PREFLIGHT, Phase.APPROACH)
+                source = self.feed.source
+                if want != source.streaming:
+                    await (source.start() if want else source.stop())
+
+    # ------------------------------------------------------------------------------ summary
+    def summary(self) -> dict[str, Any]:
+        """The summary JSON (DESIGN.md); figures from simulator truth come from `TruthJudge`."""
+        st = self.runner.stats
+        st.wall_time_s = time.monotonic() - self.wall_start
+        st.messages_dropped = int(self._conn.stats.dropped) if self._conn is not None else 0
+        if self.judge is not None:
+            est = self.runner.estimate_at_contact_m if self.runner.perception.confirmed else None
+            self.judge.judge(st, self.m.payload.position_m, est)
+        out = make_summary(st, phases=self.runner.fsm.phases(st.mission_time_s),
+                           finished=self.runner.phase is Phase.DONE, aborted_reason=self.runner.fsm.abort_reason,
+                           log_dir=self.log_dir)
+        state = self._vehicle.state if self._vehicle is not None else None
+        out["final_mode"] = state.mode.value if state is not None else None
+        out["armed_at_end"] = bool(state.armed) if state is not None else None
+        return out

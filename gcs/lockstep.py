@@ -1,0 +1,70 @@
+"""The lockstep clock: vehicle time granted to a simulator that advances only as far as allowed.
+
+Protocol (DESIGN.md, `mavlink_dialect` UG_SIM_LOCKSTEP): the GCS sends a grant (time_usec > 0); the
+simulator steps up to it and echoes how far it got and how many camera frames it has sent so far;
+a grant of 0 hands the simulator back its own clock. A run on this clock is deterministic and
+faster than real time, since nothing waits on the wall clock.
+"""
+
+from __future__ import annotations
+
+import asyncio
+from typing import Any
+
+from gcs.link import MavConnection
+
+__all__ = ["LockstepClock"]
+
+_TARGET = (1, 1)  # the simulator's system / component
+
+
+class LockstepClock:
+    """Grants vehicle time over a MAVLink connection and tracks the simulator's echo.
+
+    Args:
+        conn: the connection to the simulator (a listener for UG_SIM_LOCKSTEP is added to it).
+        echo_timeout_s: how long to wait for an echo before re-sending the grant (UDP may lose it).
+        retries: grants sent before the link counts as lost.
+    """
+
+    def __init__(self, conn: MavConnection, *, echo_timeout_s: float = 1.0, retries: int = 50) -> None:
+        self._conn = conn
+        self._echo_timeout_s = echo_timeout_s
+        self._retries = retries
+        self.echo_t_us = 0  # vehicle time the simulator has reached [us]
+        self.echo_frames = 0  # camera frames it has sent by then
+        self._echo = asyncio.Event()
+        conn.add_listener(self._on_echo, "UG_SIM_LOCKSTEP")
+
+    @property
+    def t_s(self) -> float:
+        """Vehicle time the simulator has reached [s]."""
+        return self.echo_t_us * 1e-6
+
+    def _on_echo(self, msg: Any) -> None:  # UG_SIM_LOCKSTEP (generated message class: dynamic fields)
+        self.echo_t_us = max(self.echo_t_us, int(msg.time_usec))
+        self.echo_frames = max(self.echo_frames, int(msg.camera_frames))
+        self._echo.set()
+
+    def _send(self, t_us: int) -> None:
+        self._conn.send(self._conn.mav.ug_sim_lockstep_encode(*_TARGET, t_us, 0))
+
+    async def grant(self, t_s: float) -> bool:
+        """Let the simulator run to `t_s` and wait until it echoes; False when it never does (link lost)."""
+        t_us = int(round(t_s * 1e6))
+        for _ in range(self._retries):  # re-send the grant if its echo got lost (UDP)
+            self._echo.clear()
+            self._send(t_us)
+            try:
+                async with asyncio.timeout(self._echo_timeout_s):
+                    while self.echo_t_us < t_us:
+                        self._echo.clear()
+                        await self._echo.wait()
+                return True
+            except TimeoutError:
+                continue
+        return False
+
+    def release(self) -> None:
+        """Hand the simulator back its own clock (grant 0), e.g. before disconnecting."""
+        self._send(0)

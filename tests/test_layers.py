@@ -1,0 +1,65 @@
+"""The dependency rule of DESIGN.md, checked on the source: the simulator and the GCS never import each other.
+
+Layers (each may import those to its right): composition root -> {gcs, hil_sim} -> aerocommon ->
+mavlink_dialect. `scenarios` and `benchmarks` sit above both sides, like the composition root. The
+walk reads every ``import`` and ``from ... import`` with `ast`, including those inside functions and
+``if TYPE_CHECKING:`` blocks, so a late import cannot hide a crossing.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# The composition root: the only gcs modules that may import hil_sim (their docstrings say so).
+COMPOSITION_ROOT = {"gcs/cli.py", "gcs/composition.py"}
+
+FORBIDDEN: dict[str, set[str]] = {
+    "aerocommon": {"gcs", "hil_sim", "scenarios", "benchmarks"},
+    "mavlink_dialect": {"gcs", "hil_sim", "aerocommon", "scenarios", "benchmarks"},
+    "hil_sim": {"gcs", "scenarios", "benchmarks"},
+    "gcs": {"hil_sim", "scenarios", "benchmarks"},
+}
+
+
+def imported_packages(path: Path) -> set[tuple[int, str]]:
+    """(line, top-level package) for every absolute import in a file."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    out: set[tuple[int, str]] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out.update((node.lineno, a.name.split(".")[0]) for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            out.add((node.lineno, node.module.split(".")[0]))
+    return out
+
+
+def crossings(package: str) -> list[str]:
+    found = []
+    for path in sorted((ROOT / package).rglob("*.py")):
+        rel = path.relative_to(ROOT).as_posix()
+        for line, top in imported_packages(path):
+            if top in FORBIDDEN[package] and not (top == "hil_sim" and rel in COMPOSITION_ROOT):
+                found.append(f"{rel}:{line} imports {top}")
+    return sorted(found)
+
+
+@pytest.mark.parametrize("package", sorted(FORBIDDEN))
+def test_no_import_crosses_a_layer(package: str) -> None:
+    assert crossings(package) == []
+
+
+def test_the_walk_sees_late_imports(tmp_path: Path) -> None:
+    f = tmp_path / "m.py"
+    f.write_text("def f():\n    from hil_sim.server import SimServer\n    import gcs.app\n")
+    assert {top for _, top in imported_packages(f)} == {"hil_sim", "gcs"}
+
+
+def test_composition_root_says_so() -> None:
+    for rel in COMPOSITION_ROOT:
+        doc = ast.get_docstring(ast.parse((ROOT / rel).read_text(encoding="utf-8"))) or ""
+        assert "composition root" in doc, f"{rel}'s docstring must say it is the composition root"
