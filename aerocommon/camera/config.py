@@ -3,7 +3,7 @@
 One `CameraConfig` describes both the simulator's camera (`hil_sim.camera`) and what the GCS
 assumes about the real one, so the two cannot disagree; it lives in the neutral layer because
 both ends read it. (The MPC keeps its own, smaller view of the camera, field of view and mount for
-its perception cost, in `gcs.mpc.config`.)
+its perception cost, in `gcs.mpc.MpcCameraConfig`.)
 """
 
 from __future__ import annotations

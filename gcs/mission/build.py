@@ -16,8 +16,7 @@ from pydantic import BaseModel
 
 from gcs.force import ForceControlConfig
 from gcs.mission.schema import Mission
-from gcs.mpc import CameraConfig as MpcCameraConfig
-from gcs.mpc import Ellipse, MpcConfig
+from gcs.mpc import Ellipse, MpcCameraConfig, MpcConfig
 from gcs.perception import PerceptionConfig
 
 __all__ = ["force_config", "mpc_config", "mpc_obstacles", "perception_config"]

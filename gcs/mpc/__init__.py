@@ -32,9 +32,9 @@ vehicle's real camera for the perception cost to mean anything.
 from .build_cache import MpcBuildError, cache_dir
 from .carrot import Carrot, carrot
 from .config import (
-    CameraConfig,
     GraspWeights,
     ModelGains,
+    MpcCameraConfig,
     MpcConfig,
     PerceptionWeights,
     RepulsionWeights,
@@ -48,7 +48,7 @@ from .trajectory import MpcResult, TrajectoryMpc
 
 __all__ = [
     "FUNNEL_OFF_Z_SAFE_M",
-    "CameraConfig",
+    "MpcCameraConfig",
     "Carrot",
     "Ellipse",
     "GraspWeights",

@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from aerocommon.frames import camera_to_body_rotation
 
 __all__ = [
-    "CameraConfig",
+    "MpcCameraConfig",
     "GraspWeights",
     "ModelGains",
     "MpcConfig",
@@ -112,7 +112,7 @@ class RepulsionWeights(BaseModel):
     k_s_inside: float = Field(20.0, description="gate of the inside-only quadratic term (30) [-]; default 20")
 
 
-class CameraConfig(BaseModel):
+class MpcCameraConfig(BaseModel):
     """Camera field of view and mounting (the paper gives neither mount nor offset)."""
 
     model_config = _FROZEN
@@ -179,7 +179,7 @@ class MpcConfig(BaseModel):
     body_radius_m: float = Field(
         0.3, description="body radius r_B added to each obstacle semi-axis [m]; default 0.3", ge=0.0
     )
-    camera: CameraConfig = Field(default_factory=CameraConfig, description="FoV and mount")
+    camera: MpcCameraConfig = Field(default_factory=MpcCameraConfig, description="FoV and mount")
     solver: SolverOptions = Field(default_factory=SolverOptions, description="caps and tolerances")
     solver_name: Literal["panoc", "ipopt"] = Field("panoc", description="default solver; default panoc")
 
