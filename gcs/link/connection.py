@@ -24,8 +24,7 @@ from __future__ import annotations
 import asyncio
 import logging
 import time
-from collections.abc import AsyncIterator, Callable, Iterable
-from dataclasses import dataclass
+from collections.abc import AsyncIterator, Callable
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +34,7 @@ from aerocommon.transport.url import LinkUrl
 from gcs.link.errors import LinkClosed, LinkTimeout
 from gcs.link.events import LinkEvent
 from gcs.link.heartbeat import HeartbeatMonitor, HeartbeatSchedule
+from gcs.link.subscription import LinkStats, Subscription, Types, type_set
 from gcs.link.tlog import TlogWriter
 from mavlink_dialect.codec import MavCodec, MAVLinkMessage, dialect, load_signing_key
 
@@ -42,79 +42,7 @@ __all__ = ["MavConnection", "LinkStats", "Subscription"]
 
 log = logging.getLogger(__name__)
 
-Types = str | Iterable[str] | None
 Listener = Callable[[MAVLinkMessage], None]
-
-
-def _type_set(types: Types) -> frozenset[str] | None:
-    if types is None:
-        return None
-    return frozenset([types]) if isinstance(types, str) else frozenset(types)
-
-
-@dataclass(frozen=True, slots=True)
-class LinkStats:
-    """A snapshot of a connection's counters."""
-
-    rx_messages: int
-    tx_messages: int
-    rx_bytes: int
-    tx_bytes: int
-    bad_frames: int  # bad CRC / unknown id / garbage
-    bad_signature: int  # wrong key, replayed timestamp
-    unsigned_rejected: int  # unsigned while signing is required
-    queue_overflow: int  # chunks or messages dropped because a consumer fell behind
-    tx_dropped: int  # frames the transport could not send (no peer yet, buffer full)
-    heartbeats_sent: int
-    peer_heartbeats: int
-    link_losses: int
-
-    @property
-    def dropped(self) -> int:
-        """Every incoming frame or message that was not delivered."""
-        return self.bad_frames + self.bad_signature + self.unsigned_rejected + self.queue_overflow
-
-
-class Subscription:
-    """An async iterator over received messages of some types; ``close()`` to stop."""
-
-    def __init__(self, conn: MavConnection, types: frozenset[str] | None, maxsize: int) -> None:
-        self._conn = conn
-        self.types = types
-        self._queue: asyncio.Queue[MAVLinkMessage | None] = asyncio.Queue(maxsize)
-        self.overflow = 0
-
-    def _put(self, msg: MAVLinkMessage | None) -> None:
-        if self._queue.full():
-            self._queue.get_nowait()  # keep the newest: telemetry is only useful fresh
-            self.overflow += 1
-            self._conn._queue_overflow += 1
-        self._queue.put_nowait(msg)
-
-    def close(self) -> None:
-        self._conn._subs.discard(self)
-        self._put(None)
-
-    def __aiter__(self) -> Subscription:
-        return self
-
-    async def __anext__(self) -> MAVLinkMessage:
-        msg = await self._queue.get()
-        if msg is None:
-            raise StopAsyncIteration
-        return msg
-
-    async def __aenter__(self) -> Subscription:
-        return self
-
-    async def __aexit__(self, *exc: object) -> None:
-        self.close()
-
-    def __enter__(self) -> Subscription:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
 
 class MavConnection:
@@ -292,7 +220,7 @@ class MavConnection:
 
         When it holds ``maxsize`` messages the oldest is dropped (counted).
         """
-        sub = Subscription(self, _type_set(types), maxsize)
+        sub = Subscription(self, type_set(types), maxsize)
         if self._closed:
             sub._put(None)
         else:
@@ -309,7 +237,7 @@ class MavConnection:
         Callbacks run in the reader task and must not block; an exception is logged and
         the callback stays registered.
         """
-        entry = (_type_set(types), callback)
+        entry = (type_set(types), callback)
         self._listeners.append(entry)
         return lambda: self._listeners.remove(entry) if entry in self._listeners else None
 
@@ -344,7 +272,7 @@ class MavConnection:
         if self._closed:
             raise LinkClosed("connection closed")
         fut: asyncio.Future = asyncio.get_running_loop().create_future()
-        entry = (_type_set(types), predicate, fut)
+        entry = (type_set(types), predicate, fut)
         self._waiters.append(entry)
         try:
             async with asyncio.timeout(timeout_s):
