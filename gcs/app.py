@@ -85,6 +85,13 @@ async def fly(mission: Mission, args: argparse.Namespace, embedded: EmbeddedSimF
         print("aerograsp run: no embedded simulator to fly; give --connect URL", file=sys.stderr)
         return EXIT_BAD_INPUT
     flight = Flight(mission, args, embedded)
+    view = None
+    if getattr(args, "view", None) is not None:  # the live view (gcs.view), same loop
+        from gcs.view.live import mark_operator_abort, start_view
+
+        if (view := await start_view(flight, args)) is None:
+            flight.signals.close()
+            return EXIT_BAD_INPUT
     shutil.copy(args.mission, flight.log_dir / "mission.yaml")
     loop = asyncio.get_running_loop()
     interrupts = 0
@@ -127,6 +134,9 @@ async def fly(mission: Mission, args: argparse.Namespace, embedded: EmbeddedSimF
         if not link_ok:
             summary["aborted_reason"] = "link failure: no heartbeat from the vehicle within 10 s"
         await flight.close()
+        if view is not None:
+            mark_operator_abort(summary)
+            await view.aclose(summary)
         write_summary(flight.log_dir / "summary.json", summary)
         if args.summary is not None:
             write_summary(Path(args.summary), summary)

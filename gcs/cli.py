@@ -33,6 +33,7 @@ HANDLERS: dict[str, tuple[str, str]] = {
     "scenario": ("scenarios.cli", "main"),
     "identify": ("gcs.identify", "main"),
     "plot": ("gcs.flightlog.plots", "main"),
+    "view": ("gcs.view.replay", "main"),
 }
 
 
@@ -74,6 +75,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--summary", type=Path, metavar="FILE.json", help="also write the summary JSON here")
     run.add_argument("--seed", type=int, default=0, help="simulator random seed (default 0)")
     run.add_argument("--no-plots", action="store_true", help="do not draw plots after the flight")
+    run.add_argument("--view", nargs="?", const="", metavar="HOST:PORT",
+                     help="serve the live view (default 127.0.0.1:8765); prints the URL and the control token")
 
     sim = sub.add_parser("sim", help="run the bundled HIL simulator standalone")
     sim.add_argument("mission", type=Path, nargs="?", metavar="MISSION.yaml")
@@ -95,6 +98,11 @@ def build_parser() -> argparse.ArgumentParser:
     ident.add_argument("--connect", metavar="URL", required=True)
     ident.add_argument("--output", type=Path, metavar="FILE.yaml", help="write a mission-usable YAML snippet")
     ident.add_argument("--axes", default="x,y,z,yaw", help="comma-separated axes (default x,y,z,yaw)")
+
+    view = sub.add_parser("view", help="replay a finished flight on the live-view page")
+    view.add_argument("log_dir", type=Path, metavar="LOG_DIR")
+    view.add_argument("--speed", type=_positive_float, default=1.0, metavar="X", help="X times vehicle time (default 1)")
+    view.add_argument("--listen", metavar="HOST:PORT", help="where to serve the page (default 127.0.0.1:8765)")
 
     plot = sub.add_parser("plot", help="redraw the plots of a flight log")
     plot.add_argument("log_dir", type=Path, metavar="LOG_DIR")

@@ -154,6 +154,10 @@ def _fly(mission: Mission, sim: SimConfig | None, args: argparse.Namespace) -> i
     from gcs.app import run_mission  # heavy imports only when flying
 
     embedded = embedded_factory(sim) if sim is not None and getattr(args, "connect", None) is None else None
+    if embedded is not None and getattr(args, "view", None) is not None:  # the live view's map (display only)
+        from gcs.view.scene import solids_from_sim_section
+
+        args.view_solids = solids_from_sim_section(mission.sim)
     return run_mission(mission, args, embedded=embedded)
 
 

@@ -95,6 +95,8 @@ class Flight:
         if self.lockstep:  # deterministic: no wall-clock cap inside the solver
             cfg = type(cfg).model_validate({**cfg.model_dump(), "solver": {**cfg.solver.model_dump(), "max_time_s": 5.0}})
         self.runner = MissionRunner(mission, mpc=TrajectoryMpc(cfg), on_row=self._on_row)
+        self.view: Any = None  # gcs.view.live.LiveView with --view (set by gcs.view.live.attach)
+        self.operator_hold = self.hold_sent = False  # HOLD from the live view: stop commanding, the autopilot holds
 
     @property
     def conn(self) -> MavConnection:
@@ -114,6 +116,8 @@ class Flight:
         if self.judge is not None:
             self.judge.on_row(row, force_mode=self.runner.zeta == 1)
         self.signals.write(row)
+        if self.view is not None:
+            self.view.row(row, self.runner.fsm.abort_reason)
 
     # -------------------------------------------------------------------------------- set-up
     async def open(self) -> None:
@@ -253,6 +257,8 @@ class Flight:
         report = PreflightReport(link_ok=state.heartbeats > 0, params=params, gripper_state=int(state.gripper.state)
                                  if math.isfinite(state.gripper.t_s) else -1, camera_ok=camera_ok)
         self.runner.preflight(report, state.t_s)
+        if self.view is not None:
+            self.view.preflight(report, self.runner.phase.value)
         return True
 
     # ---------------------------------------------------------------------------------- loop
@@ -279,8 +285,12 @@ class Flight:
                 self.runner.handle(ev.LinkLost(state.t_s, max(silent, self.m.timeouts.link_lost_s)))
             if self.feed is not None:
                 for frame in self.feed.take():
-                    self.runner.on_frame(frame)
+                    records = self.runner.on_frame(frame)
+                    if self.view is not None:
+                        self.view.frame(frame, records)
             commands = self.runner.step(observation(state))
+            if self.operator_hold:  # live view HOLD: the autopilot's hold, once; the runner's commands no more
+                commands, self.hold_sent = ([] if self.hold_sent else [ev.Hold()]), True
             if not self.exit_link and self._executor is not None:
                 self._executor.execute(commands)
                 for _ in range(3):  # let spawned command tasks send before the next grant (determinism)

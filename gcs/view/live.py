@@ -98,3 +98,70 @@ class LiveView:
         """The flight is over: show the outcome, let the browsers read it, stop listening."""
         self.feed.finish(summary)
         await self.server.aclose(flush_s=0.5)
+
+
+def attach(flight: Any, listen: str | None, solids: list[dict[str, Any]] | None = None) -> LiveView:
+    """A LiveView wired to a `gcs.flight.Flight`: its operator commands take the Ctrl-C path.
+
+    LAND: `OperatorAbort` to the runner, exactly what the first Ctrl-C does (abort_land: the vehicle
+    lands, the log is written, exit 1). HOLD: the same abort, and the flight stops sending the
+    runner's setpoints and commands and asks the autopilot to hold position once (`flight.operator_hold`),
+    as when a pilot takes over; the run ends when the abort phase times out or the vehicle lands.
+    """
+    from gcs.mission import events as ev
+
+    def control(action: str) -> str:
+        runner = flight.runner
+        if runner.done:
+            msg = "the mission is already over"
+            raise RuntimeError(msg)
+        t = runner.stats.mission_time_s
+        if action == "land":
+            runner.handle(ev.OperatorAbort(t, "operator abort (live view LAND)"))
+            return "abort: the vehicle lands"
+        runner.handle(ev.OperatorAbort(t, "operator hold (live view HOLD): the autopilot holds position"))
+        flight.operator_hold = True
+        return "hold: the GCS stopped its setpoints; the autopilot holds position"
+
+    view = LiveView(flight.m, listen, control, solids=solids, link_stats=lambda: _flight_link(flight))
+    flight.view = view
+    # the MPC's predicted horizon: the solver's own result, observed as it returns (a reference, O(1))
+    mpc = flight.runner.mpc
+    solve = mpc.solve
+
+    def observed_solve(x0: Any, params: Any, t_s: float) -> Any:
+        res = solve(x0, params, t_s)
+        view.mpc(res.t_s, res.X)
+        return res
+
+    mpc.solve = observed_solve
+    return view
+
+
+def _flight_link(flight: Any) -> Mapping[str, Any]:
+    conn = getattr(flight, "_conn", None)
+    return link_health(conn) if conn is not None else {}
+
+
+def mark_operator_abort(summary: dict[str, Any]) -> None:
+    """`abort_kind: operator` for an operator abort, where the summary does not classify aborts itself."""
+    reason = summary.get("aborted_reason") or ""
+    if summary.get("abort_kind") is None and reason.startswith("operator "):
+        summary["abort_kind"] = "operator"
+    summary.setdefault("abort_kind", None)
+
+
+async def start_view(flight: Any, args: Any) -> LiveView | None:
+    """`aerograsp run --view`: attach and start; None (after saying why on stderr) if it cannot listen."""
+    import sys
+
+    from gcs.view.server import ViewError
+
+    try:
+        view = attach(flight, args.view or None, getattr(args, "view_solids", None))
+        await view.start()
+    except ViewError as exc:
+        print(f"aerograsp run: {exc}", file=sys.stderr)
+        flight.view = None
+        return None
+    return view

@@ -242,7 +242,7 @@ function drawPlot(p) {
   }
   g.setLineDash([]); g.restore();
 }
-function fmt(v) { return Math.abs(v) >= 100 ? v.toFixed(0) : Math.abs(v) >= 10 ? v.toFixed(1) : v.toFixed(2); }
+function fmt(v) { if (Number.isInteger(v)) return String(v); return Math.abs(v) >= 100 ? v.toFixed(0) : Math.abs(v) >= 10 ? v.toFixed(1) : v.toFixed(2); }
 
 // ------------------------------------------------------------------------- camera, panels
 const camImg = new Image();
