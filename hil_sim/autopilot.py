@@ -35,6 +35,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from aerocommon.px4 import Px4Mode
 from hil_sim.autopilot_gripper import GripperCommands
+from hil_sim.autopilot_realism import AutopilotRealism
 from hil_sim.autopilot_streams import StreamBuilder, VehicleSnapshot, snapshot_of
 from hil_sim.commander import FORCE_MAGIC, PARAM_SPECS, Commander, VehicleState
 from hil_sim.setpoint_decoding import SetpointRejected, convert_attitude_target, convert_position_target
@@ -96,6 +97,9 @@ class Autopilot:
         self.mav = mav.MAVLink(None, srcSystem=self.config.system_id, srcComponent=1)
         self._snap: VehicleSnapshot = snapshot_of(sim)
         self.commander = Commander(home_m=self._snap.position_m)  # home at boot; re-set at arming
+        self.realism = AutopilotRealism(sim, self._snap, seed=int(getattr(sim, "seed", 0)))
+        self._truth_snap = self._snap
+        self._snap = self.realism.estimate(self._snap)
         hover = getattr(sim.flight, "hover_thrust", None)
         if hover is not None:
             self.commander.params["MPC_THR_HOVER"] = round(float(hover), 4)
@@ -119,7 +123,13 @@ class Autopilot:
 
     @property
     def snapshot(self) -> VehicleSnapshot:
+        """What the autopilot's estimator believes (= truth on the ``ideal`` preset), world ENU."""
         return self._snap
+
+    @property
+    def truth_snapshot(self) -> VehicleSnapshot:
+        """The simulator's truth at the last tick (commander and flight stack fly on it)."""
+        return self._truth_snap
 
     def send(self, msg: Any) -> None:
         """Queue an outbound message."""
@@ -186,6 +196,7 @@ class Autopilot:
             self.stats.rejected_setpoints += 1
             self.statustext(str(exc))
             return
+        sp = self.realism.world_setpoint(sp)
         self.commander.offboard_setpoint(self.t_s, sp)
         if self.commander.mode is Px4Mode.OFFBOARD and self.commander.armed:
             self.sim.flight.set_setpoint(sp)  # at once, not at the next tick (PX4 publishes it right away)
@@ -304,7 +315,11 @@ class Autopilot:
 
     def tick(self) -> None:
         """Run the commander on fresh state, drive the flight stack and queue due telemetry."""
-        self._snap = snap = snapshot_of(self.sim)
+        self._truth_snap = snap = snapshot_of(self.sim)
+        self._snap = self.realism.estimate(snap)
+        hover = self.realism.tick(snap, self.commander.armed)
+        if hover is not None:
+            self.commander.params["MPC_THR_HOVER"] = hover  # PX4's HTE output, not the truth
         if self.commander.armed:
             self.armed_time_s += max(0.0, self.t_s - self._t_prev_tick)
         self._t_prev_tick = self.t_s

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 from aerocommon.frames import enu_to_ned
 from aerocommon.px4 import Px4Mode
 from aerocommon.types import Vec3
+from hil_sim.gripper import classify_beta
 from mavlink_dialect import jamming_gripper as mav
 
 if TYPE_CHECKING:
@@ -183,7 +184,9 @@ class StreamBuilder:
         for msg_id, period in self.interval_s.items():
             due = nxt.get(msg_id, 0.0)
             if t_s + 1e-9 >= due:
-                self.ap.send(self._builders[msg_id][1]())
+                m = self._builders[msg_id][1]()
+                m._ug_stream = True  # a stream emission: the link's rate limiter may decimate it
+                self.ap.send(m)
                 due += period
                 nxt[msg_id] = due if due > t_s else t_s + period
 
@@ -229,8 +232,10 @@ class StreamBuilder:
 
     def _local_position_ned(self) -> Any:
         s = self.ap.snapshot
+        o = self.ap.realism.local_origin_m  # PX4: relative to the estimator origin (boot position)
         p, v = s.position_ned_m, s.velocity_ned_m_s
-        return self.ap.mav.local_position_ned_encode(self._ms(), p[0], p[1], p[2], v[0], v[1], v[2])
+        return self.ap.mav.local_position_ned_encode(self._ms(), p[0] - o[1], p[1] - o[0], p[2] + o[2],
+                                                     v[0], v[1], v[2])
 
     def _global_position_int(self) -> Any:
         s = self.ap.snapshot
@@ -245,7 +250,8 @@ class StreamBuilder:
         s = self.ap.snapshot
         amsl = self.ap.config.origin_alt_m + s.position_m[2]
         rel = s.position_m[2] - self.ap.commander.home_m[2]
-        return self.ap.mav.altitude_encode(self._us(), amsl, amsl, s.position_m[2], rel, float("nan"), float("nan"))
+        local = s.position_m[2] - self.ap.realism.local_origin_m[2]
+        return self.ap.mav.altitude_encode(self._us(), amsl, amsl, local, rel, float("nan"), float("nan"))
 
     def _gps_raw_int(self) -> Any:
         s = self.ap.snapshot
@@ -254,7 +260,7 @@ class StreamBuilder:
         return self.ap.mav.gps_raw_int_encode(self._us(), mav.GPS_FIX_TYPE_3D_FIX, lat, lon, alt, 80, 120, vel, 65535, 12)
 
     def _gps_global_origin(self) -> Any:
-        lat, lon, alt = self._geodetic((0.0, 0.0, 0.0))
+        lat, lon, alt = self._geodetic(self.ap.realism.local_origin_m)
         return self.ap.mav.gps_global_origin_encode(lat, lon, alt, self._us())
 
     def _extended_sys_state(self) -> Any:
@@ -286,7 +292,8 @@ class StreamBuilder:
     def _home_position(self) -> Any:
         home = self.ap.commander.home_m
         lat, lon, alt = self._geodetic(home)
-        n = enu_to_ned(home)
+        o = self.ap.realism.local_origin_m
+        n = enu_to_ned((home[0] - o[0], home[1] - o[1], home[2] - o[2]))
         return self.ap.mav.home_position_encode(lat, lon, alt, n[0], n[1], n[2], [1.0, 0.0, 0.0, 0.0],
                                                 0.0, 0.0, 0.0, self._us())
 
@@ -303,13 +310,14 @@ class StreamBuilder:
     def _ug_gripper_status(self) -> Any:
         sim = self.ap.sim
         g = sim.gripper
-        attached = bool(sim.payload_attached)
         force = float(sim.load_cell_n())
+        # What the gripper itself knows (realism.gripper): its own beta model, load-cell "attached".
+        beta, attached = self.ap.realism.gripper_wire(force, float(g.beta), bool(sim.payload_attached))
         # Mass estimate from the hanging weight (tension reads negative); the GCS refines it in flight.
         mass = max(0.0, -force / 9.81) if attached else 0.0
         return self.ap.mav.ug_gripper_status_encode(
-            round(sim.load_cell_sample_t_s * 1e6), force, float(g.beta), mass,
-            int(g.state), int(attached), self.ap.last_gripper_action)
+            round(sim.load_cell_sample_t_s * 1e6), force, beta, mass,
+            int(classify_beta(beta, g.params)), int(attached), self.ap.last_gripper_action)
 
     def _autopilot_version(self) -> Any:
         return self.ap.mav.autopilot_version_encode(

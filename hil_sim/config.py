@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from aerocommon.camera.config import CameraConfig
 from aerocommon.types import Vec3
 from hil_sim.gripper import UgParams
+from hil_sim.realism_config import RealismConfig
 
 __all__ = [
     "Rgba",
@@ -347,6 +348,9 @@ class SimConfig(BaseModel):
     load_cell: LoadCellConfig = Field(default_factory=LoadCellConfig, description="load cell noise and bias")
     wind: WindConfig = Field(default_factory=WindConfig, description="wind")
     faults: FaultsConfig = Field(default_factory=FaultsConfig, description="link/sensor faults")
+    realism: RealismConfig = Field(
+        default_factory=RealismConfig, description="PX4-on-a-real-vehicle behaviour (hil_sim.realism_config); default ideal"
+    )
 
     @model_validator(mode="after")
     def _check(self) -> SimConfig:

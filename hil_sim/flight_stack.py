@@ -31,6 +31,7 @@ While landed and not commanded upwards, thrust is held at the minimum and integr
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from aerocommon.types import Vec3
@@ -141,6 +142,9 @@ class FlightStack:
         self.max_total_thrust_n = vehicle.max_total_thrust_n
         true_hover = vehicle.mass_kg * gravity_m_s2 / self.max_total_thrust_n
         self.hover_thrust: float = params.hover_thrust if params.hover_thrust is not None else true_hover
+        # Delivered thrust fraction for a normalised thrust (None: linear). hil_sim.realism sets PX4's
+        # THR_MDL_FAC inverse over the rotor's true curve here.
+        self.thrust_curve: Callable[[float], float] | None = None
         self.armed = False
         self.setpoint: Setpoint = IdleSetpoint()
         self.landed = True
@@ -233,7 +237,8 @@ class FlightStack:
         self.attitude_sp_wxyz = q_sp
         self._update_land_detector(t_s, vel_m_s, thrust_norm, descending)
         torque = self._attitude_rate(dt, q_wxyz, q_sp, rates_flu_rad_s, ff, low=self.landed)
-        return self.mixer.mix(thrust_norm * self.max_total_thrust_n, torque)
+        delivered = thrust_norm if self.thrust_curve is None else self.thrust_curve(thrust_norm)
+        return self.mixer.mix(delivered * self.max_total_thrust_n, torque)
 
     def _position_velocity(
         self, dt: float, sp: TrajectorySetpoint, pos: Vec3, vel: Vec3, yaw: float

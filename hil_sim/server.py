@@ -44,6 +44,7 @@ from hil_sim.autopilot import Autopilot, AutopilotConfig
 from hil_sim.clock import SimClock
 from hil_sim.config import SimConfig
 from hil_sim.faults import LinkFaults
+from hil_sim.link_rate import LinkRateLimiter
 from mavlink_dialect import jamming_gripper as mav
 from mavlink_dialect.codec import MavCodec, MAVLinkMessage
 
@@ -65,6 +66,7 @@ class LinkInfo:
     transport: Transport
     codec: MavCodec
     datagrams: bool = False  # UDP: every datagram holds whole frames
+    limiter: LinkRateLimiter | None = None  # PX4's rate limiter for the link's data rate (sim.realism.link)
 
     @property
     def local_address(self) -> tuple[str, int] | None:
@@ -190,6 +192,10 @@ class SimServer:
             pty = await PtyTransport.open()
             self.pty_device = pty.device
             self.links.append(LinkInfo(f"serial pty {pty.device}", pty, MavCodec(sysid, 1)))
+        rate = self.config.realism.link.data_rate_b_s
+        if rate is not None:
+            for link in self.links:
+                link.limiter = LinkRateLimiter(rate)
 
     async def aclose(self) -> None:
         """Stop the loop, close links, the camera stream and the simulation (idempotent)."""
@@ -282,17 +288,38 @@ class SimServer:
         for msg in out:
             if msg.get_msgId() == 0:  # HEARTBEAT
                 self._last_hb_wall = time.monotonic()
+        intervals = ap.streams.interval_s
+        for link in self.links:
+            if link.limiter is not None:
+                link.limiter.update_rate_mult(t, intervals)
         if self.faults.passthrough:
             for msg in out:
                 for link in self.links:
-                    link.transport.send(link.codec.encode(msg))
+                    frame = self._limited(link, msg, t, intervals)
+                    if frame is not None:
+                        link.transport.send(frame)
             return
         for msg in out:
             for link in self.links:
-                self.faults.downlink(t, (link, link.codec.encode(msg)))
+                frame = self._limited(link, msg, t, intervals)
+                if frame is not None:
+                    self.faults.downlink(t, (link, frame))
         for item in self.faults.pop_downlink(t):
             link, frame = item
             link.transport.send(frame)
+
+    @staticmethod
+    def _limited(link: LinkInfo, msg: Any, t: float, intervals: dict[int, float]) -> bytes | None:
+        """The encoded frame for ``link``, or None when its rate limiter decimates this stream message."""
+        lim = link.limiter
+        if lim is None:
+            return link.codec.encode(msg)
+        msg_id = msg.get_msgId()
+        if getattr(msg, "_ug_stream", False) and not lim.admit(t, msg_id, intervals.get(msg_id)):
+            return None  # decided before encoding: a dropped message uses no sequence number
+        frame = link.codec.encode(msg)
+        lim.record(msg_id, len(frame))
+        return frame
 
     def _send_all(self, msg: Any) -> None:
         for link in self.links:
@@ -377,6 +404,37 @@ class SimServer:
         else:
             cam.publish(frame)
         self.camera_frames += 1
+
+    def truth(self) -> dict[str, Any]:
+        """Simulator truth for judging a run, never on the wire (issue 12 item 7).
+
+        Labelled ``source: "simulator truth"``; world ENU. Includes what the autopilot reports
+        instead (its estimate and the gripper's own beta), so a judge can see the difference.
+        """
+        sim, ap = self.sim, self.autopilot
+        if sim is None or ap is None:
+            return {"source": "simulator truth", "running": False}
+        tr = sim.truth()
+        est = ap.snapshot
+        (px, py, pz), _ = sim.payload_pose()
+        err = tuple(e - t for e, t in zip(est.position_m, ap.truth_snapshot.position_m, strict=True))
+        rz = ap.realism
+        return {
+            "source": "simulator truth",
+            "t_s": float(sim.t_s),
+            "position_m": tuple(tr.position_m),
+            "velocity_m_s": tuple(tr.velocity_m_s),
+            "q_wxyz": tuple(tr.q_wxyz),
+            "payload_attached": bool(sim.payload_attached),
+            "payload_position_m": (px, py, pz),
+            "beta": float(sim.gripper.beta),
+            "beta_reported": rz.beta_estimate.beta if rz.beta_estimate is not None else float(sim.gripper.beta),
+            "hover_thrust_reported": float(sim.flight.hover_thrust),
+            "estimate_error_m": err,
+            "local_origin_m": rz.local_origin_m,
+            "collisions": int(sim.collisions),
+            "min_clearance_m": float(sim.min_clearance_m),
+        }
 
     @property
     def vehicle_time_s(self) -> float:

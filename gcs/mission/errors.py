@@ -9,6 +9,7 @@ composition root, which validates the `sim:` section with the simulator's model,
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -89,11 +90,20 @@ _BOUNDS = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "l
 _NOISE = ("SimConfig", "dict[str,any]")
 
 
-def _json_path(loc: tuple[str | int, ...]) -> str:
+def json_path(loc: tuple[Any, ...]) -> str:
+    """``$.a.b[3]``; a key that is not a plain name is quoted, ``$.flight["\\u0085 "]`` (one printable line)."""
     out = "$"
     for part in loc:
-        out += f"[{part}]" if isinstance(part, int) else f".{part}"
+        if isinstance(part, int) and not isinstance(part, bool):
+            out += f"[{part}]"
+        elif isinstance(part, str) and part.isidentifier() and part.isascii():
+            out += f".{part}"
+        else:
+            out += f"[{json.dumps(part if isinstance(part, str) else repr(part))}]"
     return out
+
+
+_json_path = json_path
 
 
 def _rule(err: Mapping[str, Any]) -> str:

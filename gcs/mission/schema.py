@@ -20,18 +20,18 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from gcs.mission._components import (
     BlobConfig,
-    CameraConfig,
     ForceControlConfig,
     MpcConfig,
     TrackerConfig,
 )
 from gcs.mission.errors import MissionFileError, from_validation_error
 from gcs.mission.geometry import inside_any, reachable
+from gcs.mission.safe_yaml import check_values, load_yaml_file
+from gcs.perception.config import MissionCameraConfig
 
 __all__ = [
     "SUPPORTED_VERSION",
@@ -201,6 +201,7 @@ def parse_mission(data: Any, file: Path | str = "<string>") -> Mission:
     """
     if not isinstance(data, dict):
         raise MissionFileError(file, "$", "top level must be a mapping", type(data).__name__)
+    check_values(data, file)  # non-finite, overflowing, huge: refused by path before any rule
     if "version" not in data:
         raise MissionFileError(file, "$.version", "required field is missing (first line: version: 1)",
                                show_value=False)
@@ -211,7 +212,13 @@ def parse_mission(data: Any, file: Path | str = "<string>") -> Mission:
         mission = Mission.model_validate(data)
     except ValidationError as exc:
         raise from_validation_error(file, exc) from None
-    _check_geometry(mission, file)
+    check_values(mission.model_dump(), file)  # strings pydantic read as numbers ("inf", "1e400")
+    try:
+        _check_geometry(mission, file)
+    except (ArithmeticError, ValueError) as exc:
+        if isinstance(exc, MissionFileError):
+            raise
+        raise MissionFileError(file, "$", f"geometry check failed: {exc}", show_value=False) from None
     return mission
 
 
@@ -219,20 +226,11 @@ def load_mission(path: Path | str) -> Mission:
     """Read, validate and check a mission file.
 
     Raises:
-        MissionFileError: unreadable file, bad YAML, or any rule of the format broken.
+        MissionFileError: unreadable, too large, binary or non-UTF-8 file, bad or hostile YAML
+            (gcs/mission/safe_yaml.py), or any rule of the format broken.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise MissionFileError(path, "$", f"cannot read file: {exc.strerror}", str(path)) from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "?"
-        raise MissionFileError(path, "$", f"not valid YAML at {where}: {getattr(exc, 'problem', exc)}",
-                               show_value=False) from None
+    data = load_yaml_file(path)  # size, encoding, depth, alias and duplicate-key limits (safe_yaml.py)
     return parse_mission(data, path)
 
 

@@ -1,0 +1,177 @@
+"""The ``sim.realism`` section: how much the simulator behaves like PX4 on a real vehicle (issue 12).
+
+A preset fills every field's default, explicit fields override it (per field, sub-sections merge):
+
+* ``ideal``: today's friend of the GCS (telemetry = truth in the world frame, linear thrust map,
+  true MPC_THR_HOVER, unlimited links, the model's exact beta). For unit tests.
+* ``px4``: PX4 on an RTK/vision-aided EKF2 vehicle (boot-relative local frame, cm-level estimator
+  noise, bias and 30 ms delay, THR_MDL_FAC thrust model with a quadratic rotor and the hover-thrust
+  estimator, PX4's mavlink rate limiter, the gripper's own beta estimate).
+* ``px4_gps``: ``px4`` with a plain-GPS estimator (metre-level drift).
+
+Numbers cite PX4's parameter defaults (shared/reference/px4-mavlink-facts.md, PX4 parameter
+reference) or a typical value named in the field's description.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from aerocommon.types import Vec3
+
+__all__ = ["EstimatorRealism", "EstimatorReset", "FramesRealism", "GripperRealism", "LinkRealism",
+           "PRESETS", "PropulsionRealism", "RealismConfig"]
+
+_FROZEN = ConfigDict(extra="forbid", frozen=True)
+
+
+class FramesRealism(BaseModel):
+    """Item 1: which frame LOCAL_POSITION_NED and HOME_POSITION are in."""
+
+    model_config = _FROZEN
+    boot_relative: bool = Field(
+        False, description="local NED relative to the estimator origin = the boot position, as PX4 (px4: true); "
+        "false: the simulator's world frame on the wire (ideal)")
+
+
+class EstimatorReset(BaseModel):
+    """A scheduled EKF2 position reset (a fault): the estimate jumps and the reset counter increments."""
+
+    model_config = _FROZEN
+    t_s: float = Field(..., ge=0.0, description="vehicle time of the reset [s]; required")
+    jump_m: Vec3 = Field(..., description="position jump of the estimate, ENU [m]; required")
+
+
+class EstimatorRealism(BaseModel):
+    """Item 2: estimate = truth + white noise + first-order Gauss-Markov bias, delayed."""
+
+    model_config = _FROZEN
+    pos_noise_std_m: float = Field(0.0, ge=0.0, description="position white noise per axis [m] (px4: 0.02, RTK/vision EKF2)")
+    pos_bias_std_m: float = Field(0.0, ge=0.0, description="stationary std of the position bias [m] (px4: 0.03; gps: 1.5)")
+    vel_noise_std_m_s: float = Field(0.0, ge=0.0, description="velocity white noise per axis [m/s] (px4: 0.03)")
+    vel_bias_std_m_s: float = Field(0.0, ge=0.0, description="stationary std of the velocity bias [m/s] (px4: 0.01)")
+    att_noise_std_rad: float = Field(0.0, ge=0.0, description="attitude white noise per axis [rad] (px4: 0.005, 0.3 deg)")
+    att_bias_std_rad: float = Field(0.0, ge=0.0, description="stationary std of the attitude bias [rad] (px4: 0.005)")
+    bias_tau_s: float = Field(60.0, gt=0.0, description="bias correlation time [s] (px4: 60; gps: 120)")
+    delay_s: float = Field(0.0, ge=0.0, le=0.5, description="estimate delay behind truth [s] (px4: 0.03, EKF2 fusion horizon)")
+    resets: tuple[EstimatorReset, ...] = Field((), description="scheduled position resets (faults); default none")
+
+    @property
+    def active(self) -> bool:
+        return any((self.pos_noise_std_m, self.pos_bias_std_m, self.vel_noise_std_m_s, self.vel_bias_std_m_s,
+                    self.att_noise_std_rad, self.att_bias_std_rad, self.delay_s)) or bool(self.resets)
+
+
+class PropulsionRealism(BaseModel):
+    """Item 3: PX4's thrust model over a rotor whose thrust is not linear in the command."""
+
+    model_config = _FROZEN
+    thr_mdl_fac: float = Field(0.0, ge=0.0, le=1.0, description="PX4 THR_MDL_FAC the mixer inverts [-] (PX4 default 0)")
+    rotor_curve_factor: float = Field(
+        0.0, ge=0.0, le=1.0, description="the vehicle's TRUE curve: thrust/max = (1-k) u + k u^2 for motor command u [-] "
+        "(ideal 0: linear; px4 0.35, a typical measured propeller/ESC curve)")
+    hover_estimator: bool = Field(False, description="MPC_THR_HOVER and the flight stack follow PX4's hover-thrust "
+                                  "estimator (px4: true, MPC_USE_HTE=1); false: the true value")
+    mpc_thr_hover_init: float = Field(0.5, gt=0.0, lt=1.0, description="initial hover thrust [-] (PX4 MPC_THR_HOVER default 0.5)")
+    hte_ht_noise: float = Field(0.0036, gt=0.0, description="hover thrust process noise [1/s] (PX4 HTE_HT_NOISE 0.0036)")
+    hte_ht_err_init: float = Field(0.1, gt=0.0, description="initial hover thrust std [-] (PX4 HTE_HT_ERR_INIT 0.1)")
+    hte_acc_noise_std_m_s2: float = Field(0.5, gt=0.0, description="vertical acceleration measurement std [m/s^2] "
+                                          "(PX4 estimates it online; 0.5 typical in hover)")
+    hte_acc_gate: float = Field(3.0, gt=0.0, description="innovation gate [std] (PX4 HTE_ACC_GATE 3)")
+    hte_vz_thr_m_s: float = Field(2.0, gt=0.0, description="no update above this vertical speed [m/s] (PX4 HTE_VZ_THR 2)")
+    param_update_s: float = Field(1.0, gt=0.0, description="MPC_THR_HOVER follows the estimate every [s]; default 1")
+
+
+class LinkRealism(BaseModel):
+    """Item 4: the link's data rate, enforced like PX4's mavlink rate limiter (``update_rate_mult``)."""
+
+    model_config = _FROZEN
+    kind: Literal["udp", "usb", "radio", "custom"] = Field(
+        "udp", description="udp: unlimited (PX4 SITL -r 4000000, ideal); usb: 921600 baud; radio: 57600 baud (SiK)")
+    baud: int | None = Field(None, gt=0, description="serial baud rate [bit/s] for kind custom; default by kind")
+
+    @property
+    def baud_rate(self) -> int | None:
+        """The link's baud rate [bit/s], None for unlimited."""
+        return {"udp": None, "usb": 921_600, "radio": 57_600}.get(self.kind, self.baud)
+
+    @property
+    def data_rate_b_s(self) -> float | None:
+        """PX4's mavlink data rate [bytes/s]: baud / 20 (half the byte rate) when -r is not given."""
+        b = self.baud_rate
+        return None if b is None else b / 20.0
+
+    @property
+    def capacity_b_s(self) -> float | None:
+        """What the wire can carry [bytes/s]: 10 bits per byte (8N1)."""
+        b = self.baud_rate
+        return None if b is None else b / 10.0
+
+    @model_validator(mode="after")
+    def _check(self) -> LinkRealism:
+        if self.kind == "custom" and self.baud is None:
+            raise ValueError("realism.link: kind 'custom' needs baud (bit/s)")
+        return self
+
+
+class GripperRealism(BaseModel):
+    """Item 6: what the gripper's own controller reports instead of the model's truth."""
+
+    model_config = _FROZEN
+    estimated_beta: bool = Field(False, description="UG_GRIPPER_STATUS beta from the controller's first-order model "
+                                 "of the valve timing (px4: true); false: the model's exact beta")
+    tau_error_fraction: float = Field(0.0, gt=-0.9, lt=5.0, description="the controller's time constant = true x (1 + this) "
+                                      "[-] (px4: 0.2, a membrane aged against the datasheet)")
+    attached_weight_n: float = Field(0.5, gt=0.0, description="payload_attached on the wire: load-cell tension above this "
+                                     "after a close [N]; default 0.5 (~50 g)")
+
+
+class RealismConfig(BaseModel):
+    """``sim.realism``: a preset plus per-field overrides (see module docstring)."""
+
+    model_config = _FROZEN
+    preset: Literal["ideal", "px4", "px4_gps"] = Field("ideal", description="preset filling every default; default ideal")
+    frames: FramesRealism = Field(default_factory=FramesRealism, description="item 1, frames")
+    estimator: EstimatorRealism = Field(default_factory=EstimatorRealism, description="item 2, EKF2 estimate")
+    propulsion: PropulsionRealism = Field(default_factory=PropulsionRealism, description="item 3, thrust model + HTE")
+    link: LinkRealism = Field(default_factory=LinkRealism, description="item 4, link data rate")
+    gripper: GripperRealism = Field(default_factory=GripperRealism, description="item 6, gripper estimate")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _fill_preset(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        preset = data.get("preset", "ideal")
+        base = PRESETS.get(preset)
+        if base is None:
+            return data  # the Literal check names the bad value
+        out: dict[str, Any] = {"preset": preset}
+        for section in ("frames", "estimator", "propulsion", "link", "gripper"):
+            given = data.get(section) or {}
+            if isinstance(given, BaseModel):
+                given = given.model_dump(exclude_unset=True)
+            out[section] = {**base.get(section, {}), **given} if isinstance(given, dict) else given
+        extra = set(data) - set(out) - {"preset"}
+        for k in extra:
+            out[k] = data[k]  # unknown keys: rejected by extra="forbid" with their name
+        return out
+
+
+_PX4: dict[str, dict[str, Any]] = {
+    "frames": {"boot_relative": True},
+    "estimator": {"pos_noise_std_m": 0.02, "pos_bias_std_m": 0.03, "vel_noise_std_m_s": 0.03,
+                  "vel_bias_std_m_s": 0.01, "att_noise_std_rad": 0.005, "att_bias_std_rad": 0.005,
+                  "bias_tau_s": 60.0, "delay_s": 0.03},
+    "propulsion": {"thr_mdl_fac": 0.0, "rotor_curve_factor": 0.35, "hover_estimator": True},
+    "link": {"kind": "udp"},
+    "gripper": {"estimated_beta": True, "tau_error_fraction": 0.2},
+}
+PRESETS: dict[str, dict[str, dict[str, Any]]] = {
+    "ideal": {},
+    "px4": _PX4,
+    "px4_gps": {**_PX4, "estimator": {**_PX4["estimator"], "pos_noise_std_m": 0.3, "pos_bias_std_m": 1.5,
+                                      "vel_noise_std_m_s": 0.1, "bias_tau_s": 120.0, "delay_s": 0.05}},
+}
