@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gcs.mpc.config import MpcConfig, SolverOptions
+from gcs.mpc.config import MpcConfig, RepulsionWeights, SolverOptions
 from gcs.mpc.obstacles import Ellipse, distance_to_ellipse
 from gcs.mpc.trajectory import MpcResult, TrajectoryMpc
 
@@ -157,7 +157,8 @@ def scenario_config() -> MpcConfig:
     The solver time cap is raised to 1 s so the closed loop (and every pass/fail) does not depend
     on how busy the machine is; the iteration cap still applies.
     """
-    return MpcConfig(body_radius_m=0.0, solver=SolverOptions(max_time_s=1.0))
+    # The paper's soft repulsion (29)/(30), as validated there; missions default to the margin form.
+    return MpcConfig(body_radius_m=0.0, repulsion=RepulsionWeights(form="paper"), solver=SolverOptions(max_time_s=1.0))
 
 
 def run_scenario(which: str, solver: str = "panoc", config: MpcConfig | None = None,

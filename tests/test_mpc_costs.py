@@ -143,7 +143,7 @@ class TestTrackingGraspRepulsionEffort:
         assert f(costs.grasp_cost(cs.DM([3.0, 0, 2.0]), cs.DM.zeros(4), cs.DM([0, 0, 0]), 0.5, g)) < 1e-10
 
     def test_that_repulsion_matches_the_reading_of_eq_29_30_by_hand(self) -> None:
-        w = RepulsionWeights()
+        w = RepulsionWeights(form="paper")
         obs = [(0.0, 2.0, 2.0, 1.0)]
         centre = f(costs.repulsion_cost(0.0, 2.0, obs, w))
         c_r = 20.0 / (1.0 + math.exp(-1.0))

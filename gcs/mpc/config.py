@@ -102,7 +102,7 @@ class GraspWeights(BaseModel):
 
 
 class RepulsionWeights(BaseModel):
-    """Ellipse repulsion (28)-(31), Table 3 row 4."""
+    """Ellipse repulsion (28)-(31), Table 3 row 4, or the margin form (zero beyond a margin)."""
 
     model_config = _FROZEN
 
@@ -110,6 +110,18 @@ class RepulsionWeights(BaseModel):
     k_s6: float = Field(1.0, description="repulsion sigmoid steepness (29) [-]; default 1")
     k_g6: float = Field(20.0, description="repulsion sigmoid gain (29) [-]; default 20")
     k_s_inside: float = Field(20.0, description="gate of the inside-only quadratic term (30) [-]; default 20")
+    form: Literal["margin", "paper"] = Field(
+        "margin",
+        description="'margin': quadratic penalty that is exactly 0 beyond margin_m outside the inflated "
+        "ellipse (corridors stay open); 'paper': the soft sigmoid (29)/(30) with its wide reach; default margin",
+    )
+    margin_m: float = Field(
+        0.15, description="margin form: reach of the cost beyond the inflated ellipse [m]; default 0.15", gt=0.0
+    )
+    k_margin: float = Field(
+        20.0, description="margin form: cost per stage on the inflated ellipse's minor-axis vertex [-]; default 20",
+        gt=0.0,
+    )
 
 
 class MpcCameraConfig(BaseModel):
@@ -149,7 +161,7 @@ class SolverOptions(BaseModel):
 
     panoc_tolerance: float = Field(1e-4, description="alpaqa ApproxKKT tolerance [-]; default 1e-4")
     panoc_max_iter: int = Field(1000, description="PANOC iteration cap [-]; default 1000", ge=1)
-    panoc_lbfgs_memory: int = Field(10, description="L-BFGS memory [-]; default 10", ge=1)
+    panoc_lbfgs_memory: int = Field(30, description="L-BFGS memory [-]; default 30 (10 doubles the c_lock-fade tail)", ge=1)
     max_time_s: float = Field(0.02, description="solve time cap for PANOC [s]; default 0.02", gt=0.0)
     ipopt_tol: float = Field(1e-6, description="IPOPT tol [-]; default 1e-6")
     ipopt_max_iter: int = Field(500, description="IPOPT iteration cap [-]; default 500", ge=1)
@@ -178,6 +190,11 @@ class MpcConfig(BaseModel):
     v_max_m_s: float = Field(0.5, description="carrot-chasing speed v_max (44c) [m/s]; default 0.5", gt=0.0)
     body_radius_m: float = Field(
         0.3, description="body radius r_B added to each obstacle semi-axis [m]; default 0.3", ge=0.0
+    )
+    hull_radius_m: float | None = Field(
+        None, description="the hull's real radius (arms + props) [m]: a payload closer than this to an obstacle "
+        "ellipse cannot be reached; within r_B the final descent uses it instead of r_B; default None = r_B",
+        gt=0.0,
     )
     camera: MpcCameraConfig = Field(default_factory=MpcCameraConfig, description="FoV and mount")
     solver: SolverOptions = Field(default_factory=SolverOptions, description="caps and tolerances")

@@ -22,6 +22,7 @@ __all__ = [
     "ellipse_value",
     "grasp_cost",
     "image_point",
+    "margin_repulsion",
     "perception_cost",
     "pulse",
     "repulsion_cost",
@@ -145,13 +146,34 @@ def ellipse_value(px: Expr, py: Expr, ox: Expr, oy: Expr, osx: Expr, osy: Expr) 
     return (px - ox) ** 2 * (4.0 / osx**2) + (py - oy) ** 2 * (4.0 / osy**2)
 
 
-def repulsion_cost(px: Expr, py: Expr, obstacles: Sequence[tuple[Expr, Expr, Expr, Expr]], w: RepulsionWeights) -> Expr:
-    """(29)-(31): J_R = k_R sum_i c_R,i (1 + (1 - e_i)^2 gate(1 - e_i)).
+def margin_repulsion(px: Expr, py: Expr, ox: Expr, oy: Expr, osx: Expr, osy: Expr, margin_m: float,
+                     k_margin: float) -> Expr:
+    """Margin form of J_R,i (replaces (29)/(30)): k (h / h_b)^2 with h = max(0, 1 - e_m).
 
-    c_R = k_g6 sigma(1 - e, 0, k_s6, 1) is (29) made non-negative; the garbled (30) is read as a
-    quadratic term active only inside the ellipse (see docs/deviations.md).
+    e_m is (28) for the ellipse grown by margin_m on every side, so the cost and its gradient are
+    exactly 0 beyond it and both are continuous there (h^2 has zero slope at h = 0). h_b is h on the
+    inflated ellipse's minor-axis vertex: the cost there is k, and it rises quadratically inside.
+    """
+    e_m = ellipse_value(px, py, ox, oy, osx + 2.0 * margin_m, osy + 2.0 * margin_m)
+    h = cs.fmax(0.0, 1.0 - e_m)
+    r = 0.5 * cs.fmin(osx, osy)
+    h_b = margin_m * (2.0 * r + margin_m) / (r + margin_m) ** 2  # 1 - (r / (r + m))^2
+    return k_margin * (h / h_b) ** 2
+
+
+def repulsion_cost(px: Expr, py: Expr, obstacles: Sequence[tuple[Expr, Expr, Expr, Expr]], w: RepulsionWeights) -> Expr:
+    """(29)-(31): J_R = k_R sum_i c_R,i (1 + (1 - e_i)^2 gate(1 - e_i)), or the margin form.
+
+    Paper form: c_R = k_g6 sigma(1 - e, 0, k_s6, 1) is (29) made non-negative; the garbled (30) is
+    read as a quadratic term active only inside the ellipse (see docs/deviations.md). Its sigmoid
+    reaches far outside the ellipse, so two obstacles close together form a wall; the margin form
+    (``w.form == "margin"``, `margin_repulsion`) vanishes ``w.margin_m`` outside each ellipse.
     """
     total: Expr = 0.0
+    if w.form == "margin":
+        for ox, oy, osx, osy in obstacles:
+            total = total + margin_repulsion(px, py, ox, oy, osx, osy, w.margin_m, w.k_margin)
+        return w.k_r * total  # (31)
     for ox, oy, osx, osy in obstacles:
         e = ellipse_value(px, py, ox, oy, osx, osy)
         c_r = sigmoid(1.0 - e, 0.0, w.k_s6, w.k_g6)  # (29)

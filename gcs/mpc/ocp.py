@@ -115,7 +115,7 @@ class Ocp:
 def _formulation_only(cfg: MpcConfig) -> MpcConfig:
     """Drop the fields that do not change the compiled problem, so the build cache is shared."""
     return cfg.model_copy(update={"solver": type(cfg.solver)(), "solver_name": "panoc", "v_max_m_s": 0.5,
-                                  "body_radius_m": 0.0})
+                                  "body_radius_m": 0.0, "hull_radius_m": None})
 
 
 def build_ocp(cfg: MpcConfig) -> Ocp:
