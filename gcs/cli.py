@@ -57,6 +57,13 @@ def _add_clock_options(p: argparse.ArgumentParser) -> None:
                        help="advance the simulator only as fast as the GCS keeps up (deterministic)")
 
 
+def _add_signing_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--signing-key", type=Path, metavar="FILE",
+                   help="MAVLink 2 signing key file (32 raw bytes or 64 hex chars, chmod 600); docs/signing.md")
+    p.add_argument("--require-signing", action="store_true",
+                   help="refuse unsigned MAVLink traffic (needs --signing-key)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="aerograsp",
@@ -75,6 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--summary", type=Path, metavar="FILE.json", help="also write the summary JSON here")
     run.add_argument("--seed", type=int, default=0, help="simulator random seed (default 0)")
     run.add_argument("--no-plots", action="store_true", help="do not draw plots after the flight")
+    _add_signing_options(run)
     run.add_argument("--view", nargs="?", const="", metavar="HOST:PORT",
                      help="serve the live view (default 127.0.0.1:8765); prints the URL and the control token")
 
@@ -84,6 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_clock_options(sim)
     sim.add_argument("--serial-pty", action="store_true", help="also expose MAVLink on a pseudo-terminal")
     sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    _add_signing_options(sim)
 
     val = sub.add_parser("validate", help="check a mission file and print a summary")
     val.add_argument("mission", type=Path, metavar="MISSION.yaml")
@@ -98,6 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
     ident.add_argument("--connect", metavar="URL", required=True)
     ident.add_argument("--output", type=Path, metavar="FILE.yaml", help="write a mission-usable YAML snippet")
     ident.add_argument("--axes", default="x,y,z,yaw", help="comma-separated axes (default x,y,z,yaw)")
+    _add_signing_options(ident)
 
     view = sub.add_parser("view", help="replay a finished flight on the live-view page")
     view.add_argument("log_dir", type=Path, metavar="LOG_DIR")

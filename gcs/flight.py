@@ -26,6 +26,7 @@ from gcs.flightlog.signals import SignalWriter
 from gcs.flightlog.summary import make_summary
 from gcs.frame_feed import FrameFeed
 from gcs.link import LinkError, LinkEvent, LinkLost, MavConnection, UdpTransport
+from gcs.link.signing_options import link_signing_options
 from gcs.lockstep import LockstepClock
 from gcs.mission import events as ev
 from gcs.mission.build import mpc_config
@@ -137,7 +138,7 @@ class Flight:
             self.judge = TruthJudge(self.sim)
             await self.sim.start()
         else:
-            self._conn = conn = await MavConnection.open(self.args.connect, tlog=tlog)
+            self._conn = conn = await MavConnection.open(self.args.connect, tlog=tlog, **link_signing_options(self.args))
         conn.start()
         if self.lockstep:
             self.clock = LockstepClock(conn)

@@ -194,7 +194,8 @@ def to_yaml_snippet(fits: Sequence[AxisFit]) -> str:
 
 async def identify_vehicle(url: str, axes: Sequence[str], *, altitude_m: float = 2.0, amplitude: float = 0.5,
                            pre_s: float = 1.5, hold_s: float = 4.0, post_s: float = 2.0,
-                           connect_timeout_s: float = 15.0) -> list[AxisFit]:
+                           connect_timeout_s: float = 15.0, link_options: dict[str, Any] | None = None,
+                           ) -> list[AxisFit]:
     """Fly the step experiments over MAVLink on a vehicle of the default profile (PX4) and fit each axis.
 
     Sequence: wait for a heartbeat, stream a zero body velocity, external control (PX4 OFFBOARD), arm, climb to
@@ -212,7 +213,7 @@ async def identify_vehicle(url: str, axes: Sequence[str], *, altitude_m: float =
     from gcs.vehicle import Vehicle
     from mavlink_dialect.codec import dialect
 
-    async with await MavConnection.open(url) as conn:
+    async with await MavConnection.open(url, **(link_options or {})) as conn:
         vehicle = Vehicle(conn)
         await vehicle.wait_connected(timeout_s=connect_timeout_s)
         await vehicle.wait_until(lambda s: not math.isnan(s.position_t_s), connect_timeout_s, "local position")
@@ -290,9 +291,15 @@ def main(args: Any) -> int:
               file=sys.stderr)
         return 2
     from gcs.link import LinkError
+    from gcs.link.signing_options import SigningKeyError, link_signing_options
 
     try:
-        fits = asyncio.run(identify_vehicle(str(args.connect), axes))
+        options = link_signing_options(args)
+    except SigningKeyError as exc:
+        print(f"identify: {exc}", file=sys.stderr)
+        return 2
+    try:
+        fits = asyncio.run(identify_vehicle(str(args.connect), axes, link_options=options))
     except IdentificationError as exc:
         print(f"identify: {exc}", file=sys.stderr)
         return 1

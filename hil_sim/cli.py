@@ -64,7 +64,14 @@ def load_sim_config(mission: Path | None) -> SimConfig:
 
 async def _serve(args: argparse.Namespace, config: SimConfig) -> int:
     from hil_sim.server import SimServer
+    from hil_sim.signing import signing_from_args
+    from mavlink_dialect.codec import SigningKeyError
 
+    try:
+        signing = signing_from_args(args)
+    except SigningKeyError as exc:
+        print(f"aerograsp sim: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     listen = getattr(args, "listen", None)
     speed = getattr(args, "speed", None) or 1.0
     server = SimServer(
@@ -75,6 +82,7 @@ async def _serve(args: argparse.Namespace, config: SimConfig) -> int:
         serial_pty=bool(getattr(args, "serial_pty", False)),
         camera_port=getattr(args, "camera_port", 5601),
         seed=int(getattr(args, "seed", 0) or 0),
+        signing=signing,
     )
     try:
         await server.start()
@@ -128,4 +136,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--serial-pty", action="store_true", help="also expose MAVLink on a pseudo-terminal")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--camera-port", type=int, default=5601, help="camera stream TCP port (default 5601; 0 = any)")
+    p.add_argument("--signing-key", type=Path, metavar="FILE", help="MAVLink 2 signing key (32 bytes, chmod 600)")
+    p.add_argument("--require-signing", action="store_true", help="require signed traffic on every link")
     return p

@@ -44,6 +44,7 @@ from hil_sim.autopilot import Autopilot, AutopilotConfig
 from hil_sim.clock import SimClock
 from hil_sim.config import SimConfig
 from hil_sim.faults import LinkFaults
+from hil_sim.signing import SimSigning
 from hil_sim.link_rate import LinkRateLimiter
 from mavlink_dialect import jamming_gripper as mav
 from mavlink_dialect.codec import MavCodec, MAVLinkMessage
@@ -67,6 +68,7 @@ class LinkInfo:
     codec: MavCodec
     datagrams: bool = False  # UDP: every datagram holds whole frames
     limiter: LinkRateLimiter | None = None  # PX4's rate limiter for the link's data rate (sim.realism.link)
+    trusted: bool = False  # the serial pty stands for USB: MAV_SIGN_CFG=1 accepts unsigned there
 
     @property
     def local_address(self) -> tuple[str, int] | None:
@@ -111,7 +113,9 @@ class SimServer:
         seed: int = 0,
         autopilot: AutopilotConfig | None = None,
         unix_epoch_s: float | None = None,
+        signing: SimSigning | None = None,
     ) -> None:
+        self.signing = signing or SimSigning()  # MAV_SIGN_CFG-like policy of every link (hil_sim/signing.py)
         self.config = config or SimConfig()
         self._listen = [listen] if isinstance(listen, str) else list(listen or [])
         self.clock = SimClock(speed=speed, lockstep=lockstep)
@@ -178,7 +182,7 @@ class SimServer:
         if not self._listen:
             for bind, peer in DEFAULT_LINKS:
                 t = await UdpTransport.open(local=("0.0.0.0", bind), remote=("127.0.0.1", peer), follow_sender=True)
-                self.links.append(LinkInfo(f"udp bind :{bind} -> 127.0.0.1:{peer}", t, MavCodec(sysid, 1), True))
+                self.links.append(LinkInfo(f"udp bind :{bind} -> 127.0.0.1:{peer}", t, self.signing.codec(sysid), True))
         for url in self._listen:
             if url.startswith(("udpout:", "udpout://")):
                 from aerocommon.transport.url import parse_link_url
@@ -187,11 +191,12 @@ class SimServer:
                 t = await UdpTransport.open(remote=(u.host, u.port), follow_sender=True)
             else:
                 t = await open_transport(url)
-            self.links.append(LinkInfo(url, t, MavCodec(sysid, 1), isinstance(t, UdpTransport)))
+            self.links.append(LinkInfo(url, t, self.signing.codec(sysid), isinstance(t, UdpTransport)))
         if self._serial_pty:
             pty = await PtyTransport.open()
             self.pty_device = pty.device
-            self.links.append(LinkInfo(f"serial pty {pty.device}", pty, MavCodec(sysid, 1)))
+            self.links.append(LinkInfo(f"serial pty {pty.device}", pty, self.signing.codec(sysid, trusted=True),
+                                       trusted=True))
         rate = self.config.realism.link.data_rate_b_s
         if rate is not None:
             for link in self.links:
@@ -256,7 +261,12 @@ class SimServer:
                 return
             if link.datagrams:
                 _drop_partial_frame(link.codec)
-            for msg in link.codec.feed(data):
+            msgs = link.codec.feed(data)
+            self.signing.after_feed(link, ap.statustext)  # rejected frames: counted and said (STATUSTEXT)
+            for msg in msgs:
+                if isinstance(msg, mav.MAVLink_setup_signing_message):
+                    self.signing.setup_signing(msg, link, self.links, self._ap_config.system_id, ap.statustext)
+                    continue
                 if isinstance(msg, mav.MAVLink_ug_sim_lockstep_message):
                     if msg.target_system in (0, self._ap_config.system_id):
                         self.clock.grant(int(msg.time_usec), self.sim.t_s, loop.time())

@@ -21,6 +21,8 @@ that holds either the 32 raw bytes or 64 hexadecimal characters.
 
 from __future__ import annotations
 
+import os
+import stat
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,14 +41,32 @@ class SigningKeyError(ValueError):
     """A signing key file is missing or not 32 bytes (raw) / 64 hex characters."""
 
 
-def load_signing_key(path: str | Path) -> bytes:
-    """Read a 32-byte MAVLink 2 signing key from ``path`` (raw bytes or 64 hex characters)."""
+def load_signing_key(path: str | Path, *, private: bool = True) -> bytes:
+    """Read a 32-byte MAVLink 2 signing key from ``path`` (raw bytes or 64 hex characters).
+
+    ``private``: refuse a file that its group or others may read or write (as ssh does with keys).
+    """
     p = Path(path)
     try:
-        raw = p.read_bytes()
+        with p.open("rb") as f:
+            raw = f.read(1025)  # a key is 32 or 64 bytes: never read a huge file or a device whole
+            mode = os.fstat(f.fileno()).st_mode
     except OSError as exc:
         msg = f"signing key file {p}: cannot read ({exc.strerror})"
         raise SigningKeyError(msg) from exc
+    key = _parse_key(raw)
+    if key is None:
+        size = f"{len(raw)}" if len(raw) <= 1024 else "more than 1024"
+        msg = f"signing key file {p}: must hold 32 raw bytes or 64 hex characters (got {size} bytes)"
+        raise SigningKeyError(msg)
+    if private and mode & 0o077:
+        msg = (f"signing key file {p}: unsafe permissions {stat.S_IMODE(mode):04o} (group/others may read it); "
+               f"run: chmod 600 {p}")
+        raise SigningKeyError(msg)
+    return key
+
+
+def _parse_key(raw: bytes) -> bytes | None:
     if len(raw) == 32:
         return raw
     text = raw.decode("ascii", errors="replace").strip()
@@ -54,9 +74,8 @@ def load_signing_key(path: str | Path) -> bytes:
         try:
             return bytes.fromhex(text)
         except ValueError:
-            pass
-    msg = f"signing key file {p}: must hold 32 raw bytes or 64 hex characters (got {len(raw)} bytes)"
-    raise SigningKeyError(msg)
+            return None
+    return None
 
 
 @dataclass(slots=True)

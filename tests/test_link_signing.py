@@ -83,6 +83,7 @@ class TestSigning:
     async def test_that_a_signed_udp_link_accepts_signed_and_rejects_the_rest(self, tmp_path) -> None:
         key_file = tmp_path / "link.key"
         key_file.write_text(KEY.hex())
+        key_file.chmod(0o600)
         gcs = await MavConnection.open("udpin:127.0.0.1:0", signing_key_file=key_file, require_signed=True,
                                        heartbeat_rate_hz=None)
         assert isinstance(gcs.transport, UdpTransport)
