@@ -20,7 +20,13 @@ from typing import Any
 from aerocommon.types import Vec3
 from hil_sim.autopilot_streams import VehicleSnapshot
 from hil_sim.flight_stack import TrajectorySetpoint
-from hil_sim.realism import EstimatorModel, GripperBetaEstimate, HoverThrustEstimator, thrust_fraction
+from hil_sim.realism import (
+    EstimatorModel,
+    GripperBetaEstimate,
+    HoverThrustEstimator,
+    hover_thrust_for,
+    thrust_fraction,
+)
 from hil_sim.realism_config import RealismConfig
 
 __all__ = ["AutopilotRealism"]
@@ -43,7 +49,11 @@ class AutopilotRealism:
             fl.thrust_curve = lambda t: thrust_fraction(t, fac, k)
         physics = getattr(getattr(sim, "config", None), "physics", None)
         g_m_s2 = float(physics.gravity_m_s2) if physics is not None else 9.81
-        self.hte = HoverThrustEstimator(pr, g_m_s2) if pr.hover_estimator else None
+        self.hte: HoverThrustEstimator | None = None
+        if pr.hover_estimator and fl is not None:
+            w_frac = fl.vehicle.mass_kg * g_m_s2 / fl.max_total_thrust_n
+            tuned = round(hover_thrust_for(w_frac, pr.thr_mdl_fac, pr.rotor_curve_factor) / 0.05) * 0.05
+            self.hte = HoverThrustEstimator(pr, g_m_s2, tuned)
         if self.hte is not None and fl is not None:
             fl.hover_thrust = self.hte.hover_thrust
         g = getattr(sim, "gripper", None)

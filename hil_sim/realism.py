@@ -106,10 +106,10 @@ class EstimatorModel:
 class HoverThrustEstimator:
     """PX4's zero-order hover-thrust EKF (mc_hover_thrust_estimator/zero_order_hover_thrust_ekf.cpp)."""
 
-    def __init__(self, cfg: PropulsionRealism, g: float = 9.81) -> None:
+    def __init__(self, cfg: PropulsionRealism, g: float = 9.81, tuned_hover: float = 0.5) -> None:
         self.cfg = cfg
         self.g = g
-        self.hover_thrust = cfg.mpc_thr_hover_init
+        self.hover_thrust = cfg.mpc_thr_hover_init if cfg.mpc_thr_hover_init is not None else tuned_hover
         self._var = cfg.hte_ht_err_init**2
         self.valid = False
 

@@ -74,7 +74,9 @@ class PropulsionRealism(BaseModel):
         "(ideal 0: linear; px4 0.35, a typical measured propeller/ESC curve)")
     hover_estimator: bool = Field(False, description="MPC_THR_HOVER and the flight stack follow PX4's hover-thrust "
                                   "estimator (px4: true, MPC_USE_HTE=1); false: the true value")
-    mpc_thr_hover_init: float = Field(0.5, gt=0.0, lt=1.0, description="initial hover thrust [-] (PX4 MPC_THR_HOVER default 0.5)")
+    mpc_thr_hover_init: float | None = Field(
+        None, gt=0.0, lt=1.0, description="initial hover thrust [-] (PX4 MPC_THR_HOVER, default 0.5 untuned); None: "
+        "the tuned airframe's value, the empty vehicle's true hover thrust rounded to 0.05")
     hte_ht_noise: float = Field(0.0036, gt=0.0, description="hover thrust process noise [1/s] (PX4 HTE_HT_NOISE 0.0036)")
     hte_ht_err_init: float = Field(0.1, gt=0.0, description="initial hover thrust std [-] (PX4 HTE_HT_ERR_INIT 0.1)")
     hte_acc_noise_std_m_s2: float = Field(0.5, gt=0.0, description="vertical acceleration measurement std [m/s^2] "

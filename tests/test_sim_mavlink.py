@@ -514,12 +514,15 @@ def _mavutil_flight(port: int) -> dict:
 
 class TestMavutilClient:
     @pytest.mark.slow
-    async def test_that_mavutil_flies_offboard_grabs_releases_lands_and_disarms(self) -> None:
+    @pytest.mark.parametrize("preset", ["ideal", "px4"])
+    async def test_that_mavutil_flies_offboard_grabs_releases_lands_and_disarms(self, preset: str) -> None:
+        from hil_sim.realism_config import RealismConfig
+
         peer = Peer()
         port = peer.port
         peer.close()
         ap = AutopilotConfig(params={"PD_GRIPPER_TO": 1.0})
-        cfg = SimConfig(vehicle=VehicleParams(start_yaw_rad=-0.5))
+        cfg = SimConfig(vehicle=VehicleParams(start_yaw_rad=-0.5), realism=RealismConfig(preset=preset))  # type: ignore[arg-type]
         async with SimServer(cfg, listen=[f"udpout:127.0.0.1:{port}"], speed=4.0, camera_port=None, autopilot=ap) as srv:
             res = await asyncio.to_thread(_mavutil_flight, port)
             truth = srv.sim.truth()

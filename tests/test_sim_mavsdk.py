@@ -44,14 +44,17 @@ async def _run_client(*args: str) -> dict:
 
 
 @pytest.mark.slow
-async def test_that_mavsdk_flies_offboard_grabs_releases_lands_and_disarms() -> None:
+@pytest.mark.parametrize("preset", ["ideal", "px4"])
+async def test_that_mavsdk_flies_offboard_grabs_releases_lands_and_disarms(preset: str) -> None:
     from hil_sim.autopilot import AutopilotConfig
     from hil_sim.config import SimConfig, VehicleParams
+    from hil_sim.realism_config import RealismConfig
     from hil_sim.server import SimServer
 
     port = _free_udp_port()
     ap = AutopilotConfig(params={"PD_GRIPPER_TO": 1.0})
-    cfg = SimConfig(vehicle=VehicleParams(start_yaw_rad=0.6))  # heading 55.6 deg: body != world axes
+    # heading 55.6 deg: body != world axes; px4: PX4 on a real vehicle (sim.realism, issue 12)
+    cfg = SimConfig(vehicle=VehicleParams(start_yaw_rad=0.6), realism=RealismConfig(preset=preset))  # type: ignore[arg-type]
     async with SimServer(cfg, listen=[f"udpout:127.0.0.1:{port}"], camera_port=None, autopilot=ap) as srv:
         res = await _run_client("fly", f"udpin://0.0.0.0:{port}")
         truth = srv.sim.truth()

@@ -110,13 +110,14 @@ class TestPropulsion:
             assert acc == pytest.approx(linear, abs=0.15)
 
     def test_that_the_hover_estimate_converges_in_flight_and_feeds_mpc_thr_hover(self) -> None:
-        cfg = SimConfig(realism=RealismConfig(preset="px4"), payload={"enabled": False})  # type: ignore[arg-type]
+        realism = RealismConfig.model_validate({"preset": "px4", "propulsion": {"mpc_thr_hover_init": 0.5}})
+        cfg = SimConfig(realism=realism, payload={"enabled": False})  # type: ignore[arg-type]
         pr = cfg.realism.propulsion
         truth = hover_thrust_for(cfg.vehicle.mass_kg * 9.81 / cfg.vehicle.max_total_thrust_n,
                                  pr.thr_mdl_fac, pr.rotor_curve_factor)
         with Simulation(cfg, egl=False) as sim:
             ap = Autopilot(sim)
-            assert ap.commander.params["MPC_THR_HOVER"] == pytest.approx(pr.mpc_thr_hover_init)
+            assert ap.commander.params["MPC_THR_HOVER"] == pytest.approx(0.5)
             ap.tick()
             ap.commander.arm(sim.t_s)
             ap.commander.takeoff(sim.t_s, 2.0)
@@ -126,12 +127,12 @@ class TestPropulsion:
             assert ap.realism.hte is not None
             assert ap.realism.hte.hover_thrust == pytest.approx(truth, abs=0.01)
             assert ap.commander.params["MPC_THR_HOVER"] == pytest.approx(truth, abs=0.01)
-            assert abs(truth - pr.mpc_thr_hover_init) > 0.05  # it really had to move
+            assert abs(truth - 0.5) > 0.05  # it really had to move
 
     def test_that_the_hover_estimate_moves_after_a_payload_pickup(self) -> None:
         """Closed loop on a point mass: hover thrust rises 10.9 % (0.2 kg on 1.84 kg) at t = 10 s."""
         pr = PropulsionRealism(hover_estimator=True)
-        hte = HoverThrustEstimator(pr)
+        hte = HoverThrustEstimator(pr, tuned_hover=0.5)
         rng = np.random.default_rng(0)
         vz, dt, true_h = 0.0, 0.01, 0.586
         history = []
