@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -33,6 +34,7 @@ HANDLERS: dict[str, tuple[str, str]] = {
     "scenario": ("scenarios.cli", "main"),
     "identify": ("gcs.identify", "main"),
     "plot": ("gcs.flightlog.plots", "main"),
+    "replay": ("gcs.perception.replay", "main"),
     "view": ("gcs.view.replay", "main"),
 }
 
@@ -47,6 +49,13 @@ def _positive_float(text: str) -> float:
         msg = f"must be > 0 (got {value})"
         raise argparse.ArgumentTypeError(msg)
     return value
+
+
+def _camera_spec(text: str) -> str:
+    if re.fullmatch(r"sim|none|realsense(:[A-Za-z0-9_-]+)?|replay:.+", text) is None:
+        msg = f"must be sim, none, realsense[:SERIAL] or replay:DIR (got {text!r})"
+        raise argparse.ArgumentTypeError(msg)
+    return text
 
 
 def _add_clock_options(p: argparse.ArgumentParser) -> None:
@@ -82,6 +91,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--summary", type=Path, metavar="FILE.json", help="also write the summary JSON here")
     run.add_argument("--seed", type=int, default=0, help="simulator random seed (default 0)")
     run.add_argument("--no-plots", action="store_true", help="do not draw plots after the flight")
+    run.add_argument("--camera", type=_camera_spec, metavar="SOURCE",
+                     help="sim | none | realsense[:SERIAL] | replay:DIR (default: the mission's camera.source, sim)")
+    run.add_argument("--record-camera", action="store_true", help="record the frames the run used into LOG_DIR/camera/")
     _add_signing_options(run)
     run.add_argument("--view", nargs="?", const="", metavar="HOST:PORT",
                      help="serve the live view (default 127.0.0.1:8765); prints the URL and the control token")
@@ -116,6 +128,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     plot = sub.add_parser("plot", help="redraw the plots of a flight log")
     plot.add_argument("log_dir", type=Path, metavar="LOG_DIR")
+
+    rep = sub.add_parser("replay", help="re-run perception on a flight recorded with --record-camera")
+    rep.add_argument("log_dir", type=Path, metavar="LOG_DIR")
     return parser
 
 

@@ -45,7 +45,7 @@ def sim_config(m: Mission, file: Path | str = "<string>") -> SimConfig | None:
     if m.sim is None:
         return None
     data = dict(m.sim)
-    data.setdefault("camera", m.camera.model_dump())
+    data.setdefault("camera", m.camera.model_dump(exclude={"source", "required"}))  # the optics only
     try:
         cfg = SimConfig.model_validate(data)
     except ValidationError as exc:
@@ -132,6 +132,10 @@ class EmbeddedSimulator:
     @property
     def truth(self) -> TruthSource | None:
         return self._truth if self._server.sim is not None else None
+
+    def companion_ns(self) -> int:
+        sim = self._server.sim
+        return self._server.companion.ns(float(sim.t_s) if sim is not None else 0.0)
 
 
 def embedded_factory(config: SimConfig) -> EmbeddedSimFactory:

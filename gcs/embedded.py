@@ -75,6 +75,11 @@ class EmbeddedSim(Protocol):
         """Ground truth while it runs (None before start and after close)."""
         ...
 
+    def companion_ns(self) -> int:
+        """The simulated companion computer's clock now [ns] (its camera stamps frames with it;
+        the GCS's TIMESYNC maps it to vehicle time)."""
+        ...
+
 
 class EmbeddedSimFactory(Protocol):
     """Builds the embedded simulator for one run; it sends MAVLink to `send_to` (a link URL)."""

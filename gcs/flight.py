@@ -22,6 +22,7 @@ from typing import Any, TypeVar
 from gcs.autopilot import PX4, AutopilotProfile
 from gcs.command_executor import CommandExecutor
 from gcs.embedded import EmbeddedSim, EmbeddedSimFactory, TruthJudge
+from gcs.flight_camera import FlightCamera
 from gcs.flightlog.signals import SignalWriter
 from gcs.flightlog.summary import make_summary
 from gcs.frame_feed import FrameFeed
@@ -89,6 +90,7 @@ class Flight:
         self._executor: CommandExecutor | None = None
         self.clock: LockstepClock | None = None  # set in lockstep
         self.feed: FrameFeed | None = None  # set with a camera
+        self.camera = FlightCamera(mission, args, self.log_dir)  # source, TIMESYNC, recording
         self.link_lost = False
         self.exit_link = False
         self.wall_start = time.monotonic()
@@ -147,27 +149,12 @@ class Flight:
         self._executor = CommandExecutor(conn, self._vehicle, self._on_rejected)
         await self._open_camera()
 
-    def _camera_config(self) -> FrameSourceConfig | None:
-        if self.sim is not None:
-            port = self.sim.camera_port
-            return None if port is None else FrameSourceConfig(kind="sim", port=port)
-        if not self.embedded and self.m.sim is not None:
-            # a separately started bundled simulator: its camera stream on the default local port
-            return FrameSourceConfig(kind="sim", connect_timeout_s=1.0)
-        return None
-
     async def _open_camera(self) -> None:
-        cfg = self._camera_config()
-        if cfg is None:
-            return
-        source = make_frame_source(cfg)
-        if not self.embedded:  # optional: fly without a camera if nothing answers
-            try:
-                await source.start()
-            except CameraSourceError as exc:
-                log.warning("no camera: %s", exc)
-                return
-        self.feed = FrameFeed(source)
+        await self.camera.open(self.conn, self.sim, embedded=self.embedded, lockstep=self.lockstep)
+        self.feed = self.camera.feed
+        check = getattr(getattr(self, "supervisor", None), "check", None)
+        if check is not None and self.feed is None:
+            check.camera = False  # no camera (`none`): nothing to go stale
 
     def _on_link_event(self, event: LinkEvent) -> None:
         if isinstance(event, LinkLost) and not self.lockstep:  # wall-clock monitor: real-time runs only
@@ -179,9 +166,7 @@ class Flight:
     async def close(self) -> None:
         if self._executor is not None:
             await self._executor.aclose()
-        if self.feed is not None:
-            with contextlib.suppress(Exception):
-                await self.feed.source.aclose()
+        await self.camera.close()
         if self._vehicle is not None:
             with contextlib.suppress(Exception):
                 await self._vehicle.aclose()
@@ -200,6 +185,7 @@ class Flight:
         if self.clock is None:
             msg = "advance() needs the lockstep clock"
             raise RuntimeError(msg)
+        self.camera.poll()  # TIMESYNC on vehicle time in lockstep (deterministic)
         if not await self.clock.grant(t_s):
             self.link_lost = True
             return
@@ -238,26 +224,17 @@ class Flight:
         for msg_id in (dialect.MAVLINK_MSG_ID_LOCAL_POSITION_NED, dialect.MAVLINK_MSG_ID_ATTITUDE_QUATERNION):
             with contextlib.suppress(Exception):  # best effort: faster pose telemetry for the force loop
                 await self._while_advancing(vehicle.set_message_rate(msg_id, 100.0))
-        camera_ok: bool | None = None
-        if self.feed is not None:
-            await self.feed.source.start()
-            t = vehicle.state.t_s
-            for k in range(40):
-                if self.feed.received:
-                    break
-                if self.lockstep:
-                    await self.advance(t + 0.05 * (k + 1))
-                else:
-                    await asyncio.sleep(0.05)
-            camera_ok = self.feed.received > 0
-        elif self.embedded:
-            camera_ok = False
+        camera_ok = await self.camera.preflight(self.advance if self.lockstep else None, vehicle.state.t_s,
+                                                embedded=self.embedded)
         if self.lockstep:
             await self.advance(vehicle.state.t_s + 0.05)
         state = vehicle.state
         report = PreflightReport(link_ok=state.heartbeats > 0, params=params, gripper_state=int(state.gripper.state)
                                  if math.isfinite(state.gripper.t_s) else -1, camera_ok=camera_ok)
-        self.runner.preflight(report, state.t_s)
+        if (refusal := self.camera.refusal()) is not None:
+            self.runner.handle(ev.PreflightFailed(state.t_s, refusal))
+        else:
+            self.runner.preflight(report, state.t_s)
         if self.view is not None:
             self.view.preflight(report, self.runner.phase.value)
         return True
@@ -284,11 +261,9 @@ class Flight:
             if (self.link_lost or (self.lockstep and silent > self.m.timeouts.link_lost_s)) and not self.runner.done:
                 self.exit_link = True
                 self.runner.handle(ev.LinkLost(state.t_s, max(silent, self.m.timeouts.link_lost_s)))
-            if self.feed is not None:
-                for frame in self.feed.take():
-                    records = self.runner.on_frame(frame)
-                    if self.view is not None:
-                        self.view.frame(frame, records)
+            self.camera.on_frames(self.runner, self.view)
+            pose = observation(state)
+            self.camera.on_pose(self.runner, pose.t_s, pose.position_m, pose.q_wxyz)
             commands = self.runner.step(observation(state))
             if self.operator_hold:  # live view HOLD: the autopilot's hold, once; the runner's commands no more
                 commands, self.hold_sent = ([] if self.hold_sent else [ev.Hold()]), True
@@ -325,4 +300,5 @@ class Flight:
         state = self._vehicle.state if self._vehicle is not None else None
         out["final_mode"] = state.mode.value if state is not None else None
         out["armed_at_end"] = bool(state.armed) if state is not None else None
+        out.update(self.camera.summary())
         return out

@@ -1,16 +1,20 @@
 """The camera side of a flight: read a `FrameSource` in its own task, hand frames on in batches.
 
 The lockstep loop waits until the frames the simulator announced in its echo have arrived
-(`wait_for`), so every run sees the same frames at the same ticks.
+(`wait_for`), so every run sees the same frames at the same ticks. Frames of a source on the
+companion's clock (`time_base` "companion") are put on vehicle time through the TIMESYNC estimate
+(`gcs.timesync`); until it has enough samples they are counted (`unsynced`) and dropped.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import dataclasses
 import logging
 
 from gcs.perception import CameraFrame, CameraSourceError, FrameSource
+from gcs.timesync import TimesyncEstimator
 
 __all__ = ["FrameFeed"]
 
@@ -20,9 +24,12 @@ log = logging.getLogger(__name__)
 class FrameFeed:
     """Frames of one source, counted and buffered until the control loop takes them."""
 
-    def __init__(self, source: FrameSource) -> None:
+    def __init__(self, source: FrameSource, clock: TimesyncEstimator | None = None) -> None:
         self.source = source
+        self.clock = clock if getattr(source, "time_base", "vehicle") == "companion" else None
         self.received = 0  # frames read so far
+        self.unsynced = 0  # companion-clock frames dropped before TIMESYNC was ready
+        self.source_stamps: dict[int, int] = {}  # seq -> the source's own stamp [us] (recordings)
         self._pending: list[CameraFrame] = []
         self._arrived = asyncio.Event()
 
@@ -30,11 +37,23 @@ class FrameFeed:
         """Read until the stream ends or breaks (a broken camera is a warning, not a crash)."""
         try:
             while (frame := await self.source.read_frame()) is not None:
-                self._pending.append(frame)
                 self.received += 1
+                if self.clock is not None:
+                    if not self.clock.ready:
+                        self.unsynced += 1
+                        self._arrived.set()
+                        continue
+                    self.source_stamps[frame.seq] = frame.t_us
+                    frame = dataclasses.replace(frame, t_us=self.clock.to_vehicle_us(frame.t_us))
+                self._pending.append(frame)
                 self._arrived.set()
         except CameraSourceError as exc:
             log.warning("camera: %s", exc)
+
+    @property
+    def has_frames(self) -> bool:
+        """A frame on vehicle time has arrived (taken or not)."""
+        return self.received > self.unsynced
 
     def take(self) -> list[CameraFrame]:
         """The frames read since the last call, oldest first."""

@@ -39,6 +39,7 @@ from hil_sim.autopilot_realism import AutopilotRealism
 from hil_sim.autopilot_streams import StreamBuilder, VehicleSnapshot, snapshot_of
 from hil_sim.commander import FORCE_MAGIC, PARAM_SPECS, Commander, VehicleState
 from hil_sim.setpoint_decoding import SetpointRejected, convert_attitude_target, convert_position_target
+from hil_sim.timesync import timesync_answer
 from mavlink_dialect import jamming_gripper as mav
 
 __all__ = ["Autopilot", "AutopilotConfig", "AutopilotStats"]
@@ -186,8 +187,8 @@ class Autopilot:
             self.gripper_commands.ug_command(int(msg.action))
         elif kind == "PING" and tgt_sys == 0:
             self.send(self.mav.ping_encode(int(self.t_s * 1e6), msg.seq, src[0], src[1]))
-        elif kind == "TIMESYNC" and msg.tc1 == 0:
-            self.send(self.mav.timesync_encode(int(self.t_s * 1e9), msg.ts1))
+        elif kind == "TIMESYNC" and (answer := timesync_answer(self.mav, self.t_s, msg)) is not None:
+            self.send(answer)
 
     def _setpoint(self, convert: Any) -> None:
         try:

@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from aerocommon.camera.config import CameraConfig
 from aerocommon.types import Vec3
 from hil_sim.gripper import UgParams
+from hil_sim.timesync import CompanionClockConfig
 from hil_sim.realism_config import RealismConfig
 
 __all__ = [
@@ -348,6 +349,9 @@ class SimConfig(BaseModel):
     load_cell: LoadCellConfig = Field(default_factory=LoadCellConfig, description="load cell noise and bias")
     wind: WindConfig = Field(default_factory=WindConfig, description="wind")
     faults: FaultsConfig = Field(default_factory=FaultsConfig, description="link/sensor faults")
+    companion_clock: CompanionClockConfig = Field(
+        default_factory=CompanionClockConfig, description="camera/companion clock offset and drift (TIMESYNC tests)"
+    )
     realism: RealismConfig = Field(
         default_factory=RealismConfig, description="PX4-on-a-real-vehicle behaviour (hil_sim.realism_config); default ideal"
     )

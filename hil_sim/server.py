@@ -44,6 +44,7 @@ from hil_sim.autopilot import Autopilot, AutopilotConfig
 from hil_sim.clock import SimClock
 from hil_sim.config import SimConfig
 from hil_sim.faults import LinkFaults
+from hil_sim.timesync import CompanionClock
 from hil_sim.signing import SimSigning
 from hil_sim.link_rate import LinkRateLimiter
 from mavlink_dialect import jamming_gripper as mav
@@ -133,6 +134,7 @@ class SimServer:
         self.camera_frames = 0
         self.sim: Any = None
         self.autopilot: Autopilot | None = None
+        self.companion = CompanionClock(self.config.companion_clock)  # camera stamps, TIMESYNC tests
         self.faults: LinkFaults[MAVLinkMessage, tuple[LinkInfo, bytes]] = LinkFaults(self.config.faults, seed=seed + 7919)
         self.steps = 0
         self._tasks: list[asyncio.Task[None]] = []
@@ -408,7 +410,7 @@ class SimServer:
         self._next_cam_t = max(self._next_cam_t + 1.0 / rate, t)
         if self.faults.camera_frame_lost():
             return
-        frame = self.sim.render_camera()
+        frame = self.sim.render_camera(t_us=self.companion.us(t))  # stamped by the companion's clock
         if self.clock.lockstep:
             await cam.send(frame)  # lockstep: never drop (the run must not depend on machine speed)
         else:

@@ -12,21 +12,20 @@ from perception_scenes import scene, test_camera, vehicle_looking_at
 from aerocommon.camera.wire import HEADER_STRUCT, FrameHeader, encode_request
 from gcs.perception import (
     CameraFrame,
+    CameraRecorder,
     CameraSourceError,
     FrameDecodeError,
-    FrameRecorder,
     FrameSource,
     FrameSourceConfig,
     Intrinsics,
-    RealSenseSource,
     ReplaySource,
     SimCameraSource,
     decode_frame,
     encode_frame,
     make_frame_source,
-    realsense_available,
-    recorded,
+    parse_camera,
 )
+from gcs.perception.recording import read_recording
 from hil_sim.camera_stream import CMD_START, CameraStreamServer
 
 SPEC = test_camera(width_px=80, height_px=60)
@@ -167,39 +166,26 @@ class TestSimCameraStream:
 
 class TestReplay:
     async def test_that_recorded_frames_replay_identically(self, tmp_path: Path) -> None:
-        path = tmp_path / "cam" / "camera.agcf"
         frames = [_synthetic_frame(k, 1_000_000 + k * 66_667) for k in range(5)]
-
-        async def live():  # type: ignore[no-untyped-def]
+        frames = [decode_frame(FrameHeader.unpack(encode_frame(f)[:72]), encode_frame(f)[72:]) for f in frames]
+        with CameraRecorder(tmp_path / "camera") as rec:
             for f in frames:
-                yield f
-
-        class Live:
-            def __aiter__(self):  # type: ignore[no-untyped-def]
-                return live()
-
-            async def aclose(self) -> None:
-                pass
-
-        with FrameRecorder(path) as rec:
-            passed = [f async for f in recorded(Live(), rec)]
-        assert rec.frames_written == 5 and passed == frames
-        with path.open("ab") as fh:
-            fh.write(encode_frame(frames[0])[:100])  # a recording cut off mid-frame
-        src = ReplaySource(path)
+                rec.write(f, t_source_us=f.t_us + 5)
+        src = ReplaySource(tmp_path)  # a log directory: its camera/ recording
         replayed = [f async for f in src]
         await src.aclose()
         assert len(replayed) == 5
-        for a, b in zip(frames, replayed, strict=True):
-            _assert_same(a, b)
+        for a, b in zip(frames, replayed, strict=True):  # wire frames (whole millimetres): bit-identical
+            assert (a.t_us, a.seq, a.intrinsics) == (b.t_us, b.seq, b.intrinsics)
+            assert np.array_equal(a.rgb, b.rgb) and np.array_equal(a.depth_m, b.depth_m)
+        assert [r.t_source_us for r in read_recording(tmp_path)] == [f.t_us + 5 for f in frames]
 
     async def test_that_a_replay_is_a_frame_source_that_pauses_on_stop(self, tmp_path: Path) -> None:
-        path = tmp_path / "camera.agcf"
-        with FrameRecorder(path) as rec:
+        with CameraRecorder(tmp_path / "rec") as rec:
             for k in range(3):
                 rec.write(_synthetic_frame(k, 1000 * k))
-        src = make_frame_source(FrameSourceConfig(kind="replay", path=path))
-        assert isinstance(src, ReplaySource) and isinstance(src, FrameSource)
+        src = make_frame_source(parse_camera(f"replay:{tmp_path / 'rec'}"))
+        assert isinstance(src, ReplaySource) and isinstance(src, FrameSource) and src.time_base == "vehicle"
         await src.start()
         first = await src.read_frame()
         await src.stop()
@@ -214,19 +200,19 @@ class TestReplay:
     def test_that_the_factory_builds_each_source_or_names_what_is_missing(self, tmp_path: Path) -> None:
         sim = make_frame_source(FrameSourceConfig(kind="sim", port=6123))
         assert isinstance(sim, SimCameraSource) and isinstance(sim, FrameSource) and not sim.streaming
-        with pytest.raises(CameraSourceError, match="no recording"):
+        with pytest.raises(CameraSourceError, match="no recording given"):
             make_frame_source(FrameSourceConfig(kind="replay"))
-        with pytest.raises(CameraSourceError, match="no such file"):
-            make_frame_source(FrameSourceConfig(kind="replay", path=tmp_path / "nope.agcf"))
-        with pytest.raises(CameraSourceError, match="time map"):
-            make_frame_source(FrameSourceConfig(kind="realsense"))
+        with pytest.raises(CameraSourceError, match="no recording"):
+            make_frame_source(parse_camera(f"replay:{tmp_path / 'nope'}"))
+        with pytest.raises(CameraSourceError, match="none"):
+            make_frame_source(parse_camera("none"))
 
-    def test_that_a_missing_recording_is_named(self, tmp_path: Path) -> None:
-        with pytest.raises(CameraSourceError, match="no such file"):
-            ReplaySource(tmp_path / "nope.agcf")
-
-
-@pytest.mark.skipif(realsense_available(), reason="pyrealsense2 is installed")
-def test_that_the_realsense_source_says_pyrealsense2_is_missing() -> None:
-    with pytest.raises(CameraSourceError, match="pyrealsense2"):
-        RealSenseSource(640, 480, 30, vehicle_time_us=lambda t: int(t * 1e6))
+    def test_that_camera_texts_parse_or_list_the_forms(self) -> None:
+        assert parse_camera("sim").kind == "sim" and parse_camera("none").kind == "none"
+        rs = parse_camera("realsense:123456789012")
+        assert (rs.kind, rs.serial) == ("realsense", "123456789012") and parse_camera("realsense").serial is None
+        rp = parse_camera("replay:runs/x")
+        assert rp.kind == "replay" and rp.path == Path("runs/x")
+        for bad in ("webcam", "replay:", "sim:1", ""):
+            with pytest.raises(ValueError, match=r"sim, none, realsense\[:SERIAL\] or replay:DIR"):
+                parse_camera(bad)

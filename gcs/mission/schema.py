@@ -31,6 +31,7 @@ from gcs.mission._components import (
 )
 from gcs.mission.errors import MissionFileError, from_validation_error
 from gcs.mission.geometry import inside_any, reachable
+from gcs.perception.config import MissionCameraConfig
 from gcs.mission.safe_yaml import check_values, load_yaml_file
 
 __all__ = [
@@ -171,7 +172,8 @@ class Mission(_Model):
     vehicle: Vehicle = Vehicle()
     mpc: MpcConfig = Field(default_factory=MpcConfig, description="MPC settings; Tables 1 and 3.")
     force: ForceControlConfig = Field(default_factory=ForceControlConfig, description="Table 2.")
-    camera: CameraConfig = Field(default_factory=CameraConfig, description="Camera size, FoV, mount.")
+    camera: MissionCameraConfig = Field(default_factory=MissionCameraConfig, description="Camera size, FoV, mount, "
+                                        "source (sim|none|realsense[:SERIAL]|replay:DIR) and required.")
     blob: BlobConfig = Field(default_factory=BlobConfig, description="Blob detector settings.")
     tracker: TrackerConfig = Field(default_factory=TrackerConfig, description="Payload tracker (c_lock).")
     # kept raw: the simulator's own model (hil_sim.config.SimConfig) validates it at the composition

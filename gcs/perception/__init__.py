@@ -14,16 +14,16 @@ from gcs.perception.config import BlobConfig, CameraConfig, PerceptionConfig, Tr
 from gcs.perception.detector import Blob, BlobDetector
 from gcs.perception.pipeline import PerceptionPipeline
 from gcs.perception.realsense import RealSenseSource, realsense_available
+from gcs.perception.recording import CameraRecorder, DetectionLog
 from gcs.perception.records import RECORD_FIELDS, DetectionRecord
 from gcs.perception.sources import (
     CameraSourceError,
-    FrameRecorder,
     FrameSource,
     FrameSourceConfig,
     ReplaySource,
     SimCameraSource,
     make_frame_source,
-    recorded,
+    parse_camera,
 )
 from gcs.perception.tracker import PayloadTracker
 from gcs.perception.transform import CameraExtrinsics, PoseBuffer, PoseUnavailableError
@@ -36,10 +36,11 @@ __all__ = [
     "CameraConfig",
     "CameraExtrinsics",
     "CameraFrame",
+    "CameraRecorder",
     "CameraSourceError",
+    "DetectionLog",
     "DetectionRecord",
     "FrameDecodeError",
-    "FrameRecorder",
     "FrameSource",
     "FrameSourceConfig",
     "Intrinsics",
@@ -55,6 +56,6 @@ __all__ = [
     "decode_frame",
     "encode_frame",
     "make_frame_source",
+    "parse_camera",
     "realsense_available",
-    "recorded",
 ]

@@ -11,9 +11,20 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from aerocommon.camera.config import CameraConfig
 
-__all__ = ["BlobConfig", "CameraConfig", "PerceptionConfig", "TrackerConfig"]
+__all__ = ["BlobConfig", "CameraConfig", "MissionCameraConfig", "PerceptionConfig", "TrackerConfig"]
 
 _FROZEN = ConfigDict(extra="forbid", frozen=True)
+
+
+class MissionCameraConfig(CameraConfig):
+    """The mission's `camera:` section: the optics and mount, and which camera to fly with."""
+
+    source: str = Field(
+        "sim", pattern=r"^(sim|none|realsense(:[A-Za-z0-9_-]+)?|replay:.+)$",
+        description="sim, none, realsense[:SERIAL] or replay:DIR (`run --camera` overrides). Default sim.",
+    )
+    required: bool = Field(
+        False, description="Refuse in preflight without a camera (none, or one that fails). Default false.")
 
 
 class BlobConfig(BaseModel):

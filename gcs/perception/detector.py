@@ -9,7 +9,7 @@ the camera frame. Steps here:
    thresholded in full only in the padded boxes found there (same blobs, half the time).
 2. Outer contours; each is a candidate with its centroid and area (pixel moments of the mask
    inside the contour) and bounding box.
-3. Depth: the median over the blob's pixels whose depth is valid (non-zero, in range), taken on
+3. Depth: the median over the blob's pixels whose depth is valid (non-zero, not saturated), taken on
    the mask eroded by one pixel so anti-aliased edge pixels (mixed with the background's depth)
    do not count. Too few valid pixels -> rejected.
 4. Size: the blob's metric extent (bounding box in pixels x depth / focal length) must not
@@ -42,6 +42,8 @@ __all__ = ["REJECT_DEPTH", "REJECT_SIZE_LARGE", "REJECT_SIZE_SMALL", "Blob", "Bl
 REJECT_SIZE_LARGE = "too large"
 REJECT_SIZE_SMALL = "too small"
 REJECT_DEPTH = "no valid depth"
+# the largest Z16 count at 1 mm per count: a sensor's saturated or overflowed depth, never a measurement
+SATURATED_DEPTH_M = 65.535 * 0.999
 REJECT_AREA = "area out of range"
 # Mean distance from the visible front half of a cylinder's side to its axis, as a fraction of
 # the radius: the area-weighted mean of cos(phi) over phi in [-pi/2, pi/2] is pi/4.
@@ -201,7 +203,7 @@ class BlobDetector:
         if cv2.countNonZero(inner) < max(3, n_all // 4):
             inner = roi  # thin blobs (a sliver at the image edge): use every pixel
         d = depth_m[inner > 0]
-        valid = d[d > 0.0]
+        valid = d[(d > 0.0) & (d < SATURATED_DEPTH_M)]  # 0: no return / hole; u16 max: saturated; nan fails both
         if valid.size == 0 or valid.size < self._cfg.min_valid_depth_fraction * d.size:
             return math.nan
         return float(np.median(valid))

@@ -3,16 +3,18 @@
 Every source speaks `FrameSource`: `start()` / `stop()` streaming, `await read_frame()` for the next
 frame (None at the end of the stream), `aclose()`; `async for frame in source` starts it and reads
 until the end. The GCS (`gcs.app`) uses only this protocol and builds a source with
-`make_frame_source(FrameSourceConfig(...))`, so a new camera is one class plus one case there.
+`make_frame_source(parse_camera("sim" | "realsense:SERIAL" | "replay:DIR"))`, so a new camera is
+one class plus one case there.
 
 - `SimCameraSource`: the simulator's camera stream over TCP (the frame format and the start/stop
   requests are `aerocommon.camera.wire`). `stop()` asks the simulator to stop rendering for us.
-- `ReplaySource` / `FrameRecorder`: a flight's frames recorded to one file (wire frames back to
-  back) and played back; `recorded(frames, recorder)` tees a live source into a recording.
+- `ReplaySource`: a flight's recorded frames (`gcs.perception.recording`, `--record-camera`).
 - `RealSenseSource` (`gcs.perception.realsense`): an Intel RealSense via `pyrealsense2` (hardware
   only; without the package or a device it raises `CameraSourceError` saying so).
+- `none` (no class): the mission flies on its prior alone; `gcs.flight` handles it.
 
-This is the IO edge: the pipeline behind it only sees frames stamped with vehicle time.
+This is the IO edge: the pipeline behind it only sees frames stamped with vehicle time (see
+`time_base` and `gcs.timesync`).
 """
 
 from __future__ import annotations
@@ -20,9 +22,8 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import os
-from collections.abc import AsyncIterable, AsyncIterator, Callable
+from collections.abc import AsyncIterator
 from pathlib import Path
-from types import TracebackType
 from typing import Literal, Protocol, runtime_checkable
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -34,25 +35,28 @@ from aerocommon.camera.wire import (
     CameraFrame,
     FrameHeader,
     decode_frame,
-    encode_frame,
     encode_request,
 )
+from gcs.perception.recording import read_recording, recording_dir
 
 __all__ = [
+    "CAMERA_KINDS",
     "DEFAULT_STREAM_PORT",
     "CameraSourceError",
-    "FrameRecorder",
     "FrameSource",
     "FrameSourceConfig",
     "ReplaySource",
     "SimCameraSource",
+    "TimeBase",
     "frames_of",
     "make_frame_source",
-    "recorded",
+    "parse_camera",
 ]
 
 # the bundled simulator's default camera-stream port (`aerograsp sim`, DESIGN.md); a contract number
 DEFAULT_STREAM_PORT = 5601
+# the clock a source stamps frames with: vehicle time already, or the companion's clock (TIMESYNC maps it)
+TimeBase = Literal["vehicle", "companion"]
 
 
 class CameraSourceError(ConnectionError):
@@ -61,7 +65,13 @@ class CameraSourceError(ConnectionError):
 
 @runtime_checkable
 class FrameSource(Protocol):
-    """A camera: start/stop streaming, read the next frame, close."""
+    """A camera: start/stop streaming, read the next frame, close.
+
+    `time_base` says which clock the frames' `t_us` is on: "vehicle" (used as is) or "companion"
+    (the GCS host's clock; `gcs.frame_feed` maps it to vehicle time through TIMESYNC).
+    """
+
+    time_base: TimeBase
 
     @property
     def streaming(self) -> bool:
@@ -102,6 +112,8 @@ class SimCameraSource:
         host, port: where the simulator's camera stream listens (default 127.0.0.1:5601).
         rate_hz: frame rate to ask for (0 = the camera's configured rate).
         connect_timeout_s: how long to wait for the connection.
+        time_base: the clock the stream stamps with ("companion" for the embedded simulator, whose
+            stamps come from its simulated companion clock).
     """
 
     def __init__(
@@ -110,7 +122,9 @@ class SimCameraSource:
         port: int = DEFAULT_STREAM_PORT,
         rate_hz: float = 0.0,
         connect_timeout_s: float = 5.0,
+        time_base: TimeBase = "vehicle",
     ) -> None:
+        self.time_base: TimeBase = time_base
         self._host = host
         self._port = port
         self._rate_hz = rate_hz
@@ -179,48 +193,26 @@ class SimCameraSource:
                 await writer.wait_closed()
 
 
-class FrameRecorder:
-    """Writes frames to one file in the wire format, back to back (`ReplaySource` reads it)."""
-
-    def __init__(self, path: str | os.PathLike[str]) -> None:
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = self.path.open("wb")
-        self.frames_written = 0
-
-    def write(self, frame: CameraFrame) -> None:
-        """Append one frame."""
-        self._file.write(encode_frame(frame))
-        self.frames_written += 1
-
-    def close(self) -> None:
-        """Flush and close the file."""
-        self._file.close()
-
-    def __enter__(self) -> FrameRecorder:
-        return self
-
-    def __exit__(
-        self, et: type[BaseException] | None, ev: BaseException | None, tb: TracebackType | None
-    ) -> None:
-        self.close()
-
-
 class ReplaySource:
-    """Plays back a `FrameRecorder` file.
+    """Plays back a camera recording (`gcs.perception.recording`; a recording or a log directory).
+
+    Its frames carry the vehicle time the flight gave them (`time_base` "vehicle").
 
     Args:
-        path: the recording.
+        path: the recording directory, or a log directory with `camera/` in it.
         realtime: pace frames by their timestamps (wall clock; for viewing); default as fast as read.
     """
 
+    time_base: TimeBase = "vehicle"
+
     def __init__(self, path: str | os.PathLike[str], realtime: bool = False) -> None:
         self.path = Path(path)
-        if not self.path.is_file():
-            msg = f"camera replay {self.path}: no such file"
-            raise CameraSourceError(msg)
+        try:
+            recording_dir(self.path)
+        except FileNotFoundError as exc:
+            raise CameraSourceError(str(exc)) from None
+        self._frames = read_recording(self.path)
         self._realtime = realtime
-        self._file = self.path.open("rb")
         self._running = asyncio.Event()
         self._first: tuple[int, float] | None = None  # (frame t_us, loop time) of the first frame played
 
@@ -241,16 +233,15 @@ class ReplaySource:
         return frames_of(self)
 
     async def read_frame(self) -> CameraFrame | None:
-        """The next recorded frame, or None at the end of the file (a truncated tail is ignored)."""
+        """The next recorded frame, or None at the end of the recording."""
         await self._running.wait()
-        head = self._file.read(HEADER_STRUCT.size)
-        if len(head) < HEADER_STRUCT.size:
+        try:
+            rec = next(self._frames, None)
+        except FileNotFoundError as exc:
+            raise CameraSourceError(str(exc)) from None
+        if rec is None:
             return None
-        header = FrameHeader.unpack(head)
-        payload = self._file.read(header.payload_size)
-        if len(payload) < header.payload_size:
-            return None
-        frame = decode_frame(header, payload)
+        frame = rec.frame
         loop = asyncio.get_running_loop()
         if self._realtime:
             if self._first is None:
@@ -261,59 +252,74 @@ class ReplaySource:
         return frame
 
     async def aclose(self) -> None:
-        """Close the file."""
+        """Stop playing."""
         self._running.clear()
-        self._file.close()
-
-
-async def recorded(source: AsyncIterable[CameraFrame], recorder: FrameRecorder) -> AsyncIterator[CameraFrame]:
-    """Yield the frames of `source` (e.g. a `FrameSource`), writing each to `recorder` first."""
-    async for frame in source:
-        recorder.write(frame)
-        yield frame
 
 
 # ----------------------------------------------------------------------------------------- factory
 
+CAMERA_KINDS = ("sim", "none", "realsense", "replay")
+
+
 class FrameSourceConfig(BaseModel):
-    """Which camera the GCS reads, and how (`make_frame_source` builds it)."""
+    """Which camera the GCS reads, and how (`make_frame_source` builds it; `parse_camera` reads the
+    `--camera` / `camera.source` text)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    kind: Literal["sim", "replay", "realsense"] = Field("sim", description="sim stream, replay file or RealSense.")
+    kind: Literal["sim", "none", "replay", "realsense"] = Field(
+        "sim", description="sim stream, no camera, replay of a recording or RealSense.")
     host: str = Field("127.0.0.1", description="sim: camera stream host.")
     port: int = Field(DEFAULT_STREAM_PORT, ge=0, le=65535, description="sim: camera stream TCP port; 5601.")
     rate_hz: float = Field(0.0, ge=0.0, description="sim: frame rate to ask for (0 = the camera's); realsense: "
                            "stream rate (0 = 30 Hz).")
     connect_timeout_s: float = Field(5.0, gt=0.0, description="sim: how long to wait for the connection [s].")
-    path: Path | None = Field(None, description="replay: the recording.")
+    time_base: TimeBase = Field("vehicle", description="sim: the clock the stream stamps frames with "
+                                "(companion: the embedded simulator's companion clock, put on vehicle time "
+                                "by TIMESYNC).")
+    path: Path | None = Field(None, description="replay: the recording (or a log directory).")
     realtime: bool = Field(False, description="replay: pace frames by their timestamps.")
-    width_px: int = Field(640, gt=0, description="realsense: stream width.")
-    height_px: int = Field(480, gt=0, description="realsense: stream height.")
+    serial: str | None = Field(None, description="realsense: the device's serial number (None: the first).")
+    width_px: int = Field(640, gt=0, description="realsense: stream width (a D435 mode).")
+    height_px: int = Field(480, gt=0, description="realsense: stream height (a D435 mode).")
 
 
-def make_frame_source(cfg: FrameSourceConfig, *,
-                      vehicle_time_us: Callable[[float], int] | None = None) -> FrameSource:
-    """The frame source `cfg` names (not started yet).
-
-    `vehicle_time_us` maps host monotonic time to vehicle time; sources that stamp frames on the host
-    (RealSense) need it.
+def parse_camera(text: str) -> FrameSourceConfig:
+    """`sim`, `none`, `realsense`, `realsense:SERIAL` or `replay:DIR` as a `FrameSourceConfig`.
 
     Raises:
-        CameraSourceError: the source cannot be built (missing file, package or clock map).
+        ValueError: any other text (the message lists the forms).
+    """
+    kind, _, arg = text.strip().partition(":")
+    if kind in ("sim", "none") and not arg:
+        return FrameSourceConfig(kind=kind)  # type: ignore[arg-type]
+    if kind == "realsense":
+        return FrameSourceConfig(kind="realsense", serial=arg or None)
+    if kind == "replay" and arg:
+        return FrameSourceConfig(kind="replay", path=Path(arg))
+    msg = f"camera must be sim, none, realsense[:SERIAL] or replay:DIR (got {text!r})"
+    raise ValueError(msg)
+
+
+def make_frame_source(cfg: FrameSourceConfig) -> FrameSource:
+    """The frame source `cfg` names (not started yet).
+
+    Raises:
+        CameraSourceError: the source cannot be built (kind none, missing recording or package).
     """
     match cfg.kind:
         case "sim":
-            return SimCameraSource(cfg.host, cfg.port, rate_hz=cfg.rate_hz, connect_timeout_s=cfg.connect_timeout_s)
+            return SimCameraSource(cfg.host, cfg.port, rate_hz=cfg.rate_hz, connect_timeout_s=cfg.connect_timeout_s,
+                                   time_base=cfg.time_base)
         case "replay":
             if cfg.path is None:
-                msg = "camera replay: no recording given (path)"
+                msg = "camera replay: no recording given (replay:DIR)"
                 raise CameraSourceError(msg)
             return ReplaySource(cfg.path, realtime=cfg.realtime)
         case "realsense":
             from gcs.perception.realsense import RealSenseSource  # hardware only: imported on demand
 
-            if vehicle_time_us is None:
-                msg = "RealSense source: needs the link's host -> vehicle time map to stamp frames"
-                raise CameraSourceError(msg)
-            return RealSenseSource(cfg.width_px, cfg.height_px, int(cfg.rate_hz or 30), vehicle_time_us)
+            return RealSenseSource(cfg.width_px, cfg.height_px, int(cfg.rate_hz or 30), serial=cfg.serial)
+        case "none":
+            msg = "camera none: there is no frame source to build (the mission flies on its prior)"
+            raise CameraSourceError(msg)
