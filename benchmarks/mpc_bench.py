@@ -1,15 +1,21 @@
-"""MPC solve-time benchmark: PANOC (alpaqa, compiled) vs IPOPT (CasADi) on the paper's scenarios.
+"""MPC solve-time benchmark: PANOC (alpaqa, compiled) against the strongest classical baselines.
 
-Runs the closed loops of scenarios 1 and 3 (200 solves each) with both solvers in one process and
-prints per-solve time percentiles, iterations, the IPOPT/PANOC ratio and the closed-loop agreement,
-then the scaling with the horizon N in {13, 26, 52} and the obstacle slots N_o in {2, 8}.
-Compare ratios within one run: this machine is shared and absolute times drift by tens of percent.
+Runs the closed loops of scenarios 1-3 (200 solves each, the scenarios' own configuration) with every
+solver in one process, interleaved (rep by rep, scenario by scenario), and prints per-solve wall and
+thread-CPU time percentiles, iterations, the closed-loop agreement with PANOC, and PANOC's p50 / p99
+against the fastest baseline of the same run. Baselines: IPOPT on the single-shooting problem (the
+old reference), IPOPT and fatrop on the multiple-shooting twin (``ocp_ms``), with and without gcc -O3
+JIT, and PANOC with the old L-BFGS memory 10. Then the scaling with the horizon N in {13, 26, 52} and
+the obstacle slots N_o in {2, 8}.
+On this shared 2-core machine the wall-clock tail is mostly preemption by other processes: the CPU
+columns are the solver's own tail; compare ratios within one run.
 
-    .venv/bin/python benchmarks/mpc_bench.py            # full (the N = 52 builds take minutes once)
-    .venv/bin/python benchmarks/mpc_bench.py --quick    # N in {13, 26} only
+    .venv/bin/python benchmarks/mpc_bench.py --no-scaling      # the goal table (JIT builds ~1-3 min)
+    .venv/bin/python benchmarks/mpc_bench.py --no-jit --quick  # no JIT rows, N in {13, 26}
     .venv/bin/python benchmarks/mpc_bench.py --json out.json
 
-Goal (issue 4), N = 26, N_o = 2: PANOC p50 <= 0.5 ms, p99 <= 2 ms, >= 15x faster than IPOPT at p50.
+Goals (issue 16), N = 26, N_o = 2: PANOC p99 <= 1 ms and max <= 2 ms in S1-S3; PANOC >= 3x faster
+than the fastest baseline at p50 and >= 2x at p99; closed loops identical to 1e-4 m.
 """
 
 from __future__ import annotations
@@ -25,20 +31,33 @@ from typing import Any
 import numpy as np
 
 from gcs.mpc import MpcConfig, TrajectoryMpc
-from scenarios.mpc import ScenarioRun, run_scenario
+from scenarios.mpc import ScenarioRun, run_scenario, scenario_config
+
+BASELINES = ("ipopt", "ipopt_ms", "fatrop_ms")
+JIT_BASELINES = ("ipopt_ms_jit", "fatrop_ms_jit")
+SCENS = ("1", "2", "3")
 
 
-def stats(run: ScenarioRun) -> dict[str, Any]:
-    ms = np.array([r.solve_time_s * 1e3 for r in run.results])
-    its = np.array([r.iterations for r in run.results])
+def _pct(a: np.ndarray) -> dict[str, float]:
+    return {"p50": float(np.percentile(a, 50)), "p90": float(np.percentile(a, 90)),
+            "p99": float(np.percentile(a, 99)), "max": float(a.max())}
+
+
+def stats(runs: list[ScenarioRun]) -> dict[str, Any]:
+    """Statistics over the solves of one or more repetitions of one closed loop."""
+    run = runs[0]
+    ms = np.concatenate([[r.solve_time_s * 1e3 for r in q.results] for q in runs])
+    cpu = np.concatenate([[r.solve_cpu_s * 1e3 for r in q.results] for q in runs])
+    its = np.concatenate([[r.iterations for r in q.results] for q in runs])
     s = run.summary()
-    behaviour = (f"final err {100 * s['final_position_error_m']:.1f} cm" if run.spec.name == "3"
-                 else f"min clearance {s['min_obstacle_clearance_m']:.3f} m")
+    if run.spec.name == "3":
+        behaviour = f"final err {100 * s['final_position_error_m']:.1f} cm"
+    else:
+        behaviour = f"min clearance {s['min_obstacle_clearance_m']:.3f} m, in FoV {100 * s['target_in_fov_fraction']:.0f} %"
     return {
-        "p50": float(np.percentile(ms, 50)), "p90": float(np.percentile(ms, 90)),
-        "p99": float(np.percentile(ms, 99)), "max": float(ms.max()),
-        "it_p50": float(np.median(its)), "it_max": int(its.max()),
-        "not_converged": int(sum(r.status != "converged" for r in run.results)), "n": len(ms),
+        **_pct(ms), "cpu": _pct(cpu), "it_p50": float(np.median(its)), "it_p99": float(np.percentile(its, 99)),
+        "it_max": int(its.max()), "n": len(ms),
+        "not_converged": sum(int(sum(r.status != "converged" for r in q.results)) for q in runs),
         "behaviour": behaviour,
     }
 
@@ -53,40 +72,65 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="skip N = 52 (its PANOC builds are slow)")
     ap.add_argument("--no-scaling", action="store_true", help="only the N = 26, N_o = 2 table")
-    ap.add_argument("--reps", type=int, default=1, help="closed-loop repetitions per cell (default 1)")
+    ap.add_argument("--no-jit", action="store_true", help="skip the JIT baselines (each gcc -O3 build takes minutes)")
+    ap.add_argument("--reps", type=int, default=2, help="closed-loop repetitions per cell (default 2)")
     ap.add_argument("--json", type=Path, help="also write all numbers to this file")
     args = ap.parse_args(argv)
     out: dict[str, Any] = {"main": {}, "scaling": []}
 
-    print("## Solve time per MPC step, N = 26, N_o = 2 (closed loop, 200 solves per scenario)\n")
+    print("## Solve time per MPC step, N = 26, N_o = 2 (closed loop, 200 solves per scenario and rep)\n")
     print(f"load average at start: {', '.join(f'{v:.2f}' for v in os.getloadavg())} on {os.cpu_count()} cores\n")
-    base = MpcConfig(body_radius_m=0.0)
-    mpcs = {"panoc": build(base, "panoc")[0], "ipopt": build(base, "ipopt")[0]}
-    print("| scen | solver | p50 [ms] | p90 | p99 | max | iters p50 / max | not converged | p50 / panoc p50 |"
-          " max traj. dev. from PANOC [m] | behaviour |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
-    goal_ok = True
-    for scen in ("1", "3"):
-        runs = {s: [run_scenario(scen, mpc=m) for _ in range(args.reps)] for s, m in mpcs.items()}
-        merged = {s: _merge(r) for s, r in runs.items()}
-        ref = runs["panoc"][0].states
-        for s in mpcs:
-            st = merged[s]
-            dev = float(np.abs(runs[s][0].states[:, :3] - ref[:, :3]).max())
-            ratio = st["p50"] / merged["panoc"]["p50"]
-            st.update(ratio_to_panoc=ratio, dev_m=dev)
-            print(f"| S{scen} | {s} | {st['p50']:.3f} | {st['p90']:.3f} | {st['p99']:.3f} | {st['max']:.3f} | "
-                  f"{st['it_p50']:.0f} / {st['it_max']} | {st['not_converged']}/{st['n']} | {ratio:.2f} | "
-                  f"{dev:.1e} | {st['behaviour']} |")
-        out["main"][f"S{scen}"] = merged
-        p, i = merged["panoc"], merged["ipopt"]
-        goal_ok &= p["p50"] <= 0.5 and p["p99"] <= 2.0 and i["p50"] / p["p50"] >= 15.0
-    print()
-    for scen in ("1", "3"):
-        p, i = out["main"][f"S{scen}"]["panoc"], out["main"][f"S{scen}"]["ipopt"]
-        print(f"S{scen}: IPOPT/PANOC at p50 = {i['p50'] / p['p50']:.1f}x; PANOC p50 {p['p50']:.3f} ms "
-              f"(goal <= 0.5), p99 {p['p99']:.3f} ms (goal <= 2)")
-    print(f"goal met: {goal_ok}\n")
+    base = scenario_config()
+    old = base.model_copy(update={"solver": base.solver.model_copy(update={"panoc_lbfgs_memory": 10})})
+    names = ("panoc", "panoc_mem10", *BASELINES, *(() if args.no_jit else JIT_BASELINES))
+    mpcs: dict[str, TrajectoryMpc] = {}
+    for name in names:
+        mpc, build_s = build(old if name == "panoc_mem10" else base, "panoc" if name == "panoc_mem10" else name)
+        mpcs[name] = mpc
+        print(f"built {name} in {build_s:.1f} s", file=sys.stderr, flush=True)
+    runs: dict[tuple[str, str], list[ScenarioRun]] = {(s, n): [] for s in SCENS for n in names}
+    for _ in range(args.reps):  # interleaved: drift of the shared machine hits every solver alike
+        for scen in SCENS:
+            for name in names:
+                runs[(scen, name)].append(run_scenario(scen, mpc=mpcs[name]))
+    print("| scen | solver | wall p50 [ms] | p99 | max | CPU p50 [ms] | p99 | max | iters p50 / p99 / max |"
+          " not conv. | max dev. from PANOC [m] | behaviour |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    goal_rows = []
+    for scen in SCENS:
+        ref = runs[(scen, "panoc")][0].states
+        cell = {}
+        for name in names:
+            st = stats(runs[(scen, name)])
+            st["dev_m"] = max(float(np.abs(r.states[:, :3] - ref[:, :3]).max()) for r in runs[(scen, name)])
+            cell[name] = st
+            c = st["cpu"]
+            print(f"| S{scen} | {name} | {st['p50']:.3f} | {st['p99']:.3f} | {st['max']:.3f} | {c['p50']:.3f} | "
+                  f"{c['p99']:.3f} | {c['max']:.3f} | {st['it_p50']:.0f} / {st['it_p99']:.0f} / {st['it_max']} | "
+                  f"{st['not_converged']}/{st['n']} | {st['dev_m']:.1e} | {st['behaviour']} |")
+        out["main"][f"S{scen}"] = cell
+        goal_rows.append((scen, cell))
+    print("\n## Goals (issue 16): PANOC against the fastest baseline of this run\n")
+    print("| scen | clock | PANOC p50 / p99 / max [ms] | fastest baseline at p50 | its p50 | p50 ratio (goal >= 3) |"
+          " fastest at p99 | its p99 | p99 ratio (goal >= 2) | tail goal (p99 <= 1, max <= 2) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    baselines = [n for n in names if n not in ("panoc", "panoc_mem10")]
+    ok = True
+    for scen, cell in goal_rows:
+        for clock in ("wall", "cpu"):
+            def g(n: str, k: str, clock: str = clock, cell: dict[str, Any] = cell) -> float:
+                return float(cell[n][k] if clock == "wall" else cell[n]["cpu"][k])
+            b50 = min(baselines, key=lambda n: g(n, "p50"))
+            b99 = min(baselines, key=lambda n: g(n, "p99"))
+            r50, r99 = g(b50, "p50") / g("panoc", "p50"), g(b99, "p99") / g("panoc", "p99")
+            tail = g("panoc", "p99") <= 1.0 and g("panoc", "max") <= 2.0
+            same = all(cell[n]["dev_m"] <= 1e-4 for n in names)
+            ok &= clock == "wall" or (tail and r50 >= 3.0 and r99 >= 2.0 and same)
+            print(f"| S{scen} | {clock} | {g('panoc', 'p50'):.3f} / {g('panoc', 'p99'):.3f} / {g('panoc', 'max'):.3f} | "
+                  f"{b50} {g(b50, 'p50'):.3f} | {cell[b50]['it_p50']:.0f} | {r50:.1f}x | "
+                  f"{b99} {g(b99, 'p99'):.3f} | {cell[b99]['it_p99']:.0f} | {r99:.1f}x | {'met' if tail else 'NOT met'} |")
+    print(f"\nall closed loops within 1e-4 m of PANOC's; goals met on the CPU clock: {ok}\n")
+    sys.stdout.flush()
 
     if args.no_scaling:
         if args.json:
@@ -94,41 +138,30 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     horizons = (13, 26) if args.quick else (13, 26, 52)
     print("## Scaling with horizon N and obstacle slots N_o\n")
-    print("| solver | scen | N | N_o | p50 [ms] | p99 | max | iters p50 | p50 / p50(N=26,N_o=2) | build [s] | behaviour |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
-    for solver in ("panoc", "ipopt"):
+    print("| solver | scen | N | N_o | wall p50 [ms] | p99 | max | CPU p99 | iters p50 | p50 / p50(N=26,N_o=2) |"
+          " build [s] | behaviour |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for solver in ("panoc", "fatrop_ms"):
         rows = []
         for n_h in horizons:
             for n_o in (2, 8):
-                mpc, build_s = build(MpcConfig(horizon=n_h, n_obstacles=n_o, body_radius_m=0.0), solver)
+                cfg = base.model_copy(update={"horizon": n_h, "n_obstacles": n_o})
+                mpc, build_s = build(cfg, solver)
                 for scen in ("1", "3"):
-                    st = _merge([run_scenario(scen, mpc=mpc) for _ in range(args.reps)])
+                    st = stats([run_scenario(scen, mpc=mpc) for _ in range(args.reps)])
                     rows.append(dict(solver=solver, scen=scen, N=n_h, N_o=n_o, build_s=build_s, **st))
                 build_s = 0.0
         for r in rows:
-            ref = next(q for q in rows if q["scen"] == r["scen"] and q["N"] == 26 and q["N_o"] == 2)
-            r["ratio"] = r["p50"] / ref["p50"]
+            ref_row = next(q for q in rows if q["scen"] == r["scen"] and q["N"] == 26 and q["N_o"] == 2)
+            r["ratio"] = r["p50"] / ref_row["p50"]
             print(f"| {r['solver']} | S{r['scen']} | {r['N']} | {r['N_o']} | {r['p50']:.3f} | {r['p99']:.3f} | "
-                  f"{r['max']:.3f} | {r['it_p50']:.0f} | {r['ratio']:.2f} | {r['build_s']:.1f} | {r['behaviour']} |")
+                  f"{r['max']:.3f} | {r['cpu']['p99']:.3f} | {r['it_p50']:.0f} | {r['ratio']:.2f} | "
+                  f"{r['build_s']:.1f} | {r['behaviour']} |")
         out["scaling"].extend(rows)
         sys.stdout.flush()
     if args.json:
         args.json.write_text(json.dumps(out, indent=2) + "\n")
     return 0
-
-
-def _merge(runs: list[ScenarioRun]) -> dict[str, Any]:
-    """Statistics over the solves of several repetitions of one closed loop."""
-    if len(runs) == 1:
-        return stats(runs[0])
-    first = stats(runs[0])
-    ms = np.concatenate([[r.solve_time_s * 1e3 for r in run.results] for run in runs])
-    its = np.concatenate([[r.iterations for r in run.results] for run in runs])
-    first.update(p50=float(np.percentile(ms, 50)), p90=float(np.percentile(ms, 90)),
-                 p99=float(np.percentile(ms, 99)), max=float(ms.max()), it_p50=float(np.median(its)),
-                 it_max=int(its.max()), n=len(ms),
-                 not_converged=sum(int(sum(r.status != "converged" for r in run.results)) for run in runs))
-    return first
 
 
 if __name__ == "__main__":

@@ -1,4 +1,5 @@
-"""Solver back-ends for the OCP: PANOC (alpaqa, compiled C) and IPOPT (CasADi) as the reference.
+"""Solver back-ends for the OCP: PANOC (alpaqa, compiled C), IPOPT (CasADi) as the reference, and the
+classical multiple-shooting baselines (IPOPT and fatrop on ``ocp_ms``, optionally JIT-compiled).
 
 Both take the start guess U0 and the packed parameter P and return the raw outcome. Status is
 honest: ``converged`` (tolerance met), ``capped`` (iteration or time cap hit, or the line search
@@ -8,10 +9,11 @@ stopped making progress: the iterate is finite and usable but not certified), ``
 
 from __future__ import annotations
 
+import tempfile
 import time
 from dataclasses import dataclass
 from datetime import timedelta
-from typing import Literal, Protocol
+from typing import Any, Literal, Protocol
 
 import casadi as cs
 import numpy as np
@@ -20,15 +22,20 @@ from numpy.typing import NDArray
 from .build_cache import load_or_compile
 from .config import SolverOptions
 from .ocp import Ocp
+from .ocp_ms import build_ms_ocp
 
-__all__ = ["Backend", "IpoptBackend", "PanocBackend", "RawSolve", "SolveStatus", "make_backend"]
+__all__ = ["BACKENDS", "Backend", "IpoptBackend", "MsBackend", "PanocBackend", "RawSolve", "SolveStatus", "make_backend"]
 
 SolveStatus = Literal["converged", "capped", "failed"]
 
 
 @dataclass(frozen=True, slots=True)
 class RawSolve:
-    """What a back-end returns: U (4N), status, solver detail text, iterations, solve time [s], J(U)."""
+    """What a back-end returns: U (4N), status, solver detail text, iterations, solve time [s], J(U).
+
+    ``cpu_time_s`` is the thread CPU time of the solve call: on a shared machine the wall-clock tail
+    is mostly preemption, so benchmarks judge solver tails on it (wall time stays the real-time figure).
+    """
 
     u: NDArray[np.float64]
     status: SolveStatus
@@ -36,6 +43,7 @@ class RawSolve:
     iterations: int
     solve_time_s: float
     cost: float = float("nan")
+    cpu_time_s: float = float("nan")
 
 
 class Backend(Protocol):
@@ -74,8 +82,10 @@ class PanocBackend:
 
     def solve(self, u0: NDArray[np.float64], p: NDArray[np.float64]) -> RawSolve:
         self._problem.param = p
+        c0 = time.thread_time()
         try:
             u, stats = self._solver(self._problem, {"tolerance": self._tol}, u0.copy(), asynchronous=False)
+            cpu = time.thread_time() - c0
         except Exception as exc:  # noqa: BLE001 (an alpaqa error must not escape the control tick)
             return RawSolve(u0.copy(), "failed", f"error: {exc}", 0, 0.0)
         status, detail = self._status_map.get(stats["status"], ("failed", str(stats["status"])))
@@ -83,7 +93,7 @@ class PanocBackend:
         if not np.all(np.isfinite(u)):
             status, detail = "failed", "not_finite"
         cost = float(self._problem.eval_objective(u)) if status != "failed" else float("nan")
-        return RawSolve(u, status, detail, int(stats["iterations"]), stats["elapsed_time"].total_seconds(), cost)
+        return RawSolve(u, status, detail, int(stats["iterations"]), stats["elapsed_time"].total_seconds(), cost, cpu)
 
 
 class IpoptBackend:
@@ -104,13 +114,13 @@ class IpoptBackend:
         self._lbx, self._ubx = ocp.lower, ocp.upper
 
     def solve(self, u0: NDArray[np.float64], p: NDArray[np.float64]) -> RawSolve:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         try:
             sol = self._solver(x0=u0, p=p, lbx=self._lbx, ubx=self._ubx)
             stats = self._solver.stats()
         except Exception as exc:  # noqa: BLE001 (CasADi raises RuntimeError and others on internal failures)
             return RawSolve(u0.copy(), "failed", f"error: {exc}", 0, time.perf_counter() - t0)
-        elapsed = time.perf_counter() - t0
+        elapsed, cpu = time.perf_counter() - t0, time.thread_time() - c0
         ret = str(stats.get("return_status", "unknown"))
         u = np.asarray(sol["x"].full(), dtype=float).ravel()
         if ret in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
@@ -122,14 +132,76 @@ class IpoptBackend:
         if not np.all(np.isfinite(u)):
             status = "failed"
         cost = float(sol["f"]) if status != "failed" else float("nan")
-        return RawSolve(u, status, ret, int(stats.get("iter_count", 0)), elapsed, cost)
+        return RawSolve(u, status, ret, int(stats.get("iter_count", 0)), elapsed, cost, cpu)
+
+
+_JIT_OPTS: dict[str, Any] = {"jit": True, "compiler": "shell", "jit_options": {"compiler": "gcc", "flags": ["-O3"]}}
+_IPOPT_OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+_IPOPT_CAPPED = ("Maximum_Iterations_Exceeded", "Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded")
+
+
+class MsBackend:
+    """IPOPT or fatrop on the multiple-shooting twin of the OCP (the strongest CasADi baselines).
+
+    The states of the start guess are the rollout of the shifted inputs; no multiplier warm start.
+    ``jit`` compiles the NLP's functions with gcc -O3 (about 30 s per build on this machine).
+    """
+
+    def __init__(self, ocp: Ocp, opts: SolverOptions, plugin: Literal["ipopt", "fatrop"], jit: bool) -> None:
+        self.name = f"{plugin}_ms" + ("_jit" if jit else "")
+        self._ms = build_ms_ocp(ocp)
+        self._plugin = plugin
+        o: dict[str, Any] = {"print_time": False, "error_on_fail": False, "expand": True}
+        if plugin == "ipopt":
+            o["ipopt"] = {"tol": opts.ipopt_tol, "max_iter": opts.ipopt_max_iter,
+                          "max_wall_time": opts.ipopt_max_time_s, "print_level": 0, "sb": "yes"}
+        else:
+            o.update(structure_detection="auto", equality=[True] * self._ms.n_g,
+                     fatrop={"print_level": 0, "tol": opts.ipopt_tol, "max_iter": opts.ipopt_max_iter})
+        if jit:  # CasADi writes the C file to jit_name and the objects to the shell's directory: keep the cwd clean
+            folder = tempfile.mkdtemp(prefix="aerograsp_jit_")
+            o.update(_JIT_OPTS, jit_name=self.name)
+            o["jit_options"] = {**_JIT_OPTS["jit_options"], "directory": folder}
+        self._solver = cs.nlpsol(f"mpc_{self.name}", plugin, self._ms.nlp, o)
+        self._zeros = np.zeros(self._ms.n_g)
+
+    def solve(self, u0: NDArray[np.float64], p: NDArray[np.float64]) -> RawSolve:
+        w0 = self._ms.guess(u0, p)
+        t0, c0 = time.perf_counter(), time.thread_time()
+        try:
+            sol = self._solver(x0=w0, p=p, lbx=self._ms.lbw, ubx=self._ms.ubw, lbg=self._zeros, ubg=self._zeros)
+            stats = self._solver.stats()
+        except Exception as exc:  # noqa: BLE001 (CasADi raises RuntimeError and others on internal failures)
+            return RawSolve(u0.copy(), "failed", f"error: {exc}", 0, time.perf_counter() - t0)
+        elapsed, cpu = time.perf_counter() - t0, time.thread_time() - c0
+        ret = str(stats.get("return_status", "unknown"))
+        w = np.asarray(sol["x"].full(), dtype=float).ravel()
+        u = w[self._ms.u_index]
+        status: SolveStatus
+        if bool(stats.get("success", False)) or ret in _IPOPT_OK:
+            status = "converged"
+        elif ret in _IPOPT_CAPPED or (self._plugin == "fatrop" and ret == "1"):  # fatrop: 1 = iteration cap
+            status = "capped"
+        else:
+            status = "failed"
+        if not np.all(np.isfinite(u)):
+            status = "failed"
+        cost = float(sol["f"]) if status != "failed" else float("nan")
+        return RawSolve(u, status, ret, int(stats.get("iter_count", 0)), elapsed, cost, cpu)
+
+
+BACKENDS = ("panoc", "ipopt", "ipopt_ms", "ipopt_ms_jit", "fatrop_ms", "fatrop_ms_jit")
 
 
 def make_backend(name: str, ocp: Ocp, opts: SolverOptions) -> Backend:
-    """Back-end by name: "panoc" (default, compiled) or "ipopt" (reference), with its caps."""
+    """Back-end by name: "panoc" (default, compiled), "ipopt" (reference) or a multiple-shooting baseline."""
     if name == "panoc":
         return PanocBackend(ocp, opts)
     if name == "ipopt":
         return IpoptBackend(ocp, opts)
-    msg = f"MPC solver: must be 'panoc' or 'ipopt' (got {name!r})"
+    if name in ("ipopt_ms", "ipopt_ms_jit"):
+        return MsBackend(ocp, opts, "ipopt", jit=name.endswith("_jit"))
+    if name in ("fatrop_ms", "fatrop_ms_jit"):
+        return MsBackend(ocp, opts, "fatrop", jit=name.endswith("_jit"))
+    msg = f"MPC solver: must be one of {', '.join(BACKENDS)} (got {name!r})"
     raise ValueError(msg)

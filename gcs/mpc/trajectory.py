@@ -43,6 +43,7 @@ class MpcResult:
         t_s: the vehicle time of this solve [s].
         warm_started: whether the start guess came from the previous solution.
         detail: the solver's own status text.
+        solve_cpu_s: thread CPU time of the solve [s] (diagnostics: the tail without preemption).
     """
 
     u: NDArray[np.float64]
@@ -55,6 +56,7 @@ class MpcResult:
     t_s: float
     warm_started: bool
     detail: str
+    solve_cpu_s: float = float("nan")
 
     @property
     def ok(self) -> bool:
@@ -134,6 +136,7 @@ class TrajectoryMpc:
             t_s=t_s,
             warm_started=warm,
             detail=raw.detail,
+            solve_cpu_s=raw.cpu_time_s,
         )
 
     def params_for_goal(
