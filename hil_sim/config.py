@@ -16,8 +16,8 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from aerocommon.camera.config import CameraConfig
 from aerocommon.types import Vec3
 from hil_sim.gripper import UgParams
-from hil_sim.timesync import CompanionClockConfig
 from hil_sim.realism_config import RealismConfig
+from hil_sim.timesync import CompanionClockConfig
 
 __all__ = [
     "Rgba",
