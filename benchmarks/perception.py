@@ -25,7 +25,7 @@ from aerocommon.frames import camera_to_body_rotation, quat_from_yaw, quat_to_ro
 from gcs.perception import CameraConfig, PerceptionConfig, PerceptionPipeline
 from hil_sim.camera import CameraRenderer, camera_pose_world, load_egl_plugin, unload_egl_plugin
 
-SIZES = ((320, 240), (640, 480))
+SIZES = ((320, 240), (424, 240), (640, 480))
 PAYLOAD = np.array([0.0, 0.0, 0.04])
 
 
