@@ -186,22 +186,56 @@ def server_rows(duration_s: float) -> list[Row]:
             grant_until(t_us, sp)
         return duration_s / (time.perf_counter() - t0)
 
-    async def one(fly: bool, lockstep: bool) -> float:
+    async def one(fly: bool, lockstep: bool, preset: str = "ideal") -> float:
+        from hil_sim.realism_config import RealismConfig
+
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         sock.bind(("127.0.0.1", 0))
         port = sock.getsockname()[1]
         speed = 1.0 if lockstep else math.inf
-        async with SimServer(listen=[f"udpout:127.0.0.1:{port}"], lockstep=True, speed=speed, camera_port=None) as srv:
+        cfg = SimConfig(realism=RealismConfig.model_validate({"preset": preset}))
+        async with SimServer(cfg, listen=[f"udpout:127.0.0.1:{port}"], lockstep=True, speed=speed, camera_port=None) as srv:
             rtf = await asyncio.to_thread(gcs, sock, fly, lockstep, srv)
         sock.close()
         return rtf
 
     rows: list[Row] = []
-    for name, fly, lockstep in (("server lockstep 20 ms, hover", False, True),
-                                ("server lockstep 20 ms, flying", True, True),
-                                ("server unthrottled, hover", False, False)):
-        rtf = asyncio.run(one(fly, lockstep))
-        rows.append((name, duration_s, duration_s / rtf))
+    for preset in ("ideal", "px4"):  # px4: sim.realism (issue 12), must cost < 10 % of the RTF
+        tag = "" if preset == "ideal" else " [px4]"
+        for name, fly, lockstep in (("server lockstep 20 ms, hover", False, True),
+                                    ("server lockstep 20 ms, flying", True, True),
+                                    ("server unthrottled, hover", False, False)):
+            rtf = asyncio.run(one(fly, lockstep, preset))
+            rows.append((name + tag, duration_s, duration_s / rtf))
+    return rows
+
+
+def autopilot_rows(duration_s: float) -> list[Row]:
+    """Simulation + the sans-IO autopilot at 100 Hz (commander, streams, realism), no sockets: ideal vs px4."""
+    from hil_sim.autopilot import Autopilot
+    from hil_sim.realism_config import RealismConfig
+
+    rows: list[Row] = []
+    for preset in ("ideal", "px4", "px4_gps"):
+        cfg = SimConfig(realism=RealismConfig.model_validate({"preset": preset}))
+        with Simulation(cfg, seed=0, egl=False) as sim:
+            ap = Autopilot(sim)
+            ap.tick()
+            ap.commander.arm(sim.t_s)
+            ap.commander.takeoff(sim.t_s, 2.0)
+            every = round(0.01 / sim.dt_s)
+            for _ in range(round(4.0 / sim.dt_s)):
+                sim.step()
+                if sim._step_count % every == 0:
+                    ap.tick()
+                    ap.drain()
+            t0 = time.perf_counter()
+            for _ in range(round(duration_s / sim.dt_s)):
+                sim.step()
+                if sim._step_count % every == 0:
+                    ap.tick()
+                    ap.drain()
+            rows.append((f"sim + autopilot hover [{preset}]", duration_s, time.perf_counter() - t0))
     return rows
 
 
@@ -224,6 +258,7 @@ def main() -> None:
     baseline = bare_pybullet(args.duration, args.physics_hz)
     print(f"physics {args.physics_hz} Hz")
     rows = physics_rows(args.duration, args.physics_hz) + garage_rows(args.duration, args.physics_hz)
+    rows += autopilot_rows(args.duration)
     per_frame: list[tuple[str, str, int, float]] = []
     if not args.no_server:
         rows += server_rows(args.duration)

@@ -15,15 +15,15 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from aerocommon.types import Vec3
+from hil_sim.autopilot_streams import VehicleSnapshot
 
 if TYPE_CHECKING:
-    from hil_sim.autopilot_streams import VehicleSnapshot
     from hil_sim.realism_config import EstimatorRealism, GripperRealism, PropulsionRealism
 
 __all__ = ["EstimatorModel", "GripperBetaEstimate", "HoverThrustEstimator", "hover_thrust_for", "mixer_command",
@@ -55,17 +55,33 @@ def _quat_mul(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, float,
 
 
 class EstimatorModel:
-    """EKF2 stand-in over truth snapshots (all in the simulator's world ENU; frames are the streams' job)."""
+    """EKF2 stand-in over truth snapshots (all in the simulator's world ENU; frames are the streams' job).
+
+    Pure Python on the 100 Hz path (numpy only draws the normals, a block at a time): the realism
+    must cost < 10 % of the real-time factor (benchmarks/sim_speed.py).
+    """
+
+    _BLOCK = 2048
 
     def __init__(self, cfg: EstimatorRealism, seed: int = 0) -> None:
         self.cfg = cfg
         self._rng = np.random.default_rng(seed + 104729)
+        self._normals: list[list[float]] = []
         self._hist: deque[VehicleSnapshot] = deque()
-        self._bias = np.zeros(9)  # position, velocity, attitude (small-angle, world axes)
+        self._bias = [0.0] * 9  # position, velocity, attitude (small-angle, world axes)
+        self._bias_std = [cfg.pos_bias_std_m] * 3 + [cfg.vel_bias_std_m_s] * 3 + [cfg.att_bias_std_rad] * 3
+        self._noise_std = [cfg.pos_noise_std_m] * 3 + [cfg.vel_noise_std_m_s] * 3 + [cfg.att_noise_std_rad] * 3
         self._t_last: float | None = None
-        self._reset_jump = np.zeros(3)
+        self._dt_last = -1.0
+        self._a = self._s = 0.0
+        self._jump = [0.0, 0.0, 0.0]
         self._pending = sorted(cfg.resets, key=lambda r: r.t_s)
         self.reset_counter = 0
+
+    def _draw(self) -> list[float]:
+        if not self._normals:
+            self._normals = self._rng.standard_normal((self._BLOCK, 18)).tolist()
+        return self._normals.pop()
 
     def update(self, truth: VehicleSnapshot) -> VehicleSnapshot:
         """Feed the truth at ``truth.t_s``; return the estimate (stamped with the present time)."""
@@ -73,34 +89,40 @@ class EstimatorModel:
         t = truth.t_s
         dt = 0.0 if self._t_last is None else max(0.0, t - self._t_last)
         self._t_last = t
-        self._hist.append(truth)
-        while len(self._hist) > 1 and self._hist[1].t_s <= t - c.delay_s + 1e-9:
-            self._hist.popleft()
-        old = self._hist[0]
-        if dt > 0.0:
-            a = math.exp(-dt / c.bias_tau_s)
-            s = math.sqrt(1.0 - a * a)
-            std = np.repeat([c.pos_bias_std_m, c.vel_bias_std_m_s, c.att_bias_std_rad], 3)
-            self._bias = a * self._bias + s * std * self._rng.standard_normal(9)
-        while self._pending and self._pending[0].t_s <= t:
-            self._reset_jump += np.asarray(self._pending.pop(0).jump_m, dtype=float)
-            self.reset_counter = (self.reset_counter + 1) % 256
-        n = self._rng.standard_normal(9)
+        hist = self._hist
+        hist.append(truth)
+        while len(hist) > 1 and hist[1].t_s <= t - c.delay_s + 1e-9:
+            hist.popleft()
+        old = hist[0]
+        n = self._draw()
         b = self._bias
-        p = tuple(float(v) for v in np.asarray(old.position_m) + b[0:3] + self._reset_jump + c.pos_noise_std_m * n[0:3])
-        v = tuple(float(x) for x in np.asarray(old.velocity_m_s) + b[3:6] + c.vel_noise_std_m_s * n[3:6])
-        e = b[6:9] + c.att_noise_std_rad * n[6:9]
-        dq = (1.0, 0.5 * float(e[0]), 0.5 * float(e[1]), 0.5 * float(e[2]))
-        q = _quat_mul(dq, old.q_wxyz)
-        nq = math.sqrt(sum(x * x for x in q))
-        q = (q[0] / nq, q[1] / nq, q[2] / nq, q[3] / nq)
-        w, x, y, z = q
+        if dt > 0.0:
+            if dt != self._dt_last:  # first-order Gauss-Markov: exact discretisation for this dt
+                self._dt_last = dt
+                self._a = math.exp(-dt / c.bias_tau_s)
+                self._s = math.sqrt(1.0 - self._a * self._a)
+            a, s, bs = self._a, self._s, self._bias_std
+            for i in range(9):
+                b[i] = a * b[i] + s * bs[i] * n[9 + i]
+        while self._pending and self._pending[0].t_s <= t:
+            jump = self._pending.pop(0).jump_m
+            self._jump = [self._jump[i] + float(jump[i]) for i in range(3)]
+            self.reset_counter = (self.reset_counter + 1) % 256
+        ns, j = self._noise_std, self._jump
+        p0, v0 = old.position_m, old.velocity_m_s
+        pos: Vec3 = (p0[0] + b[0] + j[0] + ns[0] * n[0], p0[1] + b[1] + j[1] + ns[1] * n[1],
+                     p0[2] + b[2] + j[2] + ns[2] * n[2])
+        vel: Vec3 = (v0[0] + b[3] + ns[3] * n[3], v0[1] + b[4] + ns[4] * n[4], v0[2] + b[5] + ns[5] * n[5])
+        ex, ey, ez = b[6] + ns[6] * n[6], b[7] + ns[7] * n[7], b[8] + ns[8] * n[8]
+        if ex == 0.0 and ey == 0.0 and ez == 0.0:
+            return VehicleSnapshot(t, pos, vel, old.q_wxyz, old.rates_flu_rad_s, old.yaw_enu_rad, old.tilt_rad,
+                                   truth.landed)
+        q = _quat_mul((1.0, 0.5 * ex, 0.5 * ey, 0.5 * ez), old.q_wxyz)
+        nq = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+        w, x, y, z = q[0] / nq, q[1] / nq, q[2] / nq, q[3] / nq
         yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
         tilt = math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (x * x + y * y))))
-        pos: Vec3 = (p[0], p[1], p[2])
-        vel: Vec3 = (v[0], v[1], v[2])
-        return replace(old, t_s=t, position_m=pos, velocity_m_s=vel, q_wxyz=q, yaw_enu_rad=yaw, tilt_rad=tilt,
-                       landed=truth.landed)
+        return VehicleSnapshot(t, pos, vel, (w, x, y, z), old.rates_flu_rad_s, yaw, tilt, truth.landed)
 
 
 class HoverThrustEstimator:
