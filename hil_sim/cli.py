@@ -19,9 +19,9 @@ import signal
 import sys
 from pathlib import Path
 
-import yaml
 from pydantic import ValidationError
 
+from aerocommon.safe_yaml import check_values, load_yaml_file
 from hil_sim.config import SimConfig
 
 __all__ = ["build_parser", "load_sim_config", "main"]
@@ -40,12 +40,9 @@ def load_sim_config(mission: Path | None) -> SimConfig:
     """
     if mission is None:
         return SimConfig()
-    try:
-        data = yaml.safe_load(Path(mission).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ValueError(f"{mission}: $: cannot read file: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{mission}: $: not valid YAML: {exc}") from None
+    # the same hostile-input limits as the GCS (size, UTF-8, depth, aliases, duplicate keys, non-finite)
+    data = load_yaml_file(Path(mission))  # YamlInputError is a ValueError naming file, path, rule, value
+    check_values(data, mission)
     if not isinstance(data, dict):
         raise ValueError(f"{mission}: $: top level must be a mapping (got {type(data).__name__})")
     sim = data.get("sim") or {}

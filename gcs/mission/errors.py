@@ -9,14 +9,15 @@ composition root, which validates the `sim:` section with the simulator's model,
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from pydantic import ValidationError
 
-__all__ = ["MissionAbort", "MissionError", "MissionFileError", "MissionStateError", "from_validation_error"]
+from aerocommon.safe_yaml import json_path
+
+__all__ = ["MissionAbort", "MissionError", "MissionFileError", "MissionStateError", "from_validation_error", "json_path"]
 
 
 class MissionError(Exception):
@@ -90,19 +91,7 @@ _BOUNDS = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "l
 _NOISE = ("SimConfig", "dict[str,any]")
 
 
-def json_path(loc: tuple[Any, ...]) -> str:
-    """``$.a.b[3]``; a key that is not a plain name is quoted, ``$.flight["\\u0085 "]`` (one printable line)."""
-    out = "$"
-    for part in loc:
-        if isinstance(part, int) and not isinstance(part, bool):
-            out += f"[{part}]"
-        elif isinstance(part, str) and part.isidentifier() and part.isascii():
-            out += f".{part}"
-        else:
-            out += f"[{json.dumps(part if isinstance(part, str) else repr(part))}]"
-    return out
-
-
+# one definition of a JSON path, shared with the neutral YAML loader
 _json_path = json_path
 
 
