@@ -36,6 +36,7 @@ HANDLERS: dict[str, tuple[str, str]] = {
     "plot": ("gcs.flightlog.plots", "main"),
     "replay": ("gcs.perception.replay", "main"),
     "view": ("gcs.view.replay", "main"),
+    "campaign": ("gcs.campaign.commands", "campaign_main"),
 }
 
 
@@ -91,16 +92,19 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--summary", type=Path, metavar="FILE.json", help="also write the summary JSON here")
     run.add_argument("--seed", type=int, default=0, help="simulator random seed (default 0)")
     run.add_argument("--no-plots", action="store_true", help="do not draw plots after the flight")
+    _add_signing_options(run)
+    run.add_argument("--target-system", type=int, metavar="N",
+                     help="fly MAVLink system N (default: the first HEARTBEAT with an autopilot type)")
     run.add_argument("--camera", type=_camera_spec, metavar="SOURCE",
                      help="sim | none | realsense[:SERIAL] | replay:DIR (default: the mission's camera.source, sim)")
     run.add_argument("--record-camera", action="store_true", help="record the frames the run used into LOG_DIR/camera/")
-    _add_signing_options(run)
     run.add_argument("--view", nargs="?", const="", metavar="HOST:PORT",
                      help="serve the live view (default 127.0.0.1:8765); prints the URL and the control token")
 
     sim = sub.add_parser("sim", help="run the bundled HIL simulator standalone")
     sim.add_argument("mission", type=Path, nargs="?", metavar="MISSION.yaml")
-    sim.add_argument("--listen", metavar="URL", help="where to speak MAVLink (default: PX4 SITL's ports)")
+    sim.add_argument("--listen", metavar="URL", action="append",
+                     help="where to speak MAVLink; repeat for more links (default: PX4 SITL's ports)")
     _add_clock_options(sim)
     sim.add_argument("--serial-pty", action="store_true", help="also expose MAVLink on a pseudo-terminal")
     sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
@@ -131,6 +135,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     rep = sub.add_parser("replay", help="re-run perception on a flight recorded with --record-camera")
     rep.add_argument("log_dir", type=Path, metavar="LOG_DIR")
+
+    from gcs.campaign.args import add_arguments as add_campaign_arguments  # argparse only: cheap
+
+    add_campaign_arguments(sub.add_parser("campaign", help="many flights of a mission with varied fields "
+                                                           "(local process pool or Ray): success rate, report"))
     return parser
 
 

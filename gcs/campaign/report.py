@@ -74,7 +74,9 @@ def _failure_group(run: StoredRun) -> str:
         return str(run["abort_kind"])
     if run["summary"] is None:
         return f"no summary (exit {run['exit_code']})"
-    return f"unclassified (exit {run['exit_code']})"
+    # a summary without abort_kind (older `run`): group by the reason's first words instead
+    prefix = (run["aborted_reason"] or "").split(":")[0].strip()[:40]
+    return f"no abort_kind (exit {run['exit_code']}): {prefix}" if prefix else f"no abort_kind (exit {run['exit_code']})"
 
 
 def _plot_success(runs: list[StoredRun], out: Path) -> None:

@@ -180,7 +180,7 @@ def _lookup(effective: dict[str, Any], path: tuple[PathPart, ...], file: str, sp
             if not isinstance(node, dict):
                 raise VaryError(f"{file}: --vary {spec}: {here} is a value, not a section (no field {p!r})")
             if p not in node:
-                close = difflib.get_close_matches(p, list(node), n=1)
+                close = difflib.get_close_matches(p, list(node), n=1) or [k for k in sorted(node) if k.startswith(p)][:1]
                 hint = f"did you mean {close[0]!r}? " if close else ""
                 raise VaryError(f"{file}: --vary {spec}: {format_path(path[:depth + 1])}: unknown field ({hint}"
                                 f"fields of {here}: {', '.join(sorted(node))})")
