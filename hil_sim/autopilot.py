@@ -38,6 +38,7 @@ from hil_sim.autopilot_gripper import GripperCommands
 from hil_sim.autopilot_realism import AutopilotRealism
 from hil_sim.autopilot_streams import StreamBuilder, VehicleSnapshot, snapshot_of
 from hil_sim.commander import FORCE_MAGIC, PARAM_SPECS, Commander, VehicleState
+from hil_sim.failsafe import Failsafes
 from hil_sim.setpoint_decoding import SetpointRejected, convert_attitude_target, convert_position_target
 from hil_sim.timesync import timesync_answer
 from mavlink_dialect import jamming_gripper as mav
@@ -99,6 +100,8 @@ class Autopilot:
         self._snap: VehicleSnapshot = snapshot_of(sim)
         self.commander = Commander(home_m=self._snap.position_m)  # home at boot; re-set at arming
         self.realism = AutopilotRealism(sim, self._snap, seed=int(getattr(sim, "seed", 0)))
+        pilot = self.realism.cfg.pilot
+        self.failsafes = Failsafes(self.commander, pilot) if pilot.enabled else None
         self._truth_snap = self._snap
         self._snap = self.realism.estimate(self._snap)
         hover = getattr(sim.flight, "hover_thrust", None)
@@ -175,6 +178,11 @@ class Autopilot:
         self.stats.handled += 1
         kind = msg.get_type()
         src = (msg.get_srcSystem(), msg.get_srcComponent())
+        fs = self.failsafes
+        if fs is not None and kind == "HEARTBEAT" and src[0] != self.config.system_id:
+            fs.gcs_heartbeat(self.t_s)  # the data link is alive (COM_DL_LOSS_T)
+        elif fs is not None and kind == "MANUAL_CONTROL":
+            fs.manual_control(self.t_s)  # a joystick is manual control as PX4 sees it
         if kind in ("COMMAND_LONG", "COMMAND_INT"):
             self._command(msg, src)
         elif kind == "SET_POSITION_TARGET_LOCAL_NED":
@@ -326,6 +334,8 @@ class Autopilot:
         self._t_prev_tick = self.t_s
         state = VehicleState(snap.position_m, snap.velocity_m_s, snap.yaw_enu_rad, snap.tilt_rad, snap.landed)
         was_mode = self.commander.mode
+        if self.failsafes is not None:
+            self.failsafes.update(self.t_s, max(0.0, 1.0 - self.armed_time_s / self.config.battery_capacity_s))
         sp = self.commander.update(self.t_s, state)
         for text in self.commander.pop_events():
             self.statustext(text, _SEV_CRITICAL if "Failsafe" in text else _SEV_INFO)

@@ -114,6 +114,16 @@ PARAM_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("RTL_RETURN_ALT", "f", 5.0, 0.0, 150.0, "return altitude above home [m]"),
     ParamSpec("PD_GRIPPER_EN", "i", 1, 0, 1, "gripper enabled (DO_GRIPPER answered)"),
     ParamSpec("PD_GRIPPER_TO", "f", 3.0, 0.0, 60.0, "gripper action time-out: ACCEPTED after this [s]"),
+    ParamSpec("COM_DL_LOSS_T", "f", 10.0, 5.0, 300.0, "data link (GCS heartbeat) loss timeout [s]"),
+    ParamSpec("NAV_DLL_ACT", "i", 0, 0, 6, "data link loss action: 0 off, 1 hold, 2 return, 3 land, 5/6 disarm"),
+    ParamSpec("COM_RC_LOSS_T", "f", 0.5, 0.0, 35.0, "manual control (RC/joystick) loss timeout [s]"),
+    ParamSpec("NAV_RCL_ACT", "i", 2, 1, 6, "RC loss action: 1 hold, 2 return, 3 land, 5/6 disarm"),
+    ParamSpec("COM_RCL_EXCEPT", "i", 0, 0, 7, "modes exempt from RC loss: bit0 mission, bit1 hold, bit2 offboard"),
+    ParamSpec("COM_FAIL_ACT_T", "f", 5.0, 0.0, 25.0, "hold this long before a failsafe action [s]"),
+    ParamSpec("BAT_LOW_THR", "f", 0.15, 0.12, 0.5, "low battery warning threshold [-]"),
+    ParamSpec("BAT_CRIT_THR", "f", 0.07, 0.05, 0.25, "critical battery threshold [-]"),
+    ParamSpec("BAT_EMERGEN_THR", "f", 0.05, 0.03, 0.1, "emergency battery threshold [-]"),
+    ParamSpec("COM_LOW_BAT_ACT", "i", 0, 0, 3, "battery failsafe: 0 warn, 2 land, 3 return then land"),
     ParamSpec("MAV_SYS_ID", "i", 1, 1, 250, "system id (read-only here)"),
     ParamSpec("MAV_TYPE", "i", 13, 0, 50, "MAV_TYPE (13 = hexarotor; read-only here)"),
 )
@@ -158,6 +168,9 @@ class Commander:
         self._takeoff_alt_m = 0.0
         self._f = _Flags()
         self._state: VehicleState | None = None
+        # Manual control (RC or joystick): None = the simulator has none (legacy: manual modes -> Hold);
+        # set each tick by hil_sim.failsafe when sim.realism.pilot is in use.
+        self.rc_present: bool | None = None
 
     # ---- parameters -------------------------------------------------------------------------
 
@@ -242,7 +255,8 @@ class Commander:
     def set_mode(self, t_s: float, mode: Px4Mode) -> CommandOutcome:
         if mode is self.mode:
             return CommandOutcome(_ACCEPTED)
-        if mode not in _RUNNABLE:
+        manual = mode in (Px4Mode.ALTCTL, Px4Mode.STABILIZED, Px4Mode.MANUAL) and bool(self.rc_present)
+        if mode not in _RUNNABLE and not manual:
             return CommandOutcome(_TEMP_REJECTED, f"Mode {mode.name} unavailable: no manual control in the simulator")
         if mode is Px4Mode.OFFBOARD and not self.offboard_admissible(t_s):
             return CommandOutcome(_TEMP_REJECTED, "Switching to Offboard denied: no offboard signal (stream setpoints at >= 2 Hz first)")
@@ -320,9 +334,44 @@ class Commander:
             self.mode = Px4Mode.AUTO_LOITER
         self.failsafe = False
 
+    # ---- pilot and failsafes (driven by hil_sim.failsafe) ------------------------------------
+
+    def announce(self, text: str) -> None:
+        """Queue a STATUSTEXT for the autopilot."""
+        self._f.events.append(text)
+
+    def pilot_takeover(self, mode: Px4Mode) -> None:
+        """The pilot switches to POSCTL/ALTCTL (PX4 gives the pilot's switch priority over OFFBOARD)."""
+        if not self.armed:
+            return
+        self.announce(f"Pilot took over: {mode.name}")
+        self.failsafe = False
+        self._enter(mode)
+
+    def failsafe_action(self, action: str, reason: str) -> None:
+        """hold / return / land / terminate / disarm, with the reason announced."""
+        self.failsafe = True
+        self.announce(reason)
+        if action in ("terminate", "disarm"):
+            self._disarm()
+            return
+        target = {"return": Px4Mode.AUTO_RTL, "land": Px4Mode.AUTO_LAND}.get(action, Px4Mode.AUTO_LOITER)
+        if target is Px4Mode.AUTO_RTL and self._state is not None and self._state.landed:
+            target = Px4Mode.AUTO_LAND
+        self._enter(target)
+
     def _offboard_lost(self) -> None:
         act = int(self.params["COM_OBL_RC_ACT"])
         self.failsafe = True
+        if self.rc_present is not None and act in (0, 1, 2):
+            if self.rc_present:  # PX4: Position/Altitude/Stabilized for the pilot
+                mode = (Px4Mode.POSCTL, Px4Mode.ALTCTL, Px4Mode.STABILIZED)[act]
+                self._f.events.append(f"Failsafe: offboard control lost, switching to {mode.name}")
+                self._enter(mode)
+            else:  # the manual mode cannot run without manual control: PX4 falls back to NAV_RCL_ACT
+                action = {1: "hold", 2: "return", 3: "land"}.get(int(self.params["NAV_RCL_ACT"]), "disarm")
+                self.failsafe_action(action, f"Failsafe: offboard control lost, no manual control, {action}")
+            return
         if act in (6, 7):
             self._f.events.append("Failsafe: offboard control lost, disarming")
             self._disarm()
@@ -334,8 +383,8 @@ class Commander:
 
     def _enter(self, mode: Px4Mode) -> None:
         st = self._state
-        if st is not None and mode in (Px4Mode.AUTO_LOITER, Px4Mode.POSCTL, Px4Mode.AUTO_LAND,
-                                       Px4Mode.AUTO_RTL, Px4Mode.AUTO_TAKEOFF):
+        if st is not None and mode in (Px4Mode.AUTO_LOITER, Px4Mode.POSCTL, Px4Mode.AUTO_LAND, Px4Mode.ALTCTL,
+                                       Px4Mode.STABILIZED, Px4Mode.AUTO_RTL, Px4Mode.AUTO_TAKEOFF):
             self._hold = _Hold(st.position_m, st.yaw_rad)
         if mode is Px4Mode.AUTO_RTL:
             self._f.rtl_phase = "climb"
@@ -365,7 +414,7 @@ class Commander:
             return TrajectorySetpoint((x, y, _NAN), (_NAN, _NAN, -self.params["MPC_LAND_SPEED"]), hold.yaw_rad)
         if mode is Px4Mode.AUTO_RTL:
             return self._rtl_setpoint(st)
-        # AUTO_LOITER, POSCTL, AUTO_READY: hold where the mode was entered.
+        # AUTO_LOITER, POSCTL, AUTO_READY (and, with centred sticks, ALTCTL/STABILIZED): hold where entered.
         return TrajectorySetpoint.position((x, y, z), hold.yaw_rad)
 
     def _rtl_setpoint(self, st: VehicleState) -> Setpoint:

@@ -22,7 +22,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from aerocommon.types import Vec3
 
 __all__ = ["EstimatorRealism", "EstimatorReset", "FramesRealism", "GripperRealism", "LinkRealism",
-           "PRESETS", "PropulsionRealism", "RealismConfig"]
+           "PRESETS", "PilotAction", "PilotRealism", "PropulsionRealism", "RealismConfig"]
 
 _FROZEN = ConfigDict(extra="forbid", frozen=True)
 
@@ -130,6 +130,25 @@ class GripperRealism(BaseModel):
                                      "after a close [N]; default 0.5 (~50 g)")
 
 
+class PilotAction(BaseModel):
+    """One scripted pilot action at a vehicle time."""
+
+    model_config = _FROZEN
+    t_s: float = Field(..., ge=0.0, description="vehicle time [s]; required")
+    action: Literal["posctl", "altctl", "rc_loss", "rc_regain"] = Field(
+        ..., description="take over in POSCTL/ALTCTL, lose or regain the RC link; required")
+
+
+class PilotRealism(BaseModel):
+    """Item 5: a safety pilot, MANUAL_CONTROL from a client, PX4's DLL/RC/battery failsafes."""
+
+    model_config = _FROZEN
+    enabled: bool = Field(False, description="model manual control and PX4's failsafes (px4: true); false: no pilot, "
+                          "offboard loss 0-2 -> Hold (ideal)")
+    rc_present: bool = Field(False, description="a safety pilot's RC transmitter is linked at boot (px4: true)")
+    script: tuple[PilotAction, ...] = Field((), description="scripted takeovers and RC loss; default none")
+
+
 class RealismConfig(BaseModel):
     """``sim.realism``: a preset plus per-field overrides (see module docstring)."""
 
@@ -140,6 +159,7 @@ class RealismConfig(BaseModel):
     propulsion: PropulsionRealism = Field(default_factory=PropulsionRealism, description="item 3, thrust model + HTE")
     link: LinkRealism = Field(default_factory=LinkRealism, description="item 4, link data rate")
     gripper: GripperRealism = Field(default_factory=GripperRealism, description="item 6, gripper estimate")
+    pilot: PilotRealism = Field(default_factory=PilotRealism, description="item 5, pilot and failsafes")
 
     @model_validator(mode="before")
     @classmethod
@@ -151,7 +171,7 @@ class RealismConfig(BaseModel):
         if base is None:
             return data  # the Literal check names the bad value
         out: dict[str, Any] = {"preset": preset}
-        for section in ("frames", "estimator", "propulsion", "link", "gripper"):
+        for section in ("frames", "estimator", "propulsion", "link", "gripper", "pilot"):
             given = data.get(section) or {}
             if isinstance(given, BaseModel):
                 given = given.model_dump(exclude_unset=True)
@@ -170,6 +190,7 @@ _PX4: dict[str, dict[str, Any]] = {
     "propulsion": {"thr_mdl_fac": 0.0, "rotor_curve_factor": 0.35, "hover_estimator": True},
     "link": {"kind": "udp"},
     "gripper": {"estimated_beta": True, "tau_error_fraction": 0.2},
+    "pilot": {"enabled": True, "rc_present": True},
 }
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "ideal": {},

@@ -1,0 +1,132 @@
+"""sim.realism pilot and PX4 failsafes (issue 12 item 5): the autopilot over a real Simulation, sans-IO."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+from aerocommon.px4 import Px4Mode
+from hil_sim.autopilot import Autopilot, AutopilotConfig
+from hil_sim.config import SimConfig
+from hil_sim.flight_stack import TrajectorySetpoint
+from hil_sim.realism_config import RealismConfig
+from hil_sim.simulation import Simulation
+from mavlink_dialect import jamming_gripper as mav
+
+GCS = mav.MAVLink(None, srcSystem=255, srcComponent=190)
+
+
+class Flight:
+    """Arms in OFFBOARD (a position setpoint 2 m up streamed at 20 Hz) and records modes and texts."""
+
+    def __init__(self, pilot: dict[str, Any] | None = None, params: dict[str, float] | None = None,
+                 battery_s: float = 1200.0) -> None:
+        realism = RealismConfig.model_validate({"preset": "px4", "pilot": pilot or {}})
+        self.sim = Simulation(SimConfig(realism=realism, payload={"enabled": False}), egl=False)  # type: ignore[arg-type]
+        self.ap = Autopilot(self.sim, AutopilotConfig(params=params or {}, battery_capacity_s=battery_s))
+        self.texts: list[str] = []
+        self.modes: list[tuple[float, Px4Mode]] = []
+        self.offboard_stream = True
+        self.heartbeats = True
+
+    def close(self) -> None:
+        self.sim.close()
+
+    def run(self, duration_s: float) -> None:
+        ap = self.ap
+        for k in range(round(duration_s * 100)):
+            self.sim.step_for(0.01)
+            t = self.sim.t_s
+            if k % 5 == 0 and self.offboard_stream:
+                ap.commander.offboard_setpoint(t, TrajectorySetpoint.position((0.0, 0.0, 2.0), 0.0))
+            if k % 100 == 0 and self.heartbeats:
+                ap.handle(GCS.heartbeat_encode(6, 8, 0, 0, 4, 3))
+            ap.tick()
+            if not self.modes or self.modes[-1][1] is not ap.commander.mode:
+                self.modes.append((t, ap.commander.mode))
+            for m in ap.drain():
+                if m.get_type() == "STATUSTEXT":
+                    self.texts.append(m.text)
+
+    def start(self) -> None:
+        self.run(0.5)
+        c, t = self.ap.commander, self.sim.t_s
+        assert c.set_mode(t, Px4Mode.OFFBOARD).accepted and c.arm(t).accepted
+        self.ap._sync_flight()
+        self.run(3.0)
+
+    def mode_at(self, t_s: float) -> Px4Mode:
+        return [m for t, m in self.modes if t <= t_s][-1]
+
+
+@pytest.fixture
+def flight():  # type: ignore[no-untyped-def]
+    made: list[Flight] = []
+
+    def make(**kw: Any) -> Flight:
+        f = Flight(**kw)
+        made.append(f)
+        return f
+
+    yield make
+    for f in made:
+        f.close()
+
+
+def test_that_a_scripted_takeover_switches_to_the_pilots_mode(flight) -> None:  # type: ignore[no-untyped-def]
+    f = flight(pilot={"script": [{"t_s": 5.0, "action": "posctl"}]})
+    f.start()
+    f.run(3.0)
+    assert f.mode_at(4.9) is Px4Mode.OFFBOARD and f.mode_at(7.0) is Px4Mode.POSCTL
+    assert "Pilot took over: POSCTL" in f.texts
+    assert f.sim.truth().position_m[2] == pytest.approx(2.0, abs=0.3)  # centred sticks: position hold
+
+
+@pytest.mark.parametrize(("params", "expect"), [({}, Px4Mode.AUTO_RTL), ({"NAV_RCL_ACT": 3}, Px4Mode.AUTO_LAND),
+                                                ({"NAV_RCL_ACT": 1}, Px4Mode.AUTO_LOITER)])
+def test_that_rc_loss_holds_then_takes_nav_rcl_act_after_com_fail_act_t(flight, params, expect) -> None:  # type: ignore[no-untyped-def]
+    f = flight(pilot={"script": [{"t_s": 5.0, "action": "rc_loss"}]}, params=params)
+    f.start()
+    f.run(7.0)
+    assert f.mode_at(5.2) is Px4Mode.AUTO_LOITER  # COM_RC_LOSS_T 0.5 s, then hold for COM_FAIL_ACT_T 5 s
+    assert f.mode_at(11.5) is expect
+    assert any(t.startswith("Failsafe: manual control lost") for t in f.texts), f.texts
+
+
+def test_that_com_rcl_except_keeps_offboard_on_rc_loss(flight) -> None:  # type: ignore[no-untyped-def]
+    f = flight(pilot={"script": [{"t_s": 5.0, "action": "rc_loss"}]}, params={"COM_RCL_EXCEPT": 4})
+    f.start()
+    f.run(4.0)
+    assert f.ap.commander.mode is Px4Mode.OFFBOARD
+    assert any("ignored in OFFBOARD" in t for t in f.texts)
+
+
+@pytest.mark.parametrize(("rc", "expect"), [(True, Px4Mode.POSCTL), (False, Px4Mode.AUTO_RTL)])
+def test_that_offboard_loss_follows_com_obl_rc_act_and_falls_back_without_rc(flight, rc, expect) -> None:  # type: ignore[no-untyped-def]
+    f = flight(pilot={"rc_present": rc})
+    f.start()
+    f.offboard_stream = False
+    f.run(2.0)
+    assert f.ap.commander.mode is expect  # COM_OBL_RC_ACT 0 = Position mode; no RC -> NAV_RCL_ACT (Return)
+
+
+@pytest.mark.parametrize(("act", "expect"), [(0, Px4Mode.OFFBOARD), (3, Px4Mode.AUTO_LAND)])
+def test_that_data_link_loss_follows_nav_dll_act_after_com_dl_loss_t(flight, act, expect) -> None:  # type: ignore[no-untyped-def]
+    f = flight(params={"NAV_DLL_ACT": act, "COM_DL_LOSS_T": 5.0, "COM_FAIL_ACT_T": 1.0})
+    f.start()
+    f.heartbeats = False
+    f.run(4.0)
+    assert f.ap.commander.mode is Px4Mode.OFFBOARD  # within COM_DL_LOSS_T
+    f.run(4.0)
+    assert f.ap.commander.mode is expect
+    assert any(t.startswith("Data link lost") or t.startswith("Failsafe: data link lost") for t in f.texts), f.texts
+
+
+def test_that_battery_thresholds_warn_and_com_low_bat_act_lands(flight) -> None:  # type: ignore[no-untyped-def]
+    f = flight(params={"COM_LOW_BAT_ACT": 2}, battery_s=12.0)
+    f.start()
+    f.run(8.5)  # 100 % -> 7 % over 11.2 armed seconds
+    assert any(t.startswith("Low battery level") for t in f.texts)
+    assert any(t.startswith("Critical battery level") for t in f.texts)
+    assert f.ap.commander.mode is Px4Mode.AUTO_LAND
