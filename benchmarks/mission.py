@@ -7,6 +7,11 @@ everything else (autopilot emulation, MAVLink encode/decode, UDP/TCP, asyncio, p
 no link, no camera), whose real-time factor bounds what lockstep can reach.
 
     .venv/bin/python benchmarks/mission.py [--mission FILE] [--seed N]
+    .venv/bin/python benchmarks/mission.py --scaling   # + wall time vs world solids and MPC N_o
+
+Scaling (issue 16 goal 5): the same mission with extra solids (small boxes east of the garage,
+away from every leg, each also given to the MPC as an obstacle ellipse) for 12, 50 and 200 solids,
+and with the MPC's obstacle slots N_o = 2, 4, 8; wall time and its ratio to the 12-solid, N_o = 2 run.
 """
 
 from __future__ import annotations
@@ -53,13 +58,66 @@ def physics_baseline(mission: Any, world: Any, duration_s: float = 10.0) -> floa
         return duration_s / (time.perf_counter() - t0)
 
 
+def with_extra_solids(mission: Any, world: Any, n_solids: int) -> tuple[Any, Any]:
+    """The mission and world with boxes added on a grid east of the garage until it holds n_solids."""
+    from gcs.mission.schema import Obstacle as MpcObstacle
+    from hil_sim.config import BoxObstacle
+
+    have = len(world.world.obstacles)
+    extra_sim, extra_mpc = [], []
+    for k in range(max(0, n_solids - have)):
+        x, y = 20.0 + 1.5 * (k % 20), -15.0 + 1.5 * (k // 20)
+        extra_sim.append(BoxObstacle(shape="box", name=f"extra_{k}", position_m=(x, y, 0.5), size_m=(0.4, 0.4, 1.0)))
+        extra_mpc.append(MpcObstacle(name=f"extra_{k}", center_m=(x, y), semi_axes_m=(0.2, 0.2)))
+    w = world.model_copy(update={"world": world.world.model_copy(
+        update={"obstacles": (*world.world.obstacles, *extra_sim)})})
+    m = mission.model_copy(update={"obstacles": (*mission.obstacles, *extra_mpc)})
+    return m, w
+
+
+def fly(mission: Any, world: Any, opts: argparse.Namespace) -> tuple[int, dict[str, Any], float]:
+    """One lockstep mission in-process: exit code, summary, wall time [s]."""
+    import json
+
+    from gcs import app, composition
+
+    with tempfile.TemporaryDirectory() as tmp:
+        args = argparse.Namespace(mission=opts.mission, connect=None, speed=None, lockstep=True,
+                                  log_dir=Path(tmp) / "log", summary=None, seed=opts.seed, no_plots=True)
+        t0 = time.perf_counter()
+        rc = asyncio.run(app.fly(mission, args, composition.embedded_factory(world)))
+        wall = time.perf_counter() - t0
+        summary = json.loads((Path(tmp) / "log" / "summary.json").read_text())
+    return rc, summary, wall
+
+
+def scaling(mission: Any, world: Any, opts: argparse.Namespace) -> None:
+    """Wall time vs world solids (12, 50, 200) and MPC N_o (2, 4, 8), ratio to the first row."""
+    print("\n## Scaling: mission wall time vs world solids and MPC obstacle slots N_o\n")
+    print("| solids | N_o | exit | success | vehicle s | wall s | real-time factor | MPC p50 / p99 ms | wall / first |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    first = None
+    for n_solids, n_o in ((12, 2), (50, 2), (200, 2), (12, 4), (12, 8)):
+        m, w = with_extra_solids(mission, world, n_solids)
+        m = m.model_copy(update={"mpc": m.mpc.model_copy(update={"n_obstacles": n_o})})
+        TIMES.clear()
+        COUNTS.clear()
+        rc, s, wall = fly(m, w, opts)
+        first = first or wall
+        mpc_ms = 1e3 * TIMES["mpc"] / max(COUNTS["mpc"], 1)
+        print(f"| {max(n_solids, len(world.world.obstacles))} | {n_o} | {rc} | {s['success']} | "
+              f"{s['mission_time_s']:.1f} | {wall:.1f} | {s['mission_time_s'] / wall:.2f} | {mpc_ms:.2f} (mean) | "
+              f"{wall / first:.2f} |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mission", type=Path, default=ROOT / "missions" / "parking_garage.yaml")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--scaling", action="store_true", help="also the solids / N_o scaling table (5 more missions)")
     opts = ap.parse_args()
 
-    from gcs import app, composition
+    from gcs import composition
     from gcs.mpc import TrajectoryMpc
     from gcs.perception import PerceptionPipeline
     from hil_sim.simulation import Simulation
@@ -80,15 +138,7 @@ def main() -> None:
     _timed(MavCodec, "encode", "encode")
     _timed(MissionRunner, "step", "planner*")  # includes its MPC solves
     _timed(SignalWriter, "write", "csv log")
-    with tempfile.TemporaryDirectory() as tmp:
-        args = argparse.Namespace(mission=opts.mission, connect=None, speed=None, lockstep=True,
-                                  log_dir=Path(tmp) / "log", summary=None, seed=opts.seed, no_plots=True)
-        t0 = time.perf_counter()
-        rc = asyncio.run(app.fly(mission, args, composition.embedded_factory(world)))
-        wall = time.perf_counter() - t0
-        import json
-
-        summary = json.loads((Path(tmp) / "log" / "summary.json").read_text())
+    rc, summary, wall = fly(mission, world, opts)
     vt = summary["mission_time_s"]
     print(f"\nmission {mission.name}: exit {rc}, success {summary['success']}, vehicle time {vt:.1f} s, "
           f"wall {wall:.1f} s, real-time factor {vt / wall:.2f}")
@@ -105,6 +155,8 @@ def main() -> None:
     print(f"| {'rest':<11} | {'':>7} | {rest:>8.2f} | {rest / wall:>6.1%} | {'':>11} |")
     print("\nplanner* = MissionRunner.step, which includes mpc and csv log (perception runs in on_frame);")
     print("rest = UDP/TCP, asyncio, the vehicle proxy's state updates, lockstep waits, frame transfer")
+    if opts.scaling:
+        scaling(mission, world, opts)
 
 
 if __name__ == "__main__":
