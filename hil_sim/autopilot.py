@@ -38,7 +38,7 @@ from hil_sim.autopilot_gripper import GripperCommands
 from hil_sim.autopilot_realism import AutopilotRealism
 from hil_sim.autopilot_streams import StreamBuilder, VehicleSnapshot, snapshot_of
 from hil_sim.commander import FORCE_MAGIC, PARAM_SPECS, Commander, VehicleState
-from hil_sim.failsafe import Failsafes
+from hil_sim.failsafe import FAILSAFE_PARAMS, Failsafes
 from hil_sim.setpoint_decoding import SetpointRejected, convert_attitude_target, convert_position_target
 from hil_sim.timesync import timesync_answer
 from mavlink_dialect import jamming_gripper as mav
@@ -102,13 +102,20 @@ class Autopilot:
         self.realism = AutopilotRealism(sim, self._snap, seed=int(getattr(sim, "seed", 0)))
         pilot = self.realism.cfg.pilot
         self.failsafes = Failsafes(self.commander, pilot) if pilot.enabled else None
+        # Without the pilot/failsafe model (ideal) its parameters are not offered, as before issue 12.
+        self.param_specs = PARAM_SPECS if self.failsafes is not None else tuple(
+            s for s in PARAM_SPECS if s.name not in FAILSAFE_PARAMS)
         self._truth_snap = self._snap
         self._snap = self.realism.estimate(self._snap)
         hover = getattr(sim.flight, "hover_thrust", None)
         if hover is not None:
             self.commander.params["MPC_THR_HOVER"] = round(float(hover), 4)
-        for name, value in self.config.params.items():
-            self._set_param_checked(name, value)
+        unknown = sorted(set(self.realism.cfg.params) - {s.name for s in self.param_specs})
+        if unknown:
+            msg = f"sim.realism.params: unknown parameter(s) {unknown} (honoured: {[s.name for s in self.param_specs]})"
+            raise ValueError(msg)
+        for name, value in {**self.realism.cfg.params, **self.config.params}.items():
+            self._set_param_checked(name, value)  # the vehicle's parameter file, then explicit overrides
         self.stats = AutopilotStats()
         self._out: list[Any] = []
         self._text_last: dict[str, float] = {}
@@ -280,20 +287,20 @@ class Autopilot:
         return self.commander.set_param(name, value)
 
     def param_value_msg(self, index: int) -> Any:
-        spec = PARAM_SPECS[index]
+        spec = self.param_specs[index]
         v = self.commander.params[spec.name]
         if spec.kind == "i":  # PX4 encodes integers bytewise in the float's bits
             wire = struct.unpack("<f", struct.pack("<i", int(v)))[0]
             ptype = mav.MAV_PARAM_TYPE_INT32
         else:
             wire, ptype = v, mav.MAV_PARAM_TYPE_REAL32
-        return self.mav.param_value_encode(spec.name.encode(), wire, ptype, len(PARAM_SPECS), index)
+        return self.mav.param_value_encode(spec.name.encode(), wire, ptype, len(self.param_specs), index)
 
     def _param(self, msg: Any) -> None:
-        names = [s.name for s in PARAM_SPECS]
+        names = [s.name for s in self.param_specs]
         kind = msg.get_type()
         if kind == "PARAM_REQUEST_LIST":
-            for i in range(len(PARAM_SPECS)):
+            for i in range(len(self.param_specs)):
                 self.send(self.param_value_msg(i))
             return
         pid = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode(errors="replace")
@@ -310,7 +317,7 @@ class Autopilot:
         if pid not in names:
             self.statustext(f"Param {pid!r} unknown", _SEV_WARNING)
             return
-        spec = PARAM_SPECS[names.index(pid)]
+        spec = self.param_specs[names.index(pid)]
         value = float(msg.param_value)
         if spec.kind == "i" and msg.param_type != mav.MAV_PARAM_TYPE_REAL32:
             value = float(struct.unpack("<i", struct.pack("<f", msg.param_value))[0])

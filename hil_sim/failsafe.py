@@ -21,7 +21,11 @@ from aerocommon.px4 import Px4Mode
 from hil_sim.commander import Commander
 from hil_sim.realism_config import PilotRealism
 
-__all__ = ["DLL_ACTIONS", "Failsafes", "RCL_ACTIONS"]
+__all__ = ["DLL_ACTIONS", "FAILSAFE_PARAMS", "Failsafes", "RCL_ACTIONS"]
+
+# The commander parameters this module honours (offered on the wire only when it is enabled).
+FAILSAFE_PARAMS = frozenset({"COM_DL_LOSS_T", "NAV_DLL_ACT", "COM_RC_LOSS_T", "NAV_RCL_ACT", "COM_RCL_EXCEPT",
+                             "COM_FAIL_ACT_T", "BAT_LOW_THR", "BAT_CRIT_THR", "BAT_EMERGEN_THR", "COM_LOW_BAT_ACT"})
 
 # NAV_DLL_ACT: 0 disabled, 1 Hold, 2 Return, 3 Land, 5 Terminate, 6 Disarm (PX4 navigator_params).
 DLL_ACTIONS: dict[int, str] = {1: "hold", 2: "return", 3: "land", 5: "terminate", 6: "disarm"}

@@ -160,6 +160,9 @@ class RealismConfig(BaseModel):
     link: LinkRealism = Field(default_factory=LinkRealism, description="item 4, link data rate")
     gripper: GripperRealism = Field(default_factory=GripperRealism, description="item 6, gripper estimate")
     pilot: PilotRealism = Field(default_factory=PilotRealism, description="item 5, pilot and failsafes")
+    params: dict[str, float] = Field(
+        default_factory=dict, description="the vehicle's parameter file (PX4 names, e.g. {NAV_DLL_ACT: 2}) over "
+        "PX4's defaults; sim.autopilot params still override; default none")
 
     @model_validator(mode="before")
     @classmethod
@@ -176,6 +179,8 @@ class RealismConfig(BaseModel):
             if isinstance(given, BaseModel):
                 given = given.model_dump(exclude_unset=True)
             out[section] = {**base.get(section, {}), **given} if isinstance(given, dict) else given
+        if "params" in data:
+            out["params"] = data["params"]
         extra = set(data) - set(out) - {"preset"}
         for k in extra:
             out[k] = data[k]  # unknown keys: rejected by extra="forbid" with their name

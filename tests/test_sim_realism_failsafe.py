@@ -130,3 +130,31 @@ def test_that_battery_thresholds_warn_and_com_low_bat_act_lands(flight) -> None:
     assert any(t.startswith("Low battery level") for t in f.texts)
     assert any(t.startswith("Critical battery level") for t in f.texts)
     assert f.ap.commander.mode is Px4Mode.AUTO_LAND
+
+
+def test_that_failsafe_params_are_offered_only_with_the_pilot_model_and_the_parameter_file_applies() -> None:
+    with Simulation(SimConfig(payload={"enabled": False}), egl=False) as sim:  # type: ignore[arg-type]
+        names = {s.name for s in Autopilot(sim).param_specs}
+    assert "NAV_DLL_ACT" not in names and "COM_OBL_RC_ACT" in names  # ideal: as before issue 12
+    realism = RealismConfig.model_validate({"preset": "px4", "params": {"NAV_DLL_ACT": 2}})
+    with Simulation(SimConfig(realism=realism, payload={"enabled": False}), egl=False) as sim:  # type: ignore[arg-type]
+        ap = Autopilot(sim)
+        assert ap.commander.params["NAV_DLL_ACT"] == 2 and ap.commander.params["NAV_RCL_ACT"] == 2  # PX4 default
+        ap.handle(GCS.param_request_read_encode(1, 1, b"NAV_DLL_ACT", -1))
+        pv = [m for m in ap.drain() if m.get_type() == "PARAM_VALUE"]
+        assert pv and pv[0].param_id == "NAV_DLL_ACT"
+    bad = RealismConfig.model_validate({"preset": "px4", "params": {"NAV_BOGUS": 1}})
+    with Simulation(SimConfig(realism=bad, payload={"enabled": False}), egl=False) as sim:  # type: ignore[arg-type]
+        with pytest.raises(ValueError, match="NAV_BOGUS"):
+            Autopilot(sim)
+
+
+def test_that_payload_attached_on_the_wire_is_the_grippers_own_load_cell_judgement() -> None:
+    realism = RealismConfig(preset="px4")
+    with Simulation(SimConfig(realism=realism, payload={"enabled": False}), egl=False) as sim:  # type: ignore[arg-type]
+        ap = Autopilot(sim)
+        sim.gripper_command(True)
+        assert ap.realism.gripper_wire(-1.0, 0.0, False)[1] is True  # 1 N hanging after a close
+        assert ap.realism.gripper_wire(-0.2, 0.0, True)[1] is False  # the truth says held; the gripper cannot know
+        sim.gripper_command(False)
+        assert ap.realism.gripper_wire(-1.0, 1.0, True)[1] is False  # open: nothing is held
