@@ -26,6 +26,8 @@ Wire format of one frame, all little-endian, no padding (`HEADER_STRUCT`, 72 byt
     68     4    u32      depth payload size [bytes] (= width * height * 2)
 
 followed by the RGB payload and then the depth payload. Depth in metres = count * depth unit.
+A reader refuses (`FrameDecodeError`, with the reason) anything else: sizes inconsistent with
+width x height or above `MAX_PIXELS`, fx/fy not finite > 0, cx/cy off the image, a depth unit not in (0, 1] m.
 A recording (`gcs.perception.sources.FrameRecorder`) is these frames back to back in one file.
 
 The stream's client -> server requests (START/STOP, `REQUEST_STRUCT`) are defined here too and
@@ -47,6 +49,7 @@ __all__ = [
     "DEPTH_UNIT_M",
     "HEADER_STRUCT",
     "MAGIC",
+    "MAX_PIXELS",
     "REQUEST_STRUCT",
     "VERSION",
     "CameraFrame",
@@ -70,8 +73,21 @@ if HEADER_STRUCT.size != 72:  # layout invariant documented above
     raise RuntimeError(f"camera frame header must be 72 bytes (got {HEADER_STRUCT.size})")
 
 
+MAX_PIXELS = 4096 * 4096  # a reader never allocates more than ~84 MB for one frame
+MAX_DEPTH_UNIT_M = 1.0  # m per count; Z16 cameras use 0.0001..0.001
+
+
 class FrameDecodeError(ValueError):
-    """Bytes that are not a valid camera frame (bad magic, version or sizes)."""
+    """Bytes that are not a valid camera frame (bad magic, version, sizes, intrinsics or depth unit).
+
+    ``skip``: when the framing is intact (sizes consistent) but a value is not, the number of bytes
+    after the fixed header that belong to this frame, so a stream reader can drop just the frame;
+    None when the stream cannot be trusted to continue at the next frame boundary.
+    """
+
+    def __init__(self, msg: str, skip: int | None = None) -> None:
+        super().__init__(msg)
+        self.skip = skip
 
 
 @dataclass(frozen=True, slots=True)
@@ -140,7 +156,9 @@ class FrameHeader:
         """Decode the first 72 bytes of a frame.
 
         Raises:
-            FrameDecodeError: wrong magic, version or format, or sizes that do not match width x height.
+            FrameDecodeError: wrong magic, version or format, sizes that do not match width x height (or
+                more than `MAX_PIXELS`), intrinsics that are not finite and > 0 (principal point off the
+                image), a depth unit that is not finite in (0, 1] m.
         """
         if len(data) < HEADER_STRUCT.size:
             msg = f"camera frame header: need {HEADER_STRUCT.size} bytes (got {len(data)})"
@@ -179,7 +197,27 @@ class FrameHeader:
                 f"(got header {hsize}, rgb {rgb_size}, depth {depth_size})"
             )
             raise FrameDecodeError(msg)
+        if w * h > MAX_PIXELS:
+            msg = f"camera frame header: {w}x{h} is more than {MAX_PIXELS} pixels"
+            raise FrameDecodeError(msg)
+        skip = hsize - HEADER_STRUCT.size + rgb_size + depth_size  # framing intact from here on
+        bad = _bad_optics(w, h, fx, fy, cx, cy, unit)
+        if bad is not None:
+            raise FrameDecodeError(f"camera frame header: {bad}", skip=skip)
         return cls(t_us, seq, Intrinsics(w, h, fx, fy, cx, cy), unit, rgb_size, depth_size, hsize)
+
+
+def _bad_optics(w: int, h: int, fx: float, fy: float, cx: float, cy: float, unit: float) -> str | None:
+    """Why intrinsics / depth unit cannot come from a camera (deprojection would give NaN/inf), or None."""
+    for name, v in (("fx", fx), ("fy", fy)):
+        if not (math.isfinite(v) and v > 0.0):
+            return f"{name} must be finite and > 0 (got {v})"
+    for name, v, size in (("cx", cx, w), ("cy", cy, h)):
+        if not (math.isfinite(v) and -1.0 <= v <= size):  # the principal point lies on the image
+            return f"{name} must be finite and within [-1, {size}] (got {v})"
+    if not (math.isfinite(unit) and 0.0 < unit <= MAX_DEPTH_UNIT_M):
+        return f"depth unit must be finite and in (0, {MAX_DEPTH_UNIT_M:g}] m (got {unit})"
+    return None
 
 
 def encode_frame(frame: CameraFrame) -> bytes:

@@ -33,6 +33,7 @@ from aerocommon.camera.wire import (
     CMD_STOP,
     HEADER_STRUCT,
     CameraFrame,
+    FrameDecodeError,
     FrameHeader,
     decode_frame,
     encode_request,
@@ -55,6 +56,8 @@ __all__ = [
 
 # the bundled simulator's default camera-stream port (`aerograsp sim`, DESIGN.md); a contract number
 DEFAULT_STREAM_PORT = 5601
+# bad frames in a row before the stream counts as broken (a camera that only sends garbage is no camera)
+MAX_CONSECUTIVE_REJECTED = 50
 # the clock a source stamps frames with: vehicle time already, or the companion's clock (TIMESYNC maps it)
 TimeBase = Literal["vehicle", "companion"]
 
@@ -132,6 +135,9 @@ class SimCameraSource:
         self._reader: asyncio.StreamReader | None = None
         self._writer: asyncio.StreamWriter | None = None
         self.streaming = False
+        self.frames_rejected = 0  # frames dropped by the wire checks (FrameDecodeError), for the summary
+        self.last_rejection: str | None = None
+        self._consecutive_rejected = 0
 
     async def _connect(self) -> None:
         try:
@@ -172,14 +178,41 @@ class SimCameraSource:
             msg = f"camera stream tcp:{self._host}:{self._port}: not connected"
             raise CameraSourceError(msg)
         try:
-            head = await reader.readexactly(HEADER_STRUCT.size)
-            header = FrameHeader.unpack(head)
-            return decode_frame(header, await reader.readexactly(header.payload_size))
+            while True:
+                head = await reader.readexactly(HEADER_STRUCT.size)
+                try:
+                    header = FrameHeader.unpack(head)
+                    frame = decode_frame(header, await reader.readexactly(header.payload_size))
+                    self._consecutive_rejected = 0
+                    return frame
+                except FrameDecodeError as exc:  # a corrupted or hostile frame never reaches perception
+                    reader = await self._reject(exc, reader)
         except asyncio.IncompleteReadError:
             return None
+        except CameraSourceError:
+            raise
         except ConnectionError as exc:
             msg = f"camera stream tcp:{self._host}:{self._port}: connection lost ({exc})"
             raise CameraSourceError(msg) from exc
+
+    async def _reject(self, exc: FrameDecodeError, reader: asyncio.StreamReader) -> asyncio.StreamReader:
+        """Count and drop a bad frame; skip its bytes, or reconnect when the framing itself is lost."""
+        self.frames_rejected += 1
+        self.last_rejection = str(exc)
+        self._consecutive_rejected += 1
+        if self._consecutive_rejected > MAX_CONSECUTIVE_REJECTED:
+            msg = (f"camera stream tcp:{self._host}:{self._port}: {self._consecutive_rejected} bad frames in a row "
+                   f"(last: {exc})")
+            raise CameraSourceError(msg)
+        if exc.skip is not None:
+            await reader.readexactly(exc.skip)
+            return reader
+        # sizes cannot be trusted: the next frame boundary is unknown, so start a fresh stream
+        await self.aclose()
+        await self.start()
+        if self._reader is None:  # pragma: no cover - start either connects or raises
+            raise CameraSourceError(f"camera stream tcp:{self._host}:{self._port}: not connected")
+        return self._reader
 
     async def aclose(self) -> None:
         """Stop the stream and close the connection."""
