@@ -32,8 +32,9 @@ import shutil
 import signal
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Coroutine
 from pathlib import Path
+from typing import Any
 
 from gcs.embedded import EmbeddedSimFactory
 from gcs.flight import Flight, Progress
@@ -76,6 +77,17 @@ def _progress_printer(lockstep: bool) -> tuple[Progress, Callable[[], None]]:
     return update, live.stop
 
 
+async def _supervised(name: str, coro: Coroutine[Any, Any, None], flight: Flight) -> None:
+    """A background task that dies is a fault for the safety supervisor, not a torn-down TaskGroup."""
+    try:
+        await coro
+    except asyncio.CancelledError:
+        raise
+    except Exception as exc:
+        log.exception("task %s died", name)
+        flight.supervisor.report_dead_task(name, exc)
+
+
 async def fly(mission: Mission, args: argparse.Namespace, embedded: EmbeddedSimFactory | None = None) -> int:
     """Fly the mission; write tlog, signals.csv, summary.json, plots; return the exit code.
 
@@ -112,7 +124,8 @@ async def fly(mission: Mission, args: argparse.Namespace, embedded: EmbeddedSimF
     try:
         await flight.open()
         async with asyncio.TaskGroup() as tg:
-            cam = tg.create_task(flight.feed.run()) if flight.feed is not None else None
+            cam = tg.create_task(_supervised("camera feed", flight.feed.run(), flight)) \
+                if flight.feed is not None else None
             link_ok = await flight.preflight()
             if link_ok:
                 await flight.loop(progress)
@@ -130,9 +143,10 @@ async def fly(mission: Mission, args: argparse.Namespace, embedded: EmbeddedSimF
             log.exception("summary failed")
             summary = make_summary(flight.runner.stats, phases=flight.runner.fsm.phases(flight.runner.stats.mission_time_s),
                                    finished=False, aborted_reason=f"internal error while summarising: {exc}",
-                                   log_dir=flight.log_dir)
+                                   log_dir=flight.log_dir, abort_kind="internal_error")
         if not link_ok:
             summary["aborted_reason"] = "link failure: no heartbeat from the vehicle within 10 s"
+            summary["abort_kind"] = "link_lost"
         await flight.close()
         if view is not None:
             mark_operator_abort(summary)

@@ -84,6 +84,7 @@ class TestMissionSummary:
         s = make_summary(RunStats(), phases=[], finished=False, aborted_reason="link lost", log_dir=None)
         assert not s["success"] and not s["delivered"] and s["aborted_reason"] == "link lost"
         assert s["contact_force_mean_n"] is None and s["min_obstacle_clearance_m"] is None
+        assert s["collisions"] is None and s["abort_kind"] == "internal_error"
         write_summary(tmp_path / "s.json", s)  # no NaN/inf reaches the JSON
         json.loads((tmp_path / "s.json").read_text())
 

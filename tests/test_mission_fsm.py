@@ -45,7 +45,10 @@ class TestMissionFsm:
         (ev.LinkLost(30.0, 3.2), Phase.ABORTED, "link lost: no heartbeat for 3.2 s"),
         (ev.CommandRejected(30.0, "SetMode(EXTERNAL)", "TEMPORARILY_REJECTED"), Phase.ABORT_LAND,
          "command rejected: SetMode(EXTERNAL) (TEMPORARILY_REJECTED)"),
-        (ev.FailsafeEngaged(30.0, "POSITION"), Phase.ABORT_LAND, "autopilot failsafe: left external control for POSITION"),
+        (ev.FailsafeEngaged(30.0, "HOLD"), Phase.ABORTED, "autopilot failsafe: left external control for HOLD"),
+        (ev.PilotTakeover(30.0, "POSITION"), Phase.ABORTED,
+         "pilot takeover: the pilot switched to POSITION; the GCS stopped commanding"),
+        (ev.InternalError(30.0, "stale position"), Phase.ABORT_LAND, "internal error: stale position"),
         (ev.PhaseTimeout(30.0, "approach", 180.0), Phase.ABORT_LAND, "timeout: approach took longer than 180.0 s"),
         (ev.TargetLost(30.0, "no detection for 8.0 s"), Phase.ABORT_LAND, "target lost: no detection for 8.0 s"),
         (ev.OperatorAbort(30.0), Phase.ABORT_LAND, "operator abort"),
@@ -84,7 +87,8 @@ class TestMissionFsm:
     def test_that_every_airborne_phase_can_abort(self) -> None:
         airborne = {p for p in Phase} - {Phase.PREFLIGHT, Phase.DONE, Phase.ABORTED, Phase.ABORT_LAND}
         for p in airborne:
-            for e in (ev.LinkLost, ev.OperatorAbort, ev.PhaseTimeout, ev.CommandRejected, ev.FailsafeEngaged):
+            for e in (ev.LinkLost, ev.OperatorAbort, ev.PhaseTimeout, ev.CommandRejected, ev.FailsafeEngaged,
+                      ev.PilotTakeover, ev.InternalError):
                 assert (p, e) in TRANSITIONS, (p, e)
 
     def test_that_every_transition_is_recorded_with_vehicle_time(self) -> None:

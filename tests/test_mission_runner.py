@@ -99,17 +99,13 @@ class TestMissionRunner:
         assert (v[0] * tx + v[1] * ty) / math.hypot(tx, ty) > 0.05  # heading for the payload
         assert r.stats.mpc_solve_s
 
-    def test_that_leaving_external_control_is_a_failsafe_that_lands(self, mission, mpc) -> None:  # type: ignore[no-untyped-def]
+    def test_that_leaving_external_control_is_a_failsafe_the_gcs_yields_to(self, mission, mpc) -> None:  # type: ignore[no-untyped-def]
         r = _airborne(mission, mpc)
-        r.step(_obs(1.1, mode=FlightMode.HOLD, armed=True, pos=(0.0, 0.0, 1.2)))
-        assert r.phase is Phase.APPROACH  # a short glitch is tolerated
-        out = r.step(_obs(1.7, mode=FlightMode.HOLD, armed=True, pos=(0.0, 0.0, 1.2)))
-        assert r.phase is Phase.ABORT_LAND and "left external control for HOLD" in r.fsm.abort_reason
-        assert ev.Land() in out  # at once, then every 2 s while the mode is not LAND
-        assert ev.Land() not in r.step(_obs(1.8, mode=FlightMode.HOLD, armed=True, pos=(0.0, 0.0, 1.2)))
-        assert ev.Land() in r.step(_obs(3.8, mode=FlightMode.HOLD, armed=True, pos=(0.0, 0.0, 1.2)))
-        r.step(_obs(5.0, mode=FlightMode.LAND, armed=False))
-        assert r.phase is Phase.ABORTED
+        out = r.step(_obs(1.1, mode=FlightMode.HOLD, armed=True, pos=(0.0, 0.0, 1.2)))
+        assert r.phase is Phase.ABORTED and "left external control for HOLD" in r.fsm.abort_reason
+        assert r.fsm.abort_kind == "autopilot_failsafe"
+        assert out == []  # no LAND, no mode request: the autopilot flies now
+        assert r.step(_obs(3.8, mode=FlightMode.HOLD, armed=True, pos=(0.0, 0.0, 1.2))) == []
 
     def test_that_a_disarm_in_the_air_is_a_failsafe(self, mission, mpc) -> None:  # type: ignore[no-untyped-def]
         r = _airborne(mission, mpc)

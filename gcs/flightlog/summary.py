@@ -15,15 +15,19 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SUMMARY_KEYS", "RunStats", "make_summary", "percentiles_ms", "write_summary"]
+__all__ = ["ABORT_KINDS", "METRICS_SOURCES", "SUMMARY_KEYS", "RunStats", "make_summary", "percentiles_ms", "write_summary"]
 
 SUMMARY_KEYS: tuple[str, ...] = (
-    "success", "grasped", "delivered", "aborted_reason", "phases", "mission_time_s", "wall_time_s",
+    "success", "grasped", "delivered", "aborted_reason", "abort_kind", "phases", "mission_time_s", "wall_time_s",
     "payload_final_error_m", "min_obstacle_clearance_m", "collisions", "contact_force_mean_n",
     "contact_force_rms_error_n", "contact_force_max_n", "contact_speed_m_s", "landing_speed_m_s",
     "payload_mass_estimate_kg", "payload_prior_error_m", "payload_estimate_error_m",
-    "first_detection_t_s", "mpc_solve_ms", "messages_dropped", "log_dir",
+    "first_detection_t_s", "mpc_solve_ms", "messages_dropped", "log_dir", "metrics_source",
 )
+# the contract's abort kinds (DESIGN.md); a finer kind of a limit (issue 11) may be added to it
+ABORT_KINDS = ("pilot_takeover", "autopilot_failsafe", "link_lost", "internal_error", "payload_absent", "target_lost",
+               "grasp_failed", "payload_too_heavy", "timeout", "operator", "preflight")
+METRICS_SOURCES = ("simulator_truth", "vehicle_estimate")
 
 
 @dataclass
@@ -36,7 +40,7 @@ class RunStats:
     dropoff_xy_m: tuple[float, float] = (0.0, 0.0)
     dropoff_radius_m: float = 0.5
     min_clearance_m: float = math.inf  # vehicle hull to obstacle surface
-    collisions: int = 0
+    collisions: int | None = None  # known only from simulator truth: null on a real vehicle, never 0
     contact_forces_n: list[float] = field(default_factory=list)  # over the settled force-control window
     contact_force_peak_n: float | None = None  # max over the whole contact (incl. the first transient)
     nominal_force_n: float = 2.0
@@ -69,8 +73,19 @@ def percentiles_ms(samples_s: list[float]) -> dict[str, float | None]:
 
 def make_summary(stats: RunStats, *, phases: list[dict[str, Any]], finished: bool,
                  aborted_reason: str | None, log_dir: Path | str | None,
-                 include_wall_time: bool = True) -> dict[str, Any]:
-    """Build the summary object (DESIGN.md contract). `finished` = the FSM reached `done`."""
+                 include_wall_time: bool = True, abort_kind: str | None = None,
+                 metrics_source: str = "vehicle_estimate") -> dict[str, Any]:
+    """Build the summary object (DESIGN.md contract). `finished` = the FSM reached `done`.
+
+    `metrics_source` says where `delivered`, `payload_final_error_m`, `min_obstacle_clearance_m` and
+    `collisions` come from: `simulator_truth` when the composition root provided the simulator's
+    truth, else `vehicle_estimate` (the release point and clearance from telemetry; collisions null).
+    """
+    if metrics_source not in METRICS_SOURCES:
+        msg = f"metrics_source {metrics_source!r} is not one of {METRICS_SOURCES}"
+        raise ValueError(msg)
+    if aborted_reason is not None and abort_kind is None:
+        abort_kind = "internal_error"  # an abort nobody classified is ours
     final = stats.payload_final_xy_m or stats.released_xy_m
     error = None
     if final is not None and stats.released_xy_m is not None:
@@ -82,12 +97,13 @@ def make_summary(stats: RunStats, *, phases: list[dict[str, Any]], finished: boo
         "grasped": stats.grasped,
         "delivered": delivered,
         "aborted_reason": aborted_reason,
+        "abort_kind": abort_kind if aborted_reason is not None else None,
         "phases": phases,
         "mission_time_s": _r(stats.mission_time_s, 3),
         "wall_time_s": _r(stats.wall_time_s, 3) if include_wall_time else None,
         "payload_final_error_m": _r(error),
         "min_obstacle_clearance_m": _r(stats.min_clearance_m),
-        "collisions": int(stats.collisions),
+        "collisions": int(stats.collisions) if stats.collisions is not None else None,
         "contact_force_mean_n": _r(float(f.mean())) if f.size else None,
         "contact_force_rms_error_n": _r(float(np.sqrt(np.mean((f - stats.nominal_force_n) ** 2))))
         if f.size else None,
@@ -103,6 +119,7 @@ def make_summary(stats: RunStats, *, phases: list[dict[str, Any]], finished: boo
         "mpc_solve_ms": percentiles_ms(stats.mpc_solve_s),
         "messages_dropped": int(stats.messages_dropped),
         "log_dir": str(log_dir) if log_dir is not None else None,
+        "metrics_source": metrics_source,
     }
     if tuple(out) != SUMMARY_KEYS:  # the contract's order, kept in one place
         msg = f"summary keys drifted from the contract: {tuple(out)}"
@@ -114,4 +131,15 @@ def write_summary(path: Path, summary: dict[str, Any]) -> None:
     """Write the summary as indented JSON (NaN never appears: unknowns are null)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    path.write_text(json.dumps(_finite(summary), indent=2, allow_nan=False) + "\n", encoding="utf-8")
+
+
+def _finite(v: Any) -> Any:
+    """Non-finite floats anywhere (extra keys added by the app) become null: a summary is always written."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, dict):
+        return {k: _finite(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_finite(x) for x in v]
+    return v

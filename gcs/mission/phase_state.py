@@ -11,8 +11,9 @@ Vehicle times [s]; `-inf` means "never", None "not yet in this phase".
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+from gcs.autopilot import FlightMode
 from gcs.force import PayloadWeigher
 
 __all__ = ["CommandPacing", "GraspAttempt", "LandTimers", "LiftTimers", "ReleaseTimers", "Supervision"]
@@ -34,8 +35,11 @@ class CommandPacing:
 class Supervision:
     """Failsafe watch (did the autopilot leave external control?) and the phase-group clock."""
 
-    external_seen: bool = False  # external control was granted once: leaving it now is a failsafe
-    not_external_since: float | None = None
+    external_seen: bool = False  # external control was granted once: a disarm now is a failsafe
+    in_control: bool = False  # we commanded a mode or an arm: from now on an uncommanded mode is a yield
+    armed_seen: bool = False
+    last_mode: FlightMode = FlightMode.UNKNOWN
+    commanded_modes: set[FlightMode] = field(default_factory=set)
     group_start_t: float = 0.0  # start of the current timeout group (e.g. approach + descend)
     clearance_next_t: float = _NEVER  # next 10 Hz clearance sample
 
