@@ -281,7 +281,11 @@ class StreamBuilder:
 
     def _sys_status(self) -> Any:
         mv, ca, pct = self._battery()
-        return self.ap.mav.sys_status_encode(_SENSORS, _SENSORS, _SENSORS, 250, mv, ca, pct, 0, 0, 0, 0, 0, 0)
+        sensors = _SENSORS
+        fs = self.ap.failsafes
+        if fs is not None and fs.rc_present(self.ap.t_s):  # sim.realism.pilot: RC (or joystick) as PX4 reports it
+            sensors |= mav.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
+        return self.ap.mav.sys_status_encode(sensors, sensors, sensors, 250, mv, ca, pct, 0, 0, 0, 0, 0, 0)
 
     def _battery_status(self) -> Any:
         mv, ca, pct = self._battery()

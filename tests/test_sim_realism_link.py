@@ -47,6 +47,8 @@ class TestFrames:
         att = p.last("ATTITUDE", msgs)
         assert att.yaw == pytest.approx(math.pi / 2 - 0.3, abs=0.05)  # yaw from north, as PX4
         assert truth["source"] == "simulator truth" and truth["position_m"][0] == pytest.approx(START[0], abs=0.01)
+        st = p.last("SYS_STATUS", msgs)  # the safety pilot's RC receiver, as PX4 reports it
+        assert st.onboard_control_sensors_health & mav.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
         assert truth["local_origin_m"][:2] == pytest.approx(START[:2], abs=0.01)  # body origin above the feet
 
     async def test_that_ideal_keeps_the_world_frame_on_the_wire(self) -> None:
@@ -54,6 +56,7 @@ class TestFrames:
             msgs = await run(p.step, 1.0)
         lp = p.last("LOCAL_POSITION_NED", msgs)
         assert (lp.x, lp.y) == pytest.approx((START[1], START[0]), abs=0.01)
+        assert not p.last("SYS_STATUS", msgs).onboard_control_sensors_present & mav.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
 
     async def test_that_local_setpoints_are_relative_to_the_boot_position(self) -> None:
         async with lockstep_sim(_cfg("px4")) as (srv, p):
