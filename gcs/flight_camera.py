@@ -67,7 +67,9 @@ class FlightCamera:
     @property
     def source_name(self) -> str:
         """What the summary's `camera_source` says."""
-        return self.cfg.kind if self.feed is not None or self.cfg.kind == "none" else f"none ({self.cfg.kind} failed)"
+        if self.cfg.kind == "none" or (self.feed is not None and self.error is None):
+            return self.cfg.kind
+        return f"none ({self.cfg.kind} failed)"
 
     def _source_config(self, sim: EmbeddedSim | None, embedded: bool) -> FrameSourceConfig | None:
         if self.cfg.kind != "sim":

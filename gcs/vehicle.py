@@ -25,11 +25,12 @@ Usage::
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import math
 import struct
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 from numpy.typing import ArrayLike
 
@@ -107,6 +108,8 @@ class Vehicle:
         self._state_listeners: list[Callable[[VehicleState], None]] = []
         self._t0 = conn.now()
         self._remove = conn.add_listener(self._on_message, TELEMETRY_TYPES)
+        self.autopilots: dict[tuple[int, int], MAVLinkMessage] = {}  # first HEARTBEAT of each autopilot seen
+        self._remove_hb = conn.add_listener(self._on_heartbeat, ("HEARTBEAT",))
 
     # -- state --------------------------------------------------------------------------
     @property
@@ -141,6 +144,41 @@ class Vehicle:
             raise LinkTimeout(msg) from None
         return self.state
 
+    def _on_heartbeat(self, msg: Any) -> None:  # a decoded HEARTBEAT (IO edge)
+        # an autopilot: a HEARTBEAT with an autopilot type, not a GCS (QGC, another GCS, a camera)
+        if msg.autopilot != dialect.MAV_AUTOPILOT_INVALID and msg.type != dialect.MAV_TYPE_GCS:
+            self.autopilots.setdefault((msg.get_srcSystem(), msg.get_srcComponent()), msg)
+
+    def retarget(self, system_id: int, component_id: int) -> None:
+        """Address `system_id/component_id` from now on: commands, setpoints, telemetry, link loss."""
+        self.target = Target(system_id, component_id)
+        self.tracker.system_id, self.tracker.component_id = system_id, component_id
+        self.conn.peer_system_id, self.conn.peer_component_id = system_id, component_id  # link loss: its heartbeat
+
+    async def discover(self, timeout_s: float = 10.0, target_system: int | None = None) -> tuple[int, int]:
+        """Wait for the autopilot and target it: the first HEARTBEAT with an autopilot type other than
+        INVALID (or from `target_system`); returns its (system, component).
+
+        Raises:
+            LinkTimeout: no such HEARTBEAT within `timeout_s`.
+        """
+        deadline = self.conn.now() + timeout_s
+        while True:
+            found = [k for k in self.autopilots if target_system is None or k[0] == target_system]
+            if found:
+                sysid, compid = found[0]
+                self.retarget(sysid, compid)
+                self.tracker.handle(self.autopilots[found[0]])  # its heartbeat counts at once
+                self._changed.set()
+                return sysid, compid
+            left = deadline - self.conn.now()
+            if left <= 0:
+                which = f"system {target_system}" if target_system is not None else "any autopilot"
+                msg = f"no autopilot HEARTBEAT from {which} within {timeout_s:g} s"
+                raise LinkTimeout(msg)
+            with contextlib.suppress(LinkTimeout):
+                await self.conn.wait_for("HEARTBEAT", None, min(left, 0.2))
+
     async def wait_connected(self, timeout_s: float = 10.0) -> VehicleState:
         """Wait for the autopilot's first HEARTBEAT."""
         return await self.wait_until(lambda s: s.heartbeats > 0, timeout_s, "autopilot heartbeat")
@@ -148,10 +186,12 @@ class Vehicle:
     def close(self) -> None:
         """Detach from the connection (the streamer stops sending)."""
         self._remove()
+        self._remove_hb()
         self.streamer.stop()
 
     async def aclose(self) -> None:
         self._remove()
+        self._remove_hb()
         await self.streamer.aclose()
 
     # -- commands -----------------------------------------------------------------------

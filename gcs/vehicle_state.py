@@ -9,7 +9,12 @@ telemetry says, in world ENU / body FLU. The autopilot's NED/FRD is converted he
   ATTITUDE -> attitude quaternion body FLU -> world ENU, yaw REP-103, body rates FLU;
 * HEARTBEAT from the autopilot (target system/component only, as MAVSDK) -> armed,
   flight mode (decoded by the autopilot profile into a neutral `FlightMode`), system status; EXTENDED_SYS_STATE -> landed state;
-* UG_GRIPPER_STATUS -> load-cell force (compression +), beta, state, attachment.
+* UG_GRIPPER_STATUS -> load-cell force (compression +), beta, state, attachment;
+* GPS_GLOBAL_ORIGIN -> the estimator's geodetic origin (for a geodetic mission frame).
+
+Frames: LOCAL_POSITION_NED is relative to the autopilot's estimator origin (PX4: where it booted);
+`VehicleStateTracker.anchor(offset)` (set once at preflight, `gcs.preflight.anchor_offset`) maps it
+into the mission frame, so obstacles, payload and drop-off stay in mission coordinates everywhere.
 
 Vehicle time ``t_s`` comes from the messages' ``time_boot_ms`` / ``time_usec`` (the
 core runs on it); the latest value seen is kept (it never goes backwards).
@@ -29,7 +34,7 @@ from mavlink_dialect.codec import MAVLinkMessage, dialect
 __all__ = ["GripperStatus", "VehicleState", "VehicleStateTracker", "TELEMETRY_TYPES"]
 
 TELEMETRY_TYPES = ("HEARTBEAT", "LOCAL_POSITION_NED", "ATTITUDE", "ATTITUDE_QUATERNION",
-                   "EXTENDED_SYS_STATE", "UG_GRIPPER_STATUS")
+                   "EXTENDED_SYS_STATE", "UG_GRIPPER_STATUS", "GPS_GLOBAL_ORIGIN")
 
 
 def _zeros() -> np.ndarray:
@@ -61,6 +66,8 @@ class VehicleState:
     position_enu_m: np.ndarray = field(default_factory=_zeros)
     velocity_enu_m_s: np.ndarray = field(default_factory=_zeros)
     position_t_s: float = math.nan  # vehicle time of the position [s]; NaN before any
+    local_position_enu_m: np.ndarray = field(default_factory=_zeros)  # the autopilot's own local frame, unanchored
+    gps_origin: tuple[float, float, float] | None = None  # GPS_GLOBAL_ORIGIN (lat_deg, lon_deg, alt_m AMSL)
     q_enu_flu: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
     roll_rad: float = 0.0  # about body x (forward), REP-103
     pitch_rad: float = 0.0  # about body y (left): nose down is positive
@@ -106,6 +113,15 @@ class VehicleStateTracker:
         self.component_id = component_id
         self.profile = profile
         self.state = VehicleState()
+        # mission frame = autopilot local ENU + this offset (set once at preflight by `anchor`); the one
+        # place where the autopilot's frame (its estimator origin) becomes the mission's
+        self.origin_offset_enu_m = np.zeros(3)
+
+    def anchor(self, offset_enu_m: np.ndarray | tuple[float, float, float]) -> None:
+        """Map the autopilot's local frame into the mission frame: position = local + offset."""
+        self.origin_offset_enu_m = np.asarray(offset_enu_m, dtype=float).reshape(3).copy()
+        local = self.state.local_position_enu_m
+        self.state = replace(self.state, position_enu_m=local + self.origin_offset_enu_m)
 
     def handle(self, msg: MAVLinkMessage) -> bool:
         """Update from ``msg``; return True if the state changed."""
@@ -134,8 +150,12 @@ class VehicleStateTracker:
 
     def _on_local_position_ned(self, m: dialect.MAVLink_local_position_ned_message) -> dict[str, object]:
         t = m.time_boot_ms * 1e-3
-        return dict(position_enu_m=frames.ned_to_enu([m.x, m.y, m.z]),
+        local = frames.ned_to_enu([m.x, m.y, m.z])
+        return dict(position_enu_m=local + self.origin_offset_enu_m, local_position_enu_m=local,
                     velocity_enu_m_s=frames.ned_to_enu([m.vx, m.vy, m.vz]), position_t_s=t, t_s=self._t(t))
+
+    def _on_gps_global_origin(self, m: dialect.MAVLink_gps_global_origin_message) -> dict[str, object]:
+        return dict(gps_origin=(m.latitude * 1e-7, m.longitude * 1e-7, m.altitude * 1e-3))
 
     def _attitude(self, t: float, q_ned_frd: np.ndarray, rates_frd: list[float]) -> dict[str, object]:
         q = frames.quat_ned_frd_to_enu_flu(q_ned_frd)

@@ -97,11 +97,13 @@ class TestCameraChoice:
         assert s["aborted_reason"] == "preflight failed: camera.required is true but the camera is 'none'"
         assert [p["name"] for p in s["phases"]][-1] != "takeoff" and not s["grasped"]
 
-    @pytest.mark.skipif(realsense_available(), reason="pyrealsense2 is installed")
-    def test_that_realsense_without_the_package_fails_preflight_naming_it(self, tmp_path: Path) -> None:
+    def test_that_realsense_without_the_package_or_a_device_fails_preflight_naming_why(self, tmp_path: Path) -> None:
         rc, s, _, err = _fly(tmp_path, SHORT, "--camera", "realsense")
         assert rc == 1 and s["camera_source"] == "none (realsense failed)"
-        assert "pyrealsense2" in s["aborted_reason"] and "aerograsp[realsense]" in err
+        if realsense_available():  # the package (the `realsense` extra) but no camera on this machine
+            assert "no RealSense device connected" in s["aborted_reason"]
+        else:
+            assert "pyrealsense2" in s["aborted_reason"] and "aerograsp[realsense]" in err
 
     def test_that_a_bad_camera_text_is_bad_input(self, tmp_path: Path) -> None:
         proc = _aerograsp("run", str(SHORT), "--camera", "webcam")

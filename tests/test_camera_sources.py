@@ -53,6 +53,13 @@ class TestRealSense:
         with pytest.raises(CameraSourceError, match=r"pyrealsense2.*aerograsp\[realsense\]"):
             make_frame_source(parse_camera("realsense:123456789012"))
 
+    @pytest.mark.skipif(not realsense_available(), reason="pyrealsense2 (the realsense extra) not installed")
+    async def test_that_without_a_device_start_says_so(self) -> None:
+        src = make_frame_source(parse_camera("realsense:123456789012"))
+        with pytest.raises(CameraSourceError, match="no RealSense device connected|no device with serial"):
+            await src.start()
+        assert not src.streaming
+
     def test_that_alignment_with_identical_cameras_keeps_the_depth(self) -> None:
         frame, _ = _scene(1, GREEN_RGB)
         out = align_depth_to_color(frame.depth_m, K, K, np.eye(3), np.zeros(3))
