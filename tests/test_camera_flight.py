@@ -21,6 +21,7 @@ SHORT = ROOT / "tests" / "data" / "missions" / "e2e_short.yaml"
 OFFSET_S, DRIFT_PPM = 1234.5, 400.0
 
 pytestmark = pytest.mark.slow
+Flown = tuple[int, dict[str, Any], Path, str]  # exit code, summary, log dir, stderr
 
 
 def _mission(tmp: Path, name: str, **changes: Any) -> Path:
@@ -56,7 +57,7 @@ def fixture_clock_flight(tmp_path_factory: pytest.TempPathFactory) -> tuple[int,
 
 
 class TestOneClock:
-    def test_that_the_payload_estimate_stays_within_2_cm_with_a_clock_offset_and_drift(self, clock_flight) -> None:  # type: ignore[no-untyped-def]
+    def test_that_the_payload_estimate_stays_within_2_cm_with_a_clock_offset_and_drift(self, clock_flight: Flown) -> None:
         rc, s, log_dir, err = clock_flight
         assert rc == 0, err[-2000:]
         sync = s["timesync"]
@@ -73,7 +74,7 @@ class TestOneClock:
 
 
 class TestRecordReplay:
-    def test_that_a_recorded_flight_replays_to_its_logged_detections(self, clock_flight) -> None:  # type: ignore[no-untyped-def]
+    def test_that_a_recorded_flight_replays_to_its_logged_detections(self, clock_flight: Flown) -> None:
         rc, s, log_dir, err = clock_flight
         assert rc == 0, err[-2000:]
         frames = list((log_dir / "camera" / "rgb").glob("*.png"))
