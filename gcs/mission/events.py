@@ -17,7 +17,7 @@ __all__ = [
     "Event", "PreflightPassed", "PreflightFailed", "TakeoffReached", "TargetLocked", "TargetLost",
     "FunnelEntered", "FunnelLeft", "ContactDetected", "ForceSteady", "Jammed", "GraspConfirmed",
     "GraspRetry", "GraspFailed", "AtDropoff", "Released", "AtHome", "Landed", "LinkLost",
-    "CommandRejected", "FailsafeEngaged", "PhaseTimeout", "OperatorAbort",
+    "CommandRejected", "FailsafeEngaged", "PilotTakeover", "InternalError", "PhaseTimeout", "OperatorAbort",
     # commands
     "Command", "Arm", "Disarm", "SetMode", "VelocitySetpoint", "AttitudeThrustSetpoint", "GripperClose",
     "GripperOpen", "Land", "Hold",
@@ -156,9 +156,35 @@ class FailsafeEngaged(Event):
 
 
 @dataclass(frozen=True, slots=True)
+class PilotTakeover(Event):
+    """The pilot switched the autopilot to a mode of theirs (RC takeover): the GCS yields at once."""
+
+    mode: str  # the FlightMode the pilot selected
+
+
+@dataclass(frozen=True, slots=True)
+class InternalError(Event):
+    """The GCS itself failed (exception, dead task, non-finite or stale input): hold, then land."""
+
+    reason: str
+
+
+@dataclass(frozen=True, slots=True)
 class PhaseTimeout(Event):
     phase: str
     limit_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class LimitExceeded(Event):
+    """A measured value broke a limit of the airframe or a sensor (abort to land).
+
+    kind: the summary's abort_kind (payload_too_heavy, thrust_saturated, load_cell_fault);
+    reason: names the phase, the measured value and the limit.
+    """
+
+    kind: str
+    reason: str
 
 
 @dataclass(frozen=True, slots=True)

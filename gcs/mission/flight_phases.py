@@ -23,6 +23,7 @@ __all__ = ["tick_abort_land", "tick_approach", "tick_land", "tick_preflight", "t
            "tick_transit"]
 
 _G0 = 9.80665
+_HOLD_BEFORE_LAND_S = 2.0  # internal error: hover this long in the autopilot's HOLD before landing
 _DESCEND_RADIUS_M = 0.5  # approach -> descend inside this xy distance of the confirmed payload
 EXTERNAL = FlightMode.EXTERNAL
 
@@ -145,11 +146,19 @@ def tick_land(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> None
 
 
 def tick_abort_land(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> None:
-    """The autopilot's LAND until disarmed."""
+    """The autopilot's LAND until disarmed. After an internal error: the autopilot's HOLD first
+    (`_HOLD_BEFORE_LAND_S`), then LAND only where no obstacle is under the hull (else stay in HOLD)."""
     pace = r.pacing
     if not obs.armed:
         r.fire(ev.Landed(obs.t_s, abs(obs.velocity_m_s[2])))
         return
+    if r.fsm.abort_kind == "internal_error":
+        since = obs.t_s - r.fsm.t_phase_s
+        if since < _HOLD_BEFORE_LAND_S or not r.landing_allowed(obs):
+            if obs.mode != FlightMode.HOLD and obs.t_s - pace.mode_t > 2.0:
+                pace.mode_t = obs.t_s
+                out.append(ev.Hold())
+            return
     if obs.mode != FlightMode.LAND and obs.t_s - pace.land_t > 2.0:
         pace.land_t = obs.t_s
         out.append(ev.Land())

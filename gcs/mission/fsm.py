@@ -9,8 +9,10 @@ Rule 2: the nominal chain is preflight -> takeoff -> approach -> descend -> cont
         -> transit -> release -> return -> land -> done. Only `lift` branches: GraspRetry goes back to
         approach (the runner reopens the membrane first), GraspFailed aborts.
 Rule 3: every airborne phase accepts the abort events. LinkLost ends in `aborted` at once (nothing
-        can be commanded; the autopilot's own offboard-loss failsafe flies); every other abort goes
-        to `abort_land`, where the runner commands a landing, and ends in `aborted` once landed.
+        can be commanded; the autopilot's own offboard-loss failsafe flies), and so do PilotTakeover
+        and FailsafeEngaged (the GCS yields: someone else flies now, DESIGN.md); every other abort
+        goes to `abort_land`, where the runner commands a landing (InternalError: hold first), and
+        ends in `aborted` once landed. `abort_kind` classifies the first abort (summary contract).
 Rule 4: `done` and `aborted` are terminal: they accept nothing. The first abort's reason is kept.
 Rule 5: every transition is recorded with its vehicle time; `phases()` turns that record into the
         summary's `phases` list.
@@ -26,7 +28,7 @@ from enum import Enum
 from gcs.mission import events as ev
 from gcs.mission.errors import MissionStateError
 
-__all__ = ["TRANSITIONS", "MissionFsm", "Phase", "Transition"]
+__all__ = ["TRANSITIONS", "MissionFsm", "Phase", "Transition", "abort_kind", "abort_reason"]
 
 log = logging.getLogger(__name__)
 
@@ -51,7 +53,8 @@ class Phase(str, Enum):
 P = Phase
 _AIRBORNE = (P.TAKEOFF, P.APPROACH, P.DESCEND, P.CONTACT, P.CLOSE, P.LIFT, P.TRANSIT, P.RELEASE,
              P.RETURN, P.LAND)
-_ABORTS_TO_LAND = (ev.CommandRejected, ev.FailsafeEngaged, ev.PhaseTimeout, ev.OperatorAbort)
+_ABORTS_TO_LAND = (ev.CommandRejected, ev.InternalError, ev.PhaseTimeout, ev.OperatorAbort, ev.LimitExceeded)
+_YIELDS = (ev.LinkLost, ev.PilotTakeover, ev.FailsafeEngaged)  # someone else flies: end our control at once
 
 TRANSITIONS: dict[tuple[Phase, type[ev.Event]], Phase] = {
     # Rule 2: the nominal chain
@@ -60,6 +63,9 @@ TRANSITIONS: dict[tuple[Phase, type[ev.Event]], Phase] = {
     (P.PREFLIGHT, ev.LinkLost): P.ABORTED,
     (P.PREFLIGHT, ev.OperatorAbort): P.ABORTED,
     (P.PREFLIGHT, ev.PhaseTimeout): P.ABORTED,
+    (P.PREFLIGHT, ev.InternalError): P.ABORTED,
+    (P.PREFLIGHT, ev.PilotTakeover): P.ABORTED,
+    (P.PREFLIGHT, ev.FailsafeEngaged): P.ABORTED,
     (P.TAKEOFF, ev.TakeoffReached): P.APPROACH,
     (P.APPROACH, ev.TargetLocked): P.APPROACH,
     (P.APPROACH, ev.FunnelEntered): P.DESCEND,
@@ -79,18 +85,41 @@ TRANSITIONS: dict[tuple[Phase, type[ev.Event]], Phase] = {
     (P.RETURN, ev.AtHome): P.LAND,
     (P.LAND, ev.Landed): P.DONE,
     # Rule 3: aborts
-    **{(s, ev.LinkLost): P.ABORTED for s in _AIRBORNE},
+    **{(s, e): P.ABORTED for s in (*_AIRBORNE, P.ABORT_LAND) for e in _YIELDS},
     **{(s, e): P.ABORT_LAND for s in _AIRBORNE for e in _ABORTS_TO_LAND},
     (P.ABORT_LAND, ev.Landed): P.ABORTED,
-    (P.ABORT_LAND, ev.LinkLost): P.ABORTED,
     (P.ABORT_LAND, ev.PhaseTimeout): P.ABORTED,
     (P.ABORT_LAND, ev.OperatorAbort): P.ABORT_LAND,
     (P.ABORT_LAND, ev.CommandRejected): P.ABORT_LAND,
-    (P.ABORT_LAND, ev.FailsafeEngaged): P.ABORT_LAND,
+    (P.ABORT_LAND, ev.InternalError): P.ABORT_LAND,
 }
 
 _REASON_EVENTS = (ev.PreflightFailed, ev.LinkLost, ev.CommandRejected, ev.FailsafeEngaged, ev.PhaseTimeout,
-                  ev.OperatorAbort, ev.TargetLost, ev.GraspFailed)
+                  ev.OperatorAbort, ev.TargetLost, ev.GraspFailed, ev.PilotTakeover, ev.InternalError, ev.LimitExceeded)
+
+
+def abort_kind(event: ev.Event) -> str:
+    """The summary's `abort_kind` (DESIGN.md summary contract) for the first abort event."""
+    match event:
+        case ev.PreflightFailed():
+            return "preflight"
+        case ev.LinkLost():
+            return "link_lost"
+        case ev.PilotTakeover():
+            return "pilot_takeover"
+        case ev.FailsafeEngaged() | ev.CommandRejected():  # the autopilot took or refused control
+            return "autopilot_failsafe"
+        case ev.PhaseTimeout():
+            return "timeout"
+        case ev.OperatorAbort():
+            return "operator"
+        case ev.TargetLost(reason=r):
+            return "payload_absent" if "not seen" in r else "target_lost"
+        case ev.GraspFailed():
+            return "grasp_failed"
+        case ev.LimitExceeded(kind=k):
+            return k
+    return "internal_error"
 
 
 def abort_reason(event: ev.Event) -> str:
@@ -104,10 +133,16 @@ def abort_reason(event: ev.Event) -> str:
             return f"command rejected: {c} ({r})"
         case ev.FailsafeEngaged(mode=m):
             return f"autopilot failsafe: left external control for {m}"
+        case ev.PilotTakeover(mode=m):
+            return f"pilot takeover: the pilot switched to {m}; the GCS stopped commanding"
+        case ev.InternalError(reason=r):
+            return f"internal error: {r}"
         case ev.PhaseTimeout(phase=p, limit_s=lim):
             return f"timeout: {p} took longer than {lim:.1f} s"
         case ev.OperatorAbort(reason=r):
             return r
+        case ev.LimitExceeded(kind=k, reason=r):
+            return f"{k.replace('_', ' ')}: {r}"
         case ev.TargetLost(reason=r):
             return f"target lost: {r}"
         case ev.GraspFailed(mass_kg=m, attempt=a):
@@ -133,6 +168,7 @@ class MissionFsm:
         self.t_phase_s = t_start_s
         self.transitions: list[Transition] = []
         self.abort_reason: str | None = None
+        self.abort_kind: str | None = None  # DESIGN.md summary contract, set with abort_reason
 
     @property
     def terminal(self) -> bool:
@@ -154,6 +190,7 @@ class MissionFsm:
         if isinstance(event, _REASON_EVENTS) and self.abort_reason is None and target in (
                 Phase.ABORT_LAND, Phase.ABORTED):
             self.abort_reason = abort_reason(event)
+            self.abort_kind = abort_kind(event)
         if target is not self.phase:
             self.transitions.append(Transition(event.t_s, self.phase, target, type(event).__name__))
             log.info("t=%.2f s %s -> %s on %s", event.t_s, self.phase.value, target.value, type(event).__name__)

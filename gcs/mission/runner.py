@@ -175,6 +175,27 @@ class MissionRunner:
         self._row(obs, out)
         return out
 
+    def fail(self, t_s: float, reason: str) -> None:
+        """The safety supervisor's entry: an internal error (hold, then land; abort_kind internal_error)."""
+        self.handle(ev.InternalError(t_s, reason))
+
+    def note_commanded(self, out: list[ev.Command]) -> None:
+        """Remember the modes we asked for (also the safety supervisor's): only those are not a
+        takeover (see `_watch`)."""
+        sv = self.supervision
+        for c in out:
+            if isinstance(c, ev.SetMode):
+                sv.commanded_modes.add(self.profile.parse_mode(c.mode))
+                sv.in_control = True
+            elif isinstance(c, ev.Land):
+                sv.commanded_modes.add(FlightMode.LAND)
+                sv.in_control = True
+            elif isinstance(c, ev.Hold):
+                sv.commanded_modes.add(FlightMode.HOLD)
+                sv.in_control = True
+            elif isinstance(c, ev.Arm):
+                sv.in_control = True
+
     def fire(self, event: ev.Event) -> None:
         """Record `event`, apply it to the FSM and run the entry actions of a new phase."""
         before = self.fsm.phase
@@ -199,21 +220,32 @@ class MissionRunner:
 
     # ------------------------------------------------------------------------------ supervision
     def _watch(self, obs: Observation) -> None:
-        """Failsafe and timeouts: the autopilot left external control, or a phase group took too long."""
+        """Yield to the pilot and the autopilot, then phase-group timeouts.
+
+        A mode change the runner did not command (DESIGN.md "yields to the pilot") ends our control at
+        once: a pilot mode is a takeover, anything else the autopilot's failsafe. It counts from the
+        first commanded mode or arm on (take-off included); the FSM then ends the mission without a
+        command, so nothing re-arms, re-requests a mode or spams LAND.
+        """
         sv = self.supervision
         if sv.external_seen and not obs.armed and self.phase in _EXTERNAL_PHASES - {P.LAND}:
             self.fire(ev.FailsafeEngaged(obs.t_s, "DISARMED"))  # disarmed in the air: crash or kill switch
             return
-        if obs.mode == FlightMode.EXTERNAL:
-            sv.external_seen = True
-            sv.not_external_since = None
-        elif self.phase in _EXTERNAL_PHASES and sv.external_seen and not (
-                self.phase is P.LAND and obs.mode == FlightMode.LAND and self.pacing.land_t > -math.inf):
-            if sv.not_external_since is None:
-                sv.not_external_since = obs.t_s
-            elif obs.t_s - sv.not_external_since > 0.5:
-                self.fire(ev.FailsafeEngaged(obs.t_s, str(obs.mode) if obs.mode else "unknown"))
+        if obs.mode == FlightMode.EXTERNAL:  # we fly it: from now on any other mode is someone else's
+            sv.external_seen = sv.in_control = True
+            sv.commanded_modes.add(FlightMode.EXTERNAL)
+        if obs.mode not in (FlightMode.UNKNOWN, sv.last_mode):
+            previous, sv.last_mode = sv.last_mode, obs.mode
+            uncommanded = obs.mode not in sv.commanded_modes and previous is not FlightMode.UNKNOWN
+            if uncommanded and sv.in_control and obs.armed:
+                event: ev.Event = (ev.PilotTakeover(obs.t_s, str(obs.mode)) if obs.mode.pilot
+                                   else ev.FailsafeEngaged(obs.t_s, str(obs.mode)))
+                self.fire(event)
                 return
+        if sv.in_control and not obs.armed and sv.armed_seen and self.phase is P.TAKEOFF:
+            self.fire(ev.FailsafeEngaged(obs.t_s, "DISARMED"))  # disarmed during take-off: never re-arm
+            return
+        sv.armed_seen = sv.armed_seen or obs.armed
         to = self.m.timeouts
         limits = {P.PREFLIGHT: to.preflight_s, P.TAKEOFF: to.takeoff_s, P.APPROACH: to.approach_s,
                   P.DESCEND: to.approach_s, P.CONTACT: to.contact_s, P.CLOSE: to.contact_s, P.LIFT: to.contact_s,
@@ -239,6 +271,12 @@ class MissionRunner:
             msg = f"mission {self.m.name!r}: force mode in phase {self.phase.value} before a passed preflight"
             raise RuntimeError(msg)
         return self.force
+
+    def landing_allowed(self, obs: Observation) -> bool:
+        """No obstacle ellipse under the hull (a vertical landing here touches only the ground)."""
+        if not self.obstacles:
+            return True
+        return bool(self._clearance.distance(obs.position_m[:2]) > self.m.vehicle.body_radius_m)
 
     def membrane_gap(self, obs: Observation, top_z: float) -> float:
         """Height of the gripper membrane above `top_z` [m]."""
