@@ -10,7 +10,6 @@ from __future__ import annotations
 import contextlib
 import json
 import socket
-import struct
 import subprocess
 import sys
 import threading
@@ -62,8 +61,6 @@ def _sim(mission: Path, gcs_port: int, pilot_port: int) -> Iterator[subprocess.P
                 break
         assert proc.poll() is None, "the simulator did not start"
         threading.Thread(target=proc.stdout.read, daemon=True).start()  # keep its pipe drained
-        # the operator's set-up, as with QGroundControl: PX4's default NAV_DLL_ACT 0 (disabled) is refused
-        assert _Pilot(pilot_port).set_param_int("NAV_DLL_ACT", 1), "NAV_DLL_ACT not set"
         yield proc
     finally:
         proc.terminate()
@@ -108,17 +105,6 @@ class _Pilot:
             hb = self.vehicle_heartbeat()
             if hb is not None and hb.custom_mode == mode.custom_mode and bool(hb.base_mode & 128) == armed:
                 return True
-        return False
-
-    def set_param_int(self, name: str, value: int) -> bool:
-        """PARAM_SET an int as PX4 encodes it (bytewise); True when the echo confirms it."""
-        raw = struct.unpack("<f", struct.pack("<i", value))[0]
-        for _ in range(5):
-            self.heartbeat()
-            self.mav.mav.param_set_send(1, 1, name.encode("ascii"), raw, mavutil.mavlink.MAV_PARAM_TYPE_INT32)
-            pv = self.mav.recv_match(type="PARAM_VALUE", blocking=True, timeout=1.0)
-            if pv is not None and pv.param_id == name:
-                return bool(struct.unpack("<i", struct.pack("<f", pv.param_value))[0] == value)
         return False
 
     def set_mode(self, mode: Px4Mode) -> None:

@@ -38,6 +38,8 @@ __all__ = [
     "SUPPORTED_VERSION",
     "Dropoff",
     "Flight",
+    "Frame",
+    "GeodeticOrigin",
     "Grasp",
     "Home",
     "Mission",
@@ -66,6 +68,25 @@ class Home(_Model):
 
     position_m: Vec3 = Field(description="ENU position of the vehicle's gripper on the ground [m]; required.")
     yaw_rad: float = Field(0.0, description="Heading at start [rad], ENU from +x CCW; default 0.")
+    tolerance_m: Pos = Field(0.5, description="With a geodetic frame origin: preflight refuses to fly when the "
+                             "vehicle is farther than this from home in xy [m]; default 0.5.")
+
+
+class GeodeticOrigin(_Model):
+    """The mission frame's origin on the globe (WGS84), for `frame.origin`."""
+
+    lat_deg: float = Field(ge=-90.0, le=90.0, description="Latitude [deg]; required.")
+    lon_deg: float = Field(ge=-180.0, le=180.0, description="Longitude [deg]; required.")
+    alt_m: float = Field(description="Altitude AMSL [m]; required.")
+
+
+class Frame(_Model):
+    """How the mission's ENU frame is anchored to the vehicle's (DESIGN.md, mission frame contract)."""
+
+    origin: Literal["home"] | GeodeticOrigin = Field(
+        "home", description="`home`: the vehicle's local position at preflight is `home.position_m`; or "
+        "{lat_deg, lon_deg, alt_m}: the mission frame's origin, matched to the autopilot's GPS_GLOBAL_ORIGIN; "
+        "default home.")
 
 
 class Obstacle(_Model):
@@ -162,6 +183,7 @@ class Mission(_Model):
     name: str = Field(description="Mission name (logs, plots, summary); required.")
     description: str = Field("", description="Free text.")
     home: Home
+    frame: Frame = Field(default_factory=Frame, description="Anchoring of the mission frame; default origin: home.")
     payload: Payload
     dropoff: Dropoff
     obstacles: tuple[Obstacle, ...] = Field((), description="Ellipses the MPC avoids; default none.")

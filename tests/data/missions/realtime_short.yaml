@@ -17,3 +17,8 @@ sim:
   payload: {position_m: [31.5, -19.3, 0.0], diameter_m: 0.06, height_m: 0.08, mass_kg: 0.2}
   dropoff: {position_m: [29.2, -18.8, 0.0], radius_m: 0.5}
   vehicle: {start_position_m: [30.0, -20.0, 0.0], start_yaw_rad: 0.0}
+  realism:
+    frames: {boot_relative: true}  # as PX4: LOCAL_POSITION_NED from where it booted, 30 m from the world origin
+    pilot: {enabled: true, rc_present: true}  # a safety pilot's RC, PX4's failsafes
+    # the vehicle's parameter file, as an operator sets it up: hold on data-link or offboard loss
+    params: {NAV_DLL_ACT: 1, COM_OBL_RC_ACT: 5}
