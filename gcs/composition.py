@@ -25,6 +25,7 @@ from gcs.mission.errors import MissionFileError, from_validation_error
 from gcs.mission.schema import Mission, load_mission
 from hil_sim.config import SimConfig
 from hil_sim.server import SimServer
+from hil_sim.signing import SimSigning, signing_from_args
 
 __all__ = [
     "EmbeddedSimulator", "SimulationTruth", "embedded_factory", "load_with_sim", "run_main", "sim_config", "sim_facts",
@@ -114,8 +115,10 @@ class SimulationTruth:
 class EmbeddedSimulator:
     """`gcs.embedded.EmbeddedSim`: the bundled simulator in-process, camera stream on an ephemeral port."""
 
-    def __init__(self, config: SimConfig, *, send_to: str, lockstep: bool, speed: float, seed: int) -> None:
-        self._server = SimServer(config, listen=[send_to], lockstep=lockstep, speed=speed, camera_port=0, seed=seed)
+    def __init__(self, config: SimConfig, *, send_to: str, lockstep: bool, speed: float, seed: int,
+                 signing: SimSigning | None = None) -> None:
+        self._server = SimServer(config, listen=[send_to], lockstep=lockstep, speed=speed, camera_port=0, seed=seed,
+                                 signing=signing)
         self._truth = SimulationTruth(self._server)
 
     async def start(self) -> None:
@@ -138,11 +141,15 @@ class EmbeddedSimulator:
         return self._server.companion.ns(float(sim.t_s) if sim is not None else 0.0)
 
 
-def embedded_factory(config: SimConfig) -> EmbeddedSimFactory:
-    """`gcs.embedded.EmbeddedSimFactory` for one world: what `gcs.app.fly` starts without --connect."""
+def embedded_factory(config: SimConfig, signing: SimSigning | None = None) -> EmbeddedSimFactory:
+    """`gcs.embedded.EmbeddedSimFactory` for one world: what `gcs.app.fly` starts without --connect.
+
+    `signing`: the simulator's MAV_SIGN_CFG-like policy (`hil_sim.signing.signing_from_args` of the
+    `run` arguments, so with --signing-key the embedded flight is signed end to end).
+    """
 
     def build(*, send_to: str, lockstep: bool, speed: float, seed: int) -> EmbeddedSim:
-        return EmbeddedSimulator(config, send_to=send_to, lockstep=lockstep, speed=speed, seed=seed)
+        return EmbeddedSimulator(config, send_to=send_to, lockstep=lockstep, speed=speed, seed=seed, signing=signing)
 
     return build
 
@@ -157,7 +164,9 @@ def validate_main(args: argparse.Namespace) -> int:
 def _fly(mission: Mission, sim: SimConfig | None, args: argparse.Namespace) -> int:
     from gcs.app import run_mission  # heavy imports only when flying
 
-    embedded = embedded_factory(sim) if sim is not None and getattr(args, "connect", None) is None else None
+    # args.signing_key/require_signing already merged with the mission's link: and checked (commands.run_main)
+    embedded = (embedded_factory(sim, signing_from_args(args))
+                if sim is not None and getattr(args, "connect", None) is None else None)
     if embedded is not None and getattr(args, "view", None) is not None:  # the live view's map (display only)
         from gcs.view.scene import solids_from_sim_section
 

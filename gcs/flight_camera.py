@@ -187,6 +187,9 @@ class FlightCamera:
             out["timesync"] = self.timesync.estimator.summary()
         if self.feed is not None:
             out["camera_frames_unsynced"] = self.feed.unsynced
+            rejected = getattr(self.feed.source, "frames_rejected", None)  # stream client: bad wire frames
+            if rejected is not None:
+                out["camera_frames_rejected"] = int(rejected)
         if self.recorder is not None:
             out["camera_frames_recorded"] = self.recorder.frames_written
         return out

@@ -40,6 +40,7 @@ from gcs.link.connection import MavConnection
 from gcs.link.errors import LinkTimeout, ParamError
 from gcs.link.setpoints import Target, attitude_thrust_msg, velocity_body_msg, velocity_enu_msg
 from gcs.link.streamer import SetpointStreamer
+from gcs.telemetry_checks import param_reject_reason
 from gcs.vehicle_state import TELEMETRY_TYPES, GripperStatus, VehicleState, VehicleStateTracker
 from mavlink_dialect.codec import MAVLinkMessage, dialect
 
@@ -254,10 +255,17 @@ class Vehicle:
             try:
                 pv = await self.conn.wait_for("PARAM_VALUE", is_value, self.command_timeout_s)
                 assert isinstance(pv, dialect.MAVLink_param_value_message)  # is_value checked it
-                return pv
             except LinkTimeout:
                 continue
-        msg = f"parameter {name!r}: no PARAM_VALUE after {self.command_retries + 1} attempts"
+            bad = param_reject_reason(_decode_param(pv.param_value, pv.param_type))
+            if bad is None:
+                return pv
+            # a NaN/inf parameter is never used (a timeout or a threshold from it would be meaningless)
+            self.tracker.rejected["PARAM_VALUE"] = self.tracker.rejected.get("PARAM_VALUE", 0) + 1
+            self.tracker.last_rejection = f"PARAM_VALUE {name}: {bad}"
+        msg = f"parameter {name!r}: no valid PARAM_VALUE after {self.command_retries + 1} attempts"
+        if self.tracker.last_rejection is not None and self.tracker.last_rejection.startswith(f"PARAM_VALUE {name}:"):
+            msg += f" (last rejected: {self.tracker.last_rejection})"
         raise LinkTimeout(msg)
 
     async def get_param(self, name: str) -> ParamValue:

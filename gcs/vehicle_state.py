@@ -18,6 +18,8 @@ into the mission frame, so obstacles, payload and drop-off stay in mission coord
 
 Vehicle time ``t_s`` comes from the messages' ``time_boot_ms`` / ``time_usec`` (the
 core runs on it); the latest value seen is kept (it never goes backwards).
+
+Non-finite or impossible values (`gcs.telemetry_checks`) drop the whole message, counted in `rejected`.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ import numpy as np
 
 from aerocommon import frames
 from gcs.autopilot import PX4, AutopilotProfile, FlightMode
+from gcs.telemetry_checks import reject_reason
 from mavlink_dialect.codec import MAVLinkMessage, dialect
 
 __all__ = ["GripperStatus", "VehicleState", "VehicleStateTracker", "TELEMETRY_TYPES"]
@@ -113,6 +116,9 @@ class VehicleStateTracker:
         self.component_id = component_id
         self.profile = profile
         self.state = VehicleState()
+        # messages dropped for implausible values (gcs.telemetry_checks), per type; never reach the state
+        self.rejected: dict[str, int] = {}
+        self.last_rejection: str | None = None
         # mission frame = autopilot local ENU + this offset (set once at preflight by `anchor`); the one
         # place where the autopilot's frame (its estimator origin) becomes the mission's
         self.origin_offset_enu_m = np.zeros(3)
@@ -129,6 +135,11 @@ class VehicleStateTracker:
             return False
         handler = getattr(self, "_on_" + msg.get_type().lower(), None)
         if handler is None:
+            return False
+        reason = reject_reason(msg)
+        if reason is not None:
+            self.rejected[msg.get_type()] = self.rejected.get(msg.get_type(), 0) + 1
+            self.last_rejection = f"{msg.get_type()}: {reason}"
             return False
         changes = handler(msg)
         if not changes:
