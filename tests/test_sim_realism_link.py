@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from test_sim_mavlink import lockstep_sim, run
 
@@ -50,6 +51,16 @@ class TestFrames:
         st = p.last("SYS_STATUS", msgs)  # the safety pilot's RC receiver, as PX4 reports it
         assert st.onboard_control_sensors_health & mav.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
         assert truth["local_origin_m"][:2] == pytest.approx(START[:2], abs=0.01)  # body origin above the feet
+
+    async def test_that_position_noise_on_the_wire_has_the_configured_statistics(self) -> None:
+        cfg = _cfg("px4", estimator={"pos_noise_std_m": 0.02, "pos_bias_std_m": 0.03, "delay_s": 0.03})
+        async with lockstep_sim(cfg) as (_srv, p):
+            msgs = await run(p.step, 6.0)
+        xs = np.array([(m.x, m.y, m.z) for m in msgs if m.get_type() == "LOCAL_POSITION_NED"][30:])
+        assert len(xs) > 120
+        # Over 5 s the bias (tau 60 s) barely moves: the spread is the white noise, the mean the bias.
+        assert np.std(xs, axis=0) == pytest.approx([0.02] * 3, rel=0.3)
+        assert np.all(np.abs(np.mean(xs, axis=0)) < 4 * 0.03)
 
     async def test_that_ideal_keeps_the_world_frame_on_the_wire(self) -> None:
         async with lockstep_sim(_cfg("ideal")) as (_srv, p):
