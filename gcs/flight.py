@@ -36,7 +36,6 @@ from gcs.mission.observation import Observation, PreflightReport
 from gcs.mission.runner import MissionRunner
 from gcs.mission.schema import Mission
 from gcs.mpc import TrajectoryMpc
-from gcs.perception import CameraSourceError, FrameSourceConfig, make_frame_source
 from gcs.vehicle import Vehicle
 from gcs.vehicle_state import VehicleState
 from mavlink_dialect.codec import dialect

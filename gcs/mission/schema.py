@@ -24,15 +24,14 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from gcs.mission._components import (
     BlobConfig,
-    CameraConfig,
     ForceControlConfig,
     MpcConfig,
     TrackerConfig,
 )
 from gcs.mission.errors import MissionFileError, from_validation_error
 from gcs.mission.geometry import inside_any, reachable
-from gcs.perception.config import MissionCameraConfig
 from gcs.mission.safe_yaml import check_values, load_yaml_file
+from gcs.perception.config import MissionCameraConfig
 
 __all__ = [
     "SUPPORTED_VERSION",
