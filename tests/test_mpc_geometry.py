@@ -38,6 +38,13 @@ class TestObstacles:
         tall = Ellipse(0.0, 0.0, 1.0, 4.0)
         assert distance_to_ellipse(tall, pt[1], pt[0]) == pytest.approx(brute_distance(tall, pt[1], pt[0]), abs=1e-5)
 
+    @pytest.mark.parametrize("dy", [1e-11, 3e-10, 1e-6, 1e-3])
+    def test_that_points_just_off_the_major_axis_inside_keep_their_accuracy(self, dy: float) -> None:
+        # Ill-conditioned for the root of F(t): t sits next to the pole -b^2 (Newton climbs from there).
+        e = Ellipse(0.0, 0.0, 18.0, 3.0)
+        for x in (-0.3, 2.0, 7.0):
+            assert distance_to_ellipse(e, x, dy) == pytest.approx(brute_distance(e, x, dy), abs=1e-6)
+
     def test_that_selection_ranks_by_distance_to_the_boundary_not_the_centre(self) -> None:
         wall = Ellipse(0.0, 5.0, 20.0, 1.0)  # centre 5 m away, boundary 4.5 m
         pillar = Ellipse(3.0, 0.0, 0.2, 0.2)  # centre 3 m away, boundary 2.9 m

@@ -48,7 +48,10 @@ def distance_to_ellipse(e: Ellipse, x_m: float, y_m: float) -> float:
     """Signed Euclidean distance from (x, y) to the ellipse boundary [m], negative inside.
 
     Eberly's method: the closest boundary point of the first-quadrant-folded problem solves
-    F(t) = (a u / (t + a^2))^2 + (b v / (t + b^2))^2 - 1 = 0, monotone in t; bisection is robust.
+    F(t) = (a u / (t + a^2))^2 + (b v / (t + b^2))^2 - 1 = 0, F convex and decreasing for t > -b^2.
+    Newton from the lower bound t0 = max(a u - a^2, b v - b^2) (F(t0) >= 0) climbs monotonically to
+    the root (tangents of a convex function stay below it): 5-10 steps instead of 100 bisections
+    (up to ~60 just off the major axis inside), the same t to rounding (this runs for every obstacle on every MPC tick and descent check).
     """
     a, b = 0.5 * e.sx_m, 0.5 * e.sy_m
     u, v = abs(x_m - e.x_m), abs(y_m - e.y_m)
@@ -56,24 +59,25 @@ def distance_to_ellipse(e: Ellipse, x_m: float, y_m: float) -> float:
     if swap:  # work with a >= b
         a, b, u, v = b, a, v, u
     inside = (u / a) ** 2 + (v / b) ** 2 < 1.0
-    if v < 1e-12:  # on the major axis: the closest point is either the vertex or inside the evolute
+    if v < 1e-9:  # on the major axis (distance is 1-Lipschitz: error <= v): the vertex or the evolute point
         if u < (a * a - b * b) / a:
             xe = a * a * u / (a * a - b * b)
             ye = b * math.sqrt(max(0.0, 1.0 - (xe / a) ** 2))
         else:
             xe, ye = a, 0.0
     else:
-        lo = -b * b + 1e-15 * b * b
-        hi = math.hypot(a * u, b * v)  # F(hi) <= 0
-        for _ in range(100):
-            t = 0.5 * (lo + hi)
-            f = (a * u / (t + a * a)) ** 2 + (b * v / (t + b * b)) ** 2 - 1.0
-            if f > 0.0:
-                lo = t
-            else:
-                hi = t
-        t = 0.5 * (lo + hi)
-        xe, ye = a * a * u / (t + a * a), b * b * v / (t + b * b)
+        a2, b2, au, bv = a * a, b * b, a * u, b * v
+        t = max(au - a2, bv - b2)
+        for _ in range(200):  # near the major axis inside, t + b^2 starts tiny and grows x1.5 a step
+            pa, qb = au / (t + a2), bv / (t + b2)
+            f = pa * pa + qb * qb - 1.0
+            if f <= 0.0:
+                break
+            step = f / (2.0 * (pa * pa / (t + a2) + qb * qb / (t + b2)))
+            if step <= 1e-15 * (t + b2):
+                break
+            t += step
+        xe, ye = a2 * u / (t + a2), b2 * v / (t + b2)
     d = math.hypot(u - xe, v - ye)
     return -d if inside else d
 
