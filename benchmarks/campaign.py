@@ -97,7 +97,10 @@ def main() -> None:
     expected_run_s = [60.0]  # refined after the first run
 
     def tasks(phase: Phase) -> Iterator[RunTask]:
-        while time.monotonic() + expected_run_s[0] <= phase.deadline:
+        # every phase flies at least one run per slot, so both rates exist even on a short budget
+        started = 0
+        while started < phase.workers or time.monotonic() + expected_run_s[0] <= phase.deadline:
+            started += 1
             i = index[0]
             index[0] += 1
             (task,) = plan_tasks(data, effective, specs, run_seed(args.seed, i), 1, out, set(), False, 1800.0)

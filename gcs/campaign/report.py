@@ -189,6 +189,10 @@ def write_report(out_dir: Path, runs: list[StoredRun], meta: dict[str, Any], foo
     if varied and runs:
         lines += ["## Metrics against each varied parameter", ""]
         for i, name in enumerate(varied):
+            values = {repr(r["params"].get(name)) for r in runs}
+            if len(values) == 1:  # a const spec: nothing to plot against
+                lines += [f"### `{name}`", "", f"The same in every run: {values.pop()}.", ""]
+                continue
             png = f"param_{i}_{name.replace('.', '_').replace('[', '_').replace(']', '')}.png"
             _plot_parameter(runs, name, centres.get(name), true_mass, fig_dir / png)
             lines += [f"### `{name}`", "", f"![{name}](report/{png})", ""]
