@@ -104,9 +104,10 @@ def scaling(mission: Any, world: Any, opts: argparse.Namespace) -> None:
         COUNTS.clear()
         rc, s, wall = fly(m, w, opts)
         first = first or wall
-        mpc_ms = 1e3 * TIMES["mpc"] / max(COUNTS["mpc"], 1)
+        q = s.get("mpc_solve_ms") or {}
+        mpc_ms = f"{q.get('p50') or float('nan'):.2f} / {q.get('p99') or float('nan'):.2f}"
         print(f"| {max(n_solids, len(world.world.obstacles))} | {n_o} | {rc} | {s['success']} | "
-              f"{s['mission_time_s']:.1f} | {wall:.1f} | {s['mission_time_s'] / wall:.2f} | {mpc_ms:.2f} (mean) | "
+              f"{s['mission_time_s']:.1f} | {wall:.1f} | {s['mission_time_s'] / wall:.2f} | {mpc_ms} | "
               f"{wall / first:.2f} |", flush=True)
 
 
@@ -142,6 +143,9 @@ def main() -> None:
     vt = summary["mission_time_s"]
     print(f"\nmission {mission.name}: exit {rc}, success {summary['success']}, vehicle time {vt:.1f} s, "
           f"wall {wall:.1f} s, real-time factor {vt / wall:.2f}")
+    q = summary.get("mpc_solve_ms") or {}
+    print(f"garage MPC solve (wall, N = {mission.mpc.horizon}, N_o = {mission.mpc.n_obstacles}): p50 {q.get('p50')} ms, "
+          f"p99 {q.get('p99')} ms, max {q.get('max')} ms (goal p99 <= 1, max <= 2)")
     print(f"baseline (physics alone, same world): real-time factor {base_rtf:.1f}; "
           f"mission / baseline = {vt / wall / base_rtf:.3f}\n")
     # disjoint top-level parts; mpc, perception and csv log run inside planner*
