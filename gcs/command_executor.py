@@ -70,8 +70,8 @@ class CommandExecutor:
             match c:
                 case ev.VelocitySetpoint(velocity_m_s=v, yaw_rate_rad_s=r):
                     conn.send(velocity_enu_msg(conn.mav, Target(), t_ms, v, yaw_rate_rad_s=r))
-                case ev.AttitudeThrustSetpoint(yaw_rad=yaw, thrust_normalized=thr):
-                    q = frames.quat_from_yaw(yaw)
+                case ev.AttitudeThrustSetpoint(yaw_rad=yaw, thrust_normalized=thr, roll_rad=roll, pitch_rad=pitch):
+                    q = frames.quat_from_euler(roll, pitch, yaw)
                     conn.send(attitude_thrust_msg(conn.mav, Target(), t_ms, q, min(max(thr, 0.0), 1.0)))
                 case ev.Arm():
                     self._spawn(c, vehicle.arm())
@@ -87,6 +87,8 @@ class CommandExecutor:
                     self._spawn(c, vehicle.gripper("close"))
                 case ev.GripperOpen():
                     self._spawn(c, vehicle.gripper("open"))
+                case ev.GripperTare():
+                    self._spawn(c, vehicle.gripper("tare"))
                 case _:  # a new command type without a case here: loud, but no traceback in flight
                     log.error("no executor for command %s", _name(c))
 

@@ -20,7 +20,7 @@ __all__ = [
     "CommandRejected", "FailsafeEngaged", "PilotTakeover", "InternalError", "PhaseTimeout", "OperatorAbort",
     # commands
     "Command", "Arm", "Disarm", "SetMode", "VelocitySetpoint", "AttitudeThrustSetpoint", "GripperClose",
-    "GripperOpen", "Land", "Hold",
+    "GripperOpen", "GripperTare", "Land", "Hold",
 ]
 
 
@@ -227,11 +227,14 @@ class VelocitySetpoint(Command):
 
 @dataclass(frozen=True, slots=True)
 class AttitudeThrustSetpoint(Command):
-    """Force mode (zeta = 1): level attitude at yaw_rad and a collective thrust u_T."""
+    """Force mode (zeta = 1) or `control.low_level: paper`: attitude (FLU roll/pitch from the xy
+    cascade, yaw_rad) and a collective thrust u_T."""
 
     yaw_rad: float
     thrust_n: float
     thrust_normalized: float
+    roll_rad: float = 0.0
+    pitch_rad: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -242,6 +245,11 @@ class GripperClose(Command):
 @dataclass(frozen=True, slots=True)
 class GripperOpen(Command):
     pass
+
+
+@dataclass(frozen=True, slots=True)
+class GripperTare(Command):
+    """Zero the load cell (UG_GRIPPER_ACTION_TARE), sent in hover before the final descent."""
 
 
 @dataclass(frozen=True, slots=True)

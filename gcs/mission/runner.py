@@ -31,6 +31,7 @@ from typing import Any
 from gcs.autopilot import PX4, AutopilotProfile, FlightMode, ParamKey
 from gcs.flightlog.summary import RunStats
 from gcs.force import ForceCommand, ForceController, ThrustMapConfig
+from gcs.force.tare import LoadCellTare
 from gcs.mission import events as ev
 from gcs.mission import flight_phases as fp
 from gcs.mission import grasp_phases as gp
@@ -38,6 +39,7 @@ from gcs.mission.build import force_config, mpc_config, mpc_obstacles, perceptio
 from gcs.mission.fsm import MissionFsm, Phase
 from gcs.mission.geometry import ClearanceMeter
 from gcs.mission.guidance import Guidance
+from gcs.mission.low_level import LowLevel
 from gcs.mission.observation import GRIPPER_OPEN, Observation, PreflightReport
 from gcs.mission.phase_state import CommandPacing, GraspAttempt, LandTimers, LiftTimers, ReleaseTimers, Supervision
 from gcs.mission.schema import Mission
@@ -85,6 +87,10 @@ class MissionRunner:
         self._clearance = ClearanceMeter(m.ellipses())
         self.force_cfg = force_config(m)
         self.force: ForceController | None = None  # built in preflight (needs the hover thrust)
+        self.low_level = LowLevel(m.control)  # xy hold in force mode; `paper`: every phase (issue 11)
+        self.hover_t_s: float | None = None  # start of the tare hover before the final descent
+        self.load_cell = LoadCellTare(m.control.tare_hover_s, m.control.max_plausible_force_n,
+                                      m.force.contact_threshold_n, m.force.force_filter_tau_s)
         px, py, pz = m.payload.position_m
         self.prior_centre_m = (px, py, pz - 0.5 * m.payload.size_m[1])
         self.perception = PerceptionPipeline(perception_config(m), prior_enu_m=self.prior_centre_m)
@@ -172,6 +178,7 @@ class MissionRunner:
         out: list[ev.Command] = []
         if not self.fsm.terminal:
             PHASE_HANDLERS[self.phase](self, obs, out)
+            gp.low_level_tick(self, obs, out)
         self._row(obs, out)
         return out
 
@@ -253,7 +260,7 @@ class MissionRunner:
                   P.ABORT_LAND: to.land_s}
         limit = limits.get(self.phase)
         if limit is not None and obs.t_s - sv.group_start_t > limit:
-            self.fire(ev.PhaseTimeout(obs.t_s, self.phase.value, limit))
+            self.fire(ev.PhaseTimeout(obs.t_s, self.phase.value + gp.progress_note(self, obs), limit))
 
     def _update_clearance(self, obs: Observation) -> None:
         """Hull clearance to the mission's ellipses at 10 Hz (the simulator's truth replaces it there)."""

@@ -22,6 +22,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from gcs.control import XyCascadeConfig
 from gcs.mission._components import (
     BlobConfig,
     ForceControlConfig,
@@ -175,6 +176,26 @@ class Vehicle(_Model):
     mpc_rate_hz: Pos = Field(20.0, description="MPC re-solve rate [Hz]; 20 (u held in between).")
 
 
+class Control(_Model):
+    """Low-level control (paper Fig. 3), load-cell trust and the airframe's carrying capacity."""
+
+    low_level: Literal["px4_velocity", "paper"] = Field(
+        "px4_velocity", description="Trajectory mode flown by the autopilot's velocity loop (px4_velocity) or by "
+        "the GCS's SMC (40) + xy cascade as attitude + thrust (paper); force mode is always the latter; px4_velocity.")
+    xy: XyCascadeConfig = Field(default_factory=XyCascadeConfig, description="xy cascade PID gains and tilt limit.")
+    tare_hover_s: float = Field(1.0, ge=0.0, description="Hover before the final descent: TARE at its start, "
+                                "the GCS's load-cell baseline over its second half [s]; 1.0 (0: no tare).")
+    max_plausible_force_n: Pos = Field(40.0, description="|load-cell reading| above this is a sensor fault, not "
+                                       "a contact [N]; 40 (beyond thrust and holding force).")
+    hold_per_activation: Pos = Field(6.0, description="Holding force per activation force of the UG [N/N]; 6 "
+                                     "(15 N at 2.5 N, the authors' hardware).")
+    holding_margin: float = Field(1.5, ge=1.0, description="Payload weight x this must stay below the holding "
+                                  "force [-]; 1.5 (manoeuvre loads).")
+    thrust_margin: float = Field(1.3, ge=1.0, description="Total weight x this must stay below the maximal thrust "
+                                 "[-]; 1.3 (control authority).")
+    saturation_time_s: Pos = Field(1.0, description="Thrust at its limit this long in any phase is an abort [s]; 1.0.")
+
+
 class Mission(_Model):
     """A complete mission (file format version 1)."""
 
@@ -197,6 +218,7 @@ class Mission(_Model):
                                         "source (sim|none|realsense[:SERIAL]|replay:DIR) and required.")
     blob: BlobConfig = Field(default_factory=BlobConfig, description="Blob detector settings.")
     tracker: TrackerConfig = Field(default_factory=TrackerConfig, description="Payload tracker (c_lock).")
+    control: Control = Field(default_factory=Control, description="Low-level control mode, tare, capacity.")
     # kept raw: the simulator's own model (hil_sim.config.SimConfig) validates it at the composition
     # root (gcs.composition.sim_config), so the mission format does not import the simulator
     sim: dict[str, Any] | None = Field(None, description="Simulator world and ground truth (hil_sim's "

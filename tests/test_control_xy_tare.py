@@ -1,0 +1,89 @@
+"""Issue 11 unit tests: the xy cascade (force-mode horizontal hold) and the load-cell tare."""
+
+from __future__ import annotations
+
+import math
+import random
+
+from gcs.control import XyCascade, XyCascadeConfig
+from gcs.force.tare import LoadCellTare
+
+G0 = 9.80665
+
+
+def _fly(ctl: XyCascade, disturbance: float, t_step: float, t_end: float, lag_s: float = 0.1,
+         drag: float = 0.3) -> list[tuple[float, float, float, float]]:
+    """Point mass under the cascade's tilt (first-order attitude lag, linear drag); a step force at t_step."""
+    dt, x, y, vx, vy, ax_t, ay_t = 0.01, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    out = []
+    t = 0.0
+    yaw = 0.7  # a heading off the axes exercises the world -> heading rotation
+    while t < t_end:
+        cmd = ctl.step(t, (x, y), (vx, vy), yaw, position_ref_m=(0.0, 0.0))
+        # thrust axis along (a, g): back to world acceleration
+        fwd = G0 * math.tan(cmd.pitch_rad)
+        left = -math.tan(cmd.roll_rad) * math.hypot(fwd, G0)
+        ax = math.cos(yaw) * fwd - math.sin(yaw) * left
+        ay = math.sin(yaw) * fwd + math.cos(yaw) * left
+        ax_t += (ax - ax_t) * dt / lag_s
+        ay_t += (ay - ay_t) * dt / lag_s
+        d = disturbance if t >= t_step else 0.0
+        vx += (ax_t + d - drag * vx) * dt
+        vy += (ay_t + 0.5 * d - drag * vy) * dt
+        x += vx * dt
+        y += vy * dt
+        t += dt
+        tilt = math.acos(min(1.0, math.cos(cmd.roll_rad) * math.cos(cmd.pitch_rad)))
+        out.append((t, x, y, tilt))
+    return out
+
+
+def test_that_the_xy_hold_rejects_a_step_wind_force() -> None:
+    ctl = XyCascade(XyCascadeConfig())
+    trace = _fly(ctl, disturbance=0.8, t_step=2.0, t_end=25.0)  # ~ 2 m/s wind on the hexacopter
+    peak = max(math.hypot(x, y) for t, x, y, _ in trace if t > 2.0)
+    final = [math.hypot(x, y) for t, x, y, _ in trace if t > 20.0]
+    assert peak < 0.5          # held within the funnel while the integral learns the wind
+    assert max(final) < 0.03   # and the integral brings it back: no steady offset
+    assert 0.5 < math.hypot(*ctl.integral) < 1.2  # the integral carries the wind's 0.8 (+0.4) m/s^2
+
+
+def test_that_the_commanded_tilt_never_exceeds_the_limit() -> None:
+    cfg = XyCascadeConfig(tilt_max_rad=0.2)
+    ctl = XyCascade(cfg)
+    for k in range(200):  # far off, diagonal, fast: the raw command would want ~45 deg
+        cmd = ctl.step(0.01 * k, (-30.0, 25.0), (3.0, -3.0), 0.3, position_ref_m=(0.0, 0.0))
+        tilt = math.acos(min(1.0, math.cos(cmd.roll_rad) * math.cos(cmd.pitch_rad)))
+        assert tilt <= cfg.tilt_max_rad + 1e-9
+        assert cmd.saturated
+    assert ctl.integral == [0.0, 0.0]  # no wind-up while saturated
+    assert cmd.thrust_scale == 1.0 / math.cos(tilt)  # vertical thrust component kept
+
+
+def test_that_the_tare_hover_learns_the_bias_and_raises_the_threshold_to_the_noise() -> None:
+    rng = random.Random(1)
+    for bias in (0.5, -0.5):
+        tare = LoadCellTare(hover_s=1.0, plausible_n=40.0, base_threshold_n=0.05)
+        assert not tare.done and not tare.active
+        tare.start(10.0)
+        sent = 0
+        t = 10.0
+        while True:
+            step = tare.update(t, bias + rng.gauss(0.0, 0.05))
+            sent += step.send_tare
+            if step.done:
+                break
+            t += 0.01
+        assert sent == 1 and 10.99 <= t <= 11.02
+        assert abs(tare.baseline_n - bias) < 0.03
+        assert abs(tare.corrected(bias + 2.0) - 2.0) < 0.03
+        assert 0.06 < tare.threshold_n < 0.12  # 5 sigma of the 0.05 s low-passed 0.05 N noise
+        tare.request()
+        assert not tare.done and not tare.active  # re-tare pending (after a release)
+
+
+def test_that_an_impossible_reading_is_a_fault_with_a_reason() -> None:
+    tare = LoadCellTare(hover_s=1.0, plausible_n=40.0, base_threshold_n=0.05)
+    assert tare.implausible(2.0) is None
+    assert "beyond the plausible" in (tare.implausible(-250.0) or "")
+    assert "not finite" in (tare.implausible(math.inf) or "")
