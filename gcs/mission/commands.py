@@ -17,7 +17,9 @@ from pathlib import Path
 from typing import TypeVar
 
 from gcs.mission.errors import MissionFileError
+from gcs.mission.link_config import apply_signing, check_link
 from gcs.mission.schema import Mission, load_mission
+from mavlink_dialect.codec import SigningKeyError
 
 __all__ = ["SimFacts", "describe", "run_main", "validate_main"]
 
@@ -67,6 +69,7 @@ def _load(verb: str, path: Path, resolve_sim: Callable[[Mission, Path], S | None
     """The mission and its resolved `sim:` section, or None after printing the file error."""
     try:
         mission = load_mission(path)
+        check_link(mission.link, path)  # the key file must be usable before anything flies
         return mission, resolve_sim(mission, path)
     except MissionFileError as exc:
         print(f"aerograsp {verb}: {exc}", file=sys.stderr)
@@ -96,5 +99,10 @@ def run_main(args: argparse.Namespace, resolve_sim: Callable[[Mission, Path], S 
     if getattr(args, "connect", None) is None and sim is None:
         print(f"aerograsp run: {args.mission}: $.sim: the mission has no sim: section; give --connect URL "
               "to fly a real vehicle", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:  # before anything is opened: the key both the GCS link and the embedded simulator use
+        apply_signing(args, mission.link, args.mission)
+    except SigningKeyError as exc:
+        print(f"aerograsp run: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     return fly(mission, sim, args)

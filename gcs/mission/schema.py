@@ -31,6 +31,7 @@ from gcs.mission._components import (
 )
 from gcs.mission.errors import MissionFileError, from_validation_error
 from gcs.mission.geometry import inside_any, reachable
+from gcs.mission.link_config import Link
 from gcs.mission.safe_yaml import check_values, load_yaml_file
 from gcs.perception.config import MissionCameraConfig
 
@@ -219,6 +220,8 @@ class Mission(_Model):
     blob: BlobConfig = Field(default_factory=BlobConfig, description="Blob detector settings.")
     tracker: TrackerConfig = Field(default_factory=TrackerConfig, description="Payload tracker (c_lock).")
     control: Control = Field(default_factory=Control, description="Low-level control mode, tare, capacity.")
+    link: Link = Field(default_factory=Link, description="MAVLink signing: require_signing, signing_key_file "
+                       "(relative to the mission file); default: as the command line says.")
     # kept raw: the simulator's own model (hil_sim.config.SimConfig) validates it at the composition
     # root (gcs.composition.sim_config), so the mission format does not import the simulator
     sim: dict[str, Any] | None = Field(None, description="Simulator world and ground truth (hil_sim's "
