@@ -336,6 +336,11 @@ class Commander:
 
     # ---- pilot and failsafes (driven by hil_sim.failsafe) ------------------------------------
 
+    @property
+    def airborne(self) -> bool:
+        """Airborne at least once since arming."""
+        return self.armed and self._f.ever_airborne
+
     def announce(self, text: str) -> None:
         """Queue a STATUSTEXT for the autopilot."""
         self._f.events.append(text)

@@ -48,7 +48,9 @@ class Failsafes:
         self.c = commander
         self.cfg = cfg
         self.rc_link = cfg.rc_present  # the transmitter's link (scripted loss/regain)
-        self._script = sorted(cfg.script, key=lambda a: a.t_s)
+        self._script = sorted((a for a in cfg.script if a.t_s is not None), key=lambda a: a.t_s or 0.0)
+        self._on_event = [a for a in cfg.script if a.on_event is not None]
+        self._event_t: dict[str, float] = {}
         self._manual_t: float | None = None
         self._gcs_t: float | None = None
         self.rc_lost = False
@@ -75,8 +77,9 @@ class Failsafes:
 
     def update(self, t_s: float, battery_fraction: float) -> None:
         c = self.c
-        while self._script and self._script[0].t_s <= t_s:
+        while self._script and (self._script[0].t_s or 0.0) <= t_s:
             self._apply_script(t_s, self._script.pop(0).action)
+        self._events(t_s)
         rc = self.rc_present(t_s)
         c.rc_present = rc
         had_rc = self.cfg.rc_present or self._manual_t is not None
@@ -96,6 +99,19 @@ class Failsafes:
             self._pending = None
             if c.armed:
                 c.failsafe_action(p.action, p.reason)
+
+    def _events(self, t_s: float) -> None:
+        c, ev = self.c, self._event_t
+        if c.armed:
+            ev.setdefault("armed", t_s)
+            if c.airborne:
+                ev.setdefault("airborne", t_s)
+            if c.mode is Px4Mode.OFFBOARD:
+                ev.setdefault("offboard", t_s)
+        due = [a for a in self._on_event if a.on_event in ev and t_s >= ev[a.on_event] + a.after_s]
+        for a in due:
+            self._on_event.remove(a)
+            self._apply_script(t_s, a.action)
 
     def _apply_script(self, t_s: float, action: str) -> None:
         c = self.c

@@ -131,12 +131,22 @@ class GripperRealism(BaseModel):
 
 
 class PilotAction(BaseModel):
-    """One scripted pilot action at a vehicle time."""
+    """One scripted pilot action: at a vehicle time, or ``after_s`` after an event."""
 
     model_config = _FROZEN
-    t_s: float = Field(..., ge=0.0, description="vehicle time [s]; required")
+    t_s: float | None = Field(None, ge=0.0, description="vehicle time [s]; or give on_event")
+    on_event: Literal["armed", "airborne", "offboard"] | None = Field(
+        None, description="first arming, first time in the air, first entry into OFFBOARD; or give t_s")
+    after_s: float = Field(0.0, ge=0.0, description="delay after the event [s]; default 0")
     action: Literal["posctl", "altctl", "rc_loss", "rc_regain"] = Field(
         ..., description="take over in POSCTL/ALTCTL, lose or regain the RC link; required")
+
+    @model_validator(mode="after")
+    def _check(self) -> PilotAction:
+        if (self.t_s is None) == (self.on_event is None):
+            raise ValueError(f"realism.pilot.script: give exactly one of t_s or on_event (got t_s={self.t_s}, "
+                             f"on_event={self.on_event})")
+        return self
 
 
 class PilotRealism(BaseModel):

@@ -83,6 +83,19 @@ def test_that_a_scripted_takeover_switches_to_the_pilots_mode(flight) -> None:  
     assert f.sim.truth().position_m[2] == pytest.approx(2.0, abs=0.3)  # centred sticks: position hold
 
 
+def test_that_a_takeover_on_an_event_follows_the_event(flight) -> None:  # type: ignore[no-untyped-def]
+    f = flight(pilot={"script": [{"on_event": "offboard", "after_s": 2.0, "action": "altctl"}]})
+    f.start()  # OFFBOARD from t = 0.5 s
+    f.run(1.0)
+    assert f.mode_at(2.4) is Px4Mode.OFFBOARD and f.mode_at(4.5) is Px4Mode.ALTCTL
+    assert "Pilot took over: ALTCTL" in f.texts
+
+
+def test_that_a_script_action_needs_exactly_one_trigger() -> None:
+    with pytest.raises(ValueError, match="exactly one of t_s or on_event"):
+        RealismConfig.model_validate({"pilot": {"script": [{"action": "posctl"}]}})
+
+
 @pytest.mark.parametrize(("params", "expect"), [({}, Px4Mode.AUTO_RTL), ({"NAV_RCL_ACT": 3}, Px4Mode.AUTO_LAND),
                                                 ({"NAV_RCL_ACT": 1}, Px4Mode.AUTO_LOITER)])
 def test_that_rc_loss_holds_then_takes_nav_rcl_act_after_com_fail_act_t(flight, params, expect) -> None:  # type: ignore[no-untyped-def]
