@@ -128,7 +128,11 @@ async def fly(mission: Mission, args: argparse.Namespace, embedded: EmbeddedSimF
                 if flight.feed is not None else None
             link_ok = await flight.preflight()
             if link_ok:
-                await flight.loop(progress)
+                try:
+                    await flight.loop(progress)
+                except Exception as exc:  # outside the supervised tick (IO layer): still the safe action
+                    log.exception("control loop failed")
+                    await flight.emergency(f"{type(exc).__name__} in the control loop: {exc}")
             if cam is not None:
                 cam.cancel()
     except asyncio.CancelledError:

@@ -60,3 +60,34 @@ def test_that_an_mpc_exception_in_flight_holds_then_lands_and_exits_1(tmp_path: 
     lands = [m for m in cmds if m.command == mavutil.mavlink.MAV_CMD_NAV_LAND]
     assert lands and lands[0]._timestamp - out[i_hold]._timestamp >= 0.0
     assert (log_dir / "signals.csv").stat().st_size > 0
+
+
+def test_that_a_failure_in_the_io_layer_still_holds_then_lands(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from gcs.command_executor import CommandExecutor
+
+    real_execute = CommandExecutor.execute
+    calls = {"n": 0}
+
+    def failing_execute(self: CommandExecutor, commands: Any) -> None:
+        calls["n"] += 1
+        if calls["n"] > 600:  # some 6 s of vehicle time into the flight
+            msg = "injected: socket buffer gone"
+            raise OSError(msg)
+        real_execute(self, commands)
+
+    monkeypatch.setattr(CommandExecutor, "execute", failing_execute)
+    log_dir, summary = tmp_path / "log", tmp_path / "s.json"
+    args = build_parser().parse_args(["run", str(MISSION), "--log-dir", str(log_dir), "--summary", str(summary),
+                                      "--no-plots"])
+    rc = run_main(args)
+    s = json.loads(summary.read_text())
+    assert rc == 1
+    assert s["abort_kind"] == "internal_error" and "OSError in the control loop" in s["aborted_reason"]
+    log = mavutil.mavlink_connection(str(log_dir / "flight.tlog"), dialect="common")
+    cmds = []
+    while (m := log.recv_match(type="COMMAND_LONG")) is not None:
+        if m.get_srcSystem() == 255:
+            cmds.append(m)
+    hold = [i for i, m in enumerate(cmds) if m.command == mavutil.mavlink.MAV_CMD_DO_SET_MODE and m.param3 == 3]
+    assert hold, "no HOLD (AUTO.LOITER) requested"
+    assert mavutil.mavlink.MAV_CMD_NAV_LAND in [m.command for m in cmds[hold[0]:]]
