@@ -188,8 +188,9 @@ class Autopilot:
         fs = self.failsafes
         if fs is not None and kind == "HEARTBEAT" and src[0] != self.config.system_id:
             fs.gcs_heartbeat(self.t_s)  # the data link is alive (COM_DL_LOSS_T)
-        elif fs is not None and kind == "MANUAL_CONTROL":
-            fs.manual_control(self.t_s)  # a joystick is manual control as PX4 sees it
+        elif fs is not None and kind == "MANUAL_CONTROL":  # a joystick is manual control as PX4 sees it
+            z = (float(msg.z) - 500.0) / 500.0  # QGC: throttle 0..1000, 500 = centred in POSCTL
+            fs.manual_control(self.t_s, (float(msg.x) / 1000.0, float(msg.y) / 1000.0, z, float(msg.r) / 1000.0))
         if kind in ("COMMAND_LONG", "COMMAND_INT"):
             self._command(msg, src)
         elif kind == "SET_POSITION_TARGET_LOCAL_NED":
@@ -344,6 +345,9 @@ class Autopilot:
         if self.failsafes is not None:
             self.failsafes.update(self.t_s, max(0.0, 1.0 - self.armed_time_s / self.config.battery_capacity_s))
         sp = self.commander.update(self.t_s, state)
+        speed = math.sqrt(sum(v * v for v in snap.velocity_m_s))
+        if self.failsafes is not None and (stick := self.failsafes.stick_setpoint(snap.yaw_enu_rad, speed)) is not None:
+            sp = stick  # the pilot flies (POSCTL/ALTCTL sticks)
         for text in self.commander.pop_events():
             self.statustext(text, _SEV_CRITICAL if "Failsafe" in text else _SEV_INFO)
         self._sync_flight()

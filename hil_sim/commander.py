@@ -341,6 +341,11 @@ class Commander:
         """Airborne at least once since arming."""
         return self.armed and self._f.ever_airborne
 
+    def hold_here(self) -> None:
+        """Latch the hold setpoint at the present state (the pilot released the sticks)."""
+        if self._state is not None:
+            self._hold = _Hold(self._state.position_m, self._state.yaw_rad)
+
     def announce(self, text: str) -> None:
         """Queue a STATUSTEXT for the autopilot."""
         self._f.events.append(text)

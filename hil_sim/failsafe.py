@@ -15,10 +15,12 @@ Every change is announced with a STATUSTEXT through the commander's events.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from aerocommon.px4 import Px4Mode
 from hil_sim.commander import Commander
+from hil_sim.flight_stack import TrajectorySetpoint
 from hil_sim.realism_config import PilotRealism
 
 __all__ = ["DLL_ACTIONS", "FAILSAFE_PARAMS", "Failsafes", "RCL_ACTIONS"]
@@ -31,6 +33,7 @@ FAILSAFE_PARAMS = frozenset({"COM_DL_LOSS_T", "NAV_DLL_ACT", "COM_RC_LOSS_T", "N
 DLL_ACTIONS: dict[int, str] = {1: "hold", 2: "return", 3: "land", 5: "terminate", 6: "disarm"}
 # NAV_RCL_ACT: 1 Hold, 2 Return, 3 Land, 5 Terminate, 6 Disarm (0 is not a valid value in PX4 >= 1.14).
 RCL_ACTIONS: dict[int, str] = {1: "hold", 2: "return", 3: "land", 5: "terminate", 6: "disarm"}
+_MANUAL_MODES = (Px4Mode.POSCTL, Px4Mode.ALTCTL, Px4Mode.STABILIZED)
 _EXCEPT_BIT = {Px4Mode.AUTO_MISSION: 1, Px4Mode.AUTO_LOITER: 2, Px4Mode.OFFBOARD: 4}
 
 
@@ -57,6 +60,8 @@ class Failsafes:
         self.dl_lost = False
         self._pending: _Pending | None = None
         self._bat_level = 0  # 0 ok, 1 low, 2 critical, 3 emergency
+        self.sticks: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+        self._deflected = False
 
     # ---- inputs -------------------------------------------------------------------------------
 
@@ -66,8 +71,37 @@ class Failsafes:
             self.dl_lost = False
             self.c.announce("Data link regained")
 
-    def manual_control(self, t_s: float) -> None:
+    def manual_control(self, t_s: float, sticks: tuple[float, float, float, float] | None = None) -> None:
+        """A MANUAL_CONTROL (joystick) at ``t_s``; ``sticks`` normalised forward, right, up, yaw in [-1, 1]."""
         self._manual_t = t_s
+        if sticks is not None:
+            self.sticks = sticks
+
+    def stick_setpoint(self, yaw_enu_rad: float, speed_m_s: float) -> TrajectorySetpoint | None:
+        """In POSCTL/ALTCTL/STABILIZED with deflected sticks: PX4's manual velocity setpoint (else None).
+
+        On release the vehicle brakes (zero velocity) and locks its position once slower than 0.3 m/s,
+        as PX4's position lock does.
+        """
+        c, cfg = self.c, self.cfg
+        if not c.armed or c.mode not in _MANUAL_MODES:
+            return None
+        fwd, right, up, yaw = (min(1.0, max(-1.0, v)) for v in self.sticks)
+        if max(abs(fwd), abs(right), abs(up), abs(yaw)) <= cfg.stick_deadzone:
+            if not self._deflected:
+                return None
+            if speed_m_s > 0.3:
+                return TrajectorySetpoint.velocity((0.0, 0.0, 0.0), yaw_rate_rad_s=0.0)
+            self._deflected = False
+            c.hold_here()
+            return None
+        self._deflected = True
+        v = cfg.stick_vel_xy_m_s
+        cy, sy = math.cos(yaw_enu_rad), math.sin(yaw_enu_rad)
+        vx = v * (fwd * cy + right * sy)  # body forward/right to ENU (right = -left)
+        vy = v * (fwd * sy - right * cy)
+        vz = up * (cfg.stick_vel_up_m_s if up > 0.0 else cfg.stick_vel_down_m_s)
+        return TrajectorySetpoint.velocity((vx, vy, vz), yaw_rate_rad_s=-math.radians(cfg.stick_yaw_rate_deg_s) * yaw)
 
     def rc_present(self, t_s: float) -> bool:
         joystick = self._manual_t is not None and t_s - self._manual_t <= self.c.params["COM_RC_LOSS_T"]
@@ -78,7 +112,8 @@ class Failsafes:
     def update(self, t_s: float, battery_fraction: float) -> None:
         c = self.c
         while self._script and (self._script[0].t_s or 0.0) <= t_s:
-            self._apply_script(t_s, self._script.pop(0).action)
+            a = self._script.pop(0)
+            self._apply_script(t_s, a.action, a.sticks)
         self._events(t_s)
         rc = self.rc_present(t_s)
         c.rc_present = rc
@@ -111,10 +146,13 @@ class Failsafes:
         due = [a for a in self._on_event if a.on_event in ev and t_s >= ev[a.on_event] + a.after_s]
         for a in due:
             self._on_event.remove(a)
-            self._apply_script(t_s, a.action)
+            self._apply_script(t_s, a.action, a.sticks)
 
-    def _apply_script(self, t_s: float, action: str) -> None:
+    def _apply_script(self, t_s: float, action: str, sticks: tuple[float, float, float, float] = (0, 0, 0, 0)) -> None:
         c = self.c
+        if action == "sticks":
+            self.sticks = sticks
+            return
         if action in ("posctl", "altctl"):
             mode = Px4Mode.POSCTL if action == "posctl" else Px4Mode.ALTCTL
             self._pending = None

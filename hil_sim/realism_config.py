@@ -138,8 +138,11 @@ class PilotAction(BaseModel):
     on_event: Literal["armed", "airborne", "offboard"] | None = Field(
         None, description="first arming, first time in the air, first entry into OFFBOARD; or give t_s")
     after_s: float = Field(0.0, ge=0.0, description="delay after the event [s]; default 0")
-    action: Literal["posctl", "altctl", "rc_loss", "rc_regain"] = Field(
-        ..., description="take over in POSCTL/ALTCTL, lose or regain the RC link; required")
+    action: Literal["posctl", "altctl", "rc_loss", "rc_regain", "sticks"] = Field(
+        ..., description="take over in POSCTL/ALTCTL, lose or regain the RC link, move the sticks; required")
+    sticks: tuple[float, float, float, float] = Field(
+        (0.0, 0.0, 0.0, 0.0), description="for 'sticks': forward, right, up, yaw-right deflection in [-1, 1]; "
+        "(0, 0, 0, 0) centres them")
 
     @model_validator(mode="after")
     def _check(self) -> PilotAction:
@@ -157,6 +160,11 @@ class PilotRealism(BaseModel):
                           "offboard loss 0-2 -> Hold (ideal)")
     rc_present: bool = Field(False, description="a safety pilot's RC transmitter is linked at boot (px4: true)")
     script: tuple[PilotAction, ...] = Field((), description="scripted takeovers and RC loss; default none")
+    stick_vel_xy_m_s: float = Field(10.0, gt=0.0, description="full stick horizontal speed [m/s] (PX4 MPC_VEL_MANUAL 10)")
+    stick_vel_up_m_s: float = Field(3.0, gt=0.0, description="full stick climb [m/s] (PX4 MPC_Z_VEL_MAX_UP 3)")
+    stick_vel_down_m_s: float = Field(1.5, gt=0.0, description="full stick descent [m/s] (PX4 MPC_Z_VEL_MAX_DN 1.5)")
+    stick_yaw_rate_deg_s: float = Field(150.0, gt=0.0, description="full stick yaw rate [deg/s] (PX4 MPC_MAN_Y_MAX 150)")
+    stick_deadzone: float = Field(0.1, ge=0.0, lt=1.0, description="deflection below this holds position (PX4 MPC_HOLD_DZ 0.1)")
 
 
 class RealismConfig(BaseModel):

@@ -171,3 +171,29 @@ def test_that_payload_attached_on_the_wire_is_the_grippers_own_load_cell_judgeme
         assert ap.realism.gripper_wire(-0.2, 0.0, True)[1] is False  # the truth says held; the gripper cannot know
         sim.gripper_command(False)
         assert ap.realism.gripper_wire(-1.0, 1.0, True)[1] is False  # open: nothing is held
+
+
+def test_that_scripted_sticks_fly_the_vehicle_in_posctl_and_release_holds(flight) -> None:  # type: ignore[no-untyped-def]
+    script = [{"t_s": 4.0, "action": "posctl"}, {"t_s": 4.5, "action": "sticks", "sticks": (0.2, 0.0, 0.0, 0.0)},
+              {"t_s": 6.5, "action": "sticks"}]
+    f = flight(pilot={"script": script})
+    f.start()
+    x0 = f.sim.truth().position_m[0]
+    f.run(3.5)  # to t = 7 s: 2 s forward at 2 m/s (heading +x), then released
+    x1 = f.sim.truth().position_m[0]
+    f.run(2.0)
+    x2 = f.sim.truth().position_m[0]
+    assert x1 - x0 > 2.0
+    assert abs(x2 - x1) < 0.6 and f.ap.commander.mode is Px4Mode.POSCTL  # position lock after release
+
+
+def test_that_a_joystick_is_manual_control_and_its_loss_is_rc_loss(flight) -> None:  # type: ignore[no-untyped-def]
+    f = flight(pilot={"rc_present": False}, params={"NAV_RCL_ACT": 3, "COM_FAIL_ACT_T": 0.0})
+    f.start()
+    for _ in range(10):
+        f.ap.handle(GCS.manual_control_encode(1, 0, 0, 500, 0, 0))
+        f.run(0.1)
+    assert f.ap.failsafes is not None and f.ap.failsafes.rc_present(f.sim.t_s)
+    f.run(1.0)  # the joystick stopped: lost after COM_RC_LOSS_T (0.5 s)
+    assert f.ap.commander.mode is Px4Mode.AUTO_LAND
+    assert any(t.startswith("Failsafe: manual control lost") for t in f.texts), f.texts
