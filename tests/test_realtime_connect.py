@@ -141,10 +141,15 @@ class TestRealTime:
         gcs_port, pilot_port = _free_udp_port(), _free_udp_port()
         mission = _mission(tmp_path, {"uplink_loss": 0.05, "downlink_loss": 0.05}, name="lossy")
         with _sim(mission, gcs_port, pilot_port):
-            proc, _, summary = _run(tmp_path, mission, gcs_port, name="lossy")
+            proc, log_dir, summary = _run(tmp_path, mission, gcs_port, name="lossy")
             rc, s, err = _finish(proc, summary)
         assert rc == 0, err[-3000:]
-        assert s["success"] and s["messages_dropped"] > 0
+        assert s["success"]
+        beats = [m._timestamp for m in _tlog(log_dir / "flight.tlog") if m.get_type() == "HEARTBEAT"
+                 and m.get_srcSystem() == 1]
+        expected = beats[-1] - beats[0] + 1.0  # the vehicle's heartbeat is 1 Hz
+        print(f"vehicle heartbeats received: {len(beats)} of about {expected:.0f}")
+        assert len(beats) < expected  # the loss really happened (5 % of ~100 beats)
 
     def test_that_a_pilot_takeover_mid_flight_is_yielded_to_within_half_a_second(self, tmp_path: Path) -> None:
         gcs_port, pilot_port = _free_udp_port(), _free_udp_port()
