@@ -63,6 +63,9 @@ def tick_approach(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> 
     cmd = g.velocity(obs, goal, target, c_lock, z_safe, yaw_ref, r.stats)
     t = obs.t_s
     legs = g.legs
+    if final and confirmed and (blocked := g.descent_blocked(target)) is not None:  # issue 11: say so at once
+        r.fire(ev.LimitExceeded(t, "payload_unreachable", blocked))
+        return
     if r.phase is Phase.APPROACH and final:
         d_xy = math.dist(obs.position_m[:2], target[:2])
         if confirmed:
