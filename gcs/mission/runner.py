@@ -179,6 +179,7 @@ class MissionRunner:
         if not self.fsm.terminal:
             PHASE_HANDLERS[self.phase](self, obs, out)
             gp.low_level_tick(self, obs, out)
+        self.note_commanded(out)
         self._row(obs, out)
         return out
 
