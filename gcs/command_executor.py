@@ -18,7 +18,7 @@ from typing import Any
 from aerocommon import frames
 from gcs.autopilot import FlightMode
 from gcs.link import CommandError, LinkError, MavConnection
-from gcs.link.setpoints import Target, attitude_thrust_msg, velocity_enu_msg
+from gcs.link.setpoints import attitude_thrust_msg, velocity_enu_msg
 from gcs.mission import events as ev
 from gcs.vehicle import Vehicle
 
@@ -36,10 +36,12 @@ def _name(c: ev.Command) -> str:
 class CommandExecutor:
     """Sends setpoints and spawns discrete commands; `on_rejected` hears a fatal refusal."""
 
-    def __init__(self, conn: MavConnection, vehicle: Vehicle, on_rejected: Rejected) -> None:
+    def __init__(self, conn: MavConnection, vehicle: Vehicle, on_rejected: Rejected,
+                 on_dead: Callable[[str, BaseException], None] | None = None) -> None:
         self._conn = conn
         self._vehicle = vehicle
         self._on_rejected = on_rejected
+        self._on_dead = on_dead  # hears a command task that died of an unexpected exception
         self.tasks: set[asyncio.Task[None]] = set()
 
     def _fatal_if_refused(self, c: ev.Command) -> bool:
@@ -57,6 +59,10 @@ class CommandExecutor:
                     self._on_rejected(c, name, str(exc))
             except LinkError as exc:
                 log.warning("%s: %s", name, exc)
+            except Exception as exc:  # a bug, not a refusal: the safety supervisor decides
+                log.exception("%s failed", name)
+                if self._on_dead is not None:
+                    self._on_dead(name, exc)
 
         task = asyncio.create_task(guarded(), name=name)
         self.tasks.add(task)
@@ -69,10 +75,10 @@ class CommandExecutor:
         for c in commands:
             match c:
                 case ev.VelocitySetpoint(velocity_m_s=v, yaw_rate_rad_s=r):
-                    conn.send(velocity_enu_msg(conn.mav, Target(), t_ms, v, yaw_rate_rad_s=r))
+                    conn.send(velocity_enu_msg(conn.mav, vehicle.target, t_ms, v, yaw_rate_rad_s=r))
                 case ev.AttitudeThrustSetpoint(yaw_rad=yaw, thrust_normalized=thr, roll_rad=roll, pitch_rad=pitch):
                     q = frames.quat_from_euler(roll, pitch, yaw)
-                    conn.send(attitude_thrust_msg(conn.mav, Target(), t_ms, q, min(max(thr, 0.0), 1.0)))
+                    conn.send(attitude_thrust_msg(conn.mav, vehicle.target, t_ms, q, min(max(thr, 0.0), 1.0)))
                 case ev.Arm():
                     self._spawn(c, vehicle.arm())
                 case ev.Disarm():
@@ -91,6 +97,11 @@ class CommandExecutor:
                     self._spawn(c, vehicle.gripper("tare"))
                 case _:  # a new command type without a case here: loud, but no traceback in flight
                     log.error("no executor for command %s", _name(c))
+
+    def cancel_all(self) -> None:
+        """Stop every command still in flight (retries included): the GCS yields control."""
+        for t in list(self.tasks):
+            t.cancel()
 
     async def aclose(self) -> None:
         """Cancel the commands still in flight and wait for them to end."""
