@@ -12,8 +12,10 @@ import argparse
 import asyncio
 import contextlib
 import datetime as dt
+import json
 import logging
 import math
+import sys
 import time
 from collections.abc import Awaitable, Callable
 from pathlib import Path
@@ -36,11 +38,13 @@ from gcs.mission.observation import Observation, PreflightReport
 from gcs.mission.runner import MissionRunner
 from gcs.mission.schema import Mission
 from gcs.mpc import TrajectoryMpc
+from gcs.preflight import FACT_TYPES, VEHICLE_PARAM_KEYS, VehicleFacts, anchor_offset, check_vehicle
+from gcs.supervisor import InputCheck, SafetySupervisor, StreamStamps
 from gcs.vehicle import Vehicle
 from gcs.vehicle_state import VehicleState
 from mavlink_dialect.codec import dialect
 
-__all__ = ["Flight", "Progress", "observation"]
+__all__ = ["Flight", "Progress", "observation", "stream_stamps"]
 
 log = logging.getLogger(__name__)
 T = TypeVar("T")
@@ -62,6 +66,16 @@ def observation(state: VehicleState) -> Observation:
         yaw_rate_rad_s=float(state.body_rates_flu_rad_s[2]), armed=state.armed, mode=state.mode, landed=landed,
         force_n=g.force_n, force_t_s=g.t_s, beta=g.beta, gripper_state=int(g.state),
         payload_attached=g.payload_attached, payload_mass_kg=g.payload_mass_kg)
+
+
+def stream_stamps(state: VehicleState, camera_t_s: float = math.nan) -> StreamStamps:
+    """The age inputs of the safety supervisor from the vehicle proxy's state."""
+    return StreamStamps(position_t_s=state.position_t_s, attitude_t_s=state.attitude_t_s,
+                        force_t_s=state.gripper.t_s, camera_t_s=camera_t_s)
+
+
+# a test's fault injection: (observation, stamps) -> what the supervisor sees instead
+FaultHook = Callable[[Observation, StreamStamps], tuple[Observation, StreamStamps]]
 
 
 class Flight:
@@ -97,6 +111,11 @@ class Flight:
         if self.lockstep:  # deterministic: no wall-clock cap inside the solver
             cfg = type(cfg).model_validate({**cfg.model_dump(), "solver": {**cfg.solver.model_dump(), "max_time_s": 5.0}})
         self.runner = MissionRunner(mission, mpc=TrajectoryMpc(cfg), on_row=self._on_row)
+        self.supervisor = SafetySupervisor(self.runner, InputCheck(camera=mission.sim is not None or embedded is not None))
+        self.fault_hook: FaultHook | None = None
+        self.facts = VehicleFacts()  # what preflight reads from telemetry
+        self.camera_t_s = math.nan  # vehicle time by which the newest camera frame had arrived
+        self._frames_seen = 0
         self.view: Any = None  # gcs.view.live.LiveView with --view (set by gcs.view.live.attach)
         self.operator_hold = self.hold_sent = False  # HOLD from the live view: stop commanding, the autopilot holds
 
@@ -144,8 +163,10 @@ class Flight:
         if self.lockstep:
             self.clock = LockstepClock(conn)
         conn.add_event_listener(self._on_link_event)
+        conn.add_listener(self.facts.handle, FACT_TYPES)
         self._vehicle = Vehicle(conn, profile=self.profile)
-        self._executor = CommandExecutor(conn, self._vehicle, self._on_rejected)
+        self._executor = CommandExecutor(conn, self._vehicle, self._on_rejected,
+                                         on_dead=self.supervisor.report_dead_task)
         await self._open_camera()
 
     async def _open_camera(self) -> None:
@@ -212,10 +233,11 @@ class Flight:
         vehicle = self.vehicle
         if self.lockstep:
             await self.advance(0.05)
-        try:
-            await vehicle.wait_connected(timeout_s=10.0)
+        try:  # the autopilot: the first HEARTBEAT with an autopilot type, or --target-system
+            sysid, compid = await vehicle.discover(timeout_s=10.0, target_system=getattr(self.args, "target_system", None))
         except LinkError:
             return False
+        log.info("flying system %d component %d", sysid, compid)
         params: dict[str, float] = {}
         for name in (self.profile.param_name(k) for k in self.profile.preflight_params):
             with contextlib.suppress(LinkError):
@@ -227,16 +249,62 @@ class Flight:
                                                 embedded=self.embedded)
         if self.lockstep:
             await self.advance(vehicle.state.t_s + 0.05)
+        problems = await self._check_vehicle(params)
         state = vehicle.state
         report = PreflightReport(link_ok=state.heartbeats > 0, params=params, gripper_state=int(state.gripper.state)
                                  if math.isfinite(state.gripper.t_s) else -1, camera_ok=camera_ok)
         if (refusal := self.camera.refusal()) is not None:
             self.runner.handle(ev.PreflightFailed(state.t_s, refusal))
+        elif problems:
+            self.runner.handle(ev.PreflightFailed(state.t_s, "; ".join(problems)))
         else:
             self.runner.preflight(report, state.t_s)
         if self.view is not None:
             self.view.preflight(report, self.runner.phase.value)
         return True
+
+    async def _wait_vehicle(self, ready: Callable[[], bool], timeout_s: float) -> None:
+        """Let telemetry arrive (vehicle time in lockstep, wall time otherwise) until `ready()`."""
+        t0 = self.vehicle.state.t_s
+        for k in range(int(timeout_s / 0.05)):
+            if ready():
+                return
+            if self.lockstep:
+                await self.advance(t0 + 0.05 * (k + 1))
+            else:
+                await asyncio.sleep(0.05)
+
+    async def _check_vehicle(self, params: dict[str, float]) -> list[str]:
+        """Read the vehicle (failsafe actions, RC, estimator, battery), anchor the mission frame; print
+        and log it all (LOG_DIR/preflight.json); return the problems that refuse the flight."""
+        vehicle = self.vehicle
+        for key in VEHICLE_PARAM_KEYS:
+            with contextlib.suppress(LinkError, KeyError):
+                name = self.profile.param_name(key)
+                params[name] = float((await self._while_advancing(vehicle.get_param(name))).value)
+        facts = self.facts
+        await self._wait_vehicle(lambda: "SYS_STATUS" in facts.types or "ESTIMATOR_STATUS" in facts.types, 2.0)
+        geodetic = self.m.frame.origin != "home"
+        if geodetic:
+            await self._wait_vehicle(lambda: vehicle.state.gps_origin is not None, 3.0)
+        problems, lines = check_vehicle(facts, params, self.profile, datalink_action_required=not self.embedded)
+        local = vehicle.state.local_position_enu_m
+        anchor = anchor_offset(self.m, (float(local[0]), float(local[1]), float(local[2])), vehicle.state.gps_origin)
+        if anchor.line:
+            lines.append(anchor.line)
+        if anchor.problem is not None:
+            problems.append(anchor.problem)
+        elif anchor.offset_enu_m is not None:
+            vehicle.tracker.anchor(anchor.offset_enu_m)  # the one ENU boundary: from now on mission frame
+        for line in lines:
+            print(f"preflight: {line}", file=sys.stderr)
+        for problem in problems:
+            print(f"preflight REFUSED: {problem}", file=sys.stderr)
+        record = {"target": [vehicle.target.system_id, vehicle.target.component_id],
+                  "params": params, "facts": facts.as_dict(), "frame_offset_enu_m": anchor.offset_enu_m,
+                  "gps_origin": vehicle.state.gps_origin, "lines": lines, "problems": problems}
+        (self.log_dir / "preflight.json").write_text(json.dumps(record, indent=2, default=str) + "\n", encoding="utf-8")
+        return problems
 
     # ---------------------------------------------------------------------------------- loop
     async def loop(self, progress: Progress) -> None:
@@ -260,10 +328,21 @@ class Flight:
             if (self.link_lost or (self.lockstep and silent > self.m.timeouts.link_lost_s)) and not self.runner.done:
                 self.exit_link = True
                 self.runner.handle(ev.LinkLost(state.t_s, max(silent, self.m.timeouts.link_lost_s)))
-            self.camera.on_frames(self.runner, self.view)
+            try:
+                self.camera.on_frames(self.runner, self.view)
+            except Exception as exc:  # perception failing is an internal error like any other
+                self.supervisor.report_dead_task("perception", exc)
+            if self.feed is not None and self.feed.received != self._frames_seen:
+                self._frames_seen, self.camera_t_s = self.feed.received, state.t_s  # a frame arrived by now
             pose = observation(state)
             self.camera.on_pose(self.runner, pose.t_s, pose.position_m, pose.q_wxyz)
-            commands = self.runner.step(observation(state))
+            stamps = stream_stamps(state, self.camera_t_s)
+            if self.fault_hook is not None:
+                pose, stamps = self.fault_hook(pose, stamps)
+            commands = self.supervisor.tick(pose, stamps)  # the runner's tick, or the safe action on a fault
+            if self.runner.done and self.runner.fsm.abort_kind in ("pilot_takeover", "autopilot_failsafe") \
+                    and self._executor is not None:
+                self._executor.cancel_all()  # yield at once: no retried mode request or arm still in flight
             if self.operator_hold:  # live view HOLD: the autopilot's hold, once; the runner's commands no more
                 commands, self.hold_sent = ([] if self.hold_sent else [ev.Hold()]), True
             if not self.exit_link and self._executor is not None:
@@ -271,6 +350,8 @@ class Flight:
                 for _ in range(3):  # let spawned command tasks send before the next grant (determinism)
                     await asyncio.sleep(0)
             progress(self.runner.phase.value, state.t_s)
+            if self.supervisor.fallback_done:
+                return
             if self.runner.done:
                 if not self.embedded or self.runner.phase is Phase.DONE:
                     return
@@ -284,6 +365,17 @@ class Flight:
                 if want != source.streaming:
                     await (source.start() if want else source.stop())
 
+    async def emergency(self, reason: str) -> None:
+        """The IO layer itself failed: record the internal error, command HOLD, then LAND where the
+        obstacles allow (DESIGN.md), each with the proxy's own ack/retry; never raises."""
+        self.runner.fail(self.vehicle.state.t_s, reason)
+        with contextlib.suppress(Exception):
+            await self._while_advancing(self.vehicle.hold())
+            t0 = self.vehicle.state.t_s
+            await self._wait_vehicle(lambda: self.vehicle.state.t_s - t0 >= 2.0, 2.5)
+            if self.runner.landing_allowed(observation(self.vehicle.state)):
+                await self._while_advancing(self.vehicle.land())
+
     # ------------------------------------------------------------------------------ summary
     def summary(self) -> dict[str, Any]:
         """The summary JSON (DESIGN.md); figures from simulator truth come from `TruthJudge`."""
@@ -293,11 +385,16 @@ class Flight:
         if self.judge is not None:
             est = self.runner.estimate_at_contact_m if self.runner.perception.confirmed else None
             self.judge.judge(st, self.m.payload.position_m, est)
+        truth = self.judge is not None and self.sim is not None and self.sim.truth is not None
         out = make_summary(st, phases=self.runner.fsm.phases(st.mission_time_s),
                            finished=self.runner.phase is Phase.DONE, aborted_reason=self.runner.fsm.abort_reason,
-                           log_dir=self.log_dir)
+                           log_dir=self.log_dir, abort_kind=self.runner.fsm.abort_kind,
+                           metrics_source="simulator_truth" if truth else "vehicle_estimate")
         state = self._vehicle.state if self._vehicle is not None else None
         out["final_mode"] = state.mode.value if state is not None else None
         out["armed_at_end"] = bool(state.armed) if state is not None else None
+        tracker = self._vehicle.tracker if self._vehicle is not None else None  # implausible values dropped
+        out["telemetry_rejected"] = sum(tracker.rejected.values()) if tracker is not None else 0
+        out["telemetry_last_rejection"] = tracker.last_rejection if tracker is not None else None
         out.update(self.camera.summary())
         return out
