@@ -147,7 +147,8 @@ class Flight:
             if self._sim_factory is None:
                 msg = "no embedded simulator to fly (give --connect URL, or run through gcs.composition)"
                 raise ValueError(msg)
-            self._conn = conn = await MavConnection.open("udpin:127.0.0.1:0", tlog=tlog)
+            # the embedded simulator got the same key (gcs.composition): signed end to end
+            self._conn = conn = await MavConnection.open("udpin:127.0.0.1:0", tlog=tlog, **link_signing_options(self.args))
             transport = conn.transport
             if not isinstance(transport, UdpTransport):  # pragma: no cover - udpin: always is
                 msg = f"udpin: gave a {type(transport).__name__}"
