@@ -86,7 +86,8 @@ class FlightCamera:
     async def open(self, conn: Any, sim: EmbeddedSim | None, *, embedded: bool, lockstep: bool) -> None:
         """Start TIMESYNC and build the source (an optional sim stream that does not answer is skipped)."""
         companion = getattr(sim, "companion_ns", None) if sim is not None else None
-        self.timesync = TimesyncClient(conn, local_ns=companion if companion is not None else monotonic_ns)
+        self.timesync = TimesyncClient(conn, local_ns=companion if companion is not None else monotonic_ns,
+                                       deferred=lockstep)
         if not lockstep:
             self._sync_task = asyncio.create_task(self.timesync.run(), name="timesync")
         if self.cfg.kind == "none":

@@ -9,8 +9,8 @@ by 1/RTT^2 and dropping round trips longer than `max_rtt_s`; its `error_bound_s`
 RTT in the window plus the largest residual of the fit (the vehicle-time error of a mapped stamp).
 
 `TimesyncClient` is the asyncio side: it sends requests over a `MavConnection` (every `period_s` of
-wall time in real time, or from `poll()` on vehicle time in lockstep, so lockstep runs stay
-deterministic) and feeds the answers into the estimator. Camera frames stamped with the companion's
+wall time in real time, or from `poll()` on vehicle time in lockstep, where answers are also taken
+in `poll()`, so lockstep runs stay deterministic) and feeds the answers into the estimator. Camera frames stamped with the companion's
 clock are put on vehicle time with `to_vehicle_us` (`gcs.frame_feed`).
 """
 
@@ -142,8 +142,12 @@ class TimesyncClient:
     """
 
     def __init__(self, conn: Any, local_ns: Callable[[], int] = monotonic_ns, period_s: float = 0.1,
-                 estimator: TimesyncEstimator | None = None) -> None:
+                 estimator: TimesyncEstimator | None = None, *, deferred: bool = False) -> None:
         self.conn = conn
+        # lockstep: answers wait for the next poll(), when the simulator is paused at a granted time,
+        # so their receive stamps do not depend on how the reader task was scheduled (determinism)
+        self.deferred = deferred
+        self._pending: list[tuple[int, int]] = []
         self.local_ns = local_ns
         self.period_s = period_s
         self.estimator = estimator or TimesyncEstimator()
@@ -154,7 +158,10 @@ class TimesyncClient:
     def _on_message(self, msg: Any) -> None:
         if int(msg.tc1) == 0:
             return  # the autopilot's own request: we do not serve time
-        self.estimator.on_response(int(msg.tc1), int(msg.ts1), self.local_ns())
+        if self.deferred:
+            self._pending.append((int(msg.tc1), int(msg.ts1)))
+        else:
+            self.estimator.on_response(int(msg.tc1), int(msg.ts1), self.local_ns())
 
     def send_request(self) -> None:
         """Send one TIMESYNC request stamped with the companion's clock now."""
@@ -164,7 +171,12 @@ class TimesyncClient:
         self.sent += 1
 
     def poll(self) -> None:
-        """Send a request if `period_s` of companion time has passed since the last one (lockstep)."""
+        """Lockstep: take the answers that arrived, then send a request if `period_s` of companion time
+        has passed since the last one."""
+        pending, self._pending = self._pending, []
+        now = self.local_ns()
+        for tc1, ts1 in pending:
+            self.estimator.on_response(tc1, ts1, now)
         if self._last_sent_ns is None or self.local_ns() - self._last_sent_ns >= self.period_s * 1e9:
             self.send_request()
 
