@@ -44,8 +44,8 @@ from hil_sim.autopilot import Autopilot, AutopilotConfig
 from hil_sim.clock import SimClock
 from hil_sim.config import SimConfig
 from hil_sim.faults import LinkFaults
-from hil_sim.signing import SimSigning
 from hil_sim.link_rate import LinkRateLimiter
+from hil_sim.signing import SimSigning
 from hil_sim.timesync import CompanionClock
 from mavlink_dialect import jamming_gripper as mav
 from mavlink_dialect.codec import MavCodec, MAVLinkMessage
