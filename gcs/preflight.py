@@ -29,7 +29,7 @@ __all__ = ["FACT_TYPES", "VEHICLE_PARAM_KEYS", "Anchor", "VehicleFacts", "anchor
 # read besides the profile's `preflight_params` (which the mission runner checks itself)
 VEHICLE_PARAM_KEYS = (ParamKey.OFFBOARD_LOSS_ACTION, ParamKey.DATALINK_LOSS_ACTION, ParamKey.RC_LOSS_ACTION)
 FACT_TYPES = ("SYS_STATUS", "BATTERY_STATUS", "RC_CHANNELS", "ESTIMATOR_STATUS")
-_EARTH_RADIUS_M = 6_371_000.0  # spherical tangent plane: < 1 mm error over a site of a few hundred metres
+_EARTH_RADIUS_M = 6_371_000.0  # PX4's map projection (CONSTANTS_RADIUS_OF_EARTH): a sphere, as the autopilot uses
 MIN_BATTERY_PCT = 30.0  # refuse below: a grasp mission needs hover time for retries and the return
 # PX4 data-link-loss action NAV_DLL_ACT: 0 disabled, 1 hold, 2 return, 3 land, 5 terminate, 6 disarm
 _DLL_NAMES = {0: "disabled", 1: "hold", 2: "return", 3: "land", 5: "terminate", 6: "disarm"}
