@@ -9,6 +9,7 @@ stopped making progress: the iterate is finite and usable but not certified), ``
 
 from __future__ import annotations
 
+import contextlib
 import tempfile
 import time
 from dataclasses import dataclass
@@ -158,11 +159,12 @@ class MsBackend:
         else:
             o.update(structure_detection="auto", equality=[True] * self._ms.n_g,
                      fatrop={"print_level": 0, "tol": opts.ipopt_tol, "max_iter": opts.ipopt_max_iter})
-        if jit:  # CasADi writes the C file to jit_name and the objects to the shell's directory: keep the cwd clean
-            folder = tempfile.mkdtemp(prefix="aerograsp_jit_")
+        workdir: contextlib.AbstractContextManager[object] = contextlib.nullcontext()
+        if jit:  # CasADi writes its C and object files to the cwd and leaves some: build in a temp folder
             o.update(_JIT_OPTS, jit_name=self.name)
-            o["jit_options"] = {**_JIT_OPTS["jit_options"], "directory": folder}
-        self._solver = cs.nlpsol(f"mpc_{self.name}", plugin, self._ms.nlp, o)
+            workdir = contextlib.chdir(tempfile.mkdtemp(prefix="aerograsp_jit_"))
+        with workdir:
+            self._solver = cs.nlpsol(f"mpc_{self.name}", plugin, self._ms.nlp, o)
         self._zeros = np.zeros(self._ms.n_g)
 
     def solve(self, u0: NDArray[np.float64], p: NDArray[np.float64]) -> RawSolve:
