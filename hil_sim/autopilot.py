@@ -37,8 +37,9 @@ from aerocommon.px4 import Px4Mode
 from hil_sim.autopilot_gripper import GripperCommands
 from hil_sim.autopilot_realism import AutopilotRealism
 from hil_sim.autopilot_streams import StreamBuilder, VehicleSnapshot, snapshot_of
-from hil_sim.commander import FORCE_MAGIC, PARAM_SPECS, Commander, VehicleState
+from hil_sim.commander import FORCE_MAGIC, Commander, CommanderInput
 from hil_sim.failsafe import FAILSAFE_PARAMS, Failsafes
+from hil_sim.params import PARAM_SPECS
 from hil_sim.setpoint_decoding import SetpointRejected, convert_attitude_target, convert_position_target
 from hil_sim.timesync import timesync_answer
 from mavlink_dialect import jamming_gripper as mav
@@ -340,7 +341,7 @@ class Autopilot:
         if self.commander.armed:
             self.armed_time_s += max(0.0, self.t_s - self._t_prev_tick)
         self._t_prev_tick = self.t_s
-        state = VehicleState(snap.position_m, snap.velocity_m_s, snap.yaw_enu_rad, snap.tilt_rad, snap.landed)
+        state = CommanderInput(snap.position_m, snap.velocity_m_s, snap.yaw_enu_rad, snap.tilt_rad, snap.landed)
         was_mode = self.commander.mode
         if self.failsafes is not None:
             self.failsafes.update(self.t_s, max(0.0, 1.0 - self.armed_time_s / self.config.battery_capacity_s))

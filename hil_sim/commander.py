@@ -2,7 +2,7 @@
 
 Theory of operation
 -------------------
-The commander is a plain state machine driven by vehicle time ``t_s`` and a :class:`VehicleState`
+The commander is a plain state machine driven by vehicle time ``t_s`` and a :class:`CommanderInput`
 snapshot (world ENU, from the simulation). It never touches sockets or clocks. The autopilot face
 (``hil_sim.autopilot``) decodes MAVLink and calls:
 
@@ -42,14 +42,13 @@ from numpy.typing import NDArray
 from aerocommon.px4 import Px4Mode  # the one PX4 mode table
 from aerocommon.types import Vec3
 from hil_sim.flight_stack import IdleSetpoint, Setpoint, TrajectorySetpoint
+from hil_sim.params import PARAM_SPECS, READ_ONLY, SPEC_BY_NAME
 
 __all__ = [
     "FORCE_MAGIC",
-    "PARAM_SPECS",
     "CommandOutcome",
     "Commander",
-    "ParamSpec",
-    "VehicleState",
+    "CommanderInput",
     "tilt_from_quat",
 ]
 
@@ -65,7 +64,7 @@ _RUNNABLE = {Px4Mode.POSCTL, Px4Mode.OFFBOARD, Px4Mode.AUTO_TAKEOFF, Px4Mode.AUT
 
 
 @dataclass(frozen=True, slots=True)
-class VehicleState:
+class CommanderInput:
     """What the commander needs to know about the vehicle, world ENU / body FLU."""
 
     position_m: Vec3
@@ -89,46 +88,6 @@ class CommandOutcome:
     def accepted(self) -> bool:
         return self.result == _ACCEPTED
 
-
-@dataclass(frozen=True, slots=True)
-class ParamSpec:
-    """A parameter the simulator honours: PX4 name, type ('f' REAL32, 'i' INT32), default, range."""
-
-    name: str
-    kind: str
-    default: float
-    minimum: float
-    maximum: float
-    doc: str
-
-
-PARAM_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec("COM_OF_LOSS_T", "f", 1.0, 0.0, 60.0, "offboard signal timeout [s]"),
-    ParamSpec("COM_OBL_RC_ACT", "i", 0, 0, 7, "offboard loss action: 0-2 hold (no RC), 3 RTL, 4 land, 5 hold, 6/7 disarm"),
-    ParamSpec("COM_DISARM_LAND", "f", 2.0, -1.0, 20.0, "auto-disarm delay after landing [s]; <= 0 off"),
-    ParamSpec("COM_DISARM_PRFLT", "f", 10.0, -1.0, 20.0, "auto-disarm if no takeoff after arming [s]; <= 0 off"),
-    ParamSpec("MIS_TAKEOFF_ALT", "f", 2.5, 0.0, 80.0, "takeoff altitude above home [m]"),
-    ParamSpec("MPC_LAND_SPEED", "f", 0.7, 0.2, 3.0, "landing descent speed [m/s]"),
-    ParamSpec("MPC_THR_HOVER", "f", 0.5, 0.1, 0.8, "hover thrust for attitude+thrust setpoints [-]"),
-    ParamSpec("MPC_TKO_SPEED", "f", 1.5, 1.0, 5.0, "takeoff climb speed [m/s]"),
-    ParamSpec("RTL_RETURN_ALT", "f", 5.0, 0.0, 150.0, "return altitude above home [m]"),
-    ParamSpec("PD_GRIPPER_EN", "i", 1, 0, 1, "gripper enabled (DO_GRIPPER answered)"),
-    ParamSpec("PD_GRIPPER_TO", "f", 3.0, 0.0, 60.0, "gripper action time-out: ACCEPTED after this [s]"),
-    ParamSpec("COM_DL_LOSS_T", "f", 10.0, 5.0, 300.0, "data link (GCS heartbeat) loss timeout [s]"),
-    ParamSpec("NAV_DLL_ACT", "i", 0, 0, 6, "data link loss action: 0 off, 1 hold, 2 return, 3 land, 5/6 disarm"),
-    ParamSpec("COM_RC_LOSS_T", "f", 0.5, 0.0, 35.0, "manual control (RC/joystick) loss timeout [s]"),
-    ParamSpec("NAV_RCL_ACT", "i", 2, 1, 6, "RC loss action: 1 hold, 2 return, 3 land, 5/6 disarm"),
-    ParamSpec("COM_RCL_EXCEPT", "i", 0, 0, 7, "modes exempt from RC loss: bit0 mission, bit1 hold, bit2 offboard"),
-    ParamSpec("COM_FAIL_ACT_T", "f", 5.0, 0.0, 25.0, "hold this long before a failsafe action [s]"),
-    ParamSpec("BAT_LOW_THR", "f", 0.15, 0.12, 0.5, "low battery warning threshold [-]"),
-    ParamSpec("BAT_CRIT_THR", "f", 0.07, 0.05, 0.25, "critical battery threshold [-]"),
-    ParamSpec("BAT_EMERGEN_THR", "f", 0.05, 0.03, 0.1, "emergency battery threshold [-]"),
-    ParamSpec("COM_LOW_BAT_ACT", "i", 0, 0, 3, "battery failsafe: 0 warn, 2 land, 3 return then land"),
-    ParamSpec("MAV_SYS_ID", "i", 1, 1, 250, "system id (read-only here)"),
-    ParamSpec("MAV_TYPE", "i", 13, 0, 50, "MAV_TYPE (13 = hexarotor; read-only here)"),
-)
-_SPEC_BY_NAME = {s.name: s for s in PARAM_SPECS}
-_READ_ONLY = {"MAV_SYS_ID", "MAV_TYPE"}
 
 _TAKEOFF_REACHED_M = 0.15
 _RTL_REACHED_M = 0.3
@@ -167,7 +126,7 @@ class Commander:
         self._hold: _Hold | None = None
         self._takeoff_alt_m = 0.0
         self._f = _Flags()
-        self._state: VehicleState | None = None
+        self._state: CommanderInput | None = None
         # Manual control (RC or joystick): None = the simulator has none (legacy: manual modes -> Hold);
         # set each tick by hil_sim.failsafe when sim.realism.pilot is in use.
         self.rc_present: bool | None = None
@@ -181,8 +140,8 @@ class Commander:
             KeyError: unknown parameter name.
             ValueError: read-only parameter or non-finite value.
         """
-        spec = _SPEC_BY_NAME[name]
-        if name in _READ_ONLY:
+        spec = SPEC_BY_NAME[name]
+        if name in READ_ONLY:
             msg = f"parameter {name} is read-only (value {self.params[name]:g})"
             raise ValueError(msg)
         if not math.isfinite(value):
@@ -288,7 +247,7 @@ class Commander:
 
     # ---- the tick ---------------------------------------------------------------------------
 
-    def update(self, t_s: float, state: VehicleState) -> Setpoint:
+    def update(self, t_s: float, state: CommanderInput) -> Setpoint:
         """Run the mode logic at vehicle time ``t_s``; return the setpoint for the flight stack."""
         self._state = state
         if self._hold is None:
@@ -402,7 +361,7 @@ class Commander:
             self.failsafe = False
         self.mode = mode
 
-    def _mode_setpoint(self, st: VehicleState) -> Setpoint:
+    def _mode_setpoint(self, st: CommanderInput) -> Setpoint:
         # The flight stack keeps a landed vehicle at minimum thrust until a setpoint climbs, so
         # hold/land/offboard need no special ground handling here.
         hold = self._hold
@@ -427,7 +386,7 @@ class Commander:
         # AUTO_LOITER, POSCTL, AUTO_READY (and, with centred sticks, ALTCTL/STABILIZED): hold where entered.
         return TrajectorySetpoint.position((x, y, z), hold.yaw_rad)
 
-    def _rtl_setpoint(self, st: VehicleState) -> Setpoint:
+    def _rtl_setpoint(self, st: CommanderInput) -> Setpoint:
         hold = self._hold
         assert hold is not None
         hx, hy, hz = self.home_m

@@ -12,7 +12,7 @@ import pytest
 
 from aerocommon.px4 import Px4Mode
 from hil_sim.clock import SimClock
-from hil_sim.commander import Commander, VehicleState
+from hil_sim.commander import Commander, CommanderInput
 from hil_sim.config import FaultsConfig
 from hil_sim.faults import LinkFaults
 from hil_sim.flight_stack import IdleSetpoint, TrajectorySetpoint
@@ -20,8 +20,8 @@ from hil_sim.setpoint_decoding import SetpointRejected, convert_attitude_target,
 
 ACCEPTED, TEMP_REJECTED = 0, 1
 NAN = float("nan")
-GROUND = VehicleState((0.0, 0.0, 0.07), (0.0, 0.0, 0.0), 0.0, 0.0, True)
-AIR = VehicleState((0.0, 0.0, 2.0), (0.0, 0.0, 0.0), 0.0, 0.0, False)
+GROUND = CommanderInput((0.0, 0.0, 0.07), (0.0, 0.0, 0.0), 0.0, 0.0, True)
+AIR = CommanderInput((0.0, 0.0, 2.0), (0.0, 0.0, 0.0), 0.0, 0.0, False)
 VEL = TrajectorySetpoint.velocity((0.0, 0.0, 1.0))
 
 
@@ -111,7 +111,7 @@ class TestCommander:
         assert c.arm(0.0).accepted and c.takeoff(0.0, None).accepted
         sp = c.update(0.1, GROUND)
         assert sp.velocity_m_s[2] == pytest.approx(1.5) and math.isnan(sp.position_m[2])
-        sp = c.update(3.0, VehicleState((0.0, 0.0, 2.5), (0, 0, 0), 0.0, 0.0, False))
+        sp = c.update(3.0, CommanderInput((0.0, 0.0, 2.5), (0, 0, 0), 0.0, 0.0, False))
         assert c.mode is Px4Mode.AUTO_LOITER and sp.position_m[2] == pytest.approx(0.07 + 2.5)
 
     def test_that_params_are_clamped_and_read_only_ones_refused(self) -> None:
@@ -270,16 +270,16 @@ class TestReturnToLaunch:
         c.update(0.0, GROUND)
         assert c.rtl(0.0).result == TEMP_REJECTED  # not flying
         assert c.arm(0.0).accepted
-        far = VehicleState((10.0, 5.0, 2.0), (0, 0, 0), 0.0, 0.0, False)
+        far = CommanderInput((10.0, 5.0, 2.0), (0, 0, 0), 0.0, 0.0, False)
         c.update(1.0, far)
         assert c.rtl(1.0).accepted and c.mode is Px4Mode.AUTO_RTL
         sp = c.update(1.1, far)
         assert sp.position_m == pytest.approx((10.0, 5.0, 0.07 + 5.0))  # RTL_RETURN_ALT above home
-        high = VehicleState((10.0, 5.0, 5.07), (0, 0, 0), 0.0, 0.0, False)
+        high = CommanderInput((10.0, 5.0, 5.07), (0, 0, 0), 0.0, 0.0, False)
         c.update(5.0, high)
         sp = c.update(5.1, high)
         assert sp.position_m == pytest.approx((0.0, 0.0, 5.07))  # then over home
-        c.update(9.0, VehicleState((0.1, 0.0, 5.07), (0, 0, 0), 0.0, 0.0, False))
+        c.update(9.0, CommanderInput((0.1, 0.0, 5.07), (0, 0, 0), 0.0, 0.0, False))
         assert c.mode is Px4Mode.AUTO_LAND
 
 
