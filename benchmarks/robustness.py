@@ -122,7 +122,7 @@ def main() -> None:
                       str(sum(int(r.get("collisions") or 0) for r in rs)), _mean([r.get("alt_err_m") for r in ok]),
                       _mean([r.get("mission_time_s") for r in ok]), _mean([r.get("wall_time_s") for r in rs]),
                       ", ".join(f"{k} {v}" for k, v in aborts.items()) or "-")
-    Console().print(table)
+    Console(width=200).print(table)
     for r in runs:
         if not r.get("success"):
             print(f"seed {r['seed']} {r['mode']}: exit {r['exit_code']}: {r.get('aborted_reason')}")

@@ -87,3 +87,8 @@ def test_that_an_impossible_reading_is_a_fault_with_a_reason() -> None:
     assert tare.implausible(2.0) is None
     assert "beyond the plausible" in (tare.implausible(-250.0) or "")
     assert "not finite" in (tare.implausible(math.inf) or "")
+    assert tare.check(96.0) == (False, None)  # one impact spike: skipped, not a fault, not a contact
+    assert tare.check(2.0) == (True, None)
+    results = [tare.check(-250.0) for _ in range(5)]
+    assert [use for use, _ in results] == [False] * 5
+    assert results[-1][1] is not None and "5 samples in a row" in results[-1][1]

@@ -35,9 +35,9 @@ class XyCascadeConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    k_p_pos: float = Field(1.5, gt=0, description="position gain [1/s], default 1.5")
-    k_p_vel: float = Field(3.0, gt=0, description="velocity gain [1/s], default 3.0")
-    k_i_vel: float = Field(1.5, ge=0, description="velocity integral gain [1/s^2], default 1.5 (wind)")
+    k_p_pos: float = Field(2.5, gt=0, description="position gain [1/s], default 2.5")
+    k_p_vel: float = Field(4.5, gt=0, description="velocity gain [1/s], default 4.5")
+    k_i_vel: float = Field(3.0, ge=0, description="velocity integral gain [1/s^2], default 3.0 (wind)")
     i_limit_m_s2: float = Field(2.5, gt=0, description="integrator clamp per axis [m/s^2], default 2.5")
     v_max_m_s: float = Field(0.5, gt=0, description="speed the position loop may ask for [m/s], default 0.5")
     tilt_max_rad: float = Field(0.26, gt=0, lt=1.2, description="tilt limit [rad], default 0.26 (15 deg)")

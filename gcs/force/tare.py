@@ -9,8 +9,8 @@ Theory of operation (sans-IO, vehicle time):
                  the weigh step see.
   ``threshold``  delta of Remark 2 raised to 5 sigma of the low-passed noise, so a noisy cell does not
                  "touch" in free air.
-  ``implausible`` a reading no contact can produce (beyond ``plausible_n``, or not finite) is a
-                 fault with a reason, never a contact.
+  ``check``      a reading no contact can produce (beyond ``plausible_n``, or not finite) is never
+                 a contact: it is skipped, and 5 in a row are a fault with a reason.
 """
 
 from __future__ import annotations
@@ -19,6 +19,8 @@ import math
 from dataclasses import dataclass
 
 __all__ = ["LoadCellTare", "TareStep"]
+
+_FAULT_SAMPLES = 5  # implausible readings in a row that make a fault (50 ms at 100 Hz)
 
 
 @dataclass(frozen=True, slots=True)
@@ -43,6 +45,7 @@ class LoadCellTare:
         self._t0: float | None = None
         self._samples: list[float] = []
         self.done = hover_s <= 0.0
+        self._bad_run = 0
 
     def start(self, t_s: float) -> None:
         """Begin a (re-)tare hover at ``t_s``; keeps the old baseline until the new one is known."""
@@ -85,9 +88,21 @@ class LoadCellTare:
         return max(self.base_threshold_n, 5.0 * self.noise_std_n * self._lp_factor)
 
     def implausible(self, force_n: float) -> str | None:
-        """Why this (raw) reading cannot be physical, or None."""
+        """Why this (raw) reading cannot be physical, or None (stateless; see ``check``)."""
         if not math.isfinite(force_n):
             return f"reading {force_n!r} is not finite"
         if abs(force_n) > self.plausible_n:
             return f"reading {force_n:.2f} N beyond the plausible +-{self.plausible_n:.1f} N"
         return None
+
+    def check(self, force_n: float) -> tuple[bool, str | None]:
+        """(use this sample, fault reason). An implausible sample is skipped; ``_FAULT_SAMPLES`` in a
+        row are a fault (an impact spikes for a sample or two, a broken cell stays wrong)."""
+        bad = self.implausible(force_n)
+        if bad is None:
+            self._bad_run = 0
+            return True, None
+        self._bad_run += 1
+        if self._bad_run >= _FAULT_SAMPLES:
+            return False, f"{bad} for {self._bad_run} samples in a row"
+        return False, None

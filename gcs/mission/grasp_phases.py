@@ -26,14 +26,42 @@ from gcs.mission.phase_state import GraspAttempt
 if TYPE_CHECKING:
     from gcs.mission.runner import MissionRunner
 
-__all__ = ["low_level_tick", "progress_note", "tick_close", "tick_contact", "tick_descend", "tick_lift",
-           "tick_release"]
+__all__ = ["EstimateLowPass", "low_level_tick", "progress_note", "tick_close", "tick_contact", "tick_descend",
+           "tick_lift", "tick_release"]
 
 _G0 = 9.80665
 _LEAVE_RADIUS_M = 1.0  # descend -> approach when pushed this far (xy) from the payload
 _CENTRED_M = 0.02  # final descent starts with the body this close (xy) to the camera's payload estimate
 _CENTRE_WAIT_S = 10.0  # ... or after this long in the hover (gusts), whichever first
-_MISS_DEPTH_M = 0.04  # membrane this far below the payload top without contact: it missed the payload
+# membrane this far below the expected contact height (the payload top) on the low-passed estimate
+# without a contact force: it missed the payload. >= 3 sigma of the estimate's altitude error (PX4
+# EKF2 RTK/vision: 2 cm noise (+) 3 cm bias -> 3 x 3.6 cm); a 1-2 cm margin misreads the bias as a miss
+_MISS_MARGIN_M = 0.12
+_LP_TAU_S = 0.25  # low-pass of the estimate for the descent's decisions (EKF2 output noise ~2 cm/sample)
+
+
+class EstimateLowPass:
+    """First-order low-pass of the estimated position and xy velocity: decisions near the payload
+    (centred? missed?) must not fire on one noisy sample of the estimate."""
+
+    def __init__(self, tau_s: float = _LP_TAU_S) -> None:
+        self.tau_s = tau_s
+        self.t_s: float | None = None
+        self.position_m = (math.nan, math.nan, math.nan)
+        self.velocity_xy_m_s = (math.nan, math.nan)
+
+    def update(self, obs: Observation) -> None:
+        p, v = obs.position_m, obs.velocity_m_s
+        dt = math.inf if self.t_s is None else obs.t_s - self.t_s
+        if dt > 0.5:  # first sample or a gap: restart from this one
+            self.position_m, self.velocity_xy_m_s = (p[0], p[1], p[2]), (v[0], v[1])
+        elif dt > 0.0:
+            a = 1.0 - math.exp(-dt / self.tau_s)
+            q = self.position_m
+            self.position_m = (q[0] + a * (p[0] - q[0]), q[1] + a * (p[1] - q[1]), q[2] + a * (p[2] - q[2]))
+            w = self.velocity_xy_m_s
+            self.velocity_xy_m_s = (w[0] + a * (v[0] - w[0]), w[1] + a * (v[1] - w[1]))
+        self.t_s = obs.t_s
 _STALL_S = 3.0  # lift: climbing at under a quarter of the commanded speed this long = cannot lift
 
 
@@ -41,6 +69,8 @@ def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
     target, _ = r.guidance.target(r.perception)
     top = r.m.payload.position_m[2]
     d_xy = math.dist(obs.position_m[:2], target[:2])
+    lp = r.estimate_lp
+    lp.update(obs)
     if r.zeta == 0:
         if d_xy > _LEAVE_RADIUS_M:
             r.fire(ev.FunnelLeft(obs.t_s))
@@ -64,7 +94,8 @@ def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
                 z_hover = top + r.m.vehicle.gripper_offset_m + r.m.grasp.engage_height_m - 0.02
                 hold = r.fc.hold(obs.t_s, z_hover, obs.position_m[2], obs.velocity_m_s[2])
                 out.append(r.low_level.force_setpoint(obs, r.fc, hold.thrust_n, r.guidance.yaw_hold))
-                centred = d_xy < _CENTRED_M and math.hypot(*obs.velocity_m_s[:2]) < 0.05
+                centred = (math.dist(lp.position_m[:2], target[:2]) < _CENTRED_M
+                           and math.hypot(*lp.velocity_xy_m_s) < 0.05)
                 if not (step.done and (centred or obs.t_s - r.hover_t_s > _CENTRE_WAIT_S)):
                     return
                 r.hover_t_s = None
@@ -81,8 +112,10 @@ def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
                 cap = 0.3 if gap > 0.3 else 0.15
                 out[-1] = ev.VelocitySetpoint((v[0], v[1], max(v[2], -cap)), out[-1].yaw_rate_rad_s)
             return
-    if r.membrane_gap(obs, top) < -_MISS_DEPTH_M and r.fc.contact.contact_t_s is None:
-        # the membrane is beside the payload, not on it: climb back and approach again (re-tare)
+    lp_gap = lp.position_m[2] - r.m.vehicle.gripper_offset_m - top
+    if lp_gap < -_MISS_MARGIN_M and r.fc.contact.contact_t_s is None:
+        # no contact force well below where contact was due: the membrane is beside the payload, not
+        # on it: climb back and approach again (re-tare)
         r.load_cell.request()
         r.fire(ev.FunnelLeft(obs.t_s))
         tick_approach(r, obs, out)
@@ -99,11 +132,15 @@ def _force_step(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> Fo
     """One force-mode tick (zeta = 1): the controller's thrust (on the tared reading), the xy hold's tilt."""
     new = r.take_force_sample(obs)
     f: float | None = None
-    if new:
-        bad = r.load_cell.implausible(obs.force_n)
-        f = math.nan if bad else r.load_cell.corrected(obs.force_n)  # NaN: the controller holds (FAULT)
-        if bad and math.isfinite(obs.force_n):
-            r.fire(ev.LimitExceeded(obs.t_s, "internal_error", f"load cell in phase {r.phase.value}: {bad}"))
+    if new and math.isfinite(obs.force_n):  # (NaN goes to the controller: its own FAULT path)
+        use, fault = r.load_cell.check(obs.force_n)
+        f = r.load_cell.corrected(obs.force_n) if use else None
+        if fault is not None:
+            f = math.nan  # the controller holds its altitude (FAULT) for this tick
+            r.fire(ev.LimitExceeded(obs.t_s, "internal_error", f"load cell in phase {r.phase.value}: {fault}"))
+        new = use or fault is not None
+    elif new:
+        f = obs.force_n
     cmd = r.fc.step(obs.t_s, f, obs.position_m[2], obs.velocity_m_s[2],
                     beta=obs.beta if math.isfinite(obs.beta) else None,
                     gripper_state=obs.gripper_state if obs.gripper_state >= 0 else None,
@@ -115,7 +152,7 @@ def _force_step(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> Fo
 
 def _contact_stats(r: MissionRunner, obs: Observation, settle: bool = True) -> None:
     f = r.load_cell.corrected(obs.force_n)
-    if not math.isfinite(f):
+    if not math.isfinite(f) or r.load_cell.implausible(obs.force_n) is not None:  # not a contact force
         return
     peak = r.stats.contact_force_peak_n
     r.stats.contact_force_peak_n = f if peak is None else max(peak, f)
@@ -130,6 +167,8 @@ def _contact_stats(r: MissionRunner, obs: Observation, settle: bool = True) -> N
 
 def tick_contact(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> None:
     cmd = _force_step(r, obs, out)
+    if r.phase is not Phase.CONTACT:  # _force_step aborted (load-cell fault): one event per tick
+        return
     _contact_stats(r, obs)
     if cmd.fault is not None:
         r.fire(ev.LimitExceeded(obs.t_s, "internal_error", f"phase contact: {cmd.fault}"))
@@ -140,6 +179,8 @@ def tick_contact(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
 
 def tick_close(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> None:
     cmd = _force_step(r, obs, out)
+    if r.phase is not Phase.CLOSE:  # _force_step aborted (load-cell fault)
+        return
     _contact_stats(r, obs)
     if cmd.closed or obs.gripper_state == GRIPPER_CLOSED:
         r.fire(ev.Jammed(obs.t_s, obs.beta))
