@@ -89,6 +89,7 @@ class MissionRunner:
         self.force: ForceController | None = None  # built in preflight (needs the hover thrust)
         self.low_level = LowLevel(m.control)  # xy hold in force mode; `paper`: every phase (issue 11)
         self.hover_t_s: float | None = None  # start of the tare hover before the final descent
+        self.estimate_lp = gp.EstimateLowPass()  # the descent's centred / missed decisions (noisy estimate)
         self.load_cell = LoadCellTare(m.control.tare_hover_s, m.control.max_plausible_force_n,
                                       m.force.contact_threshold_n, m.force.force_filter_tau_s)
         px, py, pz = m.payload.position_m
