@@ -92,3 +92,18 @@ def test_that_an_impossible_reading_is_a_fault_with_a_reason() -> None:
     results = [tare.check(-250.0) for _ in range(5)]
     assert [use for use, _ in results] == [False] * 5
     assert results[-1][1] is not None and "5 samples in a row" in results[-1][1]
+
+
+def test_that_a_gusty_force_on_target_on_average_counts_as_steady_and_an_offset_one_does_not() -> None:
+    from gcs.force.grasp import WindowedSteadyDetector
+
+    rng = random.Random(2)
+    on, off = WindowedSteadyDetector(0.05, 0.25, 1.5), WindowedSteadyDetector(0.05, 0.25, 1.5)
+    hits_on, hits_off = [], []
+    for k in range(300):  # 3 s at 100 Hz: +-0.15 N of gusty error around 0 (on) and around 0.2 N (off)
+        t = 0.01 * k
+        gust = 0.15 * math.sin(2 * math.pi * 0.7 * t) + rng.gauss(0.0, 0.03)
+        hits_on.append(on.update(t, gust))
+        hits_off.append(off.update(t, 0.2 + gust))
+    assert not any(hits_on[:140])  # never before a full window
+    assert any(hits_on) and not any(hits_off)

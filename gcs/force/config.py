@@ -68,6 +68,8 @@ class ForceControlConfig(BaseModel):
     c_e2_n_s: float = Field(0.3, gt=0, description="c_e2: |de_f/dt| below this [N/s], default 0.3")
     steady_hold_s: float = Field(0.2, ge=0, description="steady state must hold this long before CLOSE [s], default 0.2")
     min_contact_s: float = Field(0.5, ge=0, description="no CLOSE earlier than this after contact [s], default 0.5")
+    steady_window_s: float = Field(1.5, ge=0, description="also CLOSE when the force is steady on average over this window [s] (gusts); default 1.5, 0 disables")
+    steady_window_std_n: float = Field(0.25, gt=0, description="... with a spread (std) below this [N], default 0.25")
     force_filter_tau_s: float = Field(0.05, gt=0, description="low-pass time constant for f_m in the close test [s], default 0.05")
     # load cell health
     stale_timeout_s: float = Field(0.2, gt=0, description="load cell stale after this long without a sample [s], default 0.2")

@@ -5,7 +5,8 @@ Theory of operation (one ``step`` per load-cell sample, 100 Hz, on vehicle time)
   APPROACH  descend at approach_speed (SMC velocity law) until Remark 2's contact test fires;
             the contact altitude z_c becomes the origin of the penetration x = z_c - z.
   TRACKING  x_r from (41), z_r = z_c - x_r, u_T from (40). CLOSE once steady (|e_f| < c_e1 and
-            |de_f/dt| < c_e2 for steady_hold_s, not before min_contact_s).
+            |de_f/dt| < c_e2 for steady_hold_s, or steady on average over steady_window_s in gusts;
+            not before min_contact_s).
   JAMMING   keep tracking while the membrane shrinks. Anticipation: beta announces the shrinkage,
             so x_r gets shrink_feedforward_m * (beta_0 - beta) added, faded by stiffness_ref / k_est
             (k_est measured online) so it stops once the jammed filler carries the load.
@@ -26,7 +27,7 @@ from enum import StrEnum
 
 from gcs.force.config import ForceControlConfig, ThrustMapConfig
 from gcs.force.contact import ContactDetector, ForceFilter, LoadCellMonitor
-from gcs.force.grasp import SteadyStateDetector
+from gcs.force.grasp import SteadyStateDetector, WindowedSteadyDetector
 from gcs.force.smc import SlidingModeAltitude, SmcOutput
 from gcs.force.thrust import MassFeedForward, ThrustMapping
 from gcs.force.tracker import ForceTracker, StiffnessEstimator
@@ -78,6 +79,7 @@ class ForceController:
         self.filter = ForceFilter(cfg.force_filter_tau_s)
         self.contact = ContactDetector(cfg.contact_threshold_n)
         self.steady = SteadyStateDetector(cfg.c_e1_n, cfg.c_e2_n_s, cfg.steady_hold_s)
+        self.steady_avg = WindowedSteadyDetector(cfg.c_e1_n, cfg.steady_window_std_n, cfg.steady_window_s)
         self.mass = MassFeedForward(cfg.empty_mass_kg)
         self.reset(0.0)
 
@@ -103,6 +105,7 @@ class ForceController:
         self.filter.reset()
         self.contact.reset()
         self.steady.reset()
+        self.steady_avg.reset()
 
     # -- the step --------------------------------------------------------------------------------
     def step(self, t_s: float, f_m_n: float | None, z_m: float, vz_m_s: float, *,
@@ -169,6 +172,8 @@ class ForceController:
 
         if self.phase is ForcePhase.TRACKING and self.contact.contact_t_s is not None:
             steady = self.steady.update(t_s, cfg.nominal_force_n - f_lp, -self.filter.rate_n_s)
+            if f_m_n is not None and cfg.steady_window_s > 0.0:
+                steady = self.steady_avg.update(t_s, cfg.nominal_force_n - f_lp) or steady
             if steady and t_s - self.contact.contact_t_s >= cfg.min_contact_s:
                 self.close_sent = True
                 self.phase = ForcePhase.JAMMING

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 from enum import StrEnum
 
-__all__ = ["GraspVerdict", "PayloadWeigher", "SteadyStateDetector", "WeighResult"]
+__all__ = ["GraspVerdict", "PayloadWeigher", "SteadyStateDetector", "WeighResult", "WindowedSteadyDetector"]
 
 
 class SteadyStateDetector:
@@ -27,6 +27,31 @@ class SteadyStateDetector:
             return t_s - self._since_t_s >= self.hold_s - 1e-9
         self._since_t_s = None
         return False
+
+
+class WindowedSteadyDetector:
+    """Steady on average: over the last ``window_s`` the force's mean is within ``c_e1_n`` of nominal
+    and its spread below ``std_n``. Gusts keep the instantaneous test of (41)'s c_e1/c_e2 from ever
+    holding for 0.2 s while the force is on target on average (docs/deviations.md)."""
+
+    def __init__(self, c_e1_n: float, std_n: float, window_s: float) -> None:
+        self.c_e1_n, self.std_n, self.window_s = c_e1_n, std_n, window_s
+        self._samples: list[tuple[float, float]] = []
+
+    def reset(self) -> None:
+        self._samples = []
+
+    def update(self, t_s: float, e_f_n: float) -> bool:
+        """Add one force error sample [N]; True once a full window is steady on average."""
+        self._samples.append((t_s, e_f_n))
+        while self._samples and self._samples[0][0] < t_s - self.window_s:
+            self._samples.pop(0)
+        if not self._samples or t_s - self._samples[0][0] < 0.95 * self.window_s:
+            return False
+        e = [x for _, x in self._samples]
+        mean = sum(e) / len(e)
+        std = math.sqrt(sum((x - mean) ** 2 for x in e) / len(e))
+        return abs(mean) < self.c_e1_n and std < self.std_n
 
 
 class GraspVerdict(StrEnum):
