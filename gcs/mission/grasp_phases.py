@@ -38,31 +38,50 @@ _CENTRE_WAIT_S = 10.0  # ... or after this long in the hover (gusts), whichever 
 # EKF2 RTK/vision: 2 cm noise (+) 3 cm bias -> 3 x 3.6 cm); a 1-2 cm margin misreads the bias as a miss
 _MISS_MARGIN_M = 0.12
 _LP_TAU_S = 0.25  # low-pass of the estimate for the descent's decisions (EKF2 output noise ~2 cm/sample)
+_CF_TAU_S = 0.5  # complementary filter z <- integral of vz, corrected by z over this time [s]
+_VZ_TAU_S = 0.04  # low-pass of vz fed to the SMC (40) [s]
+_STALL_S = 3.0  # lift: climbing at under a quarter of the commanded speed this long = cannot lift
 
 
 class EstimateLowPass:
-    """First-order low-pass of the estimated position and xy velocity: decisions near the payload
-    (centred? missed?) must not fire on one noisy sample of the estimate."""
+    """The estimate as force mode uses it (PX4's estimate is noisy per sample: `sim.realism` px4).
+
+    ``position_m``/``velocity_xy_m_s``: first-order low-pass, for decisions near the payload (centred?
+    missed?) that must not fire on one noisy sample. ``z_m``/``vz_m_s``: what the SMC (40) and the
+    force tracker (41) fly on: a complementary filter (vz integrated, z corrects it over `_CF_TAU_S`)
+    and a short vz low-pass; 2 cm of white altitude noise would otherwise be ~4 N of jitter at the
+    membrane's ~190 N/m and the steady-state test before CLOSE would never hold.
+    """
 
     def __init__(self, tau_s: float = _LP_TAU_S) -> None:
         self.tau_s = tau_s
         self.t_s: float | None = None
         self.position_m = (math.nan, math.nan, math.nan)
         self.velocity_xy_m_s = (math.nan, math.nan)
+        self.z_m = math.nan
+        self.vz_m_s = math.nan
 
     def update(self, obs: Observation) -> None:
+        """Feed the tick's observation (a second call at the same time is a no-op)."""
         p, v = obs.position_m, obs.velocity_m_s
         dt = math.inf if self.t_s is None else obs.t_s - self.t_s
+        if not (math.isfinite(p[2]) and math.isfinite(v[2])):
+            return
         if dt > 0.5:  # first sample or a gap: restart from this one
             self.position_m, self.velocity_xy_m_s = (p[0], p[1], p[2]), (v[0], v[1])
+            self.z_m, self.vz_m_s = p[2], v[2]
         elif dt > 0.0:
             a = 1.0 - math.exp(-dt / self.tau_s)
             q = self.position_m
             self.position_m = (q[0] + a * (p[0] - q[0]), q[1] + a * (p[1] - q[1]), q[2] + a * (p[2] - q[2]))
             w = self.velocity_xy_m_s
             self.velocity_xy_m_s = (w[0] + a * (v[0] - w[0]), w[1] + a * (v[1] - w[1]))
+            z_pred = self.z_m + v[2] * dt  # predict with vz, then correct with z
+            self.z_m = z_pred + min(dt / _CF_TAU_S, 1.0) * (p[2] - z_pred)
+            self.vz_m_s += (1.0 - math.exp(-dt / _VZ_TAU_S)) * (v[2] - self.vz_m_s)
+        else:
+            return
         self.t_s = obs.t_s
-_STALL_S = 3.0  # lift: climbing at under a quarter of the commanded speed this long = cannot lift
 
 
 def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> None:
@@ -92,7 +111,7 @@ def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
                 if step.send_tare:
                     out.append(ev.GripperTare())
                 z_hover = top + r.m.vehicle.gripper_offset_m + r.m.grasp.engage_height_m - 0.02
-                hold = r.fc.hold(obs.t_s, z_hover, obs.position_m[2], obs.velocity_m_s[2])
+                hold = r.fc.hold(obs.t_s, z_hover, lp.z_m, lp.vz_m_s)
                 out.append(r.low_level.force_setpoint(obs, r.fc, hold.thrust_n, r.guidance.yaw_hold))
                 centred = (math.dist(lp.position_m[:2], target[:2]) < _CENTRED_M
                            and math.hypot(*lp.velocity_xy_m_s) < 0.05)
@@ -131,6 +150,8 @@ def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
 def _force_step(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> ForceCommand:
     """One force-mode tick (zeta = 1): the controller's thrust (on the tared reading), the xy hold's tilt."""
     new = r.take_force_sample(obs)
+    lp = r.estimate_lp
+    lp.update(obs)
     f: float | None = None
     if new and math.isfinite(obs.force_n):  # (NaN goes to the controller: its own FAULT path)
         use, fault = r.load_cell.check(obs.force_n)
@@ -141,7 +162,7 @@ def _force_step(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> Fo
         new = use or fault is not None
     elif new:
         f = obs.force_n
-    cmd = r.fc.step(obs.t_s, f, obs.position_m[2], obs.velocity_m_s[2],
+    cmd = r.fc.step(obs.t_s, f, lp.z_m, lp.vz_m_s,
                     beta=obs.beta if math.isfinite(obs.beta) else None,
                     gripper_state=obs.gripper_state if obs.gripper_state >= 0 else None,
                     f_m_t_s=obs.force_t_s if new else None)
