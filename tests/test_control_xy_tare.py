@@ -107,3 +107,31 @@ def test_that_a_gusty_force_on_target_on_average_counts_as_steady_and_an_offset_
         hits_off.append(off.update(t, 0.2 + gust))
     assert not any(hits_on[:140])  # never before a full window
     assert any(hits_on) and not any(hits_off)
+
+
+def _approach_speed_after(hover_s: float, true_mass_kg: float) -> float:
+    """1-D vehicle heavier than the controller's model: hover `hover_s` on the hold, then approach (free air)."""
+    from gcs.force import ForceController
+
+    fc = ForceController()
+    dt, z, vz, t = 0.01, 0.5, 0.0, 0.0
+    while t < hover_s:
+        u = fc.hold(t, 0.5, z, vz).thrust_n
+        vz += (u / true_mass_kg - G0) * dt
+        z += vz * dt
+        t += dt
+    fc.reset(t)
+    t_end = t + 3.0
+    while t < t_end:
+        u = fc.step(t, 0.0, z, vz).thrust_n
+        vz += (u / true_mass_kg - G0) * dt
+        z += vz * dt
+        t += dt
+    return -vz
+
+
+def test_that_the_approach_after_a_hover_flies_its_speed_on_the_thrust_the_hover_took() -> None:
+    # 40 g more than the model (or a wind's vertical load): (40)'s velocity law alone settles ~0.04 m/s fast
+    assert _approach_speed_after(0.0, 1.88) > 0.13
+    assert abs(_approach_speed_after(3.0, 1.88) - 0.1) < 0.005  # the hover's thrust carries the difference
+    assert abs(_approach_speed_after(3.0, 1.84) - 0.1) < 0.005  # and a correct model stays as it was

@@ -5,6 +5,7 @@ one beyond the airframe's capacity. Slow by nature (about a minute of CPU each).
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -51,7 +52,11 @@ def test_that_a_payload_beyond_capacity_aborts_with_the_numbers(tmp_path: Path) 
     assert rc == 1 and not s["success"]
     assert s["abort_kind"] == "payload_too_heavy"
     reason = s["aborted_reason"]
-    assert "phase lift" in reason and "weighed 0.9" in reason and "carries at most" in reason
+    assert "phase lift" in reason and "carries at most" in reason
+    # the weighed mass is a measurement (0.894 kg on seed 3): judged against the 10 %, not by its digits
+    weighed = re.search(r"weighed (\d+\.\d+) kg", reason)
+    assert weighed is not None, reason
+    assert abs(float(weighed.group(1)) - 0.9) <= 0.09
     assert s["collisions"] == 0
 
 

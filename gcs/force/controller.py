@@ -62,6 +62,11 @@ class ForceCommand:
     fault: str | None          # why force mode stopped (FAULT), else None
 
 
+_HOVER_TAU_S = 0.5    # low-pass of the hold's thrust; a hover this long counts for the approach's bias [s]
+_HOVER_GAP_S = 0.5    # ... if the approach starts within this of the last hold tick [s]
+_HOVER_BIAS_MAX = 0.1  # ... and at most this fraction of m g0 (a saturated or odd hover learns nothing wild)
+
+
 class ForceController:
     """Sans-IO force-control unit; see the module docstring for the phases."""
 
@@ -81,6 +86,11 @@ class ForceController:
         self.steady = SteadyStateDetector(cfg.c_e1_n, cfg.c_e2_n_s, cfg.steady_hold_s)
         self.steady_avg = WindowedSteadyDetector(cfg.c_e1_n, cfg.steady_window_std_n, cfg.steady_window_s)
         self.mass = MassFeedForward(cfg.empty_mass_kg)
+        # the hold's thrust, low-passed: what hovering really takes (wind, thrust-model error)
+        self._hover_u_n: float | None = None
+        self._hover_t_s = -math.inf      # last hold tick
+        self._hover_since_s = -math.inf  # first hold tick of the current hover
+        self.approach_bias_n = 0.0
         self.reset(0.0)
 
     # -- lifecycle -------------------------------------------------------------------------------
@@ -106,6 +116,14 @@ class ForceController:
         self.contact.reset()
         self.steady.reset()
         self.steady_avg.reset()
+        # APPROACH right after a hover: fly (40)'s velocity law on the thrust that hover took, not on
+        # m g0. The law has no integral (gain m eta/epsilon ~ 9 N per m/s), so a 0.4 N gap between model
+        # and need (gusts, thrust map) was 0.04 m/s of extra contact speed and ~1.5 N of impact peak
+        recent = t_s - self._hover_t_s < _HOVER_GAP_S and self._hover_t_s - self._hover_since_s >= _HOVER_TAU_S
+        weight = self.mass.mass_kg * self.config.g0_m_s2
+        bias = self._hover_u_n - weight if recent and self._hover_u_n is not None else 0.0
+        cap = _HOVER_BIAS_MAX * weight
+        self.approach_bias_n = min(max(bias, -cap), cap)
 
     # -- the step --------------------------------------------------------------------------------
     def step(self, t_s: float, f_m_n: float | None, z_m: float, vz_m_s: float, *,
@@ -148,7 +166,8 @@ class ForceController:
                 self.z_contact_m = z_m
                 self.phase = ForcePhase.TRACKING
             else:
-                out = self.smc.velocity(-cfg.approach_speed_m_s, vz_m_s, f, self.mass.mass_kg)
+                out = self.smc.velocity(-cfg.approach_speed_m_s, vz_m_s, f - self.approach_bias_n,
+                                        self.mass.mass_kg)
                 return self._command(t_s, out, math.nan, math.nan)
 
         # force tracking (41) -> altitude reference -> SMC (40)
@@ -189,6 +208,12 @@ class ForceController:
         Does not change the force-mode phase; the command's phase reads HOLD.
         """
         out = self.smc.position(z_ref_m, z_m, vz_m_s, 0.0, self.mass.mass_kg, vz_ref_m_s)
+        dt = t_s - self._hover_t_s
+        if dt > _HOVER_GAP_S or self._hover_u_n is None:  # a new hover
+            self._hover_u_n, self._hover_since_s = out.thrust_n, t_s
+        elif dt > 0.0 and not out.saturated:
+            self._hover_u_n += (1.0 - math.exp(-dt / _HOVER_TAU_S)) * (out.thrust_n - self._hover_u_n)
+        self._hover_t_s = t_s
         return self._command(t_s, out, math.nan, z_ref_m, phase=ForcePhase.HOLD)
 
     # -- helpers ---------------------------------------------------------------------------------
