@@ -135,3 +135,30 @@ def test_that_the_approach_after_a_hover_flies_its_speed_on_the_thrust_the_hover
     assert _approach_speed_after(0.0, 1.88) > 0.13
     assert abs(_approach_speed_after(3.0, 1.88) - 0.1) < 0.005  # the hover's thrust carries the difference
     assert abs(_approach_speed_after(3.0, 1.84) - 0.1) < 0.005  # and a correct model stays as it was
+
+
+def test_that_a_load_cell_stuck_beyond_plausible_in_contact_aborts_as_grasp_failed_naming_the_cell() -> None:
+    from pathlib import Path
+
+    from gcs.autopilot import FlightMode
+    from gcs.mission import load_mission
+    from gcs.mission.fsm import Phase
+    from gcs.mission.observation import Observation, PreflightReport
+    from gcs.mission.runner import MissionRunner
+
+    mission = load_mission(Path(__file__).resolve().parent / "data" / "missions" / "e2e_short.yaml")
+    r = MissionRunner(mission)
+    r.preflight(PreflightReport(True, {"COM_OF_LOSS_T": 1.0, "MPC_THR_HOVER": 0.5}, 0, True), 0.0)
+    r.fsm.phase, r.fsm.t_phase_s, r.zeta = Phase.CONTACT, 1.0, 1  # in contact, force mode
+    r.fc.reset(1.0)
+    for k in range(10):  # 100 Hz samples of a broken cell: 250 N (the plausible limit is 40 N)
+        t = 1.0 + 0.01 * k
+        r.step(Observation(t_s=t, position_m=(0.0, 0.0, 0.3), velocity_m_s=(0.0, 0.0, 0.0),
+                           q_wxyz=(1.0, 0.0, 0.0, 0.0), yaw_rad=0.0, mode=FlightMode.EXTERNAL, armed=True,
+                           gripper_state=0, force_n=250.0, force_t_s=t))
+        if r.fsm.abort_kind is not None:
+            break
+    assert k == 4  # the first four are skipped as impact spikes, the fifth in a row is the fault
+    assert r.fsm.abort_kind == "grasp_failed"
+    reason = r.fsm.abort_reason or ""
+    assert "phase contact" in reason and "load cell implausible" in reason and "250.00 N" in reason, reason
