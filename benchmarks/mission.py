@@ -124,7 +124,7 @@ def main() -> None:
     from hil_sim.simulation import Simulation
 
     mission, world = composition.load_with_sim(opts.mission)
-    base_rtf = physics_baseline(mission, world)
+    base_before = physics_baseline(mission, world)
     _timed(TrajectoryMpc, "solve", "mpc")
     _timed(Simulation, "step", "physics")
     _timed(Simulation, "render_camera", "rendering")
@@ -140,14 +140,24 @@ def main() -> None:
     _timed(MissionRunner, "step", "planner*")  # includes its MPC solves
     _timed(SignalWriter, "write", "csv log")
     rc, summary, wall = fly(mission, world, opts)
+    # the baseline before and after the mission, so a change in machine load shows as their spread
+    base_after = physics_baseline(mission, world)
+    base_rtf = 0.5 * (base_before + base_after)
     vt = summary["mission_time_s"]
     print(f"\nmission {mission.name}: exit {rc}, success {summary['success']}, vehicle time {vt:.1f} s, "
           f"wall {wall:.1f} s, real-time factor {vt / wall:.2f}")
     q = summary.get("mpc_solve_ms") or {}
     print(f"garage MPC solve (wall, N = {mission.mpc.horizon}, N_o = {mission.mpc.n_obstacles}): p50 {q.get('p50')} ms, "
           f"p99 {q.get('p99')} ms, max {q.get('max')} ms (goal p99 <= 1, max <= 2)")
-    print(f"baseline (physics alone, same world): real-time factor {base_rtf:.1f}; "
-          f"mission / baseline = {vt / wall / base_rtf:.3f}\n")
+    print(f"baseline (physics alone, same world): real-time factor {base_rtf:.1f} "
+          f"(before {base_before:.1f}, after {base_after:.1f}); mission / baseline = {vt / wall / base_rtf:.3f}\n")
+    rtf = vt / wall
+    print("## Issue 16 goal 1: the whole mission (lockstep, camera, MAVLink over a real link)\n")
+    print("| row | measured | goal | met |")
+    print("|---|---|---|---|")
+    print(f"| x real time | {rtf:.2f} | >= 8 | {'yes' if rtf >= 8.0 else 'no'} |")
+    print(f"| / physics alone (same run) | {rtf / base_rtf:.3f} | >= 0.4 | {'yes' if rtf / base_rtf >= 0.4 else 'no'} |")
+    print(f"| physics alone, x real time | {base_rtf:.1f} | (baseline) | |\n")
     # disjoint top-level parts; mpc, perception and csv log run inside planner*
     rest = wall - sum(TIMES[k] for k in ("planner*", "physics", "rendering", "autopilot", "decode", "encode"))
     print(f"| {'part':<11} | {'calls':>7} | {'total s':>8} | {'share':>6} | {'per call ms':>11} |")

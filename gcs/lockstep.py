@@ -3,7 +3,9 @@
 Protocol (DESIGN.md, `mavlink_dialect` UG_SIM_LOCKSTEP): the GCS sends a grant (time_usec > 0); the
 simulator steps up to it and echoes how far it got and how many camera frames it has sent so far;
 a grant of 0 hands the simulator back its own clock. A run on this clock is deterministic and
-faster than real time, since nothing waits on the wall clock.
+faster than real time, since nothing waits on the wall clock: the clock puts the connection's
+time-outs (COMMAND_ACK, PARAM_VALUE, our HEARTBEAT schedule) on the echoed vehicle time
+(`gcs.link.timebase`), so a retry happens after the same number of grants on any machine.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import asyncio
 from typing import Any
 
 from gcs.link import MavConnection
+from gcs.link.timebase import SteppedTimebase
 
 __all__ = ["LockstepClock"]
 
@@ -34,6 +37,8 @@ class LockstepClock:
         self.echo_t_us = 0  # vehicle time the simulator has reached [us]
         self.echo_frames = 0  # camera frames it has sent by then
         self._echo = asyncio.Event()
+        self.timebase = SteppedTimebase()
+        conn.use_timebase(self.timebase)
         conn.add_listener(self._on_echo, "UG_SIM_LOCKSTEP")
 
     @property
@@ -45,9 +50,11 @@ class LockstepClock:
         self.echo_t_us = max(self.echo_t_us, int(msg.time_usec))
         self.echo_frames = max(self.echo_frames, int(msg.camera_frames))
         self._echo.set()
+        self.timebase.advance(self.t_s)  # vehicle-time time-outs due by now fire (after what preceded the echo)
 
     def _send(self, t_us: int) -> None:
         self._conn.send(self._conn.mav.ug_sim_lockstep_encode(*_TARGET, t_us, 0))
+        self._conn.release_sends()  # the grant goes last, with what the tick sent before it
 
     async def grant(self, t_s: float) -> bool:
         """Let the simulator run to `t_s` and wait until it echoes; False when it never does (link lost)."""

@@ -136,7 +136,7 @@ class Vehicle:
             LinkTimeout: not within ``timeout_s`` (the message names ``what``).
         """
         try:
-            async with asyncio.timeout(timeout_s):
+            async with self.conn.timeout(timeout_s):  # vehicle time in lockstep
                 while not predicate(self.state):
                     self._changed.clear()
                     await self._changed.wait()

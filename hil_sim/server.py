@@ -77,6 +77,28 @@ class LinkInfo:
         return addr if isinstance(addr, tuple) else None
 
 
+_DATAGRAM_BYTES = 1200  # frames packed per UDP datagram: under a path MTU, so a remote GCS gets them whole
+
+
+def _send_packed(link: LinkInfo, frames: list[bytes]) -> None:
+    """Send whole frames back to back: one write on a stream, datagrams of <= _DATAGRAM_BYTES on UDP
+    (a frame never spans datagrams; MAVLink readers take several frames per datagram)."""
+    if not frames:
+        return
+    if not link.datagrams:
+        link.transport.send(b"".join(frames))
+        return
+    chunk: list[bytes] = []
+    size = 0
+    for frame in frames:
+        if chunk and size + len(frame) > _DATAGRAM_BYTES:
+            link.transport.send(b"".join(chunk))
+            chunk, size = [], 0
+        chunk.append(frame)
+        size += len(frame)
+    link.transport.send(b"".join(chunk))
+
+
 def _drop_partial_frame(codec: MavCodec) -> None:
     """Before a new UDP datagram: a partial frame left by the previous one is garbage (a frame never
     spans datagrams), so drop it instead of letting it swallow the next, valid frames."""
@@ -144,6 +166,7 @@ class SimServer:
         self._stopping = False
         self.handler_errors = 0
         self._last_hb_wall = 0.0
+        self._last_hb: Any = None  # the last vehicle-time HEARTBEAT (repeated on the wall clock in lockstep)
 
     # ---- lifetime -----------------------------------------------------------------------------
 
@@ -291,7 +314,9 @@ class SimServer:
 
     # ---- outbound -----------------------------------------------------------------------------
 
-    def _flush(self) -> None:
+    def _flush(self, tail: Any = None) -> None:
+        """Send what the autopilot produced (through the link faults), then ``tail`` (the lockstep
+        echo, which no fault delays), each link's frames packed into as few writes as possible."""
         ap = self.autopilot
         if ap is None or self.sim is None:
             return
@@ -300,25 +325,33 @@ class SimServer:
         for msg in out:
             if msg.get_msgId() == 0:  # HEARTBEAT
                 self._last_hb_wall = time.monotonic()
+                self._last_hb = msg
         intervals = ap.streams.interval_s
         for link in self.links:
             if link.limiter is not None:
                 link.limiter.update_rate_mult(t, intervals)
+        pending: dict[int, list[bytes]] = {id(link): [] for link in self.links}
         if self.faults.passthrough:
+            for link in self.links:
+                frames = pending[id(link)]
+                for msg in out:
+                    frame = self._limited(link, msg, t, intervals)
+                    if frame is not None:
+                        frames.append(frame)
+        else:
             for msg in out:
                 for link in self.links:
                     frame = self._limited(link, msg, t, intervals)
                     if frame is not None:
-                        link.transport.send(frame)
-            return
-        for msg in out:
-            for link in self.links:
-                frame = self._limited(link, msg, t, intervals)
-                if frame is not None:
-                    self.faults.downlink(t, (link, frame))
-        for item in self.faults.pop_downlink(t):
-            link, frame = item
-            link.transport.send(frame)
+                        self.faults.downlink(t, (link, frame))
+            for item in self.faults.pop_downlink(t):
+                link, frame = item
+                pending[id(link)].append(frame)
+        for link in self.links:
+            frames = pending[id(link)]
+            if tail is not None:
+                frames.append(link.codec.encode(tail))
+            _send_packed(link, frames)
 
     @staticmethod
     def _limited(link: LinkInfo, msg: Any, t: float, intervals: dict[int, float]) -> bytes | None:
@@ -366,10 +399,9 @@ class SimServer:
                     self._wall_heartbeat()
                     await asyncio.sleep(0)
                     target = clock.target_s(sim.t_s, loop.time())
-            self._flush()
             reached = clock.take_echo(sim.t_s, dt)
-            if reached is not None:
-                self._send_all(ap.mav.ug_sim_lockstep_encode(0, 0, reached, self.camera_frames))
+            # the echo goes last, in the same write as the telemetry before it (one datagram a tick)
+            self._flush(None if reached is None else ap.mav.ug_sim_lockstep_encode(0, 0, reached, self.camera_frames))
             if clock.lockstep:
                 self._wake.clear()
                 if clock.reached(sim.t_s, dt):
@@ -392,12 +424,15 @@ class SimServer:
 
         A GCS detects link loss on the wall clock; when lockstep runs slower than real time (camera
         rendering) or waits for a grant, the 1 Hz vehicle-time heartbeat alone would look like a
-        lost link. The extra heartbeat carries the present state, so runs stay deterministic in
-        content (only the number of heartbeats depends on machine speed).
+        lost link. The extra one repeats the last vehicle-time HEARTBEAT (never newer state: a mode
+        change seen early would make the run depend on machine speed); a dropped link stays silent.
         """
         if self.clock.lockstep and time.monotonic() - self._last_hb_wall >= 1.0:
             self._last_hb_wall = time.monotonic()
-            self._send_all(self.autopilot.streams.build(mav.MAVLINK_MSG_ID_HEARTBEAT))  # type: ignore[union-attr]
+            msg = self._last_hb
+            if msg is None or self.faults.link_down(self.sim.t_s):
+                return  # (no loss draw: the fault RNG must not depend on the wall clock)
+            self._send_all(msg)
 
     async def _camera_tick(self) -> None:
         cam = self.camera

@@ -24,10 +24,10 @@ VARY = ["--vary", "sim.payload.position_m=disk:0.2@payload.position_m",
         "--vary", "sim.load_cell.noise_std_n=uniform:0.01:0.05"]
 CONTRACT_COLUMNS = {"seed", "params_json", "exit_code", "success", "abort_kind", "aborted_reason", "summary_json",
                     "wall_s"}
-# What a re-flown run must reproduce: the outcome exactly, the figures closely. Exactly would be the goal
-# (DESIGN.md: a simulated run is deterministic), but on a heavily loaded machine the lockstep flight is
-# not yet bit-reproducible (preflight ends 0.55 s vs 0.57 s, time-sync offsets differ; seen at load 16
-# on 2 cores), which moves forces by a few percent and detection by a camera frame.
+# What a re-flown run must reproduce: everything, exactly (DESIGN.md: a simulated run is deterministic and
+# its outcome does not depend on machine speed; here the first flight shared 2 workers, the re-flight ran
+# alone), except what the wall clock measures and where the log went.
+WALL_KEYS = {"wall_time_s", "mpc_solve_ms", "log_dir"}
 OUTCOME = ("success", "grasped", "delivered", "aborted_reason", "abort_kind", "collisions")
 FIGURES = ("mission_time_s", "payload_final_error_m", "min_obstacle_clearance_m", "contact_force_mean_n",
            "contact_force_max_n", "payload_mass_estimate_kg", "payload_prior_error_m")
@@ -97,11 +97,9 @@ def test_the_same_seed_gives_the_same_row(four_runs: Path, tmp_path: Path) -> No
     assert (alone["exit_code"], alone["success"], alone["abort_kind"]) == \
         (first["exit_code"], first["success"], first["abort_kind"])
     assert _outcome(alone) == _outcome(first)
-    for key, value in _figures(first).items():
-        other = _figures(alone)[key]
-        assert (value is None) == (other is None), key
-        if value is not None:
-            assert other == pytest.approx(value, rel=0.1, abs=0.05), key
+    assert _figures(alone) == _figures(first)
+    a, b = json.loads(alone["summary_json"]), json.loads(first["summary_json"])
+    assert {k: v for k, v in a.items() if k not in WALL_KEYS} == {k: v for k, v in b.items() if k not in WALL_KEYS}
 
 
 def test_a_killed_campaign_resumes_without_re_flying_finished_runs(tmp_path: Path) -> None:

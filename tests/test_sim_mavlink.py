@@ -46,11 +46,15 @@ class Peer:
         self.peer: tuple[str, int] | None = None
         self.t_us = 0
         self.log: list[Any] = []
+        self._backlog: list[Any] = []  # messages after a match in the same datagram (frames are packed)
 
     def close(self) -> None:
         self.sock.close()
 
     def _recv_some(self) -> list[Any]:
+        if self._backlog:
+            msgs, self._backlog = self._backlog, []
+            return msgs
         try:
             data, addr = self.sock.recvfrom(65536)
         except TimeoutError:
@@ -63,8 +67,10 @@ class Peer:
     def wait_for(self, pred: Callable[[Any], bool], timeout_s: float = 5.0) -> Any:
         end = time.monotonic() + timeout_s
         while time.monotonic() < end:
-            for m in self._recv_some():
+            msgs = self._recv_some()
+            for i, m in enumerate(msgs):
                 if pred(m):
+                    self._backlog = msgs[i + 1:] + self._backlog
                     return m
         return None
 

@@ -10,7 +10,6 @@ all attempts raises :class:`CommandTimeout`. Unused params should be NaN (PX4/MA
 
 from __future__ import annotations
 
-import asyncio
 import math
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
@@ -72,13 +71,13 @@ async def send_command_long(
         for attempt in range(retries + 1):
             attempts += 1
             conn.send(conn.mav.command_long_encode(target_system, target_component, command, min(attempt, 255), *p))
-            ack = await _next_ack(acks, is_ack, timeout_s)
+            ack = await _next_ack(conn, acks, is_ack, timeout_s)
             if ack is None:
                 continue
             while ack.result == dialect.MAV_RESULT_IN_PROGRESS:
                 if on_progress is not None:
                     on_progress(ack)
-                ack = await _next_ack(acks, is_ack, in_progress_timeout_s)
+                ack = await _next_ack(conn, acks, is_ack, in_progress_timeout_s)
                 if ack is None:
                     raise CommandTimeout(command, mav_cmd_name(command), attempts, in_progress_timeout_s)
             if ack.result != dialect.MAV_RESULT_ACCEPTED:
@@ -87,11 +86,11 @@ async def send_command_long(
     raise CommandTimeout(command, mav_cmd_name(command), attempts, timeout_s)
 
 
-async def _next_ack(acks: Subscription, is_ack: Callable[[CommandAck], bool],
+async def _next_ack(conn: MavConnection, acks: Subscription, is_ack: Callable[[CommandAck], bool],
                     timeout_s: float) -> CommandAck | None:
-    """The next matching ack within ``timeout_s`` (None on time-out)."""
+    """The next matching ack within ``timeout_s`` on the connection's clock (None on time-out)."""
     try:
-        async with asyncio.timeout(timeout_s):
+        async with conn.timeout(timeout_s):
             async for m in acks:
                 if isinstance(m, CommandAck) and is_ack(m):
                     return m

@@ -22,6 +22,7 @@ Wall clock is only used here, at the IO edge: for link time-outs and tlog stamps
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import logging
 import time
 from collections.abc import AsyncIterator, Callable
@@ -35,6 +36,7 @@ from gcs.link.errors import LinkClosed, LinkTimeout
 from gcs.link.events import LinkEvent
 from gcs.link.heartbeat import HeartbeatMonitor, HeartbeatSchedule
 from gcs.link.subscription import LinkStats, Subscription, Types, type_set
+from gcs.link.timebase import SteppedTimebase
 from gcs.link.tlog import TlogWriter
 from mavlink_dialect.codec import MavCodec, MAVLinkMessage, dialect, load_signing_key
 
@@ -43,6 +45,9 @@ __all__ = ["MavConnection", "LinkStats", "Subscription"]
 log = logging.getLogger(__name__)
 
 Listener = Callable[[MAVLinkMessage], None]
+
+
+_PACK_BYTES = 1200  # held frames per write: under a path MTU (a frame never spans datagrams)
 
 
 class MavConnection:
@@ -103,6 +108,8 @@ class MavConnection:
         self.peer_system_id = peer_system_id
         self.peer_component_id = peer_component_id
         self._clock = clock
+        self._timebase: SteppedTimebase | None = None
+        self._held: list[bytes] | None = None  # frames kept by hold_sends()
         self._listeners: list[tuple[frozenset[str] | None, Listener]] = []
         self._event_listeners: list[Callable[[LinkEvent], None]] = []
         self._event_subs: set[asyncio.Queue[LinkEvent | None]] = set()
@@ -157,6 +164,8 @@ class MavConnection:
         """Stop the tasks, close the transport and the tlog; wake every waiter with LinkClosed."""
         if self._closed:
             return
+        with contextlib.suppress(Exception):
+            self.release_sends()
         self._closed = True
         for task in self._tasks:
             task.cancel()
@@ -189,6 +198,20 @@ class MavConnection:
     def now(self) -> float:
         return self._clock() if self._clock is not None else asyncio.get_running_loop().time()
 
+    def use_timebase(self, timebase: SteppedTimebase) -> None:
+        """Put every time-out and our HEARTBEAT schedule on ``timebase`` (lockstep vehicle time)."""
+        self._timebase = timebase
+        self._clock = timebase.now
+        if self._hb_schedule is not None:
+            self._hb_schedule = HeartbeatSchedule(1.0 / self._hb_schedule.period_s)  # restart on the new clock
+        if self.monitor is not None:
+            self.monitor = HeartbeatMonitor(self.monitor.timeout_s)
+        self._wake.set()
+
+    def timeout(self, delay_s: float | None) -> Any:
+        """``asyncio.timeout(delay_s)`` on this connection's clock (the stepped timebase, if any)."""
+        return asyncio.timeout(delay_s) if self._timebase is None else self._timebase.timeout(delay_s)
+
     # -- sending ------------------------------------------------------------------------
     def send(self, msg: MAVLinkMessage) -> bytes:
         """Encode (seq, signature) and send ``msg``; return the frame. Never blocks.
@@ -200,10 +223,34 @@ class MavConnection:
             msg_text = f"cannot send {msg.get_type()}: connection closed"
             raise LinkClosed(msg_text)
         frame = self.codec.encode(msg)
-        self.transport.send(frame)
+        if self._held is not None:
+            self._held.append(frame)
+        else:
+            self.transport.send(frame)
         if self.tlog is not None:
             self.tlog.write(frame)
         return frame
+
+    def hold_sends(self) -> None:
+        """Keep the frames sent from now on until :meth:`release_sends` writes them together (lockstep:
+        one tick's setpoint, commands and grant in one datagram instead of one each)."""
+        if self._held is None:
+            self._held = []
+
+    def release_sends(self) -> None:
+        """Write the held frames in order, packed into writes of at most ~1200 bytes (whole frames)."""
+        held, self._held = self._held, None
+        if not held or self._closed:
+            return
+        chunk: list[bytes] = []
+        size = 0
+        for frame in held:
+            if chunk and size + len(frame) > _PACK_BYTES:
+                self.transport.send(b"".join(chunk))
+                chunk, size = [], 0
+            chunk.append(frame)
+            size += len(frame)
+        self.transport.send(b"".join(chunk))
 
     def send_heartbeat(self) -> None:
         """Send our HEARTBEAT now (the timer does this at the configured rate)."""
@@ -275,7 +322,7 @@ class MavConnection:
         entry = (type_set(types), predicate, fut)
         self._waiters.append(entry)
         try:
-            async with asyncio.timeout(timeout_s):
+            async with self.timeout(timeout_s):
                 return await fut
         except TimeoutError:
             msg = f"no {types} message{' matching the predicate' if predicate else ''} within {timeout_s:g} s"
@@ -308,10 +355,13 @@ class MavConnection:
         """Decode ``data`` and dispatch the messages, as the reader does (for tests/replay)."""
         msgs = self.codec.feed(data)
         stamp = time.time()
+        tlog = self.tlog
+        if tlog is not None and msgs:  # logged before any is handled (a handler may fail), flushed once
+            for msg in msgs:
+                tlog.write(bytes(msg.get_msgbuf()), stamp, flush=False)
+            tlog.flush()
         for msg in msgs:
             msg._timestamp = stamp  # type: ignore[attr-defined]  # mavutil's attribute; the generated class does not declare it
-            if self.tlog is not None:
-                self.tlog.write(bytes(msg.get_msgbuf()), stamp)
             self._dispatch(msg)
         return msgs
 
@@ -387,7 +437,7 @@ class MavConnection:
             self._wake.clear()
             delay = max(0.0, min(deadlines) - self.now()) if deadlines else None
             try:
-                async with asyncio.timeout(delay):
+                async with self.timeout(delay):
                     await self._wake.wait()
             except TimeoutError:
                 pass

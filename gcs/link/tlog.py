@@ -40,14 +40,20 @@ class TlogWriter:
         self._clock = clock
         self.records = 0
 
-    def write(self, frame: bytes, t_s: float | None = None) -> None:
-        """Append one raw frame stamped ``t_s`` (UNIX seconds; default: now) and flush."""
+    def write(self, frame: bytes, t_s: float | None = None, *, flush: bool = True) -> None:
+        """Append one raw frame stamped ``t_s`` (UNIX seconds; default: now) and flush (unless the
+        caller flushes once after a batch, e.g. every frame of one received datagram)."""
         if self._f is None:
             return
         stamp_us = int((self._clock() if t_s is None else t_s) * 1e6)
         self._f.write(_STAMP.pack(max(stamp_us, 0)) + frame)
-        self._f.flush()
+        if flush:
+            self._f.flush()
         self.records += 1
+
+    def flush(self) -> None:
+        if self._f is not None:
+            self._f.flush()
 
     @property
     def closed(self) -> bool:
