@@ -28,7 +28,7 @@ from gcs.flight_camera import FlightCamera
 from gcs.flightlog.signals import SignalWriter
 from gcs.flightlog.summary import make_summary
 from gcs.frame_feed import FrameFeed
-from gcs.link import LinkError, LinkEvent, LinkLost, MavConnection, UdpTransport
+from gcs.link import LinkError, LinkEvent, LinkLost, LinkTimeout, MavConnection, UdpTransport
 from gcs.link.signing_options import link_signing_options
 from gcs.lockstep import LockstepClock
 from gcs.mission import events as ev
@@ -51,7 +51,9 @@ T = TypeVar("T")
 Progress = Callable[[str, float], None]  # (phase, vehicle time [s])
 
 _POST_ABORT_S = 3.0  # keep simulating after an abort so the failsafe's safe state shows in the log
-_FRAME_WAIT_S = 2.0  # lockstep: longest wait for the frames an echo announced
+_FRAME_WAIT_S = 30.0  # lockstep: longest wait for the frames an echo announced (a hang guard, never hit)
+_REQUEST_STEP_S = 0.02  # lockstep: vehicle time granted per step while a request awaits its answer
+_SETTLE_YIELDS = 6  # lockstep: loop turns after an echo, so tasks it woke (a retry, a HEARTBEAT) send first
 
 
 def observation(state: VehicleState) -> Observation:
@@ -212,21 +214,35 @@ class Flight:
             return
         if self.feed is not None:
             await self.feed.wait_for(self.clock.echo_frames, _FRAME_WAIT_S)
-        await asyncio.sleep(0)  # let the reader deliver telemetry queued with the echo
+        # Telemetry queued with the echo is dispatched; what it woke (an answer's waiter, a vehicle-time
+        # time-out and its retry, our HEARTBEAT) runs now, a fixed number of turns, never by wall time.
+        for _ in range(_SETTLE_YIELDS):
+            await asyncio.sleep(0)
 
     async def _while_advancing(self, request: Awaitable[T]) -> T:
-        """Await a request; in lockstep keep granting time meanwhile (a simulator with link faults
-        handles uplink messages only as vehicle time passes)."""
+        """Await a request; in lockstep grant time in fixed steps meanwhile (its time-outs and retries
+        count vehicle time; a simulator with link faults handles uplink messages only as time passes).
+
+        The answer is taken only after a grant's echo, never as soon as it happens to arrive: the
+        number of grants before it is used is then the same on any machine (determinism).
+        """
         if self.clock is None:
             return await request
         task = asyncio.ensure_future(request)
         t = self.clock.t_s
-        while not task.done():
-            done, _ = await asyncio.wait({task}, timeout=0.02)
-            if not done:
-                t += 0.02
-                await self.advance(t)
-        return task.result()
+        for _ in range(_SETTLE_YIELDS):  # let it send
+            await asyncio.sleep(0)
+        while True:
+            t += _REQUEST_STEP_S
+            await self.advance(t)
+            if task.done():
+                return task.result()
+            if self.link_lost:
+                task.cancel()
+                with contextlib.suppress(BaseException):
+                    await task
+                msg = "link lost (no lockstep echo) while waiting for an answer"
+                raise LinkTimeout(msg)
 
     # ---------------------------------------------------------------------------- preflight
     async def preflight(self) -> bool:
@@ -235,7 +251,8 @@ class Flight:
         if self.lockstep:
             await self.advance(0.05)
         try:  # the autopilot: the first HEARTBEAT with an autopilot type, or --target-system
-            sysid, compid = await vehicle.discover(timeout_s=10.0, target_system=getattr(self.args, "target_system", None))
+            sysid, compid = await self._while_advancing(
+                vehicle.discover(timeout_s=10.0, target_system=getattr(self.args, "target_system", None)))
         except LinkError:
             return False
         log.info("flying system %d component %d", sysid, compid)
@@ -243,9 +260,13 @@ class Flight:
         for name in (self.profile.param_name(k) for k in self.profile.preflight_params):
             with contextlib.suppress(LinkError):
                 params[name] = float((await self._while_advancing(vehicle.get_param(name))).value)
-        for msg_id in (dialect.MAVLINK_MSG_ID_LOCAL_POSITION_NED, dialect.MAVLINK_MSG_ID_ATTITUDE_QUATERNION):
+        for msg_id, hz in ((dialect.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 100.0),
+                           (dialect.MAVLINK_MSG_ID_ATTITUDE_QUATERNION, 100.0),
+                           # ATTITUDE_QUATERNION at 100 Hz says what ATTITUDE does; the GCS flies on local
+                           # position (GLOBAL_POSITION_INT stays in the log at 5 Hz): fewer messages a tick
+                           (dialect.MAVLINK_MSG_ID_ATTITUDE, 0.0), (dialect.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 5.0)):
             with contextlib.suppress(Exception):  # best effort: faster pose telemetry for the force loop
-                await self._while_advancing(vehicle.set_message_rate(msg_id, 100.0))
+                await self._while_advancing(vehicle.set_message_rate(msg_id, hz))
         camera_ok = await self.camera.preflight(self.advance if self.lockstep else None, vehicle.state.t_s,
                                                 embedded=self.embedded)
         if self.lockstep:
@@ -361,6 +382,8 @@ class Flight:
                     return
             if self.feed is not None:
                 # render only while the payload can be in view: not above it (descend) or after the grasp
+                if self.clock is not None:
+                    self.conn.hold_sends()  # setpoint and commands leave with the next grant, one datagram
                 want = self.runner.phase in (Phase.PREFLIGHT, Phase.APPROACH)
                 source = self.feed.source
                 if want != source.streaming:
