@@ -162,3 +162,44 @@ def test_that_a_load_cell_stuck_beyond_plausible_in_contact_aborts_as_grasp_fail
     assert r.fsm.abort_kind == "grasp_failed"
     reason = r.fsm.abort_reason or ""
     assert "phase contact" in reason and "load cell implausible" in reason and "250.00 N" in reason, reason
+
+
+def _swing_after_a_hold_jump(slewed: bool) -> tuple[float, float]:
+    """Force-mode hold of a point mass; the hold point jumps 0.35 m at t = 3 s (a look point given up for
+    the payload): through LowLevel (slewed) or the bare cascade (the jump). Returns (overshoot past the
+    new point [m], |v| when first within 2 cm of it [m/s])."""
+    from gcs.autopilot import FlightMode
+    from gcs.force import ForceController
+    from gcs.mission.low_level import LowLevel
+    from gcs.mission.observation import Observation
+    from gcs.mission.schema import Control
+
+    ll, fc, bare = LowLevel(Control()), ForceController(), XyCascade(XyCascadeConfig())
+    dt, x, vx, ax_t, t = 0.01, -0.35, 0.0, 0.0, 0.0
+    over, v_in = 0.0, math.nan
+    while t < 10.0:
+        hold = (-0.35, 0.0) if t < 3.0 else (0.0, 0.0)
+        if slewed:
+            ll.hold_xy = hold
+            obs = Observation(t_s=t, position_m=(x, 0.0, 0.3), velocity_m_s=(vx, 0.0, 0.0),
+                              q_wxyz=(1.0, 0.0, 0.0, 0.0), yaw_rad=0.0, mode=FlightMode.EXTERNAL, armed=True,
+                              gripper_state=0, force_n=0.0, force_t_s=t)
+            pitch = ll.force_setpoint(obs, fc, 18.0, 0.0).pitch_rad
+        else:
+            pitch = bare.step(t, (x, 0.0), (vx, 0.0), 0.0, position_ref_m=hold).pitch_rad
+        ax_t += (G0 * math.tan(pitch) - ax_t) * dt / 0.1  # attitude lag
+        vx += (ax_t - 0.3 * vx) * dt  # drag
+        x += vx * dt
+        t += dt
+        if t > 3.0:
+            over = max(over, x)
+            if math.isnan(v_in) and abs(x) < 0.02:
+                v_in = abs(vx)
+    return over, v_in
+
+
+def test_that_a_moved_hold_point_is_approached_at_the_slew_speed_not_swung_through() -> None:
+    over_jump, v_jump = _swing_after_a_hold_jump(slewed=False)
+    over, v_in = _swing_after_a_hold_jump(slewed=True)
+    assert v_jump > 0.3 and over_jump > 0.02  # the stiff cascade crosses the payload at speed and swings past
+    assert v_in < 0.1 and over < 0.01       # slewed and braked: it arrives slowly and stays within 1 cm

@@ -60,8 +60,6 @@ def test_that_a_payload_beyond_capacity_aborts_with_the_numbers(tmp_path: Path) 
     assert s["collisions"] == 0
 
 
-@pytest.mark.xfail(reason="issue 11: delivered with 0 collisions and F mean 1.98 N, but the jamming transient in a "
-                   "gust peaks at 5.23 N (> 5 N)", strict=False)
 def test_that_the_garage_is_flown_in_a_2_m_s_wind_with_1_m_s_gusts(tmp_path: Path) -> None:
     rc, s, err = _fly(tmp_path, "garage_wind")
     _delivered_gently(rc, s, err)

@@ -41,6 +41,8 @@ class XyCascadeConfig(BaseModel):
     i_limit_m_s2: float = Field(2.5, gt=0, description="integrator clamp per axis [m/s^2], default 2.5")
     v_max_m_s: float = Field(0.5, gt=0, description="speed the position loop may ask for [m/s], default 0.5")
     tilt_max_rad: float = Field(0.26, gt=0, lt=1.2, description="tilt limit [rad], default 0.26 (15 deg)")
+    ref_slew_m_s: float = Field(0.15, gt=0, description="force mode: a moved hold point is approached at this "
+                                "speed, not jumped to (no swing through it) [m/s], default 0.15")
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,7 +69,7 @@ class XyCascade:
 
     def step(self, t_s: float, position_m: tuple[float, float], velocity_m_s: tuple[float, float],
              yaw_rad: float, *, position_ref_m: tuple[float, float] | None = None,
-             velocity_ref_m_s: tuple[float, float] = (0.0, 0.0)) -> TiltCommand:
+             velocity_ref_m_s: tuple[float, float] = (0.0, 0.0), integrate: bool = True) -> TiltCommand:
         """One tick at vehicle time ``t_s``.
 
         Args:
@@ -75,6 +77,8 @@ class XyCascade:
             yaw_rad: heading (ENU, from +x CCW) the attitude will be flown at.
             position_ref_m: xy to hold; None flies ``velocity_ref_m_s`` alone.
             velocity_ref_m_s: velocity reference (position mode: a feed-forward added to the loop).
+            integrate: False freezes the wind integral (a commanded move: it would learn the drag of
+                the motion and swing past the stop unwinding it).
         """
         c = self.config
         dt = 0.0 if self._t_s is None else min(max(t_s - self._t_s, 0.0), 0.1)
@@ -94,7 +98,7 @@ class XyCascade:
         saturated = n > a_max
         if saturated:
             a = [a[0] * a_max / n, a[1] * a_max / n]
-        else:  # conditional integration: no wind-up while the tilt limit holds the output
+        elif integrate:  # conditional integration: no wind-up while the tilt limit holds the output
             for i in range(2):
                 self.integral[i] = min(max(self.integral[i] + c.k_i_vel * ev[i] * dt, -c.i_limit_m_s2),
                                        c.i_limit_m_s2)

@@ -64,7 +64,7 @@ class ForceCommand:
 
 _HOVER_TAU_S = 0.5    # low-pass of the hold's thrust; a hover this long counts for the approach's bias [s]
 _HOVER_GAP_S = 0.5    # ... if the approach starts within this of the last hold tick [s]
-_HOVER_BIAS_MAX = 0.1  # ... and at most this fraction of m g0 (a saturated or odd hover learns nothing wild)
+_HOVER_BIAS_MAX = 0.05  # ... and at most this fraction of m g0 (~0.1 m/s of speed: an odd hover learns nothing wild)
 
 
 class ForceController:

@@ -30,6 +30,8 @@ if TYPE_CHECKING:
 
 __all__ = ["LowLevel"]
 
+_SLEW_DECEL_M_S2 = 0.1  # the slewed hold point brakes at this to its stop [m/s^2]
+
 
 class LowLevel:
     """Sans-IO: ``force_setpoint`` in force mode, ``fly`` over a tick's commands (paper mode)."""
@@ -39,6 +41,8 @@ class LowLevel:
         self.xy = XyCascade(config.xy)
         self.paper = config.low_level == "paper"
         self.hold_xy: tuple[float, float] | None = None
+        self._ref_xy: tuple[float, float] | None = None  # force mode: the slewed hold point the cascade flies
+        self._ref_t_s: float | None = None
         self._mode: str = ""           # "force" / "velocity": the cascade is reset on a change
         self._yaw_ref: float | None = None
         self._t_s: float | None = None
@@ -63,6 +67,7 @@ class LowLevel:
             self.xy.reset(seed)
             self._mode = mode
             self._yaw_ref = None
+            self._ref_xy = None
 
     def _watch(self, t_s: float, saturated: bool, thrust_n: float) -> None:
         self.last_thrust_n = thrust_n
@@ -79,8 +84,29 @@ class LowLevel:
         self._enter("force", obs)
         hold = self.hold_xy if self.hold_xy is not None else (obs.position_m[0], obs.position_m[1])
         self.hold_xy = hold
-        tilt = self.xy.step(obs.t_s, obs.position_m[:2], obs.velocity_m_s[:2], yaw_rad, position_ref_m=hold)
+        ref, v_ff = self._slew(obs.t_s, hold)
+        tilt = self.xy.step(obs.t_s, obs.position_m[:2], obs.velocity_m_s[:2], yaw_rad, position_ref_m=ref,
+                            velocity_ref_m_s=v_ff, integrate=v_ff == (0.0, 0.0))
         return self._setpoint(obs.t_s, fc, thrust_n * tilt.thrust_scale, yaw_rad, tilt.roll_rad, tilt.pitch_rad)
+
+    def _slew(self, t_s: float, hold: tuple[float, float]) -> tuple[tuple[float, float], tuple[float, float]]:
+        """The reference moves to a new hold point at `ref_slew_m_s` (with that speed fed forward): a jump
+        of the hold (a new camera fix, a look point) would swing the stiff cascade through it, and the
+        final descent may start while it swings (measured: 0.13 m/s sideways at contact, bounce to 7 N)."""
+        if self._ref_xy is None or self._ref_t_s is None:
+            self._ref_xy, self._ref_t_s = hold, t_s
+            return hold, (0.0, 0.0)
+        dt = min(max(t_s - self._ref_t_s, 0.0), 0.1)
+        self._ref_t_s = t_s
+        dx, dy = hold[0] - self._ref_xy[0], hold[1] - self._ref_xy[1]
+        d = math.hypot(dx, dy)
+        v = min(self.config.xy.ref_slew_m_s, math.sqrt(2.0 * _SLEW_DECEL_M_S2 * d))  # and brake to a stop
+        step = v * dt
+        if d <= max(step, 1e-4) or dt <= 0.0:
+            self._ref_xy = hold
+            return hold, (0.0, 0.0)
+        self._ref_xy = (self._ref_xy[0] + dx * step / d, self._ref_xy[1] + dy * step / d)
+        return self._ref_xy, (v * dx / d, v * dy / d)
 
     def fly(self, obs: Observation, fc: ForceController, out: list[ev.Command], f_payload_n: float,
             always: bool = False) -> None:
