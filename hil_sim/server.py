@@ -35,7 +35,6 @@ import logging
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 from aerocommon.transport import PtyTransport, Transport, UdpTransport, open_transport
@@ -45,10 +44,12 @@ from hil_sim.clock import SimClock
 from hil_sim.config import SimConfig
 from hil_sim.faults import LinkFaults
 from hil_sim.link_rate import LinkRateLimiter
+from hil_sim.server_links import LinkInfo, drop_partial_frame, encode_limited, send_packed
 from hil_sim.signing import SimSigning
 from hil_sim.timesync import CompanionClock
+from hil_sim.truth import truth_snapshot
 from mavlink_dialect import jamming_gripper as mav
-from mavlink_dialect.codec import MavCodec, MAVLinkMessage
+from mavlink_dialect.codec import MAVLinkMessage
 
 __all__ = ["DEFAULT_LINKS", "LinkInfo", "SimServer"]
 
@@ -58,56 +59,6 @@ log = logging.getLogger(__name__)
 DEFAULT_LINKS = ((14580, 14540), (18570, 14550))
 _AUTOPILOT_HZ = 100.0  # autopilot tick (commander + streams) rate, in vehicle time; the fastest stream is 100 Hz
 _BATCH_STEPS = 50  # physics steps between yields to the event loop
-
-
-@dataclass(slots=True)
-class LinkInfo:
-    """One MAVLink link of the server: its transport, codec and a printable description."""
-
-    name: str
-    transport: Transport
-    codec: MavCodec
-    datagrams: bool = False  # UDP: every datagram holds whole frames
-    limiter: LinkRateLimiter | None = None  # PX4's rate limiter for the link's data rate (sim.realism.link)
-    trusted: bool = False  # the serial pty stands for USB: MAV_SIGN_CFG=1 accepts unsigned there
-
-    @property
-    def local_address(self) -> tuple[str, int] | None:
-        addr = getattr(self.transport, "local_address", None)
-        return addr if isinstance(addr, tuple) else None
-
-
-_DATAGRAM_BYTES = 1200  # frames packed per UDP datagram: under a path MTU, so a remote GCS gets them whole
-
-
-def _send_packed(link: LinkInfo, frames: list[bytes]) -> None:
-    """Send whole frames back to back: one write on a stream, datagrams of <= _DATAGRAM_BYTES on UDP
-    (a frame never spans datagrams; MAVLink readers take several frames per datagram)."""
-    if not frames:
-        return
-    if not link.datagrams:
-        link.transport.send(b"".join(frames))
-        return
-    chunk: list[bytes] = []
-    size = 0
-    for frame in frames:
-        if chunk and size + len(frame) > _DATAGRAM_BYTES:
-            link.transport.send(b"".join(chunk))
-            chunk, size = [], 0
-        chunk.append(frame)
-        size += len(frame)
-    link.transport.send(b"".join(chunk))
-
-
-def _drop_partial_frame(codec: MavCodec) -> None:
-    """Before a new UDP datagram: a partial frame left by the previous one is garbage (a frame never
-    spans datagrams), so drop it instead of letting it swallow the next, valid frames."""
-    m = codec.mav
-    if len(m.buf) - m.buf_index > 0:
-        codec.stats.bad_frames += 1
-        m.buf = bytearray()
-        m.buf_index = 0
-        m.expected_length = mav.HEADER_LEN_V1 + 2
 
 
 class SimServer:
@@ -285,7 +236,7 @@ class SimServer:
             except LinkClosed:
                 return
             if link.datagrams:
-                _drop_partial_frame(link.codec)
+                drop_partial_frame(link.codec)
             msgs = link.codec.feed(data)
             self.signing.after_feed(link, ap.statustext)  # rejected frames: counted and said (STATUSTEXT)
             for msg in msgs:
@@ -335,13 +286,13 @@ class SimServer:
             for link in self.links:
                 frames = pending[id(link)]
                 for msg in out:
-                    frame = self._limited(link, msg, t, intervals)
+                    frame = encode_limited(link, msg, t, intervals)
                     if frame is not None:
                         frames.append(frame)
         else:
             for msg in out:
                 for link in self.links:
-                    frame = self._limited(link, msg, t, intervals)
+                    frame = encode_limited(link, msg, t, intervals)
                     if frame is not None:
                         self.faults.downlink(t, (link, frame))
             for item in self.faults.pop_downlink(t):
@@ -351,20 +302,7 @@ class SimServer:
             frames = pending[id(link)]
             if tail is not None:
                 frames.append(link.codec.encode(tail))
-            _send_packed(link, frames)
-
-    @staticmethod
-    def _limited(link: LinkInfo, msg: Any, t: float, intervals: dict[int, float]) -> bytes | None:
-        """The encoded frame for ``link``, or None when its rate limiter decimates this stream message."""
-        lim = link.limiter
-        if lim is None:
-            return link.codec.encode(msg)
-        msg_id = msg.get_msgId()
-        if getattr(msg, "_ug_stream", False) and not lim.admit(t, msg_id, intervals.get(msg_id)):
-            return None  # decided before encoding: a dropped message uses no sequence number
-        frame = link.codec.encode(msg)
-        lim.record(msg_id, len(frame))
-        return frame
+            send_packed(link, frames)
 
     def _send_all(self, msg: Any) -> None:
         for link in self.links:
@@ -453,35 +391,8 @@ class SimServer:
         self.camera_frames += 1
 
     def truth(self) -> dict[str, Any]:
-        """Simulator truth for judging a run, never on the wire (issue 12 item 7).
-
-        Labelled ``source: "simulator truth"``; world ENU. Includes what the autopilot reports
-        instead (its estimate and the gripper's own beta), so a judge can see the difference.
-        """
-        sim, ap = self.sim, self.autopilot
-        if sim is None or ap is None:
-            return {"source": "simulator truth", "running": False}
-        tr = sim.truth()
-        est = ap.snapshot
-        (px, py, pz), _ = sim.payload_pose()
-        err = tuple(e - t for e, t in zip(est.position_m, ap.truth_snapshot.position_m, strict=True))
-        rz = ap.realism
-        return {
-            "source": "simulator truth",
-            "t_s": float(sim.t_s),
-            "position_m": tuple(tr.position_m),
-            "velocity_m_s": tuple(tr.velocity_m_s),
-            "q_wxyz": tuple(tr.q_wxyz),
-            "payload_attached": bool(sim.payload_attached),
-            "payload_position_m": (px, py, pz),
-            "beta": float(sim.gripper.beta),
-            "beta_reported": rz.beta_estimate.beta if rz.beta_estimate is not None else float(sim.gripper.beta),
-            "hover_thrust_reported": float(sim.flight.hover_thrust),
-            "estimate_error_m": err,
-            "local_origin_m": rz.local_origin_m,
-            "collisions": int(sim.collisions),
-            "min_clearance_m": float(sim.min_clearance_m),
-        }
+        """Simulator truth for judging a run, never on the wire (issue 12 item 7): `hil_sim.truth`."""
+        return truth_snapshot(self.sim, self.autopilot)
 
     @property
     def vehicle_time_s(self) -> float:

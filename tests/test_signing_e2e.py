@@ -9,6 +9,7 @@ from __future__ import annotations
 import asyncio
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -43,12 +44,16 @@ def _attack(c: mavutil.mavudp) -> None:
     c.mav.command_long_send(1, 1, 176, 0, 1, 6, 0, 0, 0, 0, 0)  # DO_SET_MODE offboard
 
 
-async def _pump(c: mavutil.mavudp, seconds: float, texts: list[str]) -> None:
-    end = time.monotonic() + seconds
+async def _pump(c: mavutil.mavudp, seconds: float, texts: list[str],
+                until: Callable[[], bool] | None = None) -> None:
+    """Read for ``seconds``; with ``until``, read until it holds (at most 10 s: a loaded machine is slow)."""
+    end = time.monotonic() + (10.0 if until is not None else seconds)
     while time.monotonic() < end:
         while (m := c.recv_match(blocking=False)) is not None:
             if m.get_type() == "STATUSTEXT":
                 texts.append(m.text)
+        if until is not None and until():
+            return
         await asyncio.sleep(0.02)
 
 
@@ -80,7 +85,8 @@ async def test_that_unsigned_forged_and_replayed_frames_are_all_rejected_and_the
             raw.write(captured)
             await _pump(raw, 0.05, texts)
             sent += 1
-        await _pump(unsigned, 1.5, texts)
+        await _pump(unsigned, 1.5, texts, until=lambda: srv.signing.rejected >= sent
+                    and any(t.startswith("Signing: rejected") for t in texts))
         ap = srv.autopilot
         assert ap is not None
         assert srv.signing.rejected == sent  # 100 % of the unsigned, forged and replayed frames
@@ -94,7 +100,7 @@ async def test_that_unsigned_forged_and_replayed_frames_are_all_rejected_and_the
         raw.write(arm_frame)
         await _pump(raw, 0.3, texts)
         raw.write(arm_frame)
-        await _pump(raw, 0.3, texts)
+        await _pump(raw, 0.3, texts, until=lambda: srv.signing.rejected >= sent + 1)
         assert srv.signing.rejected == sent + 1
 
 

@@ -1,0 +1,80 @@
+"""The simulator's links: what one link holds and how frames leave on it (packing, PX4's rate limiter).
+
+Split from `hil_sim.server` (which owns the loop): a `LinkInfo` per transport, whole frames packed
+into as few writes as possible, and the per-link rate limiter's decision made before encoding.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from aerocommon.transport import Transport
+from hil_sim.link_rate import LinkRateLimiter
+from mavlink_dialect import jamming_gripper as mav
+from mavlink_dialect.codec import MavCodec
+
+__all__ = ["LinkInfo", "drop_partial_frame", "encode_limited", "send_packed"]
+
+
+@dataclass(slots=True)
+class LinkInfo:
+    """One MAVLink link of the server: its transport, codec and a printable description."""
+
+    name: str
+    transport: Transport
+    codec: MavCodec
+    datagrams: bool = False  # UDP: every datagram holds whole frames
+    limiter: LinkRateLimiter | None = None  # PX4's rate limiter for the link's data rate (sim.realism.link)
+    trusted: bool = False  # the serial pty stands for USB: MAV_SIGN_CFG=1 accepts unsigned there
+
+    @property
+    def local_address(self) -> tuple[str, int] | None:
+        addr = getattr(self.transport, "local_address", None)
+        return addr if isinstance(addr, tuple) else None
+
+
+_DATAGRAM_BYTES = 1200  # frames packed per UDP datagram: under a path MTU, so a remote GCS gets them whole
+
+
+def send_packed(link: LinkInfo, frames: list[bytes]) -> None:
+    """Send whole frames back to back: one write on a stream, datagrams of <= _DATAGRAM_BYTES on UDP
+    (a frame never spans datagrams; MAVLink readers take several frames per datagram)."""
+    if not frames:
+        return
+    if not link.datagrams:
+        link.transport.send(b"".join(frames))
+        return
+    chunk: list[bytes] = []
+    size = 0
+    for frame in frames:
+        if chunk and size + len(frame) > _DATAGRAM_BYTES:
+            link.transport.send(b"".join(chunk))
+            chunk, size = [], 0
+        chunk.append(frame)
+        size += len(frame)
+    link.transport.send(b"".join(chunk))
+
+
+def drop_partial_frame(codec: MavCodec) -> None:
+    """Before a new UDP datagram: a partial frame left by the previous one is garbage (a frame never
+    spans datagrams), so drop it instead of letting it swallow the next, valid frames."""
+    m = codec.mav
+    if len(m.buf) - m.buf_index > 0:
+        codec.stats.bad_frames += 1
+        m.buf = bytearray()
+        m.buf_index = 0
+        m.expected_length = mav.HEADER_LEN_V1 + 2
+
+
+def encode_limited(link: LinkInfo, msg: Any, t: float, intervals: dict[int, float]) -> bytes | None:
+    """The encoded frame for ``link``, or None when its rate limiter decimates this stream message."""
+    lim = link.limiter
+    if lim is None:
+        return link.codec.encode(msg)
+    msg_id = msg.get_msgId()
+    if getattr(msg, "_ug_stream", False) and not lim.admit(t, msg_id, intervals.get(msg_id)):
+        return None  # decided before encoding: a dropped message uses no sequence number
+    frame = link.codec.encode(msg)
+    lim.record(msg_id, len(frame))
+    return frame
