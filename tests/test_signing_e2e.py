@@ -44,14 +44,19 @@ def _attack(c: mavutil.mavudp) -> None:
     c.mav.command_long_send(1, 1, 176, 0, 1, 6, 0, 0, 0, 0, 0)  # DO_SET_MODE offboard
 
 
-async def _pump(c: mavutil.mavudp, seconds: float, texts: list[str],
+async def _pump(c: mavutil.mavudp | list[mavutil.mavudp], seconds: float, texts: list[str],
                 until: Callable[[], bool] | None = None) -> None:
-    """Read for ``seconds``; with ``until``, read until it holds (at most 10 s: a loaded machine is slow)."""
+    """Read for ``seconds``; with ``until``, read until it holds (at most 10 s: a loaded machine is slow).
+
+    The simulator's UDP link answers whichever client sent last, so a wait that expects its report
+    reads every client."""
     end = time.monotonic() + (10.0 if until is not None else seconds)
+    clients = c if isinstance(c, list) else [c]
     while time.monotonic() < end:
-        while (m := c.recv_match(blocking=False)) is not None:
-            if m.get_type() == "STATUSTEXT":
-                texts.append(m.text)
+        for client in clients:
+            while (m := client.recv_match(blocking=False)) is not None:
+                if m.get_type() == "STATUSTEXT":
+                    texts.append(m.text)
         if until is not None and until():
             return
         await asyncio.sleep(0.02)
@@ -85,7 +90,7 @@ async def test_that_unsigned_forged_and_replayed_frames_are_all_rejected_and_the
             raw.write(captured)
             await _pump(raw, 0.05, texts)
             sent += 1
-        await _pump(unsigned, 1.5, texts, until=lambda: srv.signing.rejected >= sent
+        await _pump([unsigned, forged, raw], 1.5, texts, until=lambda: srv.signing.rejected >= sent
                     and any(t.startswith("Signing: rejected") for t in texts))
         ap = srv.autopilot
         assert ap is not None
