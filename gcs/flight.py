@@ -50,6 +50,7 @@ log = logging.getLogger(__name__)
 T = TypeVar("T")
 Progress = Callable[[str, float], None]  # (phase, vehicle time [s])
 
+_ANCHOR_SAMPLES = 20  # preflight: local positions averaged (one per 50 ms) to anchor the mission frame
 _POST_ABORT_S = 3.0  # keep simulating after an abort so the failsafe's safe state shows in the log
 _FRAME_WAIT_S = 30.0  # lockstep: longest wait for the frames an echo announced (a hang guard, never hit)
 _REQUEST_STEP_S = 0.02  # lockstep: vehicle time granted per step while a request awaits its answer
@@ -310,8 +311,21 @@ class Flight:
         if geodetic:
             await self._wait_vehicle(lambda: vehicle.state.gps_origin is not None, 3.0)
         problems, lines = check_vehicle(facts, params, self.profile, datalink_action_required=not self.embedded)
-        local = vehicle.state.local_position_enu_m
-        anchor = anchor_offset(self.m, (float(local[0]), float(local[1]), float(local[2])), vehicle.state.gps_origin)
+        samples: list[tuple[float, float, float]] = []
+
+        def sampled() -> bool:  # PX4's estimate is noisy per sample (EKF2: ~2 cm): anchor on a 1 s mean
+            p = vehicle.state.local_position_enu_m
+            if all(math.isfinite(float(c)) for c in p) and (not samples or vehicle.state.t_s > sample_t[0]):
+                samples.append((float(p[0]), float(p[1]), float(p[2])))
+                sample_t[0] = vehicle.state.t_s
+            return len(samples) >= _ANCHOR_SAMPLES
+
+        sample_t = [-math.inf]
+        await self._wait_vehicle(sampled, 2.0)
+        p0 = vehicle.state.local_position_enu_m
+        local = (tuple(sum(c) / len(samples) for c in zip(*samples, strict=True)) if samples
+                 else (float(p0[0]), float(p0[1]), float(p0[2])))
+        anchor = anchor_offset(self.m, (local[0], local[1], local[2]), vehicle.state.gps_origin)
         if anchor.line:
             lines.append(anchor.line)
         if anchor.problem is not None:
@@ -381,10 +395,12 @@ class Flight:
                 if clock >= t_end:
                     return
             if self.feed is not None:
-                # render only while the payload can be in view: not above it (descend) or after the grasp
+                # render only while the payload can be in view: not above it (descend, but for the look
+                # hover beside it before the final descent) or after the grasp
                 if self.clock is not None:
                     self.conn.hold_sends()  # setpoint and commands leave with the next grant, one datagram
-                want = self.runner.phase in (Phase.PREFLIGHT, Phase.APPROACH)
+                want = (self.runner.phase in (Phase.PREFLIGHT, Phase.APPROACH)
+                        or (self.runner.phase is Phase.DESCEND and self.runner.look is not None))
                 source = self.feed.source
                 if want != source.streaming:
                     await (source.start() if want else source.stop())

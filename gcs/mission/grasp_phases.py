@@ -12,6 +12,7 @@ Each handler is `tick_<phase>(runner, obs, out)`, as in `flight_phases.py`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import TYPE_CHECKING
 
@@ -40,6 +41,13 @@ _MISS_MARGIN_M = 0.12
 _LP_TAU_S = 0.25  # low-pass of the estimate for the descent's decisions (EKF2 output noise ~2 cm/sample)
 _CF_TAU_S = 0.5  # complementary filter z <- integral of vz, corrected by z over this time [s]
 _VZ_TAU_S = 0.04  # low-pass of vz fed to the SMC (40) [s]
+# the camera (pitched down) loses the payload under the body, and the estimate drifts (EKF2 bias, cm over
+# 10 s): take a fresh, close fix first, hovering with the camera this far from the payload (xy) facing it
+# (in view from ~0.2 m at the tare height), until detections came in for _LOOK_S
+_LOOK_BACK_M = 0.35
+_LOOK_S = 1.5
+_LOOK_WAIT_S = 8.0  # ... or this long after reaching the look point
+_LOOK_CLEAR_M = 0.25  # hull clearance to the mission's obstacles the look point needs (else the best found)
 _STALL_S = 3.0  # lift: climbing at under a quarter of the commanded speed this long = cannot lift
 
 
@@ -86,36 +94,45 @@ class EstimateLowPass:
 
 def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> None:
     target, _ = r.guidance.target(r.perception)
+    if r.look_fix is not None:  # the look's fix: later ones, taken on the way over, are cut by the image edge
+        target = r.look_fix
     top = r.m.payload.position_m[2]
     d_xy = math.dist(obs.position_m[:2], target[:2])
     lp = r.estimate_lp
     lp.update(obs)
     if r.zeta == 0:
         if d_xy > _LEAVE_RADIUS_M:
+            r.hover_t_s, r.look, r.look_fix = None, None, None
             r.fire(ev.FunnelLeft(obs.t_s))
             tick_approach(r, obs, out)
             return
         gap = r.membrane_gap(obs, top)
         soft = obs.gripper_state == GRIPPER_OPEN  # a retry waits for the membrane to fluidize again
-        if gap < r.m.grasp.engage_height_m and d_xy < r.mpc.config.grasp.funnel_radius_m and soft:
+        in_hover = r.hover_t_s is not None
+        if in_hover or (gap < r.m.grasp.engage_height_m and d_xy < r.mpc.config.grasp.funnel_radius_m and soft):
             lc = r.load_cell
-            if not lc.done or r.hover_t_s is not None:
-                # hover on the GCS's own low level (SMC hold + xy cascade, learning the wind) over the
-                # camera's estimate; TARE and learn the free-air baseline; descend once centred
+            if not lc.done or in_hover:
+                # hover on the GCS's own low level (SMC hold + xy cascade, learning the wind): first
+                # behind the payload for a fresh camera fix, then over it; TARE and learn the free-air
+                # baseline; descend once centred
                 if r.hover_t_s is None:
                     r.hover_t_s = obs.t_s
                     lc.start(obs.t_s)
-                    r.guidance.yaw_hold = obs.yaw_rad
-                    r.low_level.hold_xy = (target[0], target[1])
+                    x, y, r.guidance.yaw_hold = _look_point(r, target, obs.yaw_rad)
+                    r.look, r.look_fix = [x, y, math.nan], None
+                if r.look is not None and _looked(r, obs):
+                    r.look, r.look_fix = None, target
+                    r.hover_t_s = obs.t_s  # the centring wait starts now
+                r.low_level.hold_xy = (target[0], target[1]) if r.look is None else (r.look[0], r.look[1])
                 step = lc.update(obs.t_s, obs.force_n if r.take_force_sample(obs) else None)
                 if step.send_tare:
                     out.append(ev.GripperTare())
                 z_hover = top + r.m.vehicle.gripper_offset_m + r.m.grasp.engage_height_m - 0.02
                 hold = r.fc.hold(obs.t_s, z_hover, lp.z_m, lp.vz_m_s)
-                out.append(r.low_level.force_setpoint(obs, r.fc, hold.thrust_n, r.guidance.yaw_hold))
+                out.append(r.low_level.force_setpoint(_xy_low_passed(obs, lp), r.fc, hold.thrust_n, r.guidance.yaw_hold))
                 centred = (math.dist(lp.position_m[:2], target[:2]) < _CENTRED_M
                            and math.hypot(*lp.velocity_xy_m_s) < 0.05)
-                if not (step.done and (centred or obs.t_s - r.hover_t_s > _CENTRE_WAIT_S)):
+                if r.look is not None or not (step.done and (centred or obs.t_s - r.hover_t_s > _CENTRE_WAIT_S)):
                     return
                 r.hover_t_s = None
             r.zeta = 1
@@ -136,6 +153,7 @@ def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
         # no contact force well below where contact was due: the membrane is beside the payload, not
         # on it: climb back and approach again (re-tare)
         r.load_cell.request()
+        r.look_fix = None
         r.fire(ev.FunnelLeft(obs.t_s))
         tick_approach(r, obs, out)
         return
@@ -145,6 +163,50 @@ def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
         r.grasp.z_contact_m = obs.position_m[2]
         r.stats.contact_speed_m_s = abs(obs.velocity_m_s[2])
         r.fire(ev.ContactDetected(obs.t_s, obs.force_n, abs(obs.velocity_m_s[2])))
+
+
+def _look_point(r: MissionRunner, target: tuple[float, float, float], yaw: float) -> tuple[float, float, float]:
+    """(x, y, yaw) of the look hover: the camera `_LOOK_BACK_M` from the payload, facing it, the heading
+    turned by the fewest 45 deg steps that leave `_LOOK_CLEAR_M` of hull clearance (else the clearest)."""
+    cam = r.m.camera
+    mx, my = cam.mount_pos_body_m[0], cam.mount_pos_body_m[1]
+    best: tuple[float, float, float, float] | None = None
+    for k in (0, 1, -1, 2, -2, 3, -3, 4):
+        h = math.remainder(yaw + k * math.pi / 4.0, 2.0 * math.pi)
+        c = h + math.radians(cam.mount_yaw_deg)  # the optical axis' azimuth
+        x = target[0] - _LOOK_BACK_M * math.cos(c) - (mx * math.cos(h) - my * math.sin(h))
+        y = target[1] - _LOOK_BACK_M * math.sin(c) - (mx * math.sin(h) + my * math.cos(h))
+        clear = r.clearance_at((x, y))
+        if clear >= _LOOK_CLEAR_M:
+            return x, y, h
+        if best is None or clear > best[0]:
+            best = (clear, x, y, h)
+    assert best is not None
+    return best[1], best[2], best[3]
+
+
+def _looked(r: MissionRunner, obs: Observation) -> bool:
+    """Look point (`r.look` = [x, y, arrival time]): reached, and the camera fixed the payload since."""
+    look = r.look
+    if look is None:
+        return True
+    lp = r.estimate_lp
+    if math.isnan(look[2]):
+        turned = abs(math.remainder(obs.yaw_rad - r.guidance.yaw_hold, 2.0 * math.pi)) < 0.15
+        if turned and math.dist(lp.position_m[:2], look[:2]) < 0.05 and math.hypot(*lp.velocity_xy_m_s) < 0.1:
+            look[2] = obs.t_s
+        return obs.t_s - r.hover_t_s > 2.0 * _LOOK_WAIT_S if r.hover_t_s is not None else True
+    seen = r.perception.tracker.last_accept_t_s
+    return (seen is not None and seen - look[2] >= _LOOK_S) or obs.t_s - look[2] > _LOOK_WAIT_S
+
+
+def _xy_low_passed(obs: Observation, lp: EstimateLowPass) -> Observation:
+    """The observation with the low-passed xy position (the xy hold near the payload: EKF2's ~2 cm
+    white noise per sample would make the stiff cascade wander by as much)."""
+    p = lp.position_m
+    if not (math.isfinite(p[0]) and math.isfinite(p[1])):
+        return obs
+    return dataclasses.replace(obs, position_m=(p[0], p[1], obs.position_m[2]))
 
 
 def _force_step(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> ForceCommand:
@@ -169,7 +231,7 @@ def _force_step(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> Fo
                     gripper_state=obs.gripper_state if obs.gripper_state >= 0 else None,
                     f_m_t_s=obs.force_t_s if new else None)
     r.force_cmd = cmd
-    out.append(r.low_level.force_setpoint(obs, r.fc, cmd.thrust_n, r.guidance.yaw_hold))
+    out.append(r.low_level.force_setpoint(_xy_low_passed(obs, lp), r.fc, cmd.thrust_n, r.guidance.yaw_hold))
     return cmd
 
 

@@ -53,7 +53,7 @@ P = Phase
 # phases flown under external control (PX4 OFFBOARD): leaving it there is the autopilot's failsafe
 _EXTERNAL_PHASES = {P.APPROACH, P.DESCEND, P.CONTACT, P.CLOSE, P.LIFT, P.TRANSIT, P.RELEASE, P.RETURN, P.LAND}
 _LEG_STARTS = (P.APPROACH, P.TRANSIT, P.RETURN)
-_GROUP_STARTS = {P.TAKEOFF, P.CONTACT, P.LIFT, P.TRANSIT, P.RETURN, P.LAND, P.ABORT_LAND}
+_GROUP_STARTS = {P.TAKEOFF, P.CONTACT, P.CLOSE, P.LIFT, P.TRANSIT, P.RETURN, P.LAND, P.ABORT_LAND}
 _TRAJECTORY_MODE = (P.APPROACH, P.LIFT, P.TRANSIT, P.RETURN, P.LAND, P.ABORT_LAND)  # entry sets zeta = 0
 
 PhaseHandler = Callable[["MissionRunner", Observation, list[ev.Command]], None]
@@ -89,6 +89,8 @@ class MissionRunner:
         self.force: ForceController | None = None  # built in preflight (needs the hover thrust)
         self.low_level = LowLevel(m.control)  # xy hold in force mode; `paper`: every phase (issue 11)
         self.hover_t_s: float | None = None  # start of the tare hover before the final descent
+        self.look: list[float] | None = None  # [x, y, t arrived]: hover point for a fresh camera fix
+        self.look_fix: tuple[float, float, float] | None = None  # the payload as the look saw it
         self.estimate_lp = gp.EstimateLowPass()  # the descent's centred / missed decisions (noisy estimate)
         self.load_cell = LoadCellTare(m.control.tare_hover_s, m.control.max_plausible_force_n,
                                       m.force.contact_threshold_n, m.force.force_filter_tau_s)
@@ -286,6 +288,10 @@ class MissionRunner:
         if not self.obstacles:
             return True
         return bool(self._clearance.distance(obs.position_m[:2]) > self.m.vehicle.body_radius_m)
+
+    def clearance_at(self, p_xy: tuple[float, float]) -> float:
+        """Hull clearance [m] at p_xy to the mission's obstacle ellipses (inf without any)."""
+        return self._clearance.distance(p_xy) - self.m.vehicle.body_radius_m
 
     def membrane_gap(self, obs: Observation, top_z: float) -> float:
         """Height of the gripper membrane above `top_z` [m]."""

@@ -159,7 +159,7 @@ class Timeouts(_Model):
     approach_s: Pos = Field(180.0, description="Take-off to contact [s]; 180.")
     target_lost_s: Pos = Field(8.0, description="No detection after a lock, while approaching [s]; 8.")
     search_s: Pos = Field(20.0, description="Hover at the estimate without any detection [s]; 20.")
-    contact_s: Pos = Field(30.0, description="Contact to jammed [s]; 30.")
+    contact_s: Pos = Field(30.0, description="Contact to CLOSE, and CLOSE to jammed (each) [s]; 30.")
     transit_s: Pos = Field(180.0, description="Lift to release and release to home [s]; 180.")
     land_s: Pos = Field(40.0, description="Land command to disarm [s]; 40.")
     link_lost_s: Pos = Field(3.0, description="No heartbeat from the vehicle (wall time) [s]; 3.")
