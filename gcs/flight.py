@@ -230,9 +230,9 @@ class Flight:
         if self.clock is None:
             return await request
         task = asyncio.ensure_future(request)
-        t = self.clock.t_s
         for _ in range(_SETTLE_YIELDS):  # let it send
             await asyncio.sleep(0)
+        t = self.clock.t_s
         while True:
             t += _REQUEST_STEP_S
             await self.advance(t)
@@ -382,6 +382,8 @@ class Flight:
             if self.operator_hold:  # live view HOLD: the autopilot's hold, once; the runner's commands no more
                 commands, self.hold_sent = ([] if self.hold_sent else [ev.Hold()]), True
             if not self.exit_link and self._executor is not None:
+                if self.clock is not None:
+                    self.conn.hold_sends()  # setpoint and commands leave with the next grant, one datagram
                 self._executor.execute(commands)
                 for _ in range(3):  # let spawned command tasks send before the next grant (determinism)
                     await asyncio.sleep(0)
@@ -397,8 +399,6 @@ class Flight:
             if self.feed is not None:
                 # render only while the payload can be in view: not above it (descend, but for the look
                 # hover beside it before the final descent) or after the grasp
-                if self.clock is not None:
-                    self.conn.hold_sends()  # setpoint and commands leave with the next grant, one datagram
                 want = (self.runner.phase in (Phase.PREFLIGHT, Phase.APPROACH)
                         or (self.runner.phase is Phase.DESCEND and self.runner.look is not None))
                 source = self.feed.source
@@ -431,8 +431,12 @@ class Flight:
                            log_dir=self.log_dir, abort_kind=self.runner.fsm.abort_kind,
                            metrics_source="simulator_truth" if truth else "vehicle_estimate")
         state = self._vehicle.state if self._vehicle is not None else None
-        out["final_mode"] = state.mode.value if state is not None else None
-        out["armed_at_end"] = bool(state.armed) if state is not None else None
+        # After a link loss the vehicle's state at the end is unknown (its failsafe acts unseen): null,
+        # never the stale last-seen mode; that one is `last_seen_mode`.
+        known = state is not None and self.runner.fsm.abort_kind != "link_lost"
+        out["final_mode"] = state.mode.value if known and state is not None else None
+        out["armed_at_end"] = bool(state.armed) if known and state is not None else None
+        out["last_seen_mode"] = state.mode.value if state is not None else None
         tracker = self._vehicle.tracker if self._vehicle is not None else None  # implausible values dropped
         out["telemetry_rejected"] = sum(tracker.rejected.values()) if tracker is not None else 0
         out["telemetry_last_rejection"] = tracker.last_rejection if tracker is not None else None

@@ -110,13 +110,16 @@ class TestMissionEndToEnd:
 
 
 class TestMissionAbortPaths:
-    def test_that_a_link_drop_mid_flight_leaves_the_vehicle_holding(self, tmp_path: Path) -> None:
+    def test_that_a_link_drop_mid_flight_ends_our_control_and_reports_the_unknown_state(self, tmp_path: Path) -> None:
         m = _load(SHORT)
         m["sim"]["faults"] = {"link_drop_start_s": 7.0, "link_drop_duration_s": 5.0}
         rc, s, log_dir, _ = _fly(tmp_path, m, "--no-plots", name="drop")
         assert rc == 3
         assert not s["success"] and s["aborted_reason"].startswith("link lost")
-        assert s["final_mode"] == "HOLD" and s["armed_at_end"]  # PX4's offboard-loss failsafe holds
+        # the vehicle's reaction (PX4's offboard-loss failsafe) happens out of sight: unknown, not stale
+        # (tests/test_realtime_connect.py watches it from a second client once the link is back)
+        assert s["final_mode"] is None and s["armed_at_end"] is None
+        assert s["last_seen_mode"] == "EXTERNAL" and s["abort_kind"] == "link_lost"
         assert s["phases"][-1]["name"] == "aborted"
         assert (log_dir / "flight.tlog").stat().st_size > 0 and (log_dir / "signals.csv").is_file()
 
