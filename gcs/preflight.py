@@ -7,7 +7,8 @@ ESTIMATOR_STATUS) as it arrives; the IO layer (`gcs.flight.Flight.preflight`) fe
 profile's parameters, then calls `check_vehicle` (rules -> problems that refuse the flight, and the
 lines it prints and logs) and `anchor_offset` (mission frame contract, DESIGN.md):
   origin: home      the body's local position at preflight maps to `home.position_m` (gripper on the
-                    ground, so the body is `vehicle.gripper_offset_m` above it): offset = home - local.
+                    ground, so the body stands `vehicle.rest_height_m` above it on its squashed
+                    membrane): offset = home - local.
   origin: geodetic  the autopilot's GPS_GLOBAL_ORIGIN, placed in the mission frame by a local tangent
                     plane around the mission's origin, is the offset; the vehicle must then be within
                     `home.tolerance_m` of home in xy, or preflight refuses.
@@ -178,7 +179,7 @@ def anchor_offset(m: Mission, local_body_enu_m: tuple[float, float, float],
         return Anchor(None, f"no finite local position to anchor the mission frame (got {local_body_enu_m})")
     origin = m.frame.origin
     if origin == "home":
-        off = (hx - lx, hy - ly, hz + m.vehicle.gripper_offset_m - lz)
+        off = (hx - lx, hy - ly, hz + m.vehicle.rest_height_m - lz)
         return Anchor(off, None, f"frame: origin home, local ({lx:.2f}, {ly:.2f}, {lz:.2f}) m -> home; "
                                  f"offset ({off[0]:.2f}, {off[1]:.2f}, {off[2]:.2f}) m")
     assert isinstance(origin, GeodeticOrigin)

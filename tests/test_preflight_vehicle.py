@@ -104,7 +104,7 @@ class TestFrameAnchoring:
     def test_that_origin_home_maps_the_local_position_to_home_whichever_way_the_autopilot_reports(
             self, boot_relative: bool) -> None:
         m = _mission()
-        body_z = m.vehicle.gripper_offset_m  # the body above the gripper on the ground
+        body_z = m.vehicle.rest_height_m  # the body above the ground, standing on its membrane
         local_enu = (0.0, 0.0, 0.0) if boot_relative else (40.0, -25.0, body_z)
         tracker = VehicleStateTracker()
         n = frames.enu_to_ned(local_enu)

@@ -172,6 +172,9 @@ class Vehicle(_Model):
     body_radius_m: Pos = Field(0.35, description="r_B, inflates obstacles (overrides mpc.body_radius_m) [m]; 0.35.")
     gripper_offset_m: float = Field(0.109, ge=0.0, description="Body origin above the open membrane's lowest "
                                     "point [m]; 0.109 (the authors' UG mount).")
+    rest_height_m: float = Field(0.07, ge=0.0, description="Body origin above the ground while the vehicle "
+                                 "stands on its membrane (squashed under its weight) [m]; measure it on the "
+                                 "airframe; 0.07 (the authors' hexacopter on its UG). Anchors the frame's z.")
     offboard_loss_timeout_s: Pos = Field(1.0, description="Required COM_OF_LOSS_T upper bound [s]; 1.0.")
     control_rate_hz: Pos = Field(100.0, description="Planner/setpoint tick in vehicle time [Hz]; 100 (paper).")
     mpc_rate_hz: Pos = Field(20.0, description="MPC re-solve rate [Hz]; 20 (u held in between).")
