@@ -95,9 +95,29 @@ class _Pilot:
         self.mav.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
 
     def vehicle_heartbeat(self, timeout_s: float = 2.0) -> Any:
+        """The vehicle's newest HEARTBEAT: what queued up in the socket meanwhile is read first and only
+        the latest kept (the first one in the buffer can be seconds old)."""
         self.heartbeat()
+        newest = None
+        while (m := self.mav.recv_match(type="HEARTBEAT", blocking=False,
+                                        condition="HEARTBEAT.get_srcSystem() == 1")) is not None:
+            newest = m
+        if newest is not None:
+            return newest
         return self.mav.recv_match(type="HEARTBEAT", blocking=True, timeout=timeout_s,
                                    condition="HEARTBEAT.get_srcSystem() == 1")
+
+    def heartbeat_after(self, seconds: float) -> Any:
+        """Read everything for ``seconds`` and return the vehicle's last HEARTBEAT of that window."""
+        newest = None
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.heartbeat()
+            m = self.mav.recv_match(type="HEARTBEAT", blocking=True, timeout=0.5,
+                                    condition="HEARTBEAT.get_srcSystem() == 1")
+            if m is not None:
+                newest = m
+        return newest
 
     def wait_mode(self, mode: Px4Mode, armed: bool, timeout_s: float) -> bool:
         deadline = time.monotonic() + timeout_s
@@ -161,8 +181,7 @@ class TestRealTime:
             time.sleep(4.0)  # mid-flight: climbing or approaching
             pilot.set_mode(Px4Mode.POSCTL)
             rc, s, err = _finish(proc, summary)
-            time.sleep(3.0)
-            hb = pilot.vehicle_heartbeat()
+            hb = pilot.heartbeat_after(3.0)
         assert rc == 1, err[-3000:]
         assert s["abort_kind"] == "pilot_takeover" and s["aborted_reason"].startswith("pilot takeover")
         assert hb is not None and hb.custom_mode == Px4Mode.POSCTL.custom_mode  # the GCS never switched back
