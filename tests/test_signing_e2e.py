@@ -49,7 +49,7 @@ async def _pump(c: mavutil.mavudp | list[mavutil.mavudp], seconds: float, texts:
     """Read for ``seconds``; with ``until``, read until it holds (at most 10 s: a loaded machine is slow).
 
     The simulator's UDP link answers whichever client sent last, so a wait that expects its report
-    reads every client."""
+    reads every client that can (the forger's own codec, with its wrong key, raises on signed frames)."""
     end = time.monotonic() + (10.0 if until is not None else seconds)
     clients = c if isinstance(c, list) else [c]
     while time.monotonic() < end:
@@ -90,7 +90,7 @@ async def test_that_unsigned_forged_and_replayed_frames_are_all_rejected_and_the
             raw.write(captured)
             await _pump(raw, 0.05, texts)
             sent += 1
-        await _pump([unsigned, forged, raw], 1.5, texts, until=lambda: srv.signing.rejected >= sent
+        await _pump([unsigned, raw], 1.5, texts, until=lambda: srv.signing.rejected >= sent
                     and any(t.startswith("Signing: rejected") for t in texts))
         ap = srv.autopilot
         assert ap is not None

@@ -47,7 +47,7 @@ _VZ_TAU_S = 0.04  # low-pass of vz fed to the SMC (40) [s]
 _LOOK_BACK_M = 0.35
 _LOOK_S = 1.5
 _LOOK_WAIT_S = 8.0  # ... or this long after reaching the look point
-_LOOK_CLEAR_M = 0.25  # hull clearance to the mission's obstacles the look point needs (else the best found)
+_LOOK_CLEAR_M = 0.25  # hull clearance to the mission's obstacles the look point needs (else no look hover)
 _STALL_S = 3.0  # lift: climbing at under a quarter of the commanded speed this long = cannot lift
 
 
@@ -118,8 +118,10 @@ def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
                 if r.hover_t_s is None:
                     r.hover_t_s = obs.t_s
                     lc.start(obs.t_s)
-                    x, y, r.guidance.yaw_hold = _look_point(r, target, obs.yaw_rad)
-                    r.look, r.look_fix = [x, y, math.nan], None
+                    look = _look_point(r, target, obs.yaw_rad)
+                    if look is not None:
+                        x, y, r.guidance.yaw_hold = look
+                        r.look, r.look_fix = [x, y, math.nan], None
                 if r.look is not None and _looked(r, obs):
                     r.look, r.look_fix = None, target
                     r.hover_t_s = obs.t_s  # the centring wait starts now
@@ -165,12 +167,13 @@ def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
         r.fire(ev.ContactDetected(obs.t_s, obs.force_n, abs(obs.velocity_m_s[2])))
 
 
-def _look_point(r: MissionRunner, target: tuple[float, float, float], yaw: float) -> tuple[float, float, float]:
+def _look_point(r: MissionRunner, target: tuple[float, float, float],
+                yaw: float) -> tuple[float, float, float] | None:
     """(x, y, yaw) of the look hover: the camera `_LOOK_BACK_M` from the payload, facing it, the heading
-    turned by the fewest 45 deg steps that leave `_LOOK_CLEAR_M` of hull clearance (else the clearest)."""
+    turned by the fewest 45 deg steps that leave `_LOOK_CLEAR_M` of hull clearance; None when no heading
+    does (a tight space: no look hover, the approach's fix is used)."""
     cam = r.m.camera
     mx, my = cam.mount_pos_body_m[0], cam.mount_pos_body_m[1]
-    best: tuple[float, float, float, float] | None = None
     for k in (0, 1, -1, 2, -2, 3, -3, 4):
         h = math.remainder(yaw + k * math.pi / 4.0, 2.0 * math.pi)
         c = h + math.radians(cam.mount_yaw_deg)  # the optical axis' azimuth
@@ -179,10 +182,7 @@ def _look_point(r: MissionRunner, target: tuple[float, float, float], yaw: float
         clear = r.clearance_at((x, y))
         if clear >= _LOOK_CLEAR_M:
             return x, y, h
-        if best is None or clear > best[0]:
-            best = (clear, x, y, h)
-    assert best is not None
-    return best[1], best[2], best[3]
+    return None
 
 
 def _looked(r: MissionRunner, obs: Observation) -> bool:
