@@ -19,8 +19,9 @@ snapshot (world ENU, from the simulation). It never touches sockets or clocks. T
 
 Rules
 -----
-1. OFFBOARD is admitted (mode change or arming in OFFBOARD) only while setpoints stream at
-   >= 2 Hz: at least two within the last second and the newest younger than COM_OF_LOSS_T.
+1. OFFBOARD is admitted (mode change or arming in OFFBOARD) only while the offboard signal is
+   present: the newest setpoint is younger than COM_OF_LOSS_T (PX4's offboardCheck.cpp; the docs'
+   "stream at > 2 Hz first" is advice to clients, not the test, so MAVSDK's set-then-start passes).
 2. In OFFBOARD, a setpoint gap longer than COM_OF_LOSS_T is a loss: the commander leaves OFFBOARD for
    the COM_OBL_RC_ACT action (no RC exists in the simulator, so the manual modes 0-2 fall back to
    Hold, see docs/deviations.md).
@@ -33,7 +34,6 @@ Rules
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -121,7 +121,7 @@ class Commander:
         self.mode = Px4Mode.AUTO_LOITER
         self.home_m = home_m
         self.failsafe = False
-        self._sp_times: deque[float] = deque(maxlen=8)
+        self._last_sp_s: float | None = None
         self._offboard_sp: Setpoint | None = None
         self._hold: _Hold | None = None
         self._takeoff_alt_m = 0.0
@@ -164,16 +164,15 @@ class Commander:
 
     def offboard_signal(self, t_s: float) -> bool:
         """Rule 2: the newest setpoint is younger than COM_OF_LOSS_T (PX4's offboard signal)."""
-        return bool(self._sp_times) and t_s - self._sp_times[-1] <= self.params["COM_OF_LOSS_T"]
+        return self._last_sp_s is not None and t_s - self._last_sp_s <= self.params["COM_OF_LOSS_T"]
 
     def offboard_admissible(self, t_s: float) -> bool:
-        """Rule 1: the signal is present and the setpoints stream at >= 2 Hz (two in the last second)."""
-        recent = sum(1 for ts in self._sp_times if t_s - ts <= 1.0)
-        return self.offboard_signal(t_s) and recent >= 2
+        """Rule 1: PX4 admits OFFBOARD on the signal alone (one setpoint younger than COM_OF_LOSS_T)."""
+        return self.offboard_signal(t_s)
 
     def offboard_setpoint(self, t_s: float, sp: Setpoint) -> None:
         """An accepted offboard setpoint (ENU), received at vehicle time ``t_s``."""
-        self._sp_times.append(t_s)
+        self._last_sp_s = t_s
         self._offboard_sp = sp
 
     # ---- commands ---------------------------------------------------------------------------
@@ -218,7 +217,7 @@ class Commander:
         if mode not in _RUNNABLE and not manual:
             return CommandOutcome(_TEMP_REJECTED, f"Mode {mode.name} unavailable: no manual control in the simulator")
         if mode is Px4Mode.OFFBOARD and not self.offboard_admissible(t_s):
-            return CommandOutcome(_TEMP_REJECTED, "Switching to Offboard denied: no offboard signal (stream setpoints at >= 2 Hz first)")
+            return CommandOutcome(_TEMP_REJECTED, "Switching to Offboard denied: no offboard signal (stream setpoints first)")
         if mode is Px4Mode.AUTO_TAKEOFF:
             return self.takeoff(t_s, None)
         self._enter(mode)

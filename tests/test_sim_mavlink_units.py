@@ -54,13 +54,12 @@ class TestCommander:
         assert c.disarm(0.1).result == TEMP_REJECTED and c.armed
         assert c.disarm(0.1, force=True).accepted and not c.armed
 
-    def test_that_offboard_needs_two_setpoints_within_a_second_and_a_fresh_one(self) -> None:
+    def test_that_offboard_needs_a_setpoint_younger_than_com_of_loss_t(self) -> None:
         c = Commander()
         c.update(0.0, GROUND)
+        assert c.set_mode(0.0, Px4Mode.OFFBOARD).result == TEMP_REJECTED  # no setpoint yet
         c.offboard_setpoint(0.0, VEL)
-        assert c.set_mode(0.1, Px4Mode.OFFBOARD).result == TEMP_REJECTED  # one setpoint is no stream
-        c.offboard_setpoint(0.4, VEL)
-        assert c.set_mode(0.5, Px4Mode.OFFBOARD).accepted
+        assert c.set_mode(0.1, Px4Mode.OFFBOARD).accepted  # PX4 tests the signal, not a rate
         c2 = Commander()
         c2.update(0.0, GROUND)
         c2.offboard_setpoint(0.0, VEL)
