@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mavlink_dialect import jamming_gripper as dialect
+from mavlink_dialect.fast_decode import BAD_FRAME, NOT_HANDLED, take_frame
 
 __all__ = ["CodecStats", "MavCodec", "MAVLinkMessage", "load_signing_key", "SigningKeyError", "dialect"]
 
@@ -184,6 +185,14 @@ class MavCodec:
         mav.buf.extend(data)
         signing = mav.signing
         while True:
+            fast = take_frame(mav)  # an unsigned MAVLink 2 frame, without pymavlink's per-byte layers
+            if fast is BAD_FRAME:
+                self.stats.bad_frames += 1
+                continue
+            if fast is not NOT_HANDLED:
+                self.stats.rx_messages += 1
+                out.append(fast)
+                continue
             bad_sig = signing.badsig_count
             rejected = signing.reject_count
             try:
