@@ -56,28 +56,32 @@ _Q_NED_ENU = np.array([0.0, _S, _S, 0.0])
 _Q_FLU_FRD = np.array([0.0, 1.0, 0.0, 0.0])
 
 
+# The small conversions below work on Python floats (``tolist``): the same IEEE operations as on
+# numpy scalars, bit for bit, at a fraction of their per-element cost (they run per telemetry message).
+
+
 def enu_to_ned(v: ArrayLike) -> Vec:
     """Position or velocity, world ENU -> world NED: (e, n, u) -> (n, e, -u)."""
-    a = np.asarray(v, dtype=float)
-    return np.array([a[1], a[0], -a[2]])
+    e, n, u = np.asarray(v, dtype=float).tolist()
+    return np.array([n, e, -u])
 
 
 def ned_to_enu(v: ArrayLike) -> Vec:
     """Position or velocity, world NED -> world ENU: (n, e, d) -> (e, n, -d)."""
-    a = np.asarray(v, dtype=float)
-    return np.array([a[1], a[0], -a[2]])
+    n, e, d = np.asarray(v, dtype=float).tolist()
+    return np.array([e, n, -d])
 
 
 def flu_to_frd(v: ArrayLike) -> Vec:
     """Body vector FLU -> FRD: (f, l, u) -> (f, -l, -u)."""
-    a = np.asarray(v, dtype=float)
-    return np.array([a[0], -a[1], -a[2]])
+    f, l_, u = np.asarray(v, dtype=float).tolist()
+    return np.array([f, -l_, -u])
 
 
 def frd_to_flu(v: ArrayLike) -> Vec:
     """Body vector FRD -> FLU: (f, r, d) -> (f, -r, -d)."""
-    a = np.asarray(v, dtype=float)
-    return np.array([a[0], -a[1], -a[2]])
+    f, r, d = np.asarray(v, dtype=float).tolist()
+    return np.array([f, -r, -d])
 
 
 rates_flu_to_frd = flu_to_frd
@@ -101,8 +105,8 @@ def yaw_ned_to_enu(yaw_rad: float) -> float:
 
 def quat_multiply(a: ArrayLike, b: ArrayLike) -> Vec:
     """Hamilton product a*b of (w, x, y, z) quaternions."""
-    aw, ax, ay, az = np.asarray(a, dtype=float)
-    bw, bx, by, bz = np.asarray(b, dtype=float)
+    aw, ax, ay, az = np.asarray(a, dtype=float).tolist()
+    bw, bx, by, bz = np.asarray(b, dtype=float).tolist()
     return np.array([
         aw * bw - ax * bx - ay * by - az * bz,
         aw * bx + ax * bw + ay * bz - az * by,
@@ -179,7 +183,7 @@ def quat_from_euler(roll_rad: float, pitch_rad: float, yaw_rad: float) -> Vec:
 
 def euler_from_quat(q_wxyz: ArrayLike) -> tuple[float, float, float]:
     """(roll, pitch, yaw) [rad], intrinsic Z-Y-X, of a (w, x, y, z) quaternion."""
-    w, x, y, z = np.asarray(q_wxyz, dtype=float) / np.linalg.norm(q_wxyz)
+    w, x, y, z = (np.asarray(q_wxyz, dtype=float) / np.linalg.norm(q_wxyz)).tolist()
     roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
     yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))

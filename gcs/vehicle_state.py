@@ -25,7 +25,9 @@ Non-finite or impossible values (`gcs.telemetry_checks`) drop the whole message,
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -106,6 +108,11 @@ class VehicleState:
 class VehicleStateTracker:
     """Folds telemetry into a :class:`VehicleState` (replaced, never mutated, on each update).
 
+    Updates are gathered and the snapshot is rebuilt when ``state`` is read (at 100 Hz telemetry a
+    lockstep tick brings three to four messages and reads the state once: one rebuild instead of
+    one per message, and one attitude conversion for the newest attitude; issue 16). What a reader
+    sees is the same as with a rebuild per message: later changes of a field overwrite earlier ones.
+
     Args:
         system_id, component_id: the autopilot whose HEARTBEATs count (PX4: 1, 1).
         profile: decodes the HEARTBEAT's custom mode (default PX4).
@@ -115,13 +122,40 @@ class VehicleStateTracker:
         self.system_id = system_id
         self.component_id = component_id
         self.profile = profile
-        self.state = VehicleState()
+        self._state = VehicleState()
+        self._pending: dict[str, Any] = {}  # changes not yet in _state (applied when state is read)
+        self._attitude_raw: tuple[float, list[float], list[float]] | None = None  # newest, unconverted
+        self._t_s = self._state.t_s  # latest vehicle time, pending changes included
+        self._heartbeats = 0
         # messages dropped for implausible values (gcs.telemetry_checks), per type; never reach the state
         self.rejected: dict[str, int] = {}
         self.last_rejection: str | None = None
         # mission frame = autopilot local ENU + this offset (set once at preflight by `anchor`); the one
         # place where the autopilot's frame (its estimator origin) becomes the mission's
         self.origin_offset_enu_m = np.zeros(3)
+        self._handlers: dict[str, Callable[[Any], dict[str, object]]] = {
+            "HEARTBEAT": self._on_heartbeat, "LOCAL_POSITION_NED": self._on_local_position_ned,
+            "GPS_GLOBAL_ORIGIN": self._on_gps_global_origin, "ATTITUDE_QUATERNION": self._on_attitude_quaternion,
+            "ATTITUDE": self._on_attitude, "EXTENDED_SYS_STATE": self._on_extended_sys_state,
+            "UG_GRIPPER_STATUS": self._on_ug_gripper_status}
+
+    @property
+    def state(self) -> VehicleState:
+        """The snapshot of everything handled so far."""
+        if self._attitude_raw is not None:
+            t, q_ned_frd, rates_frd = self._attitude_raw
+            self._attitude_raw = None
+            self._pending.update(self._attitude(t, q_ned_frd, rates_frd))
+        if self._pending:
+            self._state = replace(self._state, **self._pending)
+            self._pending = {}
+        return self._state
+
+    @state.setter
+    def state(self, value: VehicleState) -> None:
+        self._pending, self._attitude_raw = {}, None
+        self._state = value
+        self._t_s, self._heartbeats = value.t_s, value.heartbeats
 
     def anchor(self, offset_enu_m: np.ndarray | tuple[float, float, float]) -> None:
         """Map the autopilot's local frame into the mission frame: position = local + offset."""
@@ -133,31 +167,34 @@ class VehicleStateTracker:
         """Update from ``msg``; return True if the state changed."""
         if msg.get_srcSystem() != self.system_id:
             return False
-        handler = getattr(self, "_on_" + msg.get_type().lower(), None)
+        mtype = msg.get_type()
+        handler = self._handlers.get(mtype)
         if handler is None:
             return False
         reason = reject_reason(msg)
         if reason is not None:
-            self.rejected[msg.get_type()] = self.rejected.get(msg.get_type(), 0) + 1
-            self.last_rejection = f"{msg.get_type()}: {reason}"
+            self.rejected[mtype] = self.rejected.get(mtype, 0) + 1
+            self.last_rejection = f"{mtype}: {reason}"
             return False
         changes = handler(msg)
         if not changes:
             return False
-        self.state = replace(self.state, **changes)
+        self._pending.update(changes)
         return True
 
     def _t(self, t_s: float) -> float:
-        return max(self.state.t_s, t_s)
+        self._t_s = max(self._t_s, t_s)
+        return self._t_s
 
     def _on_heartbeat(self, m: dialect.MAVLink_heartbeat_message) -> dict[str, object]:
         if m.get_srcComponent() != self.component_id or m.type == dialect.MAV_TYPE_GCS:
             return {}
         decoded = self.profile.decode_mode(m.base_mode, m.custom_mode)
+        self._heartbeats += 1
         return dict(armed=bool(m.base_mode & dialect.MAV_MODE_FLAG_SAFETY_ARMED),
                     mode=decoded.mode, mode_name=decoded.name, custom_mode=m.custom_mode,
                     base_mode=m.base_mode, system_status=m.system_status, autopilot=m.autopilot,
-                    heartbeats=self.state.heartbeats + 1)
+                    heartbeats=self._heartbeats)
 
     def _on_local_position_ned(self, m: dialect.MAVLink_local_position_ned_message) -> dict[str, object]:
         t = m.time_boot_ms * 1e-3
@@ -168,21 +205,28 @@ class VehicleStateTracker:
     def _on_gps_global_origin(self, m: dialect.MAVLink_gps_global_origin_message) -> dict[str, object]:
         return dict(gps_origin=(m.latitude * 1e-7, m.longitude * 1e-7, m.altitude * 1e-3))
 
-    def _attitude(self, t: float, q_ned_frd: np.ndarray, rates_frd: list[float]) -> dict[str, object]:
+    @staticmethod
+    def _attitude(t: float, q_ned_frd: list[float], rates_frd: list[float]) -> dict[str, object]:
         q = frames.quat_ned_frd_to_enu_flu(q_ned_frd)
         roll, pitch, yaw = frames.euler_from_quat(q)
         return dict(q_enu_flu=q, roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw,
-                    body_rates_flu_rad_s=frames.rates_frd_to_flu(rates_frd), attitude_t_s=t, t_s=self._t(t))
+                    body_rates_flu_rad_s=frames.rates_frd_to_flu(rates_frd))
+
+    def _defer_attitude(self, t: float, q_ned_frd: list[float], rates_frd: list[float]) -> dict[str, object]:
+        # converted when the state is read: only the newest of the attitudes that arrived meanwhile
+        self._attitude_raw = (t, q_ned_frd, rates_frd)
+        return dict(attitude_t_s=t, t_s=self._t(t))
 
     def _on_attitude_quaternion(self, m: dialect.MAVLink_attitude_quaternion_message) -> dict[str, object]:
-        q = np.array([m.q1, m.q2, m.q3, m.q4], dtype=np.float64)
-        if not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-6:
+        q = [float(m.q1), float(m.q2), float(m.q3), float(m.q4)]
+        # (reject_reason already refused non-finite values and a norm off 1; kept for direct callers)
+        if not all(math.isfinite(c) for c in q) or math.sqrt(sum(c * c for c in q)) < 1e-6:
             return {}
-        return self._attitude(m.time_boot_ms * 1e-3, q, [m.rollspeed, m.pitchspeed, m.yawspeed])
+        return self._defer_attitude(m.time_boot_ms * 1e-3, q, [m.rollspeed, m.pitchspeed, m.yawspeed])
 
     def _on_attitude(self, m: dialect.MAVLink_attitude_message) -> dict[str, object]:
-        q = frames.quat_from_euler(m.roll, m.pitch, m.yaw)
-        return self._attitude(m.time_boot_ms * 1e-3, q, [m.rollspeed, m.pitchspeed, m.yawspeed])
+        q = frames.quat_from_euler(m.roll, m.pitch, m.yaw).tolist()
+        return self._defer_attitude(m.time_boot_ms * 1e-3, q, [m.rollspeed, m.pitchspeed, m.yawspeed])
 
     def _on_extended_sys_state(self, m: dialect.MAVLink_extended_sys_state_message) -> dict[str, object]:
         return dict(landed_state=m.landed_state)
