@@ -213,6 +213,10 @@ class GripperMountConfig(BaseModel):
     lateral_damping_n_s_m: float = Field(
         30.0, ge=0.0, description="viscous lateral contact force below the friction limit [N s/m]; default 30"
     )
+    lateral_stiffness_n_m: float = Field(
+        300.0, ge=0.0, description="stiction: shear stiffness of the membrane on what it presses, below the friction "
+        "limit [N/m]; default 300 (of the order of the open membrane's normal stiffness); 0: viscous friction only"
+    )
 
 
 class FlightStackParams(BaseModel):

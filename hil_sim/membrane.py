@@ -3,8 +3,9 @@
 The membrane is an equivalent of the prismatic joint: five rays along -z_body from the housing hard
 stop (``travel_m`` above the open membrane's lowest point) find the surface below; the deepest gives
 the penetration ``x`` of the open membrane; ``F = UgGripper.force_n(x) + damping * dx/dt`` (compression
-only) pushes the body up along z_body and the touched body down, with a bounded viscous lateral
-friction. When :class:`~hil_sim.gripper.GraspLogic` says attached, a fixed constraint holds the
+only) pushes the body up along z_body and the touched body down, with lateral friction bounded by
+mu F_n: a shear spring on the slip since first touch plus viscous damping on the relative velocity
+(stiction: a membrane pressed on an object does not creep under a push below the friction limit). When :class:`~hil_sim.gripper.GraspLogic` says attached, a fixed constraint holds the
 payload; its reaction along z_body is what the load cell reads (tension negative); when the logic says
 dropped/released the constraint is removed.
 
@@ -77,6 +78,8 @@ class MembraneContact:
         self._damping = gm.damping_n_s_m
         self._mu = gm.friction_coefficient
         self._lat_c = gm.lateral_damping_n_s_m
+        self._lat_k = gm.lateral_stiffness_n_m
+        self._slip = (0.0, 0.0, 0.0)  # shear spring's stretch since first touch (world axes) [m]
         self._ground = world.ground_id is not None
         self._bp_ignore = {vehicle_id}  # bodies the broadphase need not report
         if world.ground_id is not None:
@@ -107,6 +110,7 @@ class MembraneContact:
             self._x_prev = 0.0
             self.on_ground = False
             self._touching = False
+            self._slip = (0.0, 0.0, 0.0)
             return
         top = self._offset_m - self._travel_m
         bottom = self._offset_m + _RAY_EPS_M
@@ -136,6 +140,7 @@ class MembraneContact:
             self._x_prev = self.penetration_m
             self.on_ground = False
             self._touching = False
+            self._slip = (0.0, 0.0, 0.0)
             return
         x = best_x
         prev_body = self._contact_body
@@ -157,20 +162,45 @@ class MembraneContact:
         if self.constraint is None:
             self.contact_force_n = fn
         self.on_ground = best[0] in self._static_ids
-        # Lateral viscous friction bounded by mu * F_n (the membrane grips what it presses on).
-        vx, vy, vz = vel
-        vn = vx * zx + vy * zy + vz * zz
-        lx, ly, lz = vx - vn * zx, vy - vn * zy, vz - vn * zz
-        lat = math.sqrt(lx * lx + ly * ly + lz * lz)
-        fl = min(self._lat_c * lat, self._mu * fn)
-        k = -fl / lat if lat > 1e-9 else 0.0
-        fx, fy, fz = zx * fn + k * lx, zy * fn + k * ly, zz * fn + k * lz
+        if prev_body != best[0]:
+            self._slip = (0.0, 0.0, 0.0)
+        fx, fy, fz = self._lateral_force(vel, best[0], (zx, zy, zz), fn)
+        fx, fy, fz = fx + zx * fn, fy + zy * fn, fz + zz * fn
         hp = best[3]
         p.applyExternalForce(self._vehicle_id, -1, (fx, fy, fz), hp, p.WORLD_FRAME, physicsClientId=cid)
         if best[0] not in self._static_ids:
             # External forces do not wake a sleeping body (the payload sleeps at rest, see world.py).
             p.changeDynamics(best[0], -1, activationState=p.ACTIVATION_STATE_WAKE_UP, physicsClientId=cid)
             p.applyExternalForce(best[0], -1, (-fx, -fy, -fz), hp, p.WORLD_FRAME, physicsClientId=cid)
+
+    def _lateral_force(self, vel: Vec3, body: int, z_body: Vec3, fn: float) -> Vec3:
+        """Friction on the vehicle in the membrane's plane: shear spring + damper, capped at mu F_n."""
+        vx, vy, vz = vel
+        if body not in self._static_ids:  # relative to the touched body (a payload may move)
+            (bx, by, bz), _ = p.getBaseVelocity(body, physicsClientId=self._cid)
+            vx, vy, vz = vx - bx, vy - by, vz - bz
+        zx, zy, zz = z_body
+        vn = vx * zx + vy * zy + vz * zz
+        lx, ly, lz = vx - vn * zx, vy - vn * zy, vz - vn * zz
+        sx, sy, sz = self._slip
+        sx, sy, sz = sx + lx * self._dt_s, sy + ly * self._dt_s, sz + lz * self._dt_s
+        sn = sx * zx + sy * zy + sz * zz  # keep the stretch in the (tilting) membrane plane
+        sx, sy, sz = sx - sn * zx, sy - sn * zy, sz - sn * zz
+        k, c = self._lat_k, self._lat_c
+        fx, fy, fz = -(k * sx + c * lx), -(k * sy + c * ly), -(k * sz + c * lz)
+        f = math.sqrt(fx * fx + fy * fy + fz * fz)
+        cap = self._mu * fn
+        if f > cap:  # sliding: the force is the friction limit, the spring keeps only what it carries
+            a = cap / f
+            fx, fy, fz = a * fx, a * fy, a * fz
+            if k > 0.0:
+                s_len = math.sqrt(sx * sx + sy * sy + sz * sz)
+                s_cap = cap / k
+                if s_len > s_cap:
+                    b = s_cap / s_len
+                    sx, sy, sz = b * sx, b * sy, b * sz
+        self._slip = (sx, sy, sz)
+        return fx, fy, fz
 
     def read_constraint(self, rot: Sequence[float]) -> None:
         """After a physics step: while attached, the load is the constraint's reaction along z_body."""

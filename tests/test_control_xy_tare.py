@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 import random
 
+import pytest
+
 from gcs.control import XyCascade, XyCascadeConfig
 from gcs.force.tare import LoadCellTare
 
@@ -46,6 +48,23 @@ def test_that_the_xy_hold_rejects_a_step_wind_force() -> None:
     assert peak < 0.5          # held within the funnel while the integral learns the wind
     assert max(final) < 0.03   # and the integral brings it back: no steady offset
     assert 0.5 < math.hypot(*ctl.integral) < 1.2  # the integral carries the wind's 0.8 (+0.4) m/s^2
+
+
+def test_that_in_contact_the_hold_keeps_its_wind_integral_and_pushes_at_most_the_contact_limit() -> None:
+    # The membrane holds the vehicle on the payload while the estimate drifts 5 cm away from the hold
+    # point: the push stays at the contact limit over the learnt wind, and the integral does not wind up.
+    cfg = XyCascadeConfig()
+    ctl = XyCascade(cfg)
+    ctl.reset((0.3, -0.2))  # the wind learnt before the descent
+    for k in range(2000):  # 20 s
+        cmd = ctl.step(0.01 * k, (0.05, 0.0), (0.0, 0.0), 0.0, position_ref_m=(0.0, 0.0), in_contact=True)
+    assert ctl.integral == [0.3, -0.2]
+    push = (cmd.a_cmd_m_s2[0] - 0.3, cmd.a_cmd_m_s2[1] + 0.2)
+    assert math.hypot(*push) == pytest.approx(cfg.contact_accel_max_m_s2)
+    free = XyCascade(cfg)
+    for k in range(2000):
+        free_cmd = free.step(0.01 * k, (0.05, 0.0), (0.0, 0.0), 0.0, position_ref_m=(0.0, 0.0))
+    assert abs(free_cmd.a_cmd_m_s2[0]) > 4.0 * cfg.contact_accel_max_m_s2  # free flight: the integral winds
 
 
 def test_that_the_commanded_tilt_never_exceeds_the_limit() -> None:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from hil_sim.config import PayloadConfig, SimConfig
+from hil_sim.config import GripperMountConfig, PayloadConfig, SimConfig
 from hil_sim.flight_stack import AttitudeSetpoint, TrajectorySetpoint
 from hil_sim.gripper import GripperState, UgGripper, UgParams
 from hil_sim.membrane import equilibrium_penetration
@@ -79,6 +79,29 @@ class TestEquilibriumPenetration:
 
 
 class TestGripperInPhysics:
+    @pytest.mark.parametrize(("stiffness_n_m", "holds"), [(300.0, True), (0.0, False)])
+    def test_that_the_membrane_holds_a_sideways_push_below_the_friction_limit(
+            self, stiffness_n_m: float, holds: bool) -> None:
+        # Pressed on the ground with 3 N, tilted 1.5 deg: ~0.5 N sideways, far below mu F_n. A membrane
+        # sticks (stiction); viscous friction alone (stiffness 0) lets it creep at 0.5 N / 30 N s/m.
+        cfg = SimConfig(payload=PayloadConfig(enabled=False),
+                        gripper_mount=GripperMountConfig(lateral_stiffness_n_m=stiffness_n_m))
+        with Simulation(cfg, seed=2, egl=False) as sim:
+            sim.flight.arm()
+            sim.flight.set_setpoint(AttitudeSetpoint(LEVEL, thrust_for_contact(sim, 3.0)))
+            sim.step_for(2.0)
+            x0 = sim.truth().position_m
+            roll = math.radians(1.5)
+            tilted = (math.cos(roll / 2.0), math.sin(roll / 2.0), 0.0, 0.0)
+            sim.flight.set_setpoint(AttitudeSetpoint(tilted, thrust_for_contact(sim, 3.0)))
+            sim.step_for(3.0)
+            moved = math.dist(sim.truth().position_m[:2], x0[:2])
+            assert sim.contact_force_n > 1.0  # still pressing
+        if holds:
+            assert moved < 0.01, f"crept {moved:.3f} m"
+        else:
+            assert moved > 0.03, f"moved only {moved:.3f} m"
+
     def test_that_contact_force_follows_the_model_and_the_force_balance(self) -> None:
         with make_sim() as sim:
             press_on_payload(sim, 1.0)

@@ -41,6 +41,9 @@ class XyCascadeConfig(BaseModel):
     i_limit_m_s2: float = Field(2.5, gt=0, description="integrator clamp per axis [m/s^2], default 2.5")
     v_max_m_s: float = Field(0.5, gt=0, description="speed the position loop may ask for [m/s], default 0.5")
     tilt_max_rad: float = Field(0.26, gt=0, lt=1.2, description="tilt limit [rad], default 0.26 (15 deg)")
+    contact_accel_max_m_s2: float = Field(0.5, gt=0, description="while the membrane presses on something: the "
+                                          "most the hold may push sideways (x mass: 0.9 N at 1.84 kg; a 6 x 8 cm, "
+                                          "0.2 kg payload tips at ~1.5 N on its top) [m/s^2], default 0.5")
     ref_slew_m_s: float = Field(0.15, gt=0, description="force mode: a moved hold point is approached at this "
                                 "speed, not jumped to (no swing through it) [m/s], default 0.15")
 
@@ -69,7 +72,8 @@ class XyCascade:
 
     def step(self, t_s: float, position_m: tuple[float, float], velocity_m_s: tuple[float, float],
              yaw_rad: float, *, position_ref_m: tuple[float, float] | None = None,
-             velocity_ref_m_s: tuple[float, float] = (0.0, 0.0), integrate: bool = True) -> TiltCommand:
+             velocity_ref_m_s: tuple[float, float] = (0.0, 0.0), integrate: bool = True,
+             in_contact: bool = False) -> TiltCommand:
         """One tick at vehicle time ``t_s``.
 
         Args:
@@ -79,6 +83,9 @@ class XyCascade:
             velocity_ref_m_s: velocity reference (position mode: a feed-forward added to the loop).
             integrate: False freezes the wind integral (a commanded move: it would learn the drag of
                 the motion and swing past the stop unwinding it).
+            in_contact: the membrane presses on something that holds it sideways: the integral is frozen
+                (held against a drifting estimate it would wind up until it tips the payload) and the
+                push is limited to ``contact_accel_max_m_s2`` on top of it.
         """
         c = self.config
         dt = 0.0 if self._t_s is None else min(max(t_s - self._t_s, 0.0), 0.1)
@@ -92,13 +99,18 @@ class XyCascade:
                 vx, vy = vx * c.v_max_m_s / n, vy * c.v_max_m_s / n
             vr = [vr[0] + vx, vr[1] + vy]
         ev = (vr[0] - velocity_m_s[0], vr[1] - velocity_m_s[1])
-        a = [c.k_p_vel * ev[i] + self.integral[i] for i in range(2)]
+        a = [c.k_p_vel * ev[i] for i in range(2)]
+        if in_contact:
+            n = math.hypot(a[0], a[1])
+            if n > c.contact_accel_max_m_s2:
+                a = [a[0] * c.contact_accel_max_m_s2 / n, a[1] * c.contact_accel_max_m_s2 / n]
+        a = [a[0] + self.integral[0], a[1] + self.integral[1]]
         a_max = self.g0 * math.tan(c.tilt_max_rad)
         n = math.hypot(a[0], a[1])
         saturated = n > a_max
         if saturated:
             a = [a[0] * a_max / n, a[1] * a_max / n]
-        elif integrate:  # conditional integration: no wind-up while the tilt limit holds the output
+        elif integrate and not in_contact:  # conditional integration: no wind-up while the tilt limit holds the output
             for i in range(2):
                 self.integral[i] = min(max(self.integral[i] + c.k_i_vel * ev[i] * dt, -c.i_limit_m_s2),
                                        c.i_limit_m_s2)

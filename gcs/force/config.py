@@ -50,7 +50,7 @@ class ForceControlConfig(BaseModel):
     k_p: float = Field(0.03, gt=0, description="force-tracker proportional gain k_p [m/N], default 0.03 (Table 2)")
     k_i: float = Field(0.05, gt=0, description="force-tracker integral gain k_i [m/(N s)], default 0.05 (Table 2)")
     nominal_force_n: float = Field(2.0, gt=0, description="activation force to track [N], default 2")
-    z_ref_min_m: float = Field(-0.02, description="lowest penetration reference (above contact) [m], default -0.02")
+    z_ref_min_m: float = Field(-0.06, description="lowest penetration reference (above contact) [m], default -0.06 (the estimate's altitude drifts ~3-4 cm in the ~20 s of jamming)")
     z_ref_max_m: float = Field(0.08, gt=0, description="deepest penetration reference [m], default 0.08")
     # beta-announced anticipation (see docs/deviations.md)
     shrink_feedforward_m: float = Field(0.0408, ge=0, description="membrane retraction at beta = 0 fed forward as penetration [m], default 0.0408 (x_a^u); 0 disables")

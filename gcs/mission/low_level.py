@@ -86,7 +86,7 @@ class LowLevel:
         self.hold_xy = hold
         ref, v_ff = self._slew(obs.t_s, hold)
         tilt = self.xy.step(obs.t_s, obs.position_m[:2], obs.velocity_m_s[:2], yaw_rad, position_ref_m=ref,
-                            velocity_ref_m_s=v_ff, integrate=v_ff == (0.0, 0.0))
+                            velocity_ref_m_s=v_ff, integrate=v_ff == (0.0, 0.0), in_contact=fc.contact.in_contact)
         return self._setpoint(obs.t_s, fc, thrust_n * tilt.thrust_scale, yaw_rad, tilt.roll_rad, tilt.pitch_rad)
 
     def _slew(self, t_s: float, hold: tuple[float, float]) -> tuple[tuple[float, float], tuple[float, float]]:
