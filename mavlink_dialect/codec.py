@@ -27,8 +27,11 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from mavlink_dialect import fast_encode
 from mavlink_dialect import jamming_gripper as dialect
 from mavlink_dialect.fast_decode import BAD_FRAME, NOT_HANDLED, take_frame
+
+fast_encode.install()  # the same frames as pymavlink's _pack, cheaper (issue 16)
 
 __all__ = ["CodecStats", "MavCodec", "MAVLinkMessage", "load_signing_key", "SigningKeyError", "dialect"]
 
