@@ -44,7 +44,7 @@ from hil_sim.clock import SimClock
 from hil_sim.config import SimConfig
 from hil_sim.faults import LinkFaults
 from hil_sim.link_rate import LinkRateLimiter
-from hil_sim.server_links import LinkInfo, drop_partial_frame, encode_limited, send_packed
+from hil_sim.server_links import LinkInfo, Outbox, drop_partial_frame, encode_limited
 from hil_sim.signing import SimSigning
 from hil_sim.timesync import CompanionClock
 from hil_sim.truth import truth_snapshot
@@ -102,6 +102,7 @@ class SimServer:
             from_config, dict) else from_config) or AutopilotConfig()
         self._unix_epoch_s = unix_epoch_s
         self.links: list[LinkInfo] = []
+        self.outbox = Outbox()  # a grant's last telemetry waits for its echo: one datagram (issue 16)
         self.pty_device: str | None = None
         self.camera: Any = None
         self.camera_frames = 0
@@ -265,9 +266,9 @@ class SimServer:
 
     # ---- outbound -----------------------------------------------------------------------------
 
-    def _flush(self, tail: Any = None) -> None:
-        """Send what the autopilot produced (through the link faults), then ``tail`` (the lockstep
-        echo, which no fault delays), each link's frames packed into as few writes as possible."""
+    def _flush(self, tail: Any = None, *, hold: bool = False) -> None:
+        """Send what the autopilot produced (through the link faults), then ``tail`` (the lockstep echo,
+        which no fault delays), packed into as few writes as possible; ``hold``: written later (`Outbox`)."""
         ap = self.autopilot
         if ap is None or self.sim is None:
             return
@@ -302,11 +303,7 @@ class SimServer:
             frames = pending[id(link)]
             if tail is not None:
                 frames.append(link.codec.encode(tail))
-            send_packed(link, frames)
-
-    def _send_all(self, msg: Any) -> None:
-        for link in self.links:
-            link.transport.send(link.codec.encode(msg))
+            self.outbox.send(link, frames, hold=hold)
 
     # ---- the loop -----------------------------------------------------------------------------
 
@@ -322,6 +319,7 @@ class SimServer:
             target = clock.target_s(sim.t_s, loop.time())
             n = 0
             while sim.t_s + dt <= target + 1e-9 and not self._stopping:
+                self.outbox.release()  # the held tick goes before anything of the next one
                 if not self.faults.passthrough:
                     for msg in self.faults.pop_uplink(sim.t_s):
                         self._handle(msg)
@@ -330,10 +328,11 @@ class SimServer:
                 if self.steps % every == 0:
                     ap.tick()
                     await self._camera_tick()
-                    self._flush()
+                    self._flush(hold=True)  # the echo may follow at once: then both in one write
                 n += 1
                 if n >= _BATCH_STEPS:
                     n = 0
+                    self.outbox.release()
                     self._wall_heartbeat()
                     await asyncio.sleep(0)
                     target = clock.target_s(sim.t_s, loop.time())
@@ -370,7 +369,8 @@ class SimServer:
             msg = self._last_hb
             if msg is None or self.faults.link_down(self.sim.t_s):
                 return  # (no loss draw: the fault RNG must not depend on the wall clock)
-            self._send_all(msg)
+            for link in self.links:
+                link.transport.send(link.codec.encode(msg))
 
     async def _camera_tick(self) -> None:
         cam = self.camera

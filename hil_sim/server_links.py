@@ -14,7 +14,7 @@ from hil_sim.link_rate import LinkRateLimiter
 from mavlink_dialect import jamming_gripper as mav
 from mavlink_dialect.codec import MavCodec
 
-__all__ = ["LinkInfo", "drop_partial_frame", "encode_limited", "send_packed"]
+__all__ = ["LinkInfo", "Outbox", "drop_partial_frame", "encode_limited", "send_packed"]
 
 
 @dataclass(slots=True)
@@ -54,6 +54,38 @@ def send_packed(link: LinkInfo, frames: list[bytes]) -> None:
         chunk.append(frame)
         size += len(frame)
     link.transport.send(b"".join(chunk))
+
+
+class Outbox:
+    """Encoded frames whose write waits for the next frames of the same link (one write instead of two).
+
+    In lockstep the last autopilot tick of a grant and the echo that ends it are flushed back to
+    back: holding the tick's frames until the echo puts both in one datagram (issue 16: one send and
+    one receive fewer per tick). Only the write moves: encoding, sequence numbers, rate-limiter and
+    fault decisions happen when they did. The holder must ``release()`` before anything else can
+    run or write (an await, a direct send), so every reader sees the same bytes in the same order.
+    """
+
+    def __init__(self) -> None:
+        self._held: dict[int, tuple[LinkInfo, list[bytes]]] = {}
+
+    def send(self, link: LinkInfo, frames: list[bytes], *, hold: bool = False) -> None:
+        """Write the link's held frames and ``frames`` (or hold them all when ``hold``)."""
+        held = self._held.pop(id(link), None)
+        if held is not None:
+            frames = held[1] + frames
+        if hold:
+            if frames:
+                self._held[id(link)] = (link, frames)
+        else:
+            send_packed(link, frames)
+
+    def release(self) -> None:
+        """Write everything held."""
+        if self._held:
+            held, self._held = self._held, {}
+            for link, frames in held.values():
+                send_packed(link, frames)
 
 
 def drop_partial_frame(codec: MavCodec) -> None:
