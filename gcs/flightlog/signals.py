@@ -30,9 +30,12 @@ COLUMNS: tuple[str, ...] = (
     "payload_x_m", "payload_y_m", "payload_z_m",
 )
 _TEXT = {"phase", "mpc_status", "gripper_state"}
+_COLUMN_SET = frozenset(COLUMNS)
 
 
 def _cell(v: Any) -> str:
+    if type(v) is float:  # most cells: the same text as below, without the isinstance chain (issue 16)
+        return f"{v:.6g}" if math.isfinite(v) else ""
     if v is None:
         return ""
     if isinstance(v, bool):
@@ -56,7 +59,7 @@ class SignalWriter:
 
     def write(self, row: Mapping[str, Any]) -> None:
         """Write one tick. Unknown keys raise (a typo would silently lose a signal)."""
-        unknown = set(row) - set(COLUMNS)
+        unknown = row.keys() - _COLUMN_SET
         if unknown:
             msg = f"signal table: unknown column(s) {sorted(unknown)}"
             raise KeyError(msg)
