@@ -62,6 +62,8 @@ class FrameFeed:
 
     async def wait_for(self, count: int, timeout_s: float) -> None:
         """Wait (at most `timeout_s`) until `count` frames have been read, while the source streams."""
+        if not (self.source.streaming and self.received < count):
+            return  # the usual lockstep tick: no timer to schedule and cancel (issue 16)
         with contextlib.suppress(TimeoutError):
             async with asyncio.timeout(timeout_s):
                 while self.source.streaming and self.received < count:

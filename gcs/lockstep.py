@@ -37,6 +37,12 @@ class LockstepClock:
         self.echo_t_us = 0  # vehicle time the simulator has reached [us]
         self.echo_frames = 0  # camera frames it has sent by then
         self._echo = asyncio.Event()
+        # One wall-clock watchdog instead of an asyncio.timeout per grant (a timer scheduled and
+        # cancelled 100 times a vehicle second, issue 16): it fires at the outstanding grant's
+        # deadline, or re-arms itself there when the grant it was set for has been answered.
+        self._deadline = 0.0  # wall time [loop s] by which the outstanding grant's echo is due
+        self._expired = False
+        self._watchdog: asyncio.TimerHandle | None = None
         self.timebase = SteppedTimebase()
         conn.use_timebase(self.timebase)
         conn.add_listener(self._on_echo, "UG_SIM_LOCKSTEP")
@@ -59,19 +65,39 @@ class LockstepClock:
     async def grant(self, t_s: float) -> bool:
         """Let the simulator run to `t_s` and wait until it echoes; False when it never does (link lost)."""
         t_us = int(round(t_s * 1e6))
-        for _ in range(self._retries):  # re-send the grant if its echo got lost (UDP)
-            self._echo.clear()
-            self._send(t_us)
-            try:
-                async with asyncio.timeout(self._echo_timeout_s):
-                    while self.echo_t_us < t_us:
-                        self._echo.clear()
-                        await self._echo.wait()
-                return True
-            except TimeoutError:
-                continue
-        return False
+        loop = asyncio.get_running_loop()
+        try:
+            for _ in range(self._retries):  # re-send the grant if its echo got lost (UDP)
+                self._echo.clear()
+                self._send(t_us)
+                self._arm(loop, loop.time() + self._echo_timeout_s)
+                while self.echo_t_us < t_us and not self._expired:
+                    self._echo.clear()
+                    await self._echo.wait()
+                if self.echo_t_us >= t_us:
+                    return True
+            return False
+        finally:
+            self._deadline = 0.0  # nothing outstanding: the watchdog lapses when it fires
+
+    def _arm(self, loop: asyncio.AbstractEventLoop, deadline: float) -> None:
+        self._deadline, self._expired = deadline, False
+        if self._watchdog is None:
+            self._watchdog = loop.call_at(deadline, self._on_watchdog, loop)
+
+    def _on_watchdog(self, loop: asyncio.AbstractEventLoop) -> None:
+        self._watchdog = None
+        if not self._deadline:
+            return  # no grant outstanding
+        if loop.time() >= self._deadline:
+            self._expired = True  # the waiter re-sends its grant
+            self._echo.set()
+        else:  # set for an earlier grant: wait for this one's deadline
+            self._watchdog = loop.call_at(self._deadline, self._on_watchdog, loop)
 
     def release(self) -> None:
         """Hand the simulator back its own clock (grant 0), e.g. before disconnecting."""
+        if self._watchdog is not None:
+            self._watchdog.cancel()
+            self._watchdog = None
         self._send(0)
