@@ -139,6 +139,18 @@ def main() -> None:
     _timed(MavCodec, "encode", "encode")
     _timed(MissionRunner, "step", "planner*")  # includes its MPC solves
     _timed(SignalWriter, "write", "csv log")
+    # inside "rest" (sync calls only; each may include decode/encode above): what the rest is made of
+    from aerocommon.transport.udp import UdpTransport
+    from gcs.command_executor import CommandExecutor
+    from gcs.link.connection import MavConnection
+    from gcs.vehicle import Vehicle
+    from hil_sim.server import SimServer
+
+    for owner, name, key in ((MavConnection, "feed", "gcs rx"), (Vehicle, "_on_message", "vehicle proxy"),
+                             (CommandExecutor, "execute", "gcs tx"), (SimServer, "_flush", "sim tx"),
+                             (Autopilot, "handle", "sim rx"), (UdpTransport, "send", "udp send"),
+                             (UdpTransport, "_on_readable", "udp recv")):
+        _timed(owner, name, key)
     rc, summary, wall = fly(mission, world, opts)
     # the baseline before and after the mission, so a change in machine load shows as their spread
     base_after = physics_baseline(mission, world)
@@ -169,6 +181,16 @@ def main() -> None:
     print(f"| {'rest':<11} | {'':>7} | {rest:>8.2f} | {rest / wall:>6.1%} | {'':>11} |")
     print("\nplanner* = MissionRunner.step, which includes mpc and csv log (perception runs in on_frame);")
     print("rest = UDP/TCP, asyncio, the vehicle proxy's state updates, lockstep waits, frame transfer")
+    print("\nInside rest (nested timers; gcs rx and sim tx include their decode / encode above):\n")
+    print(f"| {'part':<13} | {'calls':>7} | {'total s':>8} | {'share':>6} | {'per call us':>11} | what |")
+    print(f"|{'-' * 15}|{'-' * 9}|{'-' * 10}|{'-' * 8}|{'-' * 13}|------|")
+    for key, what in (("gcs rx", "MavConnection.feed: decode, tlog, dispatch"), ("vehicle proxy", "state updates"),
+                      ("gcs tx", "setpoints and commands"), ("sim tx", "SimServer._flush: limiter, encode, pack"),
+                      ("sim rx", "Autopilot.handle"), ("udp send", "sendto, both ends"),
+                      ("udp recv", "recvfrom, both ends")):
+        n = COUNTS[key]
+        print(f"| {key:<13} | {n:>7} | {TIMES[key]:>8.2f} | {TIMES[key] / wall:>6.1%} | "
+              f"{1e6 * TIMES[key] / max(n, 1):>11.1f} | {what} |")
     if opts.scaling:
         scaling(mission, world, opts)
 
