@@ -8,6 +8,7 @@ no link, no camera), whose real-time factor bounds what lockstep can reach.
 
     .venv/bin/python benchmarks/mission.py [--mission FILE] [--seed N]
     .venv/bin/python benchmarks/mission.py --scaling   # + wall time vs world solids and MPC N_o
+    .venv/bin/python benchmarks/mission.py --split     # + what the "rest" is made of (nested timers)
 
 Scaling (issue 16 goal 5): the same mission with extra solids (small boxes east of the garage,
 away from every leg, each also given to the MPC as an obstacle ellipse) for 12, 50 and 200 solids,
@@ -116,6 +117,8 @@ def main() -> None:
     ap.add_argument("--mission", type=Path, default=ROOT / "missions" / "parking_garage.yaml")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--scaling", action="store_true", help="also the solids / N_o scaling table (5 more missions)")
+    ap.add_argument("--split", action="store_true",
+                    help="also split the rest (nested timers: their own cost lowers the real-time factor by 1-2 %%)")
     opts = ap.parse_args()
 
     from gcs import composition
@@ -146,10 +149,11 @@ def main() -> None:
     from gcs.vehicle import Vehicle
     from hil_sim.server import SimServer
 
-    for owner, name, key in ((MavConnection, "feed", "gcs rx"), (Vehicle, "_on_message", "vehicle proxy"),
-                             (CommandExecutor, "execute", "gcs tx"), (SimServer, "_flush", "sim tx"),
-                             (Autopilot, "handle", "sim rx"), (UdpTransport, "send", "udp send"),
-                             (UdpTransport, "_on_readable", "udp recv")):
+    splits = ((MavConnection, "feed", "gcs rx"), (Vehicle, "_on_message", "vehicle proxy"),
+              (CommandExecutor, "execute", "gcs tx"), (SimServer, "_flush", "sim tx"),
+              (Autopilot, "handle", "sim rx"), (UdpTransport, "send", "udp send"),
+              (UdpTransport, "_on_readable", "udp recv"))
+    for owner, name, key in splits if opts.split else ():
         _timed(owner, name, key)
     rc, summary, wall = fly(mission, world, opts)
     # the baseline before and after the mission, so a change in machine load shows as their spread
@@ -181,6 +185,8 @@ def main() -> None:
     print(f"| {'rest':<11} | {'':>7} | {rest:>8.2f} | {rest / wall:>6.1%} | {'':>11} |")
     print("\nplanner* = MissionRunner.step, which includes mpc and csv log (perception runs in on_frame);")
     print("rest = UDP/TCP, asyncio, the vehicle proxy's state updates, lockstep waits, frame transfer")
+    if not opts.split:
+        return _after_tables(opts, mission, world)
     print("\nInside rest (nested timers; gcs rx and sim tx include their decode / encode above):\n")
     print(f"| {'part':<13} | {'calls':>7} | {'total s':>8} | {'share':>6} | {'per call us':>11} | what |")
     print(f"|{'-' * 15}|{'-' * 9}|{'-' * 10}|{'-' * 8}|{'-' * 13}|------|")
@@ -191,6 +197,10 @@ def main() -> None:
         n = COUNTS[key]
         print(f"| {key:<13} | {n:>7} | {TIMES[key]:>8.2f} | {TIMES[key] / wall:>6.1%} | "
               f"{1e6 * TIMES[key] / max(n, 1):>11.1f} | {what} |")
+    _after_tables(opts, mission, world)
+
+
+def _after_tables(opts: argparse.Namespace, mission: Any, world: Any) -> None:
     if opts.scaling:
         scaling(mission, world, opts)
 
