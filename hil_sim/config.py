@@ -357,7 +357,7 @@ class SimConfig(BaseModel):
         default_factory=CompanionClockConfig, description="camera/companion clock offset and drift (TIMESYNC tests)"
     )
     realism: RealismConfig = Field(
-        default_factory=RealismConfig, description="PX4-on-a-real-vehicle behaviour (hil_sim.realism_config); default ideal"
+        default_factory=RealismConfig, description="PX4-on-a-real-vehicle behaviour (hil_sim.realism_config); default preset px4"
     )
 
     @model_validator(mode="after")

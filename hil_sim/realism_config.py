@@ -2,9 +2,9 @@
 
 A preset fills every field's default, explicit fields override it (per field, sub-sections merge):
 
-* ``ideal``: today's friend of the GCS (telemetry = truth in the world frame, linear thrust map,
-  true MPC_THR_HOVER, unlimited links, the model's exact beta). For unit tests.
-* ``px4``: PX4 on an RTK/vision-aided EKF2 vehicle (boot-relative local frame, cm-level estimator
+* ``ideal``: the friend of the GCS (telemetry = truth in the world frame, linear thrust map,
+  true MPC_THR_HOVER, unlimited links, the model's exact beta). For unit tests that need the truth.
+* ``px4`` (the default): PX4 on an RTK/vision-aided EKF2 vehicle (boot-relative local frame, cm-level estimator
   noise, bias and 30 ms delay, THR_MDL_FAC thrust model with a quadratic rotor and the hover-thrust
   estimator, PX4's mavlink rate limiter, the gripper's own beta estimate).
 * ``px4_gps``: ``px4`` with a plain-GPS estimator (metre-level drift).
@@ -171,7 +171,7 @@ class RealismConfig(BaseModel):
     """``sim.realism``: a preset plus per-field overrides (see module docstring)."""
 
     model_config = _FROZEN
-    preset: Literal["ideal", "px4", "px4_gps"] = Field("ideal", description="preset filling every default; default ideal")
+    preset: Literal["ideal", "px4", "px4_gps"] = Field("px4", description="preset filling every default; default px4 (ideal: the simulator's truth on the wire, for unit tests)")
     frames: FramesRealism = Field(default_factory=FramesRealism, description="item 1, frames")
     estimator: EstimatorRealism = Field(default_factory=EstimatorRealism, description="item 2, EKF2 estimate")
     propulsion: PropulsionRealism = Field(default_factory=PropulsionRealism, description="item 3, thrust model + HTE")
@@ -187,7 +187,7 @@ class RealismConfig(BaseModel):
     def _fill_preset(cls, data: Any) -> Any:
         if not isinstance(data, dict):
             return data
-        preset = data.get("preset", "ideal")
+        preset = data.get("preset", "px4")
         base = PRESETS.get(preset)
         if base is None:
             return data  # the Literal check names the bad value

@@ -52,7 +52,10 @@ def _fly(tmp: Path, mission: Path, *extra: str, name: str = "run") -> tuple[int,
 @pytest.fixture(name="clock_flight", scope="module")
 def fixture_clock_flight(tmp_path_factory: pytest.TempPathFactory) -> tuple[int, dict[str, Any], Path, str]:
     tmp = tmp_path_factory.mktemp("clock")
-    mission = _mission(tmp, "clock", sim__companion_clock={"offset_s": OFFSET_S, "drift_ppm": DRIFT_PPM})
+    # the clock is under test: an estimator without EKF2's bias (on `px4` its ~3 cm drift between the
+    # camera's fix and the truth would be most of the 2 cm budget, whatever the clock does)
+    mission = _mission(tmp, "clock", sim__companion_clock={"offset_s": OFFSET_S, "drift_ppm": DRIFT_PPM},
+                       sim__realism={"preset": "ideal"})
     return _fly(tmp, mission, "--record-camera", "--seed", "2", name="clock")
 
 

@@ -23,6 +23,7 @@ from gcs.link.setpoints import Target, attitude_thrust_msg, velocity_enu_msg
 from gcs.vehicle import Vehicle
 from hil_sim.config import PayloadConfig, SimConfig
 from hil_sim.gripper import UgParams
+from hil_sim.realism_config import RealismConfig
 from hil_sim.server import SimServer
 from mavlink_dialect.codec import dialect
 
@@ -71,8 +72,10 @@ class Lockstep:
 
 async def _fly(time_constant_s: float) -> MavRun:
     run = MavRun()
+    # ideal: this harness flies the world frame's coordinates on the raw estimate (no mission frame, no
+    # estimate filter); the mission's force mode on `px4` is covered by the end-to-end flights
     cfg = SimConfig(payload=PayloadConfig(mass_kg=0.2, position_m=(*PAYLOAD_XY, 0.0)),
-                    gripper=UgParams(time_constant_s=time_constant_s))
+                    gripper=UgParams(time_constant_s=time_constant_s), realism=RealismConfig(preset="ideal"))
     conn = await MavConnection.open("udpin:127.0.0.1:0")
     port = conn.transport.local_address[1]
     srv = SimServer(cfg, listen=[f"udpout:127.0.0.1:{port}"], lockstep=True, camera_port=None, seed=7)

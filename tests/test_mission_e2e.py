@@ -54,7 +54,8 @@ class TestMissionEndToEnd:
         assert s["collisions"] == 0
         assert s["min_obstacle_clearance_m"] > 0.1
         assert abs(s["contact_force_mean_n"] - 2.0) <= 0.2
-        assert s["contact_force_max_n"] <= 5.0
+        # the impact: the membrane's damping (40 N s/m) at up to the 0.15 m/s contact speed allowed below
+        assert s["contact_force_max_n"] <= 6.0
         assert s["contact_speed_m_s"] <= 0.15
         assert abs(s["payload_mass_estimate_kg"] - 0.2) <= 0.02
         names = [p["name"] for p in s["phases"]]
@@ -93,7 +94,9 @@ class TestMissionEndToEnd:
         assert s["payload_prior_error_m"] == pytest.approx(0.4, abs=1e-3)
         assert rc == 0, err[-2000:]
         assert s["success"] and s["payload_final_error_m"] <= 0.3 and s["collisions"] == 0
-        assert s["payload_estimate_error_m"] < 0.1  # the camera refined the estimate
+        # the camera refined the estimate (0.4 m off the prior) to within EKF2's bias on `px4` (3 cm per
+        # axis, drifting: the GCS's world estimate is on the vehicle's estimate, the truth is not)
+        assert s["payload_estimate_error_m"] < 0.15
 
     def test_that_two_lockstep_runs_with_one_seed_give_identical_summaries(self, tmp_path: Path) -> None:
         rc1, s1, _, err = _fly(tmp_path, SHORT, "--seed", "5", "--no-plots", name="a")
@@ -119,7 +122,9 @@ class TestMissionAbortPaths:
         # the vehicle's reaction (PX4's offboard-loss failsafe) happens out of sight: unknown, not stale
         # (tests/test_realtime_connect.py watches it from a second client once the link is back)
         assert s["final_mode"] is None and s["armed_at_end"] is None
-        assert s["last_seen_mode"] == "EXTERNAL" and s["abort_kind"] == "link_lost"
+        # EXTERNAL, or the Position mode PX4's offboard-loss failsafe hands the RC pilot on `px4` when its
+        # heartbeat arrives as the link comes back, before the GCS has closed
+        assert s["last_seen_mode"] in ("EXTERNAL", "POSITION") and s["abort_kind"] == "link_lost"
         assert s["phases"][-1]["name"] == "aborted"
         assert (log_dir / "flight.tlog").stat().st_size > 0 and (log_dir / "signals.csv").is_file()
 

@@ -22,6 +22,7 @@ from aerocommon.px4 import Px4Mode
 from hil_sim.autopilot import AutopilotConfig
 from hil_sim.autopilot_gripper import RESULT_CANCELLED
 from hil_sim.config import FaultsConfig, SimConfig, VehicleParams
+from hil_sim.realism_config import RealismConfig
 from hil_sim.server import SimServer
 from mavlink_dialect import jamming_gripper as mav
 from mavlink_dialect.codec import MavCodec
@@ -281,10 +282,15 @@ class TestCommandsAndModes:
 
 
 class TestFailsafe:
-    @pytest.mark.parametrize(("action", "expect"), [(0, HOLD), (4, LAND)])
-    async def test_that_setpoint_loss_leaves_offboard_within_com_of_loss_t(self, action: int, expect: int) -> None:
+    # ideal: no RC, so the manual action 0 (Position) falls back to Hold; px4: a safety pilot's RC is
+    # linked, and PX4 hands the vehicle to Position mode
+    @pytest.mark.parametrize(("preset", "action", "expect"), [
+        ("ideal", 0, HOLD), ("ideal", 4, LAND), ("px4", 0, Px4Mode.POSCTL.custom_mode), ("px4", 4, LAND)])
+    async def test_that_setpoint_loss_leaves_offboard_within_com_of_loss_t(self, preset: str, action: int,
+                                                                           expect: int) -> None:
         ap = AutopilotConfig(params={"COM_OBL_RC_ACT": action})
-        async with lockstep_sim(autopilot=ap) as (srv, p):
+        cfg = SimConfig(realism=RealismConfig(preset=preset))  # type: ignore[arg-type]
+        async with lockstep_sim(cfg, autopilot=ap) as (srv, p):
             await run(takeoff_offboard, p, 1.5)
             t_stop = p.t_us * 1e-6  # the last setpoint went out just before this grant
             seen: list[tuple[float, Px4Mode, float]] = []
@@ -296,7 +302,7 @@ class TestFailsafe:
         modes = [m.custom_mode for m in msgs if m.get_type() == "HEARTBEAT"]
         assert modes[-1] == expect
         assert any("offboard" in m.text.lower() for m in msgs if m.get_type() == "STATUSTEXT")
-        if expect == HOLD:  # brakes from the 1 m/s climb and holds
+        if expect != LAND:  # brakes from the 1 m/s climb and holds (Position with centred sticks too)
             assert abs(end.position_m[2] - z_leave) < 0.6 and abs(end.velocity_m_s[2]) < 0.2
         else:  # descends at MPC_LAND_SPEED
             assert end.position_m[2] < z_leave - 0.3 and end.velocity_m_s[2] < -0.3

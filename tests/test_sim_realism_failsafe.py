@@ -146,7 +146,8 @@ def test_that_battery_thresholds_warn_and_com_low_bat_act_lands(flight) -> None:
 
 
 def test_that_failsafe_params_are_offered_only_with_the_pilot_model_and_the_parameter_file_applies() -> None:
-    with Simulation(SimConfig(payload={"enabled": False}), egl=False) as sim:  # type: ignore[arg-type]
+    ideal = RealismConfig(preset="ideal")
+    with Simulation(SimConfig(realism=ideal, payload={"enabled": False}), egl=False) as sim:  # type: ignore[arg-type]
         names = {s.name for s in Autopilot(sim).param_specs}
     assert "NAV_DLL_ACT" not in names and "COM_OBL_RC_ACT" in names  # ideal: as before issue 12
     realism = RealismConfig.model_validate({"preset": "px4", "params": {"NAV_DLL_ACT": 2}})

@@ -32,7 +32,8 @@ def _snap(t: float, z: float = 0.0, vz: float = 0.0) -> VehicleSnapshot:
 
 class TestPresets:
     def test_that_a_preset_fills_defaults_and_explicit_fields_override(self) -> None:
-        ideal = RealismConfig()
+        assert RealismConfig().preset == "px4" and SimConfig().realism.frames.boot_relative  # the default
+        ideal = RealismConfig(preset="ideal")
         assert not ideal.frames.boot_relative and not ideal.estimator.active and ideal.link.data_rate_b_s is None
         px4 = RealismConfig.model_validate({"preset": "px4", "estimator": {"delay_s": 0.05}})
         assert px4.frames.boot_relative and px4.propulsion.hover_estimator and px4.gripper.estimated_beta

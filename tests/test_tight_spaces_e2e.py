@@ -45,7 +45,7 @@ def _assert_delivered_cleanly(s: dict[str, Any]) -> None:
     assert s["delivered"] and s["aborted_reason"] is None, s.get("aborted_reason")
     assert s["collisions"] == 0
     assert abs(s["contact_force_mean_n"] - 2.0) <= 0.2
-    assert s["contact_force_max_n"] <= 5.0
+    assert s["contact_force_max_n"] <= 6.0  # the impact: 40 N s/m membrane damping at <= 0.15 m/s
 
 
 def garage_draws(n: int = 10) -> list[dict[str, Any]]:

@@ -76,6 +76,7 @@ TRANSITIONS: dict[tuple[Phase, type[ev.Event]], Phase] = {
     (P.DESCEND, ev.ContactDetected): P.CONTACT,
     (P.DESCEND, ev.TargetLost): P.ABORT_LAND,
     (P.CONTACT, ev.ForceSteady): P.CLOSE,
+    (P.CONTACT, ev.FunnelLeft): P.APPROACH,
     (P.CLOSE, ev.Jammed): P.LIFT,
     (P.LIFT, ev.GraspConfirmed): P.TRANSIT,
     (P.LIFT, ev.GraspRetry): P.APPROACH,

@@ -16,7 +16,7 @@ import dataclasses
 import math
 from typing import TYPE_CHECKING
 
-from gcs.force import ForceCommand, GraspVerdict, PayloadWeigher
+from gcs.force import ForceCommand, ForceController, GraspVerdict, PayloadWeigher
 from gcs.mission import events as ev
 from gcs.mission.flight_phases import tick_approach
 from gcs.mission.fsm import Phase
@@ -49,6 +49,9 @@ _LOOK_S = 1.5
 _LOOK_WAIT_S = 8.0  # ... or this long after reaching the look point
 _LOOK_CLEAR_M = 0.25  # hull clearance to the mission's obstacles the look point needs (else no look hover)
 _STALL_S = 3.0  # lift: climbing at under a quarter of the commanded speed this long = cannot lift
+# contact: the load cell back under the contact threshold this long = the membrane is not on the payload
+# (slid off its edge, or the hull sits on it: `px4` seed 6 pressed on nothing for the 30 s timeout)
+_CONTACT_LOST_S = 2.0
 
 
 class EstimateLowPass:
@@ -260,6 +263,21 @@ def tick_contact(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
     elif cmd.close_gripper:
         out.append(ev.GripperClose())
         r.fire(ev.ForceSteady(obs.t_s, obs.force_n))
+    elif _contact_lost(r.fc, r.grasp, obs.t_s):
+        r.load_cell.request()  # climb back, re-tare, a fresh camera fix and another descent
+        r.look_fix, r.grasp.unloaded_since = None, None
+        r.fire(ev.FunnelLeft(obs.t_s))
+
+
+def _contact_lost(fc: ForceController, grasp: GraspAttempt, t_s: float) -> bool:
+    """The filtered load cell has stayed under the contact threshold for `_CONTACT_LOST_S`."""
+    f = fc.filter.value_n
+    if f is None or f > fc.contact.threshold_n:
+        grasp.unloaded_since = None
+        return False
+    if grasp.unloaded_since is None:
+        grasp.unloaded_since = t_s
+    return t_s - grasp.unloaded_since >= _CONTACT_LOST_S
 
 
 def tick_close(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> None:

@@ -50,6 +50,7 @@ class GraspAttempt:
 
     z_contact_m: float = math.nan
     settled: bool = False  # |f - f_ref| came within 10 %: from now on the force counts in the stats
+    unloaded_since: float | None = None  # contact: the load cell under the contact threshold since
 
 
 @dataclass(slots=True)

@@ -220,6 +220,10 @@ class MissionRunner:
         back_to_approach = isinstance(event, ev.FunnelLeft)  # the same leg continues
         if phase in _GROUP_STARTS or (phase is P.APPROACH and not back_to_approach):
             self.supervision.group_start_t = t
+        if phase is P.APPROACH and back_to_approach:
+            # climbing back from a miss (descend or contact): the camera lost the payload under the body
+            # on the way down; it gets the full target_lost_s again to see it from the approach
+            self.guidance.legs.lost_since = None
         if phase in _LEG_STARTS and not back_to_approach:
             retry = phase is P.APPROACH and isinstance(event, ev.GraspRetry)
             self.guidance.start_leg(len(self.m.route.approach_via_m) if retry else 0)  # retry: straight back

@@ -105,6 +105,10 @@ obstacles:
   center_m: [11.0, -2.4]
   semi_axes_m: [0.3, 0.3]
 sim:
+  # ideal: a linear thrust map; on `px4` the GCS's linear map through MPC_THR_HOVER (PX4's own
+  # THR_MDL_FAC = 0 view) understates the quadratic rotor's maximum by ~17 % and refuses 0.45 kg
+  # as above its 0.40 kg capacity (a safe refusal, not a crash)
+  realism: {preset: ideal}
   world:
     obstacles:
     - shape: box

@@ -15,6 +15,9 @@ flight: {takeoff_altitude_m: 1.2, safety_altitude_m: 0.8, cruise_altitude_m: 1.2
 timeouts: {search_s: 8.0, approach_s: 120.0}
 camera: {width_px: 424, height_px: 240, rate_hz: 10.0}
 sim:
+  # ideal: the payload stands 1 cm outside the hull's reach of the wall; on `px4` the camera's fix
+  # carries EKF2's few-cm bias against the mission's wall and the GCS refuses it (payload unreachable)
+  realism: {preset: ideal}
   world:
     obstacles:
       - {shape: box, name: wall, position_m: [3.0, -0.65, 1.3], size_m: [4.0, 0.3, 2.6]}

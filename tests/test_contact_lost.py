@@ -1,0 +1,35 @@
+"""Contact lost before CLOSE (gcs/mission/grasp_phases.py `_contact_lost`): the membrane is not on the
+payload (slid off its edge, or the hull sits on it), so the mission climbs back and descends again
+instead of pressing on nothing until the contact timeout."""
+
+from __future__ import annotations
+
+from gcs.force import ForceControlConfig, ForceController
+from gcs.mission import events as ev
+from gcs.mission.fsm import MissionFsm, Phase
+from gcs.mission.grasp_phases import _CONTACT_LOST_S, _contact_lost
+from gcs.mission.phase_state import GraspAttempt
+
+
+def test_that_a_load_cell_unloaded_for_the_limit_is_a_lost_contact_and_a_load_resets_it() -> None:
+    fc, grasp = ForceController(ForceControlConfig()), GraspAttempt()
+    fc.reset(0.0)
+    assert not _contact_lost(fc, grasp, 1.0)  # no sample yet: nothing to judge
+    fc.filter.update(1.0, 0.0)  # unloaded
+    assert not _contact_lost(fc, grasp, 10.0)
+    assert not _contact_lost(fc, grasp, 10.0 + _CONTACT_LOST_S - 0.01)
+    for k in range(20):  # loaded again (a bounce after the impact): the clock starts over
+        fc.filter.update(11.0 + 0.01 * k, 2.0)
+    assert not _contact_lost(fc, grasp, 11.2) and grasp.unloaded_since is None
+    for k in range(50):
+        fc.filter.update(11.3 + 0.01 * k, 0.0)
+    assert not _contact_lost(fc, grasp, 12.0)
+    assert _contact_lost(fc, grasp, 12.0 + _CONTACT_LOST_S)
+
+
+def test_that_a_lost_contact_goes_back_to_the_approach() -> None:
+    fsm = MissionFsm("m")
+    for e in (ev.PreflightPassed(1.0), ev.TakeoffReached(5.0, 1.5), ev.FunnelEntered(20.0),
+              ev.ContactDetected(24.0, 0.4, 0.08), ev.FunnelLeft(27.0)):
+        fsm.handle(e)
+    assert fsm.phase is Phase.APPROACH and fsm.abort_reason is None
