@@ -35,6 +35,7 @@ DEFAULT_RATES_HZ: dict[str, float] = {
     "ATTITUDE": 100.0,
     "ATTITUDE_QUATERNION": 50.0,
     "LOCAL_POSITION_NED": 30.0,
+    "ODOMETRY": 30.0,
     "GLOBAL_POSITION_INT": 50.0,
     "ALTITUDE": 10.0,
     "GPS_RAW_INT": 10.0,
@@ -236,6 +237,26 @@ class StreamBuilder:
         p, v = s.position_ned_m, s.velocity_ned_m_s
         return self.ap.mav.local_position_ned_encode(self._ms(), p[0] - o[1], p[1] - o[0], p[2] + o[2],
                                                      v[0], v[1], v[2])
+
+    def _odometry(self) -> Any:
+        """PX4's ODOMETRY stream: the local pose (LOCAL_NED), the velocity in body FRD, and the estimator's
+        reset counter (a position reset, `sim.realism.estimator.resets`, increments it)."""
+        s = self.ap.snapshot
+        o = self.ap.realism.local_origin_m
+        p, v, q = s.position_ned_m, s.velocity_ned_m_s, s.q_ned_frd
+        w, x, y, z = q  # v_body = R(q)^T v_ned
+        vb = (
+            (1 - 2 * (y * y + z * z)) * v[0] + 2 * (x * y + w * z) * v[1] + 2 * (x * z - w * y) * v[2],
+            2 * (x * y - w * z) * v[0] + (1 - 2 * (x * x + z * z)) * v[1] + 2 * (y * z + w * x) * v[2],
+            2 * (x * z + w * y) * v[0] + 2 * (y * z - w * x) * v[1] + (1 - 2 * (x * x + y * y)) * v[2],
+        )
+        r = s.rates_frd_rad_s
+        est = self.ap.realism.estimator
+        unknown = [math.nan] + [0.0] * 20
+        return self.ap.mav.odometry_encode(
+            self._us(), mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_BODY_FRD, p[0] - o[1], p[1] - o[0], p[2] + o[2],
+            q, vb[0], vb[1], vb[2], r[0], r[1], r[2], unknown, unknown,
+            est.reset_counter if est is not None else 0, mav.MAV_ESTIMATOR_TYPE_AUTOPILOT, 100)
 
     def _global_position_int(self) -> Any:
         s = self.ap.snapshot

@@ -198,3 +198,28 @@ def test_that_a_joystick_is_manual_control_and_its_loss_is_rc_loss(flight) -> No
     f.run(1.0)  # the joystick stopped: lost after COM_RC_LOSS_T (0.5 s)
     assert f.ap.commander.mode is Px4Mode.AUTO_LAND
     assert any(t.startswith("Failsafe: manual control lost") for t in f.texts), f.texts
+
+
+def test_that_odometry_streams_at_px4s_rate_and_counts_an_estimator_reset() -> None:
+    realism = RealismConfig.model_validate(
+        {"preset": "px4", "estimator": {"resets": [{"t_s": 1.0, "jump_m": (0.4, 0.0, 0.0)}]}})
+    with Simulation(SimConfig(realism=realism, payload={"enabled": False}), egl=False) as sim:  # type: ignore[arg-type]
+        ap = Autopilot(sim)
+        odo, lpn = [], []
+        for _ in range(200):  # 2 s at rest
+            sim.step_for(0.01)
+            ap.tick()
+            for m in ap.drain():
+                if m.get_type() == "ODOMETRY":
+                    odo.append(m)
+                elif m.get_type() == "LOCAL_POSITION_NED":
+                    lpn.append(m)
+    assert 0.8 * 60 <= len(odo) <= 1.2 * 60  # PX4's onboard default, 30 Hz
+    assert odo[0].frame_id == mav.MAV_FRAME_LOCAL_NED and odo[0].child_frame_id == mav.MAV_FRAME_BODY_FRD
+    before = [m for m in odo if m.time_usec < 0.9e6]
+    after = [m for m in odo if m.time_usec > 1.2e6]
+    assert {m.reset_counter for m in before} == {0} and {m.reset_counter for m in after} == {1}
+    # ENU +x is NED east: the estimate jumps 0.4 m east, and ODOMETRY's pose is LOCAL_POSITION_NED's
+    jump = sum(m.y for m in after) / len(after) - sum(m.y for m in before) / len(before)
+    assert jump == pytest.approx(0.4, abs=0.05)
+    assert abs(lpn[-1].y - odo[-1].y) < 0.1
