@@ -1,5 +1,5 @@
 """The look hover before the final descent (issue 12, GCS side): where the vehicle takes its fresh,
-close camera fix of the payload (gcs/mission/grasp_phases.py `_look_point`)."""
+close camera fix of the payload (gcs/mission/look_hover.py `look_point`)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 
 from gcs.mission import load_mission
 from gcs.mission.build import mpc_config
-from gcs.mission.grasp_phases import _LOOK_BACK_M, _LOOK_CLEAR_M, _look_point
+from gcs.mission.look_hover import LOOK_BACK_M, LOOK_CLEAR_M, look_point
 from gcs.mission.runner import MissionRunner
 from gcs.mpc import TrajectoryMpc
 
@@ -33,7 +33,7 @@ def _camera(r: MissionRunner, x: float, y: float, h: float) -> tuple[float, floa
 
 def _faces(r: MissionRunner, look: tuple[float, float, float], target: tuple[float, float, float]) -> None:
     cx, cy, az = _camera(r, *look)
-    assert math.dist((cx, cy), target[:2]) == pytest.approx(_LOOK_BACK_M, abs=1e-9)
+    assert math.dist((cx, cy), target[:2]) == pytest.approx(LOOK_BACK_M, abs=1e-9)
     bearing = math.atan2(target[1] - cy, target[0] - cx)
     assert abs(math.remainder(bearing - az, 2 * math.pi)) < 1e-9  # the payload on the optical axis
 
@@ -41,9 +41,9 @@ def _faces(r: MissionRunner, look: tuple[float, float, float], target: tuple[flo
 def test_that_in_free_space_the_look_keeps_the_heading_and_puts_the_camera_0p35_m_from_the_payload(
         garage: MissionRunner) -> None:
     target = (8.0, 0.0, 0.04)  # the garage's open middle
-    look = _look_point(garage, target, 0.3)
+    look = look_point(garage, target, 0.3)
     assert look[2] == pytest.approx(0.3)
-    assert garage.clearance_at(look[:2]) >= _LOOK_CLEAR_M
+    assert garage.clearance_at(look[:2]) >= LOOK_CLEAR_M
     _faces(garage, look, target)
 
 
@@ -52,8 +52,8 @@ def test_that_next_to_the_truck_the_look_turns_to_a_side_with_room_for_the_hull(
     # the camera looks to the body's right: facing east it looks south from north of the payload (room);
     # facing west it would look north from 0.45 m south of it, 0.35 m from the truck's ellipse
     for heading in (0.0, math.pi / 2, math.pi):
-        look = _look_point(garage, target, heading)
-        assert garage.clearance_at(look[:2]) >= _LOOK_CLEAR_M
+        look = look_point(garage, target, heading)
+        assert garage.clearance_at(look[:2]) >= LOOK_CLEAR_M
         _faces(garage, look, target)
-    assert _look_point(garage, target, 0.0)[2] == pytest.approx(0.0)
-    assert _look_point(garage, target, math.pi)[2] != pytest.approx(math.pi)  # turned away from the truck
+    assert look_point(garage, target, 0.0)[2] == pytest.approx(0.0)
+    assert look_point(garage, target, math.pi)[2] != pytest.approx(math.pi)  # turned away from the truck

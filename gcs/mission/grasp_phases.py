@@ -12,22 +12,23 @@ Each handler is `tick_<phase>(runner, obs, out)`, as in `flight_phases.py`.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from typing import TYPE_CHECKING
 
 from gcs.force import ForceCommand, ForceController, GraspVerdict, PayloadWeigher
 from gcs.mission import events as ev
+from gcs.mission.estimate_filter import xy_low_passed
 from gcs.mission.flight_phases import tick_approach
 from gcs.mission.fsm import Phase
 from gcs.mission.guidance import hold_velocity
+from gcs.mission.look_hover import look_point, looked
 from gcs.mission.observation import GRIPPER_CLOSED, GRIPPER_OPEN, Observation
 from gcs.mission.phase_state import GraspAttempt
 
 if TYPE_CHECKING:
     from gcs.mission.runner import MissionRunner
 
-__all__ = ["EstimateLowPass", "low_level_tick", "progress_note", "tick_close", "tick_contact", "tick_descend",
+__all__ = ["low_level_tick", "progress_note", "tick_close", "tick_contact", "tick_descend",
            "tick_lift", "tick_release"]
 
 _G0 = 9.80665
@@ -38,61 +39,10 @@ _CENTRE_WAIT_S = 10.0  # ... or after this long in the hover (gusts), whichever 
 # without a contact force: it missed the payload. >= 3 sigma of the estimate's altitude error (PX4
 # EKF2 RTK/vision: 2 cm noise (+) 3 cm bias -> 3 x 3.6 cm); a 1-2 cm margin misreads the bias as a miss
 _MISS_MARGIN_M = 0.12
-_LP_TAU_S = 0.25  # low-pass of the estimate for the descent's decisions (EKF2 output noise ~2 cm/sample)
-_CF_TAU_S = 0.5  # complementary filter z <- integral of vz, corrected by z over this time [s]
-_VZ_TAU_S = 0.04  # low-pass of vz fed to the SMC (40) [s]
-# the camera (pitched down) loses the payload under the body, and the estimate drifts (EKF2 bias, cm over
-# 10 s): take a fresh, close fix first, hovering with the camera this far from the payload (xy) facing it
-# (in view from ~0.2 m at the tare height), until detections came in for _LOOK_S
-_LOOK_BACK_M = 0.35
-_LOOK_S = 1.5
-_LOOK_WAIT_S = 8.0  # ... or this long after reaching the look point
-_LOOK_CLEAR_M = 0.25  # hull clearance to the mission's obstacles the look point needs (else no look hover)
 _STALL_S = 3.0  # lift: climbing at under a quarter of the commanded speed this long = cannot lift
 # contact: the load cell back under the contact threshold this long = the membrane is not on the payload
 # (slid off its edge, or the hull sits on it: `px4` seed 6 pressed on nothing for the 30 s timeout)
 _CONTACT_LOST_S = 2.0
-
-
-class EstimateLowPass:
-    """The estimate as force mode uses it (PX4's estimate is noisy per sample: `sim.realism` px4).
-
-    ``position_m``/``velocity_xy_m_s``: first-order low-pass, for decisions near the payload (centred?
-    missed?) that must not fire on one noisy sample. ``z_m``/``vz_m_s``: what the SMC (40) and the
-    force tracker (41) fly on: a complementary filter (vz integrated, z corrects it over `_CF_TAU_S`)
-    and a short vz low-pass; 2 cm of white altitude noise would otherwise be ~4 N of jitter at the
-    membrane's ~190 N/m and the steady-state test before CLOSE would never hold.
-    """
-
-    def __init__(self, tau_s: float = _LP_TAU_S) -> None:
-        self.tau_s = tau_s
-        self.t_s: float | None = None
-        self.position_m = (math.nan, math.nan, math.nan)
-        self.velocity_xy_m_s = (math.nan, math.nan)
-        self.z_m = math.nan
-        self.vz_m_s = math.nan
-
-    def update(self, obs: Observation) -> None:
-        """Feed the tick's observation (a second call at the same time is a no-op)."""
-        p, v = obs.position_m, obs.velocity_m_s
-        dt = math.inf if self.t_s is None else obs.t_s - self.t_s
-        if not (math.isfinite(p[2]) and math.isfinite(v[2])):
-            return
-        if dt > 0.5:  # first sample or a gap: restart from this one
-            self.position_m, self.velocity_xy_m_s = (p[0], p[1], p[2]), (v[0], v[1])
-            self.z_m, self.vz_m_s = p[2], v[2]
-        elif dt > 0.0:
-            a = 1.0 - math.exp(-dt / self.tau_s)
-            q = self.position_m
-            self.position_m = (q[0] + a * (p[0] - q[0]), q[1] + a * (p[1] - q[1]), q[2] + a * (p[2] - q[2]))
-            w = self.velocity_xy_m_s
-            self.velocity_xy_m_s = (w[0] + a * (v[0] - w[0]), w[1] + a * (v[1] - w[1]))
-            z_pred = self.z_m + v[2] * dt  # predict with vz, then correct with z
-            self.z_m = z_pred + min(dt / _CF_TAU_S, 1.0) * (p[2] - z_pred)
-            self.vz_m_s += (1.0 - math.exp(-dt / _VZ_TAU_S)) * (v[2] - self.vz_m_s)
-        else:
-            return
-        self.t_s = obs.t_s
 
 
 def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> None:
@@ -121,11 +71,11 @@ def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
                 if r.hover_t_s is None:
                     r.hover_t_s = obs.t_s
                     lc.start(obs.t_s)
-                    look = _look_point(r, target, obs.yaw_rad)
+                    look = look_point(r, target, obs.yaw_rad)
                     if look is not None:
                         x, y, r.guidance.yaw_hold = look
                         r.look, r.look_fix = [x, y, math.nan], None
-                if r.look is not None and _looked(r, obs):
+                if r.look is not None and looked(r, obs):
                     r.look, r.look_fix = None, target
                     r.hover_t_s = obs.t_s  # the centring wait starts now
                 r.low_level.hold_xy = (target[0], target[1]) if r.look is None else (r.look[0], r.look[1])
@@ -134,7 +84,7 @@ def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
                     out.append(ev.GripperTare())
                 z_hover = top + r.m.vehicle.gripper_offset_m + r.m.grasp.engage_height_m - 0.02
                 hold = r.fc.hold(obs.t_s, z_hover, lp.z_m, lp.vz_m_s)
-                out.append(r.low_level.force_setpoint(_xy_low_passed(obs, lp), r.fc, hold.thrust_n, r.guidance.yaw_hold))
+                out.append(r.low_level.force_setpoint(xy_low_passed(obs, lp), r.fc, hold.thrust_n, r.guidance.yaw_hold))
                 centred = (math.dist(lp.position_m[:2], target[:2]) < _CENTRED_M
                            and math.hypot(*lp.velocity_xy_m_s) < 0.05)
                 if r.look is not None or not (step.done and (centred or obs.t_s - r.hover_t_s > _CENTRE_WAIT_S)):
@@ -170,48 +120,6 @@ def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
         r.fire(ev.ContactDetected(obs.t_s, obs.force_n, abs(obs.velocity_m_s[2])))
 
 
-def _look_point(r: MissionRunner, target: tuple[float, float, float],
-                yaw: float) -> tuple[float, float, float] | None:
-    """(x, y, yaw) of the look hover: the camera `_LOOK_BACK_M` from the payload, facing it, the heading
-    turned by the fewest 45 deg steps that leave `_LOOK_CLEAR_M` of hull clearance; None when no heading
-    does (a tight space: no look hover, the approach's fix is used)."""
-    cam = r.m.camera
-    mx, my = cam.mount_pos_body_m[0], cam.mount_pos_body_m[1]
-    for k in (0, 1, -1, 2, -2, 3, -3, 4):
-        h = math.remainder(yaw + k * math.pi / 4.0, 2.0 * math.pi)
-        c = h + math.radians(cam.mount_yaw_deg)  # the optical axis' azimuth
-        x = target[0] - _LOOK_BACK_M * math.cos(c) - (mx * math.cos(h) - my * math.sin(h))
-        y = target[1] - _LOOK_BACK_M * math.sin(c) - (mx * math.sin(h) + my * math.cos(h))
-        clear = r.clearance_at((x, y))
-        if clear >= _LOOK_CLEAR_M:
-            return x, y, h
-    return None
-
-
-def _looked(r: MissionRunner, obs: Observation) -> bool:
-    """Look point (`r.look` = [x, y, arrival time]): reached, and the camera fixed the payload since."""
-    look = r.look
-    if look is None:
-        return True
-    lp = r.estimate_lp
-    if math.isnan(look[2]):
-        turned = abs(math.remainder(obs.yaw_rad - r.guidance.yaw_hold, 2.0 * math.pi)) < 0.15
-        if turned and math.dist(lp.position_m[:2], look[:2]) < 0.05 and math.hypot(*lp.velocity_xy_m_s) < 0.1:
-            look[2] = obs.t_s
-        return obs.t_s - r.hover_t_s > 2.0 * _LOOK_WAIT_S if r.hover_t_s is not None else True
-    seen = r.perception.tracker.last_accept_t_s
-    return (seen is not None and seen - look[2] >= _LOOK_S) or obs.t_s - look[2] > _LOOK_WAIT_S
-
-
-def _xy_low_passed(obs: Observation, lp: EstimateLowPass) -> Observation:
-    """The observation with the low-passed xy position (the xy hold near the payload: EKF2's ~2 cm
-    white noise per sample would make the stiff cascade wander by as much)."""
-    p = lp.position_m
-    if not (math.isfinite(p[0]) and math.isfinite(p[1])):
-        return obs
-    return dataclasses.replace(obs, position_m=(p[0], p[1], obs.position_m[2]))
-
-
 def _force_step(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> ForceCommand:
     """One force-mode tick (zeta = 1): the controller's thrust (on the tared reading), the xy hold's tilt."""
     new = r.take_force_sample(obs)
@@ -234,7 +142,7 @@ def _force_step(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> Fo
                     gripper_state=obs.gripper_state if obs.gripper_state >= 0 else None,
                     f_m_t_s=obs.force_t_s if new else None)
     r.force_cmd = cmd
-    out.append(r.low_level.force_setpoint(_xy_low_passed(obs, lp), r.fc, cmd.thrust_n, r.guidance.yaw_hold))
+    out.append(r.low_level.force_setpoint(xy_low_passed(obs, lp), r.fc, cmd.thrust_n, r.guidance.yaw_hold))
     return cmd
 
 

@@ -16,7 +16,8 @@ Where things are (paper Fig. 1 / Fig. 3):
   this module        inputs, supervision (failsafe, phase-group timeouts), the FSM wiring, the
                      `PHASE_HANDLERS` table (Phase -> handler) and the signal-table row.
   flight_phases.py   takeoff, approach, transit, return, land, abort_land.
-  grasp_phases.py    descend, contact, close, lift (weigh), release.
+  grasp_phases.py    descend, contact, close, lift (weigh), release; with estimate_filter.py (the
+                     filtered estimate force mode flies on) and look_hover.py (the fresh camera fix).
   guidance.py        via points, stand-off, funnel top, camera yaw, the MPC (8) and its hold.
   phase_state.py     the per-phase timers and counters, and when each resets.
 """
@@ -36,6 +37,7 @@ from gcs.mission import events as ev
 from gcs.mission import flight_phases as fp
 from gcs.mission import grasp_phases as gp
 from gcs.mission.build import force_config, mpc_config, mpc_obstacles, perception_config
+from gcs.mission.estimate_filter import EstimateLowPass
 from gcs.mission.fsm import MissionFsm, Phase
 from gcs.mission.geometry import ClearanceMeter
 from gcs.mission.guidance import Guidance
@@ -91,7 +93,7 @@ class MissionRunner:
         self.hover_t_s: float | None = None  # start of the tare hover before the final descent
         self.look: list[float] | None = None  # [x, y, t arrived]: hover point for a fresh camera fix
         self.look_fix: tuple[float, float, float] | None = None  # the payload as the look saw it
-        self.estimate_lp = gp.EstimateLowPass()  # the descent's centred / missed decisions (noisy estimate)
+        self.estimate_lp = EstimateLowPass()  # the descent's centred / missed decisions (noisy estimate)
         self.load_cell = LoadCellTare(m.control.tare_hover_s, m.control.max_plausible_force_n,
                                       m.force.contact_threshold_n, m.force.force_filter_tau_s)
         px, py, pz = m.payload.position_m
