@@ -117,10 +117,15 @@ class TestAgainstTheSimulator:
     async def test_that_identify_recovers_the_simulated_vehicle_close_to_table_1(self) -> None:
         # Real UDP on 127.0.0.1, the bundled pybullet simulator in real time (its MAVLink face as PX4).
         from gcs.identify import identify_vehicle
+        from hil_sim.config import SimConfig
+        from hil_sim.realism_config import RealismConfig
         from hil_sim.server import SimServer
 
+        # ideal: the simulator's flight stack is under test against Table 1; on `px4` the fit also takes
+        # in EKF2's delay and noise (measured: x tau 0.32 s + dead time 0.34 s against 0.51 s)
+        cfg = SimConfig(realism=RealismConfig(preset="ideal"))
         port = _free_udp_port()
-        async with SimServer(listen=[f"udpout:127.0.0.1:{port}"], camera_port=None, speed=1.0) as srv:
+        async with SimServer(cfg, listen=[f"udpout:127.0.0.1:{port}"], camera_port=None, speed=1.0) as srv:
             fits = await identify_vehicle(f"udpin:127.0.0.1:{port}", list(AXES), pre_s=1.0, hold_s=3.0, post_s=1.5)
             assert srv.autopilot is not None
         assert [f.axis for f in fits] == list(AXES)

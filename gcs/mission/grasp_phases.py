@@ -43,6 +43,10 @@ _STALL_S = 3.0  # lift: climbing at under a quarter of the commanded speed this 
 # contact: the load cell back under the contact threshold this long = the membrane is not on the payload
 # (slid off its edge, or the hull sits on it: `px4` seed 6 pressed on nothing for the 30 s timeout)
 _CONTACT_LOST_S = 2.0
+# force mode's approach: under 3 cm of descent in 1.5 s (0.1 m/s asked) and no contact force = the hull
+# rests on the payload's edge (`px4` seed 6: 8 s stuck, then it slipped off and hit at 0.57 m/s, 32 N)
+_DESCENT_STALL_S = 1.5
+_STALL_DZ_M = 0.03
 
 
 def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> None:
@@ -91,6 +95,7 @@ def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
                     return
                 r.hover_t_s = None
             r.zeta = 1
+            r.grasp.descent_ref = None
             r.guidance.yaw_hold = obs.yaw_rad
             r.estimate_at_contact_m = target
             r.fc.reset(obs.t_s)
@@ -104,9 +109,11 @@ def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
                 out[-1] = ev.VelocitySetpoint((v[0], v[1], max(v[2], -cap)), out[-1].yaw_rate_rad_s)
             return
     lp_gap = lp.position_m[2] - r.m.vehicle.gripper_offset_m - top
-    if lp_gap < -_MISS_MARGIN_M and r.fc.contact.contact_t_s is None:
-        # no contact force well below where contact was due: the membrane is beside the payload, not
-        # on it: climb back and approach again (re-tare)
+    missed = lp_gap < -_MISS_MARGIN_M  # no contact force well below where contact was due: beside it
+    if r.fc.contact.contact_t_s is None and (missed or _descent_stalled(r.grasp, obs.t_s, lp.z_m)):
+        # the membrane is beside the payload, not on it, or the hull rests on its edge (no force, no
+        # descent): climb back and approach again (re-tare)
+        r.grasp.descent_ref = None
         r.load_cell.request()
         r.look_fix = None
         r.fire(ev.FunnelLeft(obs.t_s))
@@ -118,6 +125,16 @@ def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
         r.grasp.z_contact_m = obs.position_m[2]
         r.stats.contact_speed_m_s = abs(obs.velocity_m_s[2])
         r.fire(ev.ContactDetected(obs.t_s, obs.force_n, abs(obs.velocity_m_s[2])))
+
+
+def _descent_stalled(grasp: GraspAttempt, t_s: float, z_m: float) -> bool:
+    """Force mode's approach to contact (0.1 m/s down) made under `_STALL_DZ_M` of progress in
+    `_DESCENT_STALL_S` without a contact force: something other than the membrane carries the vehicle."""
+    ref = grasp.descent_ref
+    if ref is None or z_m < ref[1] - _STALL_DZ_M or not math.isfinite(ref[1]):
+        grasp.descent_ref = (t_s, z_m)
+        return False
+    return t_s - ref[0] >= _DESCENT_STALL_S
 
 
 def _force_step(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> ForceCommand:

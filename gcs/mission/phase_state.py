@@ -51,6 +51,7 @@ class GraspAttempt:
     z_contact_m: float = math.nan
     settled: bool = False  # |f - f_ref| came within 10 %: from now on the force counts in the stats
     unloaded_since: float | None = None  # contact: the load cell under the contact threshold since
+    descent_ref: tuple[float, float] | None = None  # force-mode approach: (t, z) of the last 3 cm of progress
 
 
 @dataclass(slots=True)
