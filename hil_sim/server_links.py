@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from aerocommon.transport import Transport
+from aerocommon.transport.packing import pack_frames
 from hil_sim.link_rate import LinkRateLimiter
 from mavlink_dialect import jamming_gripper as mav
 from mavlink_dialect.codec import MavCodec
@@ -34,26 +35,16 @@ class LinkInfo:
         return addr if isinstance(addr, tuple) else None
 
 
-_DATAGRAM_BYTES = 1200  # frames packed per UDP datagram: under a path MTU, so a remote GCS gets them whole
-
-
 def send_packed(link: LinkInfo, frames: list[bytes]) -> None:
-    """Send whole frames back to back: one write on a stream, datagrams of <= _DATAGRAM_BYTES on UDP
+    """Send whole frames back to back: one write on a stream, datagrams of <= DATAGRAM_BYTES on UDP
     (a frame never spans datagrams; MAVLink readers take several frames per datagram)."""
     if not frames:
         return
     if not link.datagrams:
         link.transport.send(b"".join(frames))
         return
-    chunk: list[bytes] = []
-    size = 0
-    for frame in frames:
-        if chunk and size + len(frame) > _DATAGRAM_BYTES:
-            link.transport.send(b"".join(chunk))
-            chunk, size = [], 0
-        chunk.append(frame)
-        size += len(frame)
-    link.transport.send(b"".join(chunk))
+    for datagram in pack_frames(frames):
+        link.transport.send(datagram)
 
 
 class Outbox:

@@ -29,6 +29,7 @@ from collections.abc import AsyncIterator, Callable
 from pathlib import Path
 from typing import Any
 
+from aerocommon.transport.packing import pack_frames
 from aerocommon.transport.transport import Transport
 from aerocommon.transport.transports import open_transport
 from aerocommon.transport.url import LinkUrl
@@ -47,7 +48,6 @@ log = logging.getLogger(__name__)
 Listener = Callable[[MAVLinkMessage], None]
 
 
-_PACK_BYTES = 1200  # held frames per write: under a path MTU (a frame never spans datagrams)
 
 
 class MavConnection:
@@ -242,15 +242,8 @@ class MavConnection:
         held, self._held = self._held, None
         if not held or self._closed:
             return
-        chunk: list[bytes] = []
-        size = 0
-        for frame in held:
-            if chunk and size + len(frame) > _PACK_BYTES:
-                self.transport.send(b"".join(chunk))
-                chunk, size = [], 0
-            chunk.append(frame)
-            size += len(frame)
-        self.transport.send(b"".join(chunk))
+        for write in pack_frames(held):
+            self.transport.send(write)
 
     def send_heartbeat(self) -> None:
         """Send our HEARTBEAT now (the timer does this at the configured rate)."""
