@@ -30,7 +30,7 @@ from gcs.flightlog.summary import make_summary
 from gcs.frame_feed import FrameFeed
 from gcs.link import LinkError, LinkEvent, LinkLost, LinkTimeout, MavConnection, UdpTransport
 from gcs.link.signing_options import link_signing_options
-from gcs.lockstep import LockstepClock
+from gcs.lockstep import LockstepClock, settle
 from gcs.mission import events as ev
 from gcs.mission.build import mpc_config
 from gcs.mission.fsm import Phase
@@ -181,8 +181,12 @@ class Flight:
             check.camera = False  # no camera (`none`): nothing to go stale
 
     def _on_link_event(self, event: LinkEvent) -> None:
-        if isinstance(event, LinkLost) and not self.lockstep:  # wall-clock monitor: real-time runs only
-            self.link_lost = True
+        if isinstance(event, LinkLost):  # the heartbeat monitor's view: logged; the loop's watchdog decides
+            log.warning("link monitor: %s", event)
+
+    def _link_clock(self) -> float:
+        """The link watchdog's clock [s]: echoed vehicle time in lockstep, the loop's wall clock otherwise."""
+        return self.clock.t_s if self.clock is not None else asyncio.get_running_loop().time()
 
     def _on_rejected(self, command: ev.Command, name: str, result: str) -> None:
         self.runner.handle(ev.CommandRejected(self.runner.stats.mission_time_s, name, result))
@@ -217,8 +221,7 @@ class Flight:
             await self.feed.wait_for(self.clock.echo_frames, _FRAME_WAIT_S)
         # Telemetry queued with the echo is dispatched; what it woke (an answer's waiter, a vehicle-time
         # time-out and its retry, our HEARTBEAT) runs now, a fixed number of turns, never by wall time.
-        for _ in range(_SETTLE_YIELDS):
-            await asyncio.sleep(0)
+        await settle(_SETTLE_YIELDS)
 
     async def _while_advancing(self, request: Awaitable[T]) -> T:
         """Await a request; in lockstep grant time in fixed steps meanwhile (its time-outs and retries
@@ -230,8 +233,7 @@ class Flight:
         if self.clock is None:
             return await request
         task = asyncio.ensure_future(request)
-        for _ in range(_SETTLE_YIELDS):  # let it send
-            await asyncio.sleep(0)
+        await settle(_SETTLE_YIELDS)  # let it send
         t = self.clock.t_s
         while True:
             t += _REQUEST_STEP_S
@@ -348,7 +350,8 @@ class Flight:
         dt_s = 1.0 / self.m.vehicle.control_rate_hz
         t_next = vehicle.state.t_s
         t_end: float | None = None
-        last_hb, hb_t = vehicle.state.heartbeats, vehicle.state.t_s
+        tracker = vehicle.tracker
+        last_heard, heard_t = tracker.heard, self._link_clock()
         while True:
             t_next = round((t_next + dt_s) / dt_s) * dt_s
             if self.lockstep:
@@ -356,12 +359,15 @@ class Flight:
             else:
                 await asyncio.sleep(dt_s / self.speed)
             state = vehicle.state
-            # link watchdog on vehicle time in lockstep (deterministic); the link's own monitor otherwise
-            clock = self.clock.t_s if self.clock is not None else state.t_s
-            if state.heartbeats != last_hb:
-                last_hb, hb_t = state.heartbeats, clock
-            silent = clock - hb_t
-            if (self.link_lost or (self.lockstep and silent > self.m.timeouts.link_lost_s)) and not self.runner.done:
+            # Link watchdog: anything the autopilot sends (heartbeat or telemetry) shows the link alive.
+            # On the HEARTBEAT alone (1 Hz), three lost in a row under a lossy link would abort a flight
+            # whose telemetry still flows at 100 Hz. Vehicle time in lockstep (deterministic), wall
+            # time otherwise.
+            clock = self._link_clock()
+            if tracker.heard != last_heard:
+                last_heard, heard_t = tracker.heard, clock
+            silent = clock - heard_t
+            if (self.link_lost or silent > self.m.timeouts.link_lost_s) and not self.runner.done:
                 self.exit_link = True
                 self.runner.handle(ev.LinkLost(state.t_s, max(silent, self.m.timeouts.link_lost_s)))
             try:
@@ -385,16 +391,16 @@ class Flight:
                 if self.clock is not None:
                     self.conn.hold_sends()  # setpoint and commands leave with the next grant, one datagram
                 self._executor.execute(commands)
-                for _ in range(3):  # let spawned command tasks send before the next grant (determinism)
-                    await asyncio.sleep(0)
+                await settle(3)  # let spawned command tasks send before the next grant (determinism)
             progress(self.runner.phase.value, state.t_s)
             if self.supervisor.fallback_done:
                 return
             if self.runner.done:
                 if not self.embedded or self.runner.phase is Phase.DONE:
                     return
-                t_end = t_end if t_end is not None else clock + _POST_ABORT_S
-                if clock >= t_end:
+                t_veh = self.clock.t_s if self.clock is not None else state.t_s
+                t_end = t_end if t_end is not None else t_veh + _POST_ABORT_S
+                if t_veh >= t_end:
                     return
             if self.feed is not None:
                 # render only while the payload can be in view: not above it (descend, but for the look

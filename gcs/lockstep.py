@@ -16,9 +16,24 @@ from typing import Any
 from gcs.link import MavConnection
 from gcs.link.timebase import SteppedTimebase
 
-__all__ = ["LockstepClock"]
+__all__ = ["LockstepClock", "settle"]
 
 _TARGET = (1, 1)  # the simulator's system / component
+
+
+async def settle(turns: int) -> None:
+    """Give the loop up to `turns` turns, so that what the last message woke runs before we go on.
+
+    Stops early once nothing else is ready to run: those turns would only poll the sockets, and in
+    lockstep nothing the run depends on arrives unannounced (the simulator sends a tick's telemetry
+    and its echo in one write, and frames are awaited by count). The same callbacks run as with
+    `turns` plain `sleep(0)`s, in the same order; the loop turns saved were 9 of 15 a tick (issue 16).
+    """
+    ready = getattr(asyncio.get_running_loop(), "_ready", None)  # CPython's base loop: callbacks due now
+    for _ in range(turns):
+        if ready is not None and not ready:
+            return
+        await asyncio.sleep(0)
 
 
 class LockstepClock:

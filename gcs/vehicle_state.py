@@ -127,6 +127,7 @@ class VehicleStateTracker:
         self._attitude_raw: tuple[float, list[float], list[float]] | None = None  # newest, unconverted
         self._t_s = self._state.t_s  # latest vehicle time, pending changes included
         self._heartbeats = 0
+        self.heard = 0  # messages of any handled type from the autopilot (the link is alive while it grows)
         # messages dropped for implausible values (gcs.telemetry_checks), per type; never reach the state
         self.rejected: dict[str, int] = {}
         self.last_rejection: str | None = None
@@ -167,6 +168,7 @@ class VehicleStateTracker:
         """Update from ``msg``; return True if the state changed."""
         if msg.get_srcSystem() != self.system_id:
             return False
+        self.heard += 1
         mtype = msg.get_type()
         handler = self._handlers.get(mtype)
         if handler is None:

@@ -119,6 +119,8 @@ class SimServer:
         self.handler_errors = 0
         self._last_hb_wall = 0.0
         self._last_hb: Any = None  # the last vehicle-time HEARTBEAT (repeated on the wall clock in lockstep)
+        self._waiting = False  # lockstep: the loop waits for a grant
+        self._wall_timer: asyncio.TimerHandle | None = None
 
     # ---- lifetime -----------------------------------------------------------------------------
 
@@ -183,6 +185,9 @@ class SimServer:
         """Stop the loop, close links, the camera stream and the simulation (idempotent)."""
         self._stopping = True  # the loop also ends by itself should a cancellation get lost
         self._wake.set()
+        if self._wall_timer is not None:
+            self._wall_timer.cancel()
+            self._wall_timer = None
         for task in self._tasks:
             task.cancel()
         for task in self._tasks:
@@ -228,32 +233,38 @@ class SimServer:
     # ---- inbound ------------------------------------------------------------------------------
 
     async def _reader(self, link: LinkInfo) -> None:
-        loop = asyncio.get_running_loop()
-        ap = self.autopilot
-        assert ap is not None
+        # Chunks are handled from the transport's IO callback (no loop turn between a grant's datagram
+        # and the loop's wake-up, issue 16); this task handles what was queued before, and the close.
+        link.transport.receive_with(lambda data: self._on_chunk(link, data))
         while True:
             try:
                 data = await link.transport.recv()
             except LinkClosed:
                 return
-            if link.datagrams:
-                drop_partial_frame(link.codec)
-            msgs = link.codec.feed(data)
-            self.signing.after_feed(link, ap.statustext)  # rejected frames: counted and said (STATUSTEXT)
-            for msg in msgs:
-                if isinstance(msg, mav.MAVLink_setup_signing_message):
-                    self.signing.setup_signing(msg, link, self.links, self._ap_config.system_id, ap.statustext)
-                    continue
-                if isinstance(msg, mav.MAVLink_ug_sim_lockstep_message):
-                    if msg.target_system in (0, self._ap_config.system_id):
-                        self.clock.grant(int(msg.time_usec), self.sim.t_s, loop.time())
-                        self._wake.set()
-                    continue
-                if self.faults.passthrough:
-                    self._handle(msg)
-                else:
-                    self.faults.uplink(self.sim.t_s, msg)
-            self._flush()
+            self._on_chunk(link, data)
+
+    def _on_chunk(self, link: LinkInfo, data: bytes) -> None:
+        ap = self.autopilot
+        if ap is None or self.sim is None:
+            return
+        if link.datagrams:
+            drop_partial_frame(link.codec)
+        msgs = link.codec.feed(data)
+        self.signing.after_feed(link, ap.statustext)  # rejected frames: counted and said (STATUSTEXT)
+        for msg in msgs:
+            if isinstance(msg, mav.MAVLink_setup_signing_message):
+                self.signing.setup_signing(msg, link, self.links, self._ap_config.system_id, ap.statustext)
+                continue
+            if isinstance(msg, mav.MAVLink_ug_sim_lockstep_message):
+                if msg.target_system in (0, self._ap_config.system_id):
+                    self.clock.grant(int(msg.time_usec), self.sim.t_s, asyncio.get_running_loop().time())
+                    self._wake.set()
+                continue
+            if self.faults.passthrough:
+                self._handle(msg)
+            else:
+                self.faults.uplink(self.sim.t_s, msg)
+        self._flush()
 
     def _handle(self, msg: Any) -> None:
         """One inbound message into the autopilot; a bug there must not take the link down."""
@@ -342,19 +353,30 @@ class SimServer:
             if clock.lockstep:
                 self._wake.clear()
                 if clock.reached(sim.t_s, dt):
-                    # asyncio.timeout, not wait_for: 3.11's wait_for can swallow a cancellation
-                    # that races with the wake-up (then aclose() would wait for ever).
-                    with contextlib.suppress(TimeoutError):
-                        async with asyncio.timeout(1.0):
-                            await self._wake.wait()
-                    if clock.reached(sim.t_s, dt):
-                        self._wall_heartbeat()
+                    # waiting for a grant: the wall timer keeps the wall-clock HEARTBEAT going (one
+                    # re-arming timer instead of a time-out scheduled and cancelled every tick, issue 16)
+                    self._waiting = True
+                    if self._wall_timer is None:
+                        self._wall_timer = loop.call_later(1.0, self._on_wall_timer)
+                    try:
+                        await self._wake.wait()
+                    finally:
+                        self._waiting = False
             elif clock.unthrottled:
                 await asyncio.sleep(0)
             else:
                 due = clock.wall_at(sim.t_s + dt)
                 delay = 0.001 if due is None else max(0.001, due - loop.time())
                 await asyncio.sleep(delay)
+
+    def _on_wall_timer(self) -> None:
+        """Lockstep, once a wall second while the loop waits for grants: the wall-clock HEARTBEAT."""
+        self._wall_timer = None
+        if self._stopping or not self.clock.lockstep:
+            return
+        if self._waiting:
+            self._wall_heartbeat()
+        self._wall_timer = asyncio.get_running_loop().call_later(1.0, self._on_wall_timer)
 
     def _wall_heartbeat(self) -> None:
         """Lockstep: a HEARTBEAT at least once per wall second, whatever the vehicle-time pace.

@@ -144,3 +144,53 @@ class TestTransports:
         await server.aclose()
         with pytest.raises(TransportError, match=str(port)):
             await open_transport(f"tcp:127.0.0.1:{port}", connect_timeout_s=2)
+
+
+class TestReceiveWith:
+    @pytest.mark.parametrize("kind", list(PAIRS))
+    async def test_that_chunks_go_to_the_receiver_in_order_queued_ones_first_and_the_close_still_shows(
+            self, kind: str) -> None:
+        sim_t, gcs_t = await PAIRS[kind]()
+        # the side that knows its peer sends (a bound udp side learns it from the first datagram)
+        tx, rx = (sim_t, gcs_t) if kind == "udp-bind-send" else (gcs_t, sim_t)
+        try:
+            tx.send(b"first")  # waits in the receive queue until a receiver is set
+            await asyncio.sleep(0.1)
+            got: list[bytes] = []
+            rx.receive_with(got.append)
+            assert b"".join(got) == b"first"  # handed over from the queue at once
+            for k in range(20):
+                tx.send(b"chunk%02d" % k)
+            for _ in range(100):
+                if b"".join(got).endswith(b"chunk19"):
+                    break
+                await asyncio.sleep(0.01)
+            assert b"".join(got) == b"first" + b"".join(b"chunk%02d" % k for k in range(20))
+            await rx.aclose()
+            with pytest.raises(LinkClosed):
+                await asyncio.wait_for(rx.recv(), 2)
+        finally:
+            await sim_t.aclose()
+            await gcs_t.aclose()
+
+    async def test_that_a_failing_receiver_is_counted_and_the_transport_goes_on(self) -> None:
+        sim_t, gcs_t = await _udp_pair()
+        try:
+            seen: list[bytes] = []
+
+            def receiver(data: bytes) -> None:
+                seen.append(data)
+                if data == b"bad":
+                    raise ValueError("consumer bug")
+
+            sim_t.receive_with(receiver)
+            for data in (b"ok", b"bad", b"after"):
+                gcs_t.send(data)
+            for _ in range(100):
+                if len(seen) == 3:
+                    break
+                await asyncio.sleep(0.01)
+            assert seen == [b"ok", b"bad", b"after"] and sim_t.stats.errors == 1
+        finally:
+            await sim_t.aclose()
+            await gcs_t.aclose()

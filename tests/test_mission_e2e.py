@@ -128,6 +128,15 @@ class TestMissionAbortPaths:
         assert s["phases"][-1]["name"] == "aborted"
         assert (log_dir / "flight.tlog").stat().st_size > 0 and (log_dir / "signals.csv").is_file()
 
+    def test_that_a_lossy_downlink_that_loses_heartbeats_in_a_row_is_not_a_lost_link(self, tmp_path: Path) -> None:
+        # 40 % of frames lost: three 1 Hz HEARTBEATs in a row go missing within the flight (judged on the
+        # HEARTBEAT alone, this run aborted at 3.0 s of silence), while telemetry still arrives at ~60 Hz
+        m = _load(SHORT)
+        m["sim"]["faults"] = {"downlink_loss": 0.4}
+        rc, s, _, err = _fly(tmp_path, m, "--no-plots", name="lossy")
+        assert s["abort_kind"] != "link_lost", s["aborted_reason"]
+        assert rc == 0 and s["success"], err[-2000:]
+
     def test_that_an_absent_payload_aborts_to_a_landing(self, tmp_path: Path) -> None:
         m = _load(SHORT)
         m["sim"]["payload"]["enabled"] = False

@@ -42,7 +42,7 @@ class TestMissionFsm:
         assert fsm.handle(ev.Landed(60.0, 0.2)) is Phase.ABORTED
 
     @pytest.mark.parametrize(("event", "target", "reason"), [
-        (ev.LinkLost(30.0, 3.2), Phase.ABORTED, "link lost: no heartbeat for 3.2 s"),
+        (ev.LinkLost(30.0, 3.2), Phase.ABORTED, "link lost: nothing from the vehicle for 3.2 s"),
         (ev.CommandRejected(30.0, "SetMode(EXTERNAL)", "TEMPORARILY_REJECTED"), Phase.ABORT_LAND,
          "command rejected: SetMode(EXTERNAL) (TEMPORARILY_REJECTED)"),
         (ev.FailsafeEngaged(30.0, "HOLD"), Phase.ABORTED, "autopilot failsafe: left external control for HOLD"),

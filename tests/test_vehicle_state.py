@@ -65,6 +65,13 @@ class TestVehicleStateTracker:
             assert not _feed(t, c, c.mav.heartbeat_encode(2, 12, 129, Px4Mode.AUTO_LAND.custom_mode, 4))
         assert not t.state.armed and t.state.mode is FlightMode.UNKNOWN and t.state.mode_name == ""
 
+    def test_that_every_message_from_the_autopilot_counts_as_heard_but_not_other_systems(self, px4) -> None:
+        t, other = VehicleStateTracker(), MavCodec(2, 1)
+        _feed(t, px4, px4.mav.local_position_ned_encode(1_000, 0, 0, 0, 0, 0, 0))
+        _feed(t, px4, px4.mav.ug_gripper_status_encode(1_000_000, 0.0, 1.0, 0.0, 0, 0, 0))
+        _feed(t, other, other.mav.local_position_ned_encode(1_000, 0, 0, 0, 0, 0, 0))
+        assert t.heard == 2 and t.state.heartbeats == 0  # the link watchdog's input (gcs.flight)
+
     def test_that_landed_state_and_gripper_status_are_tracked(self, px4) -> None:
         t = VehicleStateTracker()
         _feed(t, px4, px4.mav.extended_sys_state_encode(0, dialect.MAV_LANDED_STATE_IN_AIR))

@@ -9,6 +9,9 @@ transport may cut a frame anywhere; the codec reassembles). The interface is tin
 * ``await recv()``: the next received chunk; raises :class:`LinkClosed` once the
   transport is closed and everything received before has been consumed.
 * ``await aclose()``: close; idempotent.
+* ``receive_with(callback)``: optional fast path: chunks go straight to ``callback`` from the
+  transport's IO callback instead of through the queue (one loop turn less per chunk: a reader
+  task woken for each datagram costs a turn; issue 16). ``recv()`` still reports the close.
 
 Received chunks wait in a bounded queue; when it is full the oldest chunk is dropped
 (and counted), so a stalled consumer cannot grow memory without bound.
@@ -17,12 +20,16 @@ Received chunks wait in a bounded queue; when it is full the oldest chunk is dro
 from __future__ import annotations
 
 import asyncio
+import logging
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from aerocommon.transport.errors import LinkClosed
 
 __all__ = ["Transport", "TransportStats"]
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(slots=True)
@@ -47,6 +54,7 @@ class Transport:
         self._max_queued = max_queued_chunks
         self._rx_ready = asyncio.Event()
         self._closed = False
+        self._receiver: Callable[[bytes], object] | None = None
 
     @property
     def closed(self) -> bool:
@@ -69,6 +77,24 @@ class Transport:
             await self._rx_ready.wait()
         return self._rx.popleft()
 
+    def receive_with(self, callback: Callable[[bytes], object] | None) -> None:
+        """Hand every chunk received from now on to ``callback`` at once (None: back to the queue).
+
+        Chunks already queued are handed over first, in order. An exception from ``callback`` is
+        logged and counted in ``stats.errors``; the transport goes on.
+        """
+        self._receiver = callback
+        if callback is not None:
+            while self._rx:
+                self._hand(callback, self._rx.popleft())
+
+    def _hand(self, callback: Callable[[bytes], object], data: bytes) -> None:
+        try:
+            callback(data)
+        except Exception:  # noqa: BLE001 - a consumer's bug must not take the transport down
+            self.stats.errors += 1
+            log.exception("%r: receiver failed", self)
+
     async def aclose(self) -> None:
         """Close the transport (idempotent)."""
         self._mark_closed()
@@ -79,6 +105,9 @@ class Transport:
             return
         self.stats.rx_chunks += 1
         self.stats.rx_bytes += len(data)
+        if self._receiver is not None:
+            self._hand(self._receiver, bytes(data))
+            return
         if len(self._rx) >= self._max_queued:
             self._rx.popleft()
             self.stats.rx_overflow += 1

@@ -359,6 +359,9 @@ class MavConnection:
         return msgs
 
     async def _reader(self) -> None:
+        # Chunks are fed from the transport's IO callback (no loop turn between a datagram and its
+        # messages' listeners, issue 16); this task feeds what was queued before and sees the close.
+        self.transport.receive_with(self.feed)
         try:
             while True:
                 self.feed(await self.transport.recv())

@@ -129,7 +129,7 @@ def abort_reason(event: ev.Event) -> str:
         case ev.PreflightFailed(reason=r):
             return f"preflight failed: {r}"
         case ev.LinkLost(silent_s=s):
-            return f"link lost: no heartbeat for {s:.1f} s"
+            return f"link lost: nothing from the vehicle for {s:.1f} s"
         case ev.CommandRejected(command=c, result=r):
             return f"command rejected: {c} ({r})"
         case ev.FailsafeEngaged(mode=m):

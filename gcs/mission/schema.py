@@ -162,7 +162,7 @@ class Timeouts(_Model):
     contact_s: Pos = Field(30.0, description="Contact to CLOSE, and CLOSE to jammed (each) [s]; 30.")
     transit_s: Pos = Field(180.0, description="Lift to release and release to home [s]; 180.")
     land_s: Pos = Field(40.0, description="Land command to disarm [s]; 40.")
-    link_lost_s: Pos = Field(3.0, description="No heartbeat from the vehicle (wall time) [s]; 3.")
+    link_lost_s: Pos = Field(3.0, description="Nothing (heartbeat or telemetry) from the vehicle for this long is a lost link [s] (vehicle time in lockstep, wall time otherwise); 3.")
 
 
 class Vehicle(_Model):
