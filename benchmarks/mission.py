@@ -1,8 +1,8 @@
 """Benchmark: the parking-garage mission in lockstep, and where the wall time goes.
 
-Runs `aerograsp run missions/parking_garage.yaml` in-process (embedded simulator, lockstep) with
-timers around the MPC solve, the physics step, the camera rendering and the perception pipeline;
-everything else (autopilot emulation, MAVLink encode/decode, UDP/TCP, asyncio, planner, log) is
+Runs `aerograsp run missions/parking_garage.yaml` in-process (embedded simulator, lockstep), first
+as flown (the headline real-time factor), then again with timers around the MPC solve, the physics
+step, the camera rendering and the perception pipeline; everything else (autopilot emulation, MAVLink encode/decode, UDP/TCP, asyncio, planner, log) is
 "rest". Baseline, measured in the same run: the same world stepped by physics alone (no autopilot,
 no link, no camera), whose real-time factor bounds what lockstep can reach.
 
@@ -128,6 +128,8 @@ def main() -> None:
 
     mission, world = composition.load_with_sim(opts.mission)
     base_before = physics_baseline(mission, world)
+    # the headline: the mission as operators fly it, no timer inside (the timers cost 5-8 %)
+    rc_clean, summary_clean, wall_clean = fly(mission, world, opts)
     _timed(TrajectoryMpc, "solve", "mpc")
     _timed(Simulation, "step", "physics")
     _timed(Simulation, "render_camera", "rendering")
@@ -155,19 +157,20 @@ def main() -> None:
               (UdpTransport, "_on_readable", "udp recv"))
     for owner, name, key in splits if opts.split else ():
         _timed(owner, name, key)
-    rc, summary, wall = fly(mission, world, opts)
-    # the baseline before and after the mission, so a change in machine load shows as their spread
+    rc, summary, wall = fly(mission, world, opts)  # the same run with the timers: where the time goes
+    # the baseline before and after the missions, so a change in machine load shows as their spread
     base_after = physics_baseline(mission, world)
     base_rtf = 0.5 * (base_before + base_after)
-    vt = summary["mission_time_s"]
-    print(f"\nmission {mission.name}: exit {rc}, success {summary['success']}, vehicle time {vt:.1f} s, "
-          f"wall {wall:.1f} s, real-time factor {vt / wall:.2f}")
-    q = summary.get("mpc_solve_ms") or {}
+    vt = summary_clean["mission_time_s"]
+    print(f"\nmission {mission.name}: exit {rc_clean}, success {summary_clean['success']}, vehicle time {vt:.1f} s, "
+          f"wall {wall_clean:.1f} s, real-time factor {vt / wall_clean:.2f} (with the timers below: wall "
+          f"{wall:.1f} s, {summary['mission_time_s'] / wall:.2f}; same run: {summary['mission_time_s'] == vt})")
+    q = summary_clean.get("mpc_solve_ms") or {}
     print(f"garage MPC solve (wall, N = {mission.mpc.horizon}, N_o = {mission.mpc.n_obstacles}): p50 {q.get('p50')} ms, "
           f"p99 {q.get('p99')} ms, max {q.get('max')} ms (goal p99 <= 1, max <= 2)")
     print(f"baseline (physics alone, same world): real-time factor {base_rtf:.1f} "
-          f"(before {base_before:.1f}, after {base_after:.1f}); mission / baseline = {vt / wall / base_rtf:.3f}\n")
-    rtf = vt / wall
+          f"(before {base_before:.1f}, after {base_after:.1f}); mission / baseline = {vt / wall_clean / base_rtf:.3f}\n")
+    rtf = vt / wall_clean
     print("## Issue 16 goal 1: the whole mission (lockstep, camera, MAVLink over a real link)\n")
     print("| row | measured | goal | met |")
     print("|---|---|---|---|")
