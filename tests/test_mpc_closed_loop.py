@@ -124,6 +124,27 @@ class TestSolve:
         assert not panoc.initial_guess(4.9)[1]  # time went backwards: cold
         assert not panoc.initial_guess(5.0 + 2.7)[1]  # beyond the horizon: cold
 
+    @pytest.mark.parametrize("which", ["1", "2", "3"])
+    def test_that_a_cold_start_straight_at_the_carrot_takes_fewer_iterations_to_the_same_plan(
+            self, panoc: TrajectoryMpc, which: str) -> None:
+        spec = SCENARIOS[which]
+        x0 = np.array(spec.x0)
+        params = panoc.params_for_goal(x0, spec.goal(0.0), spec.yaw_ref(x0), spec.p_vis_m, spec.c_lock(x0),
+                                       spec.z_safe_m, spec.obstacles)
+        panoc.reset()
+        guess, warm = panoc.initial_guess(0.0, x0, params)
+        assert not warm and np.array_equal(guess, panoc.straight_guess(x0, params))
+        dx, dy, dz = np.asarray(params.p_ref_m) - x0[:3]
+        c, s = np.cos(x0[3]), np.sin(x0[3])
+        d_body = np.array([c * dx + s * dy, -s * dx + c * dy, dz])
+        u = guess.reshape(26, 4)
+        assert np.allclose(u[:, 3], 0.0) and np.all(u[1:, :3] @ d_body > 0)  # towards the carrot, no yaw rate
+        p = np.r_[x0, params.z_vector(2)]
+        straight, zeros = panoc._backend.solve(guess, p), panoc._backend.solve(np.zeros(4 * 26), p)
+        assert straight.status == zeros.status == "converged"
+        assert straight.iterations <= zeros.iterations
+        assert np.abs(straight.u - zeros.u).max() < 1e-3  # the same plan to the solver's tolerance
+
     @pytest.mark.parametrize("solver", ["panoc", "ipopt"])
     def test_that_an_iteration_cap_is_reported_as_capped(self, solver: str, panoc: TrajectoryMpc) -> None:
         cfg = scenario_config().model_copy(
