@@ -444,6 +444,12 @@ class Flight:
         out["armed_at_end"] = bool(state.armed) if known and state is not None else None
         out["last_seen_mode"] = state.mode.value if state is not None else None
         tracker = self._vehicle.tracker if self._vehicle is not None else None  # implausible values dropped
+        # frames the vehicle sent that never arrived (its sequence-number gaps), and their share
+        seq = self._conn.sequence if self._conn is not None else None
+        target = self._vehicle.target.system_id if self._vehicle is not None else None
+        out["messages_lost"] = seq.lost.get(target, 0) if seq is not None and target is not None else None
+        out["downlink_loss_fraction"] = (round(seq.loss_fraction(target), 4)
+                                         if seq is not None and target is not None else None)
         out["telemetry_rejected"] = sum(tracker.rejected.values()) if tracker is not None else 0
         out["telemetry_last_rejection"] = tracker.last_rejection if tracker is not None else None
         out.update(self.camera.summary())

@@ -136,6 +136,9 @@ class TestMissionAbortPaths:
         rc, s, _, err = _fly(tmp_path, m, "--no-plots", name="lossy")
         assert s["abort_kind"] != "link_lost", s["aborted_reason"]
         assert rc == 0 and s["success"], err[-2000:]
+        # the loss seen from sequence gaps: 40 % of the telemetry, none of the lockstep echoes (no fault
+        # touches those; one a tick among ~5 telemetry frames)
+        assert s["messages_lost"] > 10_000 and 0.25 < s["downlink_loss_fraction"] < 0.4
 
     def test_that_an_absent_payload_aborts_to_a_landing(self, tmp_path: Path) -> None:
         m = _load(SHORT)

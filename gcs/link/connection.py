@@ -36,6 +36,7 @@ from aerocommon.transport.url import LinkUrl
 from gcs.link.errors import LinkClosed, LinkTimeout
 from gcs.link.events import LinkEvent
 from gcs.link.heartbeat import HeartbeatMonitor, HeartbeatSchedule
+from gcs.link.sequence import SequenceGaps
 from gcs.link.subscription import LinkStats, Subscription, Types, type_set
 from gcs.link.timebase import SteppedTimebase
 from gcs.link.tlog import TlogWriter
@@ -110,6 +111,7 @@ class MavConnection:
         self._clock = clock
         self._timebase: SteppedTimebase | None = None
         self._held: list[bytes] | None = None  # frames kept by hold_sends()
+        self.sequence = SequenceGaps()  # frames lost on the way, per sender (sequence-number gaps)
         self._listeners: list[tuple[frozenset[str] | None, Listener]] = []
         self._event_listeners: list[Callable[[LinkEvent], None]] = []
         self._event_subs: set[asyncio.Queue[LinkEvent | None]] = set()
@@ -353,8 +355,10 @@ class MavConnection:
             for msg in msgs:
                 tlog.write(bytes(msg.get_msgbuf()), stamp, flush=False)
             tlog.flush()
+        seq = self.sequence
         for msg in msgs:
             msg._timestamp = stamp  # type: ignore[attr-defined]  # mavutil's attribute; the generated class does not declare it
+            seq.update(msg.get_srcSystem(), msg.get_srcComponent(), msg.get_seq())
             self._dispatch(msg)
         return msgs
 
