@@ -120,6 +120,10 @@ class PayloadConfig(BaseModel):
     mass_kg: float = Field(0.2, gt=0.0, description="mass [kg]; default 0.2 (the paper's payload)")
     color_rgba: Rgba = Field((0.1, 0.8, 0.1, 1.0), description="RGBA in [0, 1]; default green")
     lateral_friction: float = Field(1.0, ge=0.0, description="friction coefficient [-]; default 1")
+    rolling_resistance: float = Field(
+        0.01, ge=0.0, le=1.0,
+        description="rolling resistance coefficient c_rr of the cylinder on its side [-] (Bullet's rolling "
+        "friction = c_rr x radius); default 0.01 (a can on concrete); 0: a tipped payload rolls for ever")
 
     @model_validator(mode="after")
     def _check(self) -> PayloadConfig:

@@ -82,9 +82,11 @@ class World:
             )
             # Sleeping at rest halves the step cost of a payload standing on the ground; whoever
             # pushes it with an external force must wake it (hil_sim.membrane does).
+            # Bullet's rolling friction is a lever arm [m] (torque = it x normal force): c_rr x radius
             p.changeDynamics(
                 world.payload_id, -1, lateralFriction=pl.lateral_friction, linearDamping=0.0,
-                angularDamping=0.0, activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING, physicsClientId=cid,
+                angularDamping=0.0, rollingFriction=pl.rolling_resistance * r,
+                activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING, physicsClientId=cid,
             )
         d = config.dropoff
         if d.enabled:

@@ -21,7 +21,7 @@ from gcs.mission.estimate_filter import xy_low_passed
 from gcs.mission.flight_phases import tick_approach
 from gcs.mission.fsm import Phase
 from gcs.mission.guidance import hold_velocity
-from gcs.mission.look_hover import look_point, looked
+from gcs.mission.look_hover import look_point, looked, saw_payload
 from gcs.mission.observation import GRIPPER_CLOSED, GRIPPER_OPEN, Observation
 from gcs.mission.phase_state import GraspAttempt
 
@@ -60,6 +60,9 @@ def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
     if r.zeta == 0:
         if d_xy > _LEAVE_RADIUS_M:
             r.hover_t_s, r.look, r.look_fix = None, None, None
+            # the next descent hovers again: a fresh tare and a fresh look (a tare that finished out
+            # here would otherwise let it go down on the old fix; seen in 1.5 m/s gusts)
+            r.load_cell.request()
             r.fire(ev.FunnelLeft(obs.t_s))
             tick_approach(r, obs, out)
             return
@@ -80,6 +83,12 @@ def tick_descend(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
                         x, y, r.guidance.yaw_hold = look
                         r.look, r.look_fix = [x, y, math.nan], None
                 if r.look is not None and looked(r, obs):
+                    if not saw_payload(r):
+                        # a camera that has seen it sees nothing where the payload should be: it moved
+                        # (tipped and rolled, pushed); never grasp the floor on the old fix
+                        r.fire(ev.TargetLost(obs.t_s, "payload not seen from the look point before the "
+                                                       "final descent (moved or gone)"))
+                        return
                     r.look, r.look_fix = None, target
                     r.hover_t_s = obs.t_s  # the centring wait starts now
                 r.low_level.hold_xy = (target[0], target[1]) if r.look is None else (r.look[0], r.look[1])

@@ -11,7 +11,7 @@ from gcs.mission.observation import Observation
 if TYPE_CHECKING:
     from gcs.mission.runner import MissionRunner
 
-__all__ = ["LOOK_BACK_M", "LOOK_CLEAR_M", "LOOK_S", "LOOK_WAIT_S", "look_point", "looked"]
+__all__ = ["LOOK_BACK_M", "LOOK_CLEAR_M", "LOOK_S", "LOOK_WAIT_S", "look_point", "looked", "saw_payload"]
 
 # the camera (pitched down) loses the payload under the body, and the estimate drifts (EKF2 bias, cm over
 # 10 s): take a fresh, close fix first, hovering with the camera this far from the payload (xy) facing it
@@ -53,3 +53,12 @@ def looked(r: MissionRunner, obs: Observation) -> bool:
         return obs.t_s - r.hover_t_s > 2.0 * LOOK_WAIT_S if r.hover_t_s is not None else True
     seen = r.perception.tracker.last_accept_t_s
     return (seen is not None and seen - look[2] >= LOOK_S) or obs.t_s - look[2] > LOOK_WAIT_S
+
+
+def saw_payload(r: MissionRunner) -> bool:
+    """Whether the look (started at `r.hover_t_s`) got a camera fix of the payload; True when the camera
+    never saw it at all (no working camera: the look cannot tell anything, the approach's fix is used)."""
+    seen = r.perception.tracker.last_accept_t_s
+    if seen is None:
+        return True
+    return r.hover_t_s is not None and seen >= r.hover_t_s
