@@ -25,11 +25,12 @@ from gcs.autopilot import PX4, AutopilotProfile
 from gcs.command_executor import CommandExecutor
 from gcs.embedded import EmbeddedSim, EmbeddedSimFactory, TruthJudge
 from gcs.flight_camera import FlightCamera
+from gcs.flight_summary import flight_summary
 from gcs.flightlog.signals import SignalWriter
-from gcs.flightlog.summary import make_summary
 from gcs.frame_feed import FrameFeed
 from gcs.link import LinkError, LinkEvent, LinkLost, LinkTimeout, MavConnection, UdpTransport
 from gcs.link.signing_options import link_signing_options
+from gcs.link_watchdog import LinkWatchdog
 from gcs.lockstep import LockstepClock, settle
 from gcs.mission import events as ev
 from gcs.mission.build import mpc_config
@@ -128,6 +129,14 @@ class Flight:
             msg = "flight not open"
             raise RuntimeError(msg)
         return self._conn
+
+    @property
+    def conn_if_open(self) -> MavConnection | None:
+        return self._conn
+
+    @property
+    def vehicle_if_open(self) -> Vehicle | None:
+        return self._vehicle
 
     @property
     def vehicle(self) -> Vehicle:
@@ -351,7 +360,7 @@ class Flight:
         t_next = vehicle.state.t_s
         t_end: float | None = None
         tracker = vehicle.tracker
-        last_heard, heard_t = tracker.heard, self._link_clock()
+        watchdog = LinkWatchdog(self.m.timeouts.link_lost_s, tracker.heard, self._link_clock())
         while True:
             t_next = round((t_next + dt_s) / dt_s) * dt_s
             if self.lockstep:
@@ -359,17 +368,10 @@ class Flight:
             else:
                 await asyncio.sleep(dt_s / self.speed)
             state = vehicle.state
-            # Link watchdog: anything the autopilot sends (heartbeat or telemetry) shows the link alive.
-            # On the HEARTBEAT alone (1 Hz), three lost in a row under a lossy link would abort a flight
-            # whose telemetry still flows at 100 Hz. Vehicle time in lockstep (deterministic), wall
-            # time otherwise.
-            clock = self._link_clock()
-            if tracker.heard != last_heard:
-                last_heard, heard_t = tracker.heard, clock
-            silent = clock - heard_t
-            if (self.link_lost or silent > self.m.timeouts.link_lost_s) and not self.runner.done:
+            lost = watchdog.update(tracker.heard, self._link_clock())  # anything from the autopilot
+            if (self.link_lost or lost) and not self.runner.done:
                 self.exit_link = True
-                self.runner.handle(ev.LinkLost(state.t_s, max(silent, self.m.timeouts.link_lost_s)))
+                self.runner.handle(ev.LinkLost(state.t_s, max(watchdog.silent_s, watchdog.limit_s)))
             try:
                 self.camera.on_frames(self.runner, self.view)
             except Exception as exc:  # perception failing is an internal error like any other
@@ -424,33 +426,5 @@ class Flight:
 
     # ------------------------------------------------------------------------------ summary
     def summary(self) -> dict[str, Any]:
-        """The summary JSON (DESIGN.md); figures from simulator truth come from `TruthJudge`."""
-        st = self.runner.stats
-        st.wall_time_s = time.monotonic() - self.wall_start
-        st.messages_dropped = int(self._conn.stats.dropped) if self._conn is not None else 0
-        if self.judge is not None:
-            est = self.runner.estimate_at_contact_m if self.runner.perception.confirmed else None
-            self.judge.judge(st, self.m.payload.position_m, est)
-        truth = self.judge is not None and self.sim is not None and self.sim.truth is not None
-        out = make_summary(st, phases=self.runner.fsm.phases(st.mission_time_s),
-                           finished=self.runner.phase is Phase.DONE, aborted_reason=self.runner.fsm.abort_reason,
-                           log_dir=self.log_dir, abort_kind=self.runner.fsm.abort_kind,
-                           metrics_source="simulator_truth" if truth else "vehicle_estimate")
-        state = self._vehicle.state if self._vehicle is not None else None
-        # After a link loss the vehicle's state at the end is unknown (its failsafe acts unseen): null,
-        # never the stale last-seen mode; that one is `last_seen_mode`.
-        known = state is not None and self.runner.fsm.abort_kind != "link_lost"
-        out["final_mode"] = state.mode.value if known and state is not None else None
-        out["armed_at_end"] = bool(state.armed) if known and state is not None else None
-        out["last_seen_mode"] = state.mode.value if state is not None else None
-        tracker = self._vehicle.tracker if self._vehicle is not None else None  # implausible values dropped
-        # frames the vehicle sent that never arrived (its sequence-number gaps), and their share
-        seq = self._conn.sequence if self._conn is not None else None
-        target = self._vehicle.target.system_id if self._vehicle is not None else None
-        out["messages_lost"] = seq.lost.get(target, 0) if seq is not None and target is not None else None
-        out["downlink_loss_fraction"] = (round(seq.loss_fraction(target), 4)
-                                         if seq is not None and target is not None else None)
-        out["telemetry_rejected"] = sum(tracker.rejected.values()) if tracker is not None else 0
-        out["telemetry_last_rejection"] = tracker.last_rejection if tracker is not None else None
-        out.update(self.camera.summary())
-        return out
+        """The summary JSON (DESIGN.md): `gcs.flight_summary`."""
+        return flight_summary(self)
