@@ -26,6 +26,7 @@ from gcs.perception import CameraConfig, PerceptionConfig, PerceptionPipeline
 from hil_sim.camera import CameraRenderer, camera_pose_world, load_egl_plugin, unload_egl_plugin
 
 SIZES = ((320, 240), (424, 240), (640, 480))
+_RENDER_GOAL_MS = {(424, 240): 10.0, (640, 480): 25.0}  # issue 16 goal 4: a frame on the EGL path
 PAYLOAD = np.array([0.0, 0.0, 0.04])
 
 
@@ -91,7 +92,7 @@ def bench_detection(n: int) -> None:
 
 def bench_render(n: int) -> None:
     print("\nRendering per frame (median ms), shadows and segmentation mask off")
-    print(f"{'size':>9} | {'EGL ms':>8} | {'Tiny ms':>8} | {'Tiny/EGL':>8}")
+    print(f"{'size':>9} | {'EGL ms':>8} | {'Tiny ms':>8} | {'Tiny/EGL':>8} | {'goal (issue 16)':>15} | met")
     clients = {"egl": _world(egl=True), "tiny": _world(egl=False)}
     try:
         for w, h in SIZES:
@@ -107,8 +108,11 @@ def bench_render(n: int) -> None:
                 pose = camera_pose_world(*_pose(spec), spec)
                 cam.render(*pose, t_us=0)  # warm-up (the EGL context, buffers)
                 row[name] = _time_ms(lambda cam=cam, pose=pose: cam.render(*pose, t_us=0), max(5, n // 10))
+            goal = _RENDER_GOAL_MS.get((w, h))
+            met = "" if goal is None else ("yes" if row["egl"] <= goal else "no")
             print(
-                f"{w:>4}x{h:<4} | {row['egl']:>8.1f} | {row['tiny']:>8.1f} | {row['tiny'] / row['egl']:>8.2f}"
+                f"{w:>4}x{h:<4} | {row['egl']:>8.1f} | {row['tiny']:>8.1f} | {row['tiny'] / row['egl']:>8.2f} | "
+                f"{'' if goal is None else f'EGL <= {goal:g} ms':>15} | {met}"
             )
         if clients["egl"] < 0:
             print("(EGL plugin did not load on this machine)")
