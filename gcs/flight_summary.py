@@ -42,6 +42,8 @@ def flight_summary(f: Flight) -> dict[str, Any]:
     out["messages_lost"] = seq.lost.get(target, 0) if seq is not None and target is not None else None
     out["downlink_loss_fraction"] = (round(seq.loss_fraction(target), 4)
                                      if seq is not None and target is not None else None)
+    # the estimator's position resets the mission frame absorbed (ODOMETRY.reset_counter)
+    out["estimator_resets"] = tracker.estimator_resets if tracker is not None else 0
     out["telemetry_rejected"] = sum(tracker.rejected.values()) if tracker is not None else 0
     out["telemetry_last_rejection"] = tracker.last_rejection if tracker is not None else None
     out.update(f.camera.summary())

@@ -25,6 +25,7 @@ Non-finite or impossible values (`gcs.telemetry_checks`) drop the whole message,
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -39,7 +40,7 @@ from mavlink_dialect.codec import MAVLinkMessage, dialect
 __all__ = ["GripperStatus", "VehicleState", "VehicleStateTracker", "TELEMETRY_TYPES"]
 
 TELEMETRY_TYPES = ("HEARTBEAT", "LOCAL_POSITION_NED", "ATTITUDE", "ATTITUDE_QUATERNION",
-                   "EXTENDED_SYS_STATE", "UG_GRIPPER_STATUS", "GPS_GLOBAL_ORIGIN")
+                   "EXTENDED_SYS_STATE", "UG_GRIPPER_STATUS", "GPS_GLOBAL_ORIGIN", "ODOMETRY")
 
 
 def _zeros() -> np.ndarray:
@@ -105,6 +106,20 @@ class VehicleState:
         return float(self.position_enu_m[2])
 
 
+_RESET_SAMPLES = 10  # LOCAL_POSITION_NED samples averaged on each side of an estimator reset (0.1 s)
+
+
+@dataclass(slots=True)
+class _ResetEstimate:
+    """An estimator reset whose jump is being refined: where the estimate was just before it (moved to
+    the reset's time), the first guess of the jump, and the fresh samples moved back to that time."""
+
+    t_s: float
+    before_m: np.ndarray
+    first_delta_m: np.ndarray
+    after: list[np.ndarray] = field(default_factory=list)
+
+
 class VehicleStateTracker:
     """Folds telemetry into a :class:`VehicleState` (replaced, never mutated, on each update).
 
@@ -138,7 +153,13 @@ class VehicleStateTracker:
             "HEARTBEAT": self._on_heartbeat, "LOCAL_POSITION_NED": self._on_local_position_ned,
             "GPS_GLOBAL_ORIGIN": self._on_gps_global_origin, "ATTITUDE_QUATERNION": self._on_attitude_quaternion,
             "ATTITUDE": self._on_attitude, "EXTENDED_SYS_STATE": self._on_extended_sys_state,
-            "UG_GRIPPER_STATUS": self._on_ug_gripper_status}
+            "UG_GRIPPER_STATUS": self._on_ug_gripper_status, "ODOMETRY": self._on_odometry}
+        # the estimator's position resets (ODOMETRY.reset_counter), absorbed into the mission frame
+        self._odometry: tuple[float, np.ndarray, int] | None = None  # (t, local ENU, counter) of the last
+        self._recent: deque[tuple[float, np.ndarray, np.ndarray]] = deque(maxlen=30)  # LOCAL_POSITION_NED
+        self._reset: _ResetEstimate | None = None  # a reset's jump being refined on fresh samples
+        self.estimator_resets = 0
+        self.last_reset_delta_enu_m: np.ndarray | None = None
 
     @property
     def state(self) -> VehicleState:
@@ -201,8 +222,58 @@ class VehicleStateTracker:
     def _on_local_position_ned(self, m: dialect.MAVLink_local_position_ned_message) -> dict[str, object]:
         t = m.time_boot_ms * 1e-3
         local = frames.ned_to_enu([m.x, m.y, m.z])
+        vel = frames.ned_to_enu([m.vx, m.vy, m.vz])
+        self._recent.append((t, local, vel))
+        if self._reset is not None:
+            self._refine_reset(t, local, vel)
         return dict(position_enu_m=local + self.origin_offset_enu_m, local_position_enu_m=local,
-                    velocity_enu_m_s=frames.ned_to_enu([m.vx, m.vy, m.vz]), position_t_s=t, t_s=self._t(t))
+                    velocity_enu_m_s=vel, position_t_s=t, t_s=self._t(t))
+
+    def _refine_reset(self, t: float, local: np.ndarray, vel: np.ndarray) -> None:
+        """After a reset: once `_RESET_SAMPLES` fresh samples are in, the jump is their mean (moved back to
+        the reset by the velocity) minus the mean before; the offset takes the difference to the first
+        guess (a step of the order of the estimate's noise, 1-3 cm)."""
+        r = self._reset
+        if r is None or t < r.t_s:
+            return
+        r.after.append(local - vel * (t - r.t_s))
+        if len(r.after) < _RESET_SAMPLES:
+            return
+        delta = np.mean(r.after, axis=0) - r.before_m
+        self.origin_offset_enu_m = self.origin_offset_enu_m - (delta - r.first_delta_m)
+        self.last_reset_delta_enu_m = delta
+        self._reset = None
+
+    def _on_odometry(self, m: dialect.MAVLink_odometry_message) -> dict[str, object]:
+        """A change of the estimator's reset counter: its local position jumped by the part of the change
+        since the last ODOMETRY that the velocity does not explain. The mission frame absorbs it (offset
+        minus the jump), so the world (obstacles, payload, setpoints) stays where it physically is, as
+        PX4's own flight tasks shift their setpoints by the reset's delta."""
+        if m.frame_id != dialect.MAV_FRAME_LOCAL_NED or not all(math.isfinite(c) for c in (m.x, m.y, m.z)):
+            return {}
+        t = m.time_usec * 1e-6
+        local = frames.ned_to_enu([m.x, m.y, m.z])
+        prev, self._odometry = self._odometry, (t, local, int(m.reset_counter))
+        if prev is None or int(m.reset_counter) == prev[2]:
+            return {}
+        # where the estimate was before the reset (the mean of the last samples surely before it, moved on
+        # to t by their velocity; one noisy sample would put 2-3 cm of EKF2 noise into the frame)
+        before = [(ti, pi, vi) for ti, pi, vi in self._recent if ti <= prev[0] + 1e-6][-_RESET_SAMPLES:]
+        if before:
+            before_m = np.mean([pi + vi * (t - ti) for ti, pi, vi in before], axis=0)
+        else:
+            v = self._pending.get("velocity_enu_m_s", self._state.velocity_enu_m_s)
+            before_m = prev[1] + np.asarray(v, dtype=float) * max(0.0, t - prev[0])
+        delta = local - before_m
+        self.origin_offset_enu_m = self.origin_offset_enu_m - delta
+        self.estimator_resets += 1
+        self.last_reset_delta_enu_m = delta
+        self._reset = _ResetEstimate(t, before_m, delta)
+        for ti, pi, vi in self._recent:  # samples from the reset on that came before this message
+            if ti >= t - 1e-6:
+                self._refine_reset(ti, pi, vi)
+        latest = self._pending.get("local_position_enu_m", self._state.local_position_enu_m)
+        return dict(position_enu_m=np.asarray(latest, dtype=float) + self.origin_offset_enu_m)
 
     def _on_gps_global_origin(self, m: dialect.MAVLink_gps_global_origin_message) -> dict[str, object]:
         return dict(gps_origin=(m.latitude * 1e-7, m.longitude * 1e-7, m.altitude * 1e-3))

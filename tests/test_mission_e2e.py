@@ -140,6 +140,18 @@ class TestMissionAbortPaths:
         # touches those; one a tick among ~5 telemetry frames)
         assert s["messages_lost"] > 10_000 and 0.25 < s["downlink_loss_fraction"] < 0.4
 
+    @pytest.mark.parametrize("t_reset_s", [15.0, 30.0])  # approaching; in the hover before the descent
+    def test_that_an_estimator_position_reset_is_absorbed_and_the_payload_still_lands_on_the_drop_off(
+            self, tmp_path: Path, t_reset_s: float) -> None:
+        # EKF2 resets its position (a GPS glitch recovered): the estimate jumps 0.4 m north, the vehicle does
+        # not move. Judged on the jump, the GCS flew the world 0.4 m off and dropped the payload 0.35-0.41 m
+        # from the drop-off centre; it now shifts its mission frame by the reset (ODOMETRY.reset_counter)
+        m = _load(SHORT)
+        m["sim"]["realism"] = {"preset": "px4", "estimator": {"resets": [{"t_s": t_reset_s, "jump_m": [0.0, 0.4, 0.0]}]}}
+        rc, s, _, err = _fly(tmp_path, m, "--no-plots", name=f"reset{t_reset_s:g}")
+        assert rc == 0 and s["success"], err[-2000:]
+        assert s["estimator_resets"] == 1 and s["payload_final_error_m"] < 0.15 and s["collisions"] == 0
+
     def test_that_an_absent_payload_aborts_to_a_landing(self, tmp_path: Path) -> None:
         m = _load(SHORT)
         m["sim"]["payload"]["enabled"] = False

@@ -86,3 +86,35 @@ class TestVehicleStateTracker:
         _feed(t, px4, px4.mav.local_position_ned_encode(5000, 0, 0, 0, 0, 0, 0))
         _feed(t, px4, px4.mav.attitude_encode(4000, 0, 0, 0, 0, 0, 0))
         assert t.state.t_s == pytest.approx(5.0) and t.state.attitude_t_s == pytest.approx(4.0)
+
+
+class TestEstimatorReset:
+    def _feed_at(self, t: VehicleStateTracker, px4: MavCodec, k: int, north_m: float, counter: int) -> None:
+        ms = 10 * k
+        _feed(t, px4, px4.mav.local_position_ned_encode(ms, north_m, 0.0, -1.0, 0.0, 0.0, 0.0))
+        if k % 3 == 0:  # ODOMETRY at ~30 Hz, as PX4 streams it
+            _feed(t, px4, px4.mav.odometry_encode(ms * 1000, dialect.MAV_FRAME_LOCAL_NED, dialect.MAV_FRAME_BODY_FRD,
+                                                  north_m, 0.0, -1.0, [1.0, 0.0, 0.0, 0.0], 0, 0, 0, 0, 0, 0,
+                                                  [math.nan] + [0.0] * 20, [math.nan] + [0.0] * 20, counter,
+                                                  dialect.MAV_ESTIMATOR_TYPE_AUTOPILOT, 100))
+
+    def test_that_a_position_reset_is_absorbed_into_the_mission_frame_and_refined_on_fresh_samples(self, px4) -> None:
+        rng = np.random.default_rng(3)
+        t = VehicleStateTracker()
+        t.anchor((5.0, 0.0, 0.0))
+        seen = []
+        for k in range(60):  # hovering; the estimate jumps 0.4 m north at k = 30 (EKF2 noise 2 cm)
+            jump = 0.4 if k >= 30 else 0.0
+            self._feed_at(t, px4, k, jump + rng.normal(0.0, 0.02), 1 if k >= 30 else 0)
+            seen.append(float(t.state.position_enu_m[1]))
+        assert t.estimator_resets == 1
+        assert t.last_reset_delta_enu_m is not None
+        assert t.last_reset_delta_enu_m[1] == pytest.approx(0.4, abs=0.02)  # refined on 10 samples a side
+        assert max(abs(y) for y in seen) < 0.08  # the mission frame never jumped
+        assert t.origin_offset_enu_m[1] == pytest.approx(-0.4, abs=0.02) and t.origin_offset_enu_m[0] == 5.0
+
+    def test_that_odometry_without_a_new_counter_changes_nothing(self, px4) -> None:
+        t = VehicleStateTracker()
+        for k in range(12):
+            self._feed_at(t, px4, k, 0.0, 7)
+        assert t.estimator_resets == 0 and t.origin_offset_enu_m.tolist() == [0.0, 0.0, 0.0]
