@@ -56,9 +56,11 @@ def looked(r: MissionRunner, obs: Observation) -> bool:
 
 
 def saw_payload(r: MissionRunner) -> bool:
-    """Whether the look (started at `r.hover_t_s`) got a camera fix of the payload; True when the camera
-    never saw it at all (no working camera: the look cannot tell anything, the approach's fix is used)."""
+    """Whether the look (started at `r.hover_t_s`) got a camera fix of the payload. True as well when the
+    look cannot tell: the camera never saw anything (no working camera), or the vehicle never reached the
+    look point (gusts; it was not looking from where it should): then the approach's fix is used."""
     seen = r.perception.tracker.last_accept_t_s
-    if seen is None:
+    look = r.look
+    if seen is None or look is None or math.isnan(look[2]):
         return True
     return r.hover_t_s is not None and seen >= r.hover_t_s
