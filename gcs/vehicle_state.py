@@ -245,8 +245,8 @@ class VehicleStateTracker:
         self._reset = None
 
     def _on_odometry(self, m: dialect.MAVLink_odometry_message) -> dict[str, object]:
-        """A change of the estimator's reset counter: its local position jumped by the part of the change
-        since the last ODOMETRY that the velocity does not explain. The mission frame absorbs it (offset
+        """A change of the estimator's reset counter: its local position jumped by what the samples just
+        before it, moved on by their velocity, do not explain. The mission frame absorbs it (offset
         minus the jump), so the world (obstacles, payload, setpoints) stays where it physically is, as
         PX4's own flight tasks shift their setpoints by the reset's delta."""
         if m.frame_id != dialect.MAV_FRAME_LOCAL_NED or not all(math.isfinite(c) for c in (m.x, m.y, m.z)):

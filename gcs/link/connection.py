@@ -49,8 +49,6 @@ log = logging.getLogger(__name__)
 Listener = Callable[[MAVLinkMessage], None]
 
 
-
-
 class MavConnection:
     """A MAVLink 2 endpoint over any :class:`~aerocommon.transport.transport.Transport`.
 

@@ -99,12 +99,11 @@ class TrajectoryMpc:
         the state and parameters are given, else zeros.
         """
         n_h, ts = self.config.horizon, self.config.ts_s
-        cold = np.zeros(4 * n_h) if x0 is None or params is None else self.straight_guess(x0, params)
         if not self.config.solver.warm_start or self._prev_u is None or self._prev_t_s is None:
-            return cold, False
+            return self._cold_guess(x0, params), False
         shift = (t_s - self._prev_t_s) / ts
         if not 0.0 <= shift <= n_h:
-            return cold, False
+            return self._cold_guess(x0, params), False
         prev = self._prev_u.reshape(n_h, 4)
         q = np.minimum(np.arange(n_h) + shift, n_h - 1)
         i0 = np.floor(q).astype(int)
@@ -112,6 +111,11 @@ class TrajectoryMpc:
         frac = (q - i0)[:, None]
         guess = prev[i0] * (1.0 - frac) + prev[i1] * frac
         return guess.ravel(), True
+
+    def _cold_guess(self, x0: ArrayLike | None, params: MpcParams | None) -> NDArray[np.float64]:
+        if x0 is None or params is None:
+            return np.zeros(4 * self.config.horizon)
+        return self.straight_guess(x0, params)
 
     def straight_guess(self, x0: ArrayLike, params: MpcParams) -> NDArray[np.float64]:
         """A cold start: straight at the carrot p_ref at each stage's speed reference (22a), held
