@@ -4,7 +4,7 @@ Inside aerograsp everything is world ENU (x east, y north, z up), body FLU (x fo
 y left, z up) and yaw from +x counter-clockwise (REP-103, as MAVROS). PX4 speaks world
 NED (x north, y east, z down), body FRD and yaw from north clockwise. Convert here,
 at the MAVLink boundary, and nowhere else (the simulator's 100 Hz telemetry keeps pure-Python
-copies of two of these conversions, tested against them: ``hil_sim.autopilot_streams``).
+copies of two of these conversions, tested against them: ``hil_sim.px4.streams``).
 
 The world change ENU <-> NED swaps x and y and negates z; the body change FLU <-> FRD
 negates y and z (a rotation of pi about body x). Both are involutions, so each pair of

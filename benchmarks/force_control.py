@@ -14,7 +14,7 @@ from statistics import mean
 from typing import Any
 
 from gcs.force.config import ForceControlConfig
-from hil_sim.gripper import UgParams
+from hil_sim.physics.gripper import UgParams
 from scenarios.force import run_force_scenario, scenario_summary
 
 VARIANTS: dict[str, dict[str, Any]] = {

@@ -12,7 +12,7 @@ import asyncio
 import time
 
 from gcs.link import MavConnection, UdpTransport, open_transport
-from gcs.testing import MemoryLink
+from gcs.link.testing import MemoryLink
 from mavlink_dialect.codec import MavCodec
 
 N = 20_000

@@ -47,8 +47,8 @@ def _timed(owner: Any, name: str, key: str) -> None:
 
 def physics_baseline(mission: Any, world: Any, duration_s: float = 10.0) -> float:
     """Real-time factor of the bare physics (hover setpoint) on the mission's world."""
-    from hil_sim.flight_stack import TrajectorySetpoint
-    from hil_sim.simulation import Simulation
+    from hil_sim.physics.simulation import Simulation
+    from hil_sim.px4.flight_stack import TrajectorySetpoint
 
     with Simulation(world, seed=0) as sim:
         sim.flight.arm()
@@ -62,7 +62,7 @@ def physics_baseline(mission: Any, world: Any, duration_s: float = 10.0) -> floa
 def with_extra_solids(mission: Any, world: Any, n_solids: int) -> tuple[Any, Any]:
     """The mission and world with boxes added on a grid east of the garage until it holds n_solids."""
     from gcs.mission.schema import Obstacle as MpcObstacle
-    from hil_sim.config import BoxObstacle
+    from hil_sim.config.sim import BoxObstacle
 
     have = len(world.world.obstacles)
     extra_sim, extra_mpc = [], []
@@ -80,7 +80,8 @@ def fly(mission: Any, world: Any, opts: argparse.Namespace) -> tuple[int, dict[s
     """One lockstep mission in-process: exit code, summary, wall time [s]."""
     import json
 
-    from gcs import app, composition
+    from gcs import composition
+    from gcs.flight import app
 
     with tempfile.TemporaryDirectory() as tmp:
         args = argparse.Namespace(mission=opts.mission, connect=None, speed=None, lockstep=True,
@@ -124,7 +125,7 @@ def main() -> None:
     from gcs import composition
     from gcs.mpc import TrajectoryMpc
     from gcs.perception import PerceptionPipeline
-    from hil_sim.simulation import Simulation
+    from hil_sim.physics.simulation import Simulation
 
     mission, world = composition.load_with_sim(opts.mission)
     base_before = physics_baseline(mission, world)
@@ -135,8 +136,8 @@ def main() -> None:
     _timed(Simulation, "render_camera", "rendering")
     _timed(PerceptionPipeline, "process", "perception")
     from gcs.flightlog.signals import SignalWriter
-    from gcs.mission.runner import MissionRunner
-    from hil_sim.autopilot import Autopilot
+    from gcs.planner.runner import MissionRunner
+    from hil_sim.px4.autopilot import Autopilot
     from mavlink_dialect.codec import MavCodec
 
     _timed(Autopilot, "tick", "autopilot")  # commander, flight-stack sync, telemetry streams (sim side)
@@ -146,10 +147,10 @@ def main() -> None:
     _timed(SignalWriter, "write", "csv log")
     # inside "rest" (sync calls only; each may include decode/encode above): what the rest is made of
     from aerocommon.transport.udp import UdpTransport
-    from gcs.command_executor import CommandExecutor
+    from gcs.flight.executor import CommandExecutor
     from gcs.link.connection import MavConnection
-    from gcs.vehicle import Vehicle
-    from hil_sim.server import SimServer
+    from gcs.vehicle.proxy import Vehicle
+    from hil_sim.server.server import SimServer
 
     splits = ((MavConnection, "feed", "gcs rx"), (Vehicle, "_on_message", "vehicle proxy"),
               (CommandExecutor, "execute", "gcs tx"), (SimServer, "_flush", "sim tx"),

@@ -23,7 +23,7 @@ import pybullet as p
 
 from aerocommon.frames import camera_to_body_rotation, quat_from_yaw, quat_to_rotation
 from gcs.perception import CameraConfig, PerceptionConfig, PerceptionPipeline
-from hil_sim.camera import CameraRenderer, camera_pose_world, load_egl_plugin, unload_egl_plugin
+from hil_sim.physics.camera import CameraRenderer, camera_pose_world, load_egl_plugin, unload_egl_plugin
 
 SIZES = ((320, 240), (424, 240), (640, 480))
 _RENDER_GOAL_MS = {(424, 240): 10.0, (640, 480): 25.0}  # issue 16 goal 4: a frame on the EGL path

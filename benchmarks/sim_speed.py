@@ -16,9 +16,9 @@ import time
 
 import pybullet as p
 
-from hil_sim.config import PhysicsConfig, SimConfig
-from hil_sim.flight_stack import TrajectorySetpoint
-from hil_sim.simulation import Simulation
+from hil_sim.config.sim import PhysicsConfig, SimConfig
+from hil_sim.physics.simulation import Simulation
+from hil_sim.px4.flight_stack import TrajectorySetpoint
 
 Row = tuple[str, float, float]  # (case, vehicle seconds, wall seconds)
 
@@ -139,7 +139,7 @@ def server_rows(duration_s: float) -> list[Row]:
     import asyncio
     import socket
 
-    from hil_sim.server import SimServer
+    from hil_sim.server.server import SimServer
     from mavlink_dialect.codec import MavCodec
 
     def gcs(port_sock: socket.socket, fly: bool, lockstep: bool, srv: SimServer) -> float:
@@ -187,7 +187,7 @@ def server_rows(duration_s: float) -> list[Row]:
         return duration_s / (time.perf_counter() - t0)
 
     async def one(fly: bool, lockstep: bool, preset: str = "ideal") -> float:
-        from hil_sim.realism_config import RealismConfig
+        from hil_sim.config.realism import RealismConfig
 
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         sock.bind(("127.0.0.1", 0))
@@ -212,8 +212,8 @@ def server_rows(duration_s: float) -> list[Row]:
 
 def autopilot_rows(duration_s: float) -> list[Row]:
     """Simulation + the sans-IO autopilot at 100 Hz (commander, streams, realism), no sockets: ideal vs px4."""
-    from hil_sim.autopilot import Autopilot
-    from hil_sim.realism_config import RealismConfig
+    from hil_sim.config.realism import RealismConfig
+    from hil_sim.px4.autopilot import Autopilot
 
     rows: list[Row] = []
     for preset in ("ideal", "px4", "px4_gps"):

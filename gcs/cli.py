@@ -32,7 +32,7 @@ HANDLERS: dict[str, tuple[str, str]] = {
     "sim": ("gcs.composition", "sim_main"),
     "validate": ("gcs.composition", "validate_main"),
     "scenario": ("scenarios.cli", "main"),
-    "identify": ("gcs.identify", "main"),
+    "identify": ("gcs.sysid.identify", "main"),
     "plot": ("gcs.flightlog.plots", "main"),
     "replay": ("gcs.perception.replay", "main"),
     "view": ("gcs.view.replay", "main"),

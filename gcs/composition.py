@@ -3,12 +3,12 @@
 It puts the GCS and the bundled simulator together, and nothing else does (tests/test_layers.py):
 
 * `sim_config(mission, file)`: a mission's raw `sim:` section validated by the simulator's own model
-  (`hil_sim.config.SimConfig`; errors name `$.sim...` like the rest of the file), rendering with the
+  (`hil_sim.config.sim.SimConfig`; errors name `$.sim...` like the rest of the file), rendering with the
   mission's camera unless `sim.camera` is given, and its start checked against `home`.
-* `EmbeddedSimulator` / `SimulationTruth`: `hil_sim.server.SimServer` behind the GCS's protocols
-  (`gcs.embedded.EmbeddedSim`, `TruthSource`), so `gcs.app` flies it without importing it.
-* The `aerograsp validate | run | sim` handlers: the GCS's command logic (`gcs.mission.commands`,
-  `gcs.app`) and the simulator's (`hil_sim.cli`) with the sim-specific parts plugged in.
+* `EmbeddedSimulator` / `SimulationTruth`: `hil_sim.server.server.SimServer` behind the GCS's protocols
+  (`gcs.flight.embedded.EmbeddedSim`, `TruthSource`), so `gcs.flight.app` flies it without importing it.
+* The `aerograsp validate | run | sim` handlers: the GCS's command logic (`gcs.flight.commands`,
+  `gcs.flight.app`) and the simulator's (`hil_sim.server.cli`) with the sim-specific parts plugged in.
 """
 
 from __future__ import annotations
@@ -19,13 +19,13 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from gcs.embedded import EmbeddedSim, EmbeddedSimFactory, TruthSource
-from gcs.mission import commands
+from gcs.flight import commands
+from gcs.flight.embedded import EmbeddedSim, EmbeddedSimFactory, TruthSource
 from gcs.mission.errors import MissionFileError, from_validation_error
 from gcs.mission.schema import Mission, load_mission
-from hil_sim.config import SimConfig
-from hil_sim.server import SimServer
-from hil_sim.signing import SimSigning, signing_from_args
+from hil_sim.config.sim import SimConfig
+from hil_sim.server.server import SimServer
+from hil_sim.server.signing import SimSigning, signing_from_args
 
 __all__ = [
     "EmbeddedSimulator", "SimulationTruth", "embedded_factory", "load_with_sim", "run_main", "sim_config", "sim_facts",
@@ -74,7 +74,7 @@ def sim_facts(cfg: SimConfig | None) -> commands.SimFacts | None:
 # ------------------------------------------------------------------------ the embedded simulator
 
 class SimulationTruth:
-    """`gcs.embedded.TruthSource` over a running `hil_sim` server (config + live simulation)."""
+    """`gcs.flight.embedded.TruthSource` over a running `hil_sim` server (config + live simulation)."""
 
     def __init__(self, server: SimServer) -> None:
         self._server = server
@@ -113,7 +113,7 @@ class SimulationTruth:
 
 
 class EmbeddedSimulator:
-    """`gcs.embedded.EmbeddedSim`: the bundled simulator in-process, camera stream on an ephemeral port."""
+    """`gcs.flight.embedded.EmbeddedSim`: the bundled simulator in-process, camera stream on an ephemeral port."""
 
     def __init__(self, config: SimConfig, *, send_to: str, lockstep: bool, speed: float, seed: int,
                  signing: SimSigning | None = None) -> None:
@@ -142,9 +142,9 @@ class EmbeddedSimulator:
 
 
 def embedded_factory(config: SimConfig, signing: SimSigning | None = None) -> EmbeddedSimFactory:
-    """`gcs.embedded.EmbeddedSimFactory` for one world: what `gcs.app.fly` starts without --connect.
+    """`gcs.flight.embedded.EmbeddedSimFactory` for one world: what `gcs.flight.app.fly` starts without --connect.
 
-    `signing`: the simulator's MAV_SIGN_CFG-like policy (`hil_sim.signing.signing_from_args` of the
+    `signing`: the simulator's MAV_SIGN_CFG-like policy (`hil_sim.server.signing.signing_from_args` of the
     `run` arguments, so with --signing-key the embedded flight is signed end to end).
     """
 
@@ -162,7 +162,7 @@ def validate_main(args: argparse.Namespace) -> int:
 
 
 def _fly(mission: Mission, sim: SimConfig | None, args: argparse.Namespace) -> int:
-    from gcs.app import run_mission  # heavy imports only when flying
+    from gcs.flight.app import run_mission  # heavy imports only when flying
 
     # args.signing_key/require_signing already merged with the mission's link: and checked (commands.run_main)
     embedded = (embedded_factory(sim, signing_from_args(args))
@@ -181,7 +181,7 @@ def run_main(args: argparse.Namespace) -> int:
 
 def sim_main(args: argparse.Namespace) -> int:
     """`aerograsp sim [MISSION.yaml]`: the simulator standalone on the world `aerograsp run` would build."""
-    from hil_sim.cli import main
+    from hil_sim.server.cli import main
 
     path = getattr(args, "mission", None)
     if path is None:

@@ -2,7 +2,7 @@
 
 import sys
 
-from hil_sim.cli import build_parser, main
+from hil_sim.server.cli import build_parser, main
 
 if __name__ == "__main__":
     args = build_parser().parse_args()

@@ -21,7 +21,7 @@ from typing import Any, Literal
 
 from gcs.force.config import G0_M_S2, ForceControlConfig
 from gcs.force.controller import ForceCommand, ForceController
-from hil_sim.gripper import UgGripper, UgParams
+from hil_sim.physics.gripper import UgGripper, UgParams
 
 __all__ = ["ForcePlant", "ScenarioRun", "main", "run_force_scenario", "scenario_summary"]
 

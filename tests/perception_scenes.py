@@ -16,7 +16,7 @@ import pybullet as p
 from aerocommon.camera.wire import CameraFrame
 from aerocommon.frames import camera_to_body_rotation, quat_from_yaw, quat_to_rotation
 from gcs.perception.config import CameraConfig
-from hil_sim.camera import CameraRenderer, camera_pose_world, load_egl_plugin, unload_egl_plugin
+from hil_sim.physics.camera import CameraRenderer, camera_pose_world, load_egl_plugin, unload_egl_plugin
 
 GREEN = (0.1, 0.75, 0.15, 1.0)
 RED = (0.8, 0.1, 0.1, 1.0)

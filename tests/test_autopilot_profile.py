@@ -11,7 +11,7 @@ import pytest
 from aerocommon.px4 import Px4Mode
 from gcs.autopilot import PX4, AutopilotProfile, FlightMode, ParamKey
 from gcs.link import MavConnection, open_transport
-from gcs.vehicle import Vehicle
+from gcs.vehicle.proxy import Vehicle
 from mavlink_dialect.codec import dialect
 
 CUSTOM = dialect.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED

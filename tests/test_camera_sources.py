@@ -11,14 +11,14 @@ import numpy as np
 import pytest
 
 from aerocommon.camera.wire import CameraFrame, Intrinsics
-from gcs.frame_feed import FrameFeed
+from gcs.flight.frame_feed import FrameFeed
+from gcs.link.timesync import TimesyncEstimator
 from gcs.perception import BlobConfig, BlobDetector, CameraSourceError, SimCameraSource, make_frame_source, parse_camera
 from gcs.perception.calibration import learn_hsv_range
 from gcs.perception.realsense import D435_MODES, align_depth_to_color, check_d435_mode, realsense_available
 from gcs.perception.recording import depth_from_counts, depth_to_counts
-from gcs.timesync import TimesyncEstimator
-from hil_sim.camera_stream import CameraStreamServer
-from hil_sim.timesync import CompanionClock, CompanionClockConfig
+from hil_sim.px4.timesync import CompanionClock, CompanionClockConfig
+from hil_sim.server.camera_stream import CameraStreamServer
 
 K = Intrinsics.from_fov(160, 120, 69.0, 42.0)
 GREEN_RGB = (30, 190, 40)

@@ -1,14 +1,14 @@
-"""Contact lost before CLOSE (gcs/mission/grasp_phases.py `_contact_lost`): the membrane is not on the
+"""Contact lost before CLOSE (gcs/planner/phases/grasp.py `_contact_lost`): the membrane is not on the
 payload (slid off its edge, or the hull sits on it), so the mission climbs back and descends again
 instead of pressing on nothing until the contact timeout."""
 
 from __future__ import annotations
 
 from gcs.force import ForceControlConfig, ForceController
-from gcs.mission import events as ev
-from gcs.mission.fsm import MissionFsm, Phase
-from gcs.mission.grasp_phases import _CONTACT_LOST_S, _contact_lost
-from gcs.mission.phase_state import GraspAttempt
+from gcs.planner import events as ev
+from gcs.planner.fsm import MissionFsm, Phase
+from gcs.planner.phase_state import GraspAttempt
+from gcs.planner.phases.grasp import _CONTACT_LOST_S, _contact_lost
 
 
 def test_that_a_load_cell_unloaded_for_the_limit_is_a_lost_contact_and_a_load_resets_it() -> None:
@@ -36,7 +36,7 @@ def test_that_a_lost_contact_goes_back_to_the_approach() -> None:
 
 
 def test_that_a_force_mode_descent_without_progress_is_a_stall_and_progress_restarts_the_clock() -> None:
-    from gcs.mission.grasp_phases import _DESCENT_STALL_S, _STALL_DZ_M, _descent_stalled
+    from gcs.planner.phases.grasp import _DESCENT_STALL_S, _STALL_DZ_M, _descent_stalled
 
     grasp = GraspAttempt()
     t, z = 50.0, 0.30

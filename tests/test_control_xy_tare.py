@@ -161,9 +161,9 @@ def test_that_a_load_cell_stuck_beyond_plausible_in_contact_aborts_as_grasp_fail
 
     from gcs.autopilot import FlightMode
     from gcs.mission import load_mission
-    from gcs.mission.fsm import Phase
-    from gcs.mission.observation import Observation, PreflightReport
-    from gcs.mission.runner import MissionRunner
+    from gcs.planner.fsm import Phase
+    from gcs.planner.observation import Observation, PreflightReport
+    from gcs.planner.runner import MissionRunner
 
     mission = load_mission(Path(__file__).resolve().parent / "data" / "missions" / "e2e_short.yaml")
     r = MissionRunner(mission)
@@ -189,9 +189,9 @@ def _swing_after_a_hold_jump(slewed: bool) -> tuple[float, float]:
     new point [m], |v| when first within 2 cm of it [m/s])."""
     from gcs.autopilot import FlightMode
     from gcs.force import ForceController
-    from gcs.mission.low_level import LowLevel
-    from gcs.mission.observation import Observation
     from gcs.mission.schema import Control
+    from gcs.planner.low_level import LowLevel
+    from gcs.planner.observation import Observation
 
     ll, fc, bare = LowLevel(Control()), ForceController(), XyCascade(XyCascadeConfig())
     dt, x, vx, ax_t, t = 0.01, -0.35, 0.0, 0.0, 0.0

@@ -1,4 +1,4 @@
-"""The descent's filtered estimate (gcs.mission.estimate_filter.EstimateLowPass): what force mode flies on
+"""The descent's filtered estimate (gcs.planner.estimate_filter.EstimateLowPass): what force mode flies on
 when PX4's position estimate is noisy per sample (sim.realism px4: 2 cm, 3 cm/s white)."""
 
 from __future__ import annotations
@@ -7,8 +7,8 @@ import math
 import random
 import statistics
 
-from gcs.mission.estimate_filter import EstimateLowPass
-from gcs.mission.observation import Observation
+from gcs.planner.estimate_filter import EstimateLowPass
+from gcs.planner.observation import Observation
 
 
 def _obs(t: float, z: float, vz: float, x: float = 0.0) -> Observation:

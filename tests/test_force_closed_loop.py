@@ -15,7 +15,7 @@ from gcs.force import (
     GraspVerdict,
     PayloadWeigher,
 )
-from hil_sim.gripper import UgGripper, UgParams
+from hil_sim.physics.gripper import UgGripper, UgParams
 from scenarios.force import ForcePlant, ScenarioRun, run_force_scenario, scenario_summary
 
 SEEDS = (0, 1, 2)

@@ -1,6 +1,6 @@
 """The force loop closed over MAVLink (real UDP on 127.0.0.1) against the bundled simulator.
 
-GCS side: gcs.link.MavConnection + gcs.vehicle.Vehicle; the force controller runs on each
+GCS side: gcs.link.MavConnection + gcs.vehicle.proxy.Vehicle; the force controller runs on each
 UG_GRIPPER_STATUS (100 Hz) and sends SET_ATTITUDE_TARGET (level, held yaw, thrust normalised with
 the vehicle's MPC_THR_HOVER) at 100 Hz; CLOSE goes out as UG_GRIPPER_COMMAND. The simulator runs in
 lockstep (UG_SIM_LOCKSTEP grants), so the run is deterministic and faster than real time.
@@ -20,11 +20,11 @@ from aerocommon.px4 import Px4Mode
 from gcs.force import ForceControlConfig, ForceController, GraspVerdict, PayloadWeigher, ThrustMapConfig
 from gcs.link import MavConnection
 from gcs.link.setpoints import Target, attitude_thrust_msg, velocity_enu_msg
-from gcs.vehicle import Vehicle
-from hil_sim.config import PayloadConfig, SimConfig
-from hil_sim.gripper import UgParams
-from hil_sim.realism_config import RealismConfig
-from hil_sim.server import SimServer
+from gcs.vehicle.proxy import Vehicle
+from hil_sim.config.realism import RealismConfig
+from hil_sim.config.sim import PayloadConfig, SimConfig
+from hil_sim.physics.gripper import UgParams
+from hil_sim.server.server import SimServer
 from mavlink_dialect.codec import dialect
 
 PAYLOAD_XY = (0.0, -1.0)

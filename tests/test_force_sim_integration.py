@@ -22,10 +22,10 @@ from gcs.force import (
     ThrustMapConfig,
     WeighResult,
 )
-from hil_sim.config import PayloadConfig, SimConfig
-from hil_sim.flight_stack import AttitudeSetpoint, TrajectorySetpoint
-from hil_sim.gripper import UgParams
-from hil_sim.simulation import Simulation
+from hil_sim.config.sim import PayloadConfig, SimConfig
+from hil_sim.physics.gripper import UgParams
+from hil_sim.physics.simulation import Simulation
+from hil_sim.px4.flight_stack import AttitudeSetpoint, TrajectorySetpoint
 
 NAN = float("nan")
 

@@ -1,4 +1,4 @@
-"""The UG model (hil_sim/gripper.py) against the paper's formulas (1)-(3) and the grasp rules."""
+"""The UG model (hil_sim/physics/gripper.py) against the paper's formulas (1)-(3) and the grasp rules."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import pytest
 from pydantic import ValidationError
 
-from hil_sim.gripper import GraspLogic, GripperState, UgGripper, UgParams, classify_beta
+from hil_sim.physics.gripper import GraspLogic, GripperState, UgGripper, UgParams, classify_beta
 
 
 def _jam(g: UgGripper, duration_s: float, dt_s: float = 0.01) -> None:

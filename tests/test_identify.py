@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 import yaml
 
-from gcs.identify import (
+from gcs.mpc import ModelGains, MpcConfig
+from gcs.mpc.ocp import euler_step
+from gcs.sysid.identify import (
     AXES,
     IdentificationError,
     StepExperiment,
@@ -17,8 +19,6 @@ from gcs.identify import (
     main,
     to_yaml_snippet,
 )
-from gcs.mpc import ModelGains, MpcConfig
-from gcs.mpc.ocp import euler_step
 
 
 def first_order(t: np.ndarray, k: float, tau: float, t_step: float, amp: float, dead: float = 0.0) -> np.ndarray:
@@ -116,10 +116,10 @@ def _free_udp_port() -> int:
 class TestAgainstTheSimulator:
     async def test_that_identify_recovers_the_simulated_vehicle_close_to_table_1(self) -> None:
         # Real UDP on 127.0.0.1, the bundled pybullet simulator in real time (its MAVLink face as PX4).
-        from gcs.identify import identify_vehicle
-        from hil_sim.config import SimConfig
-        from hil_sim.realism_config import RealismConfig
-        from hil_sim.server import SimServer
+        from gcs.sysid.identify import identify_vehicle
+        from hil_sim.config.realism import RealismConfig
+        from hil_sim.config.sim import SimConfig
+        from hil_sim.server.server import SimServer
 
         # ideal: the simulator's flight stack is under test against Table 1; on `px4` the fit also takes
         # in EKF2's delay and noise (measured: x tau 0.32 s + dead time 0.34 s against 0.51 s)

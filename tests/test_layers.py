@@ -55,7 +55,7 @@ def test_no_import_crosses_a_layer(package: str) -> None:
 
 def test_the_walk_sees_late_imports(tmp_path: Path) -> None:
     f = tmp_path / "m.py"
-    f.write_text("def f():\n    from hil_sim.server import SimServer\n    import gcs.app\n")
+    f.write_text("def f():\n    from hil_sim.server.server import SimServer\n    import gcs.flight.app\n")
     assert {top for _, top in imported_packages(f)} == {"hil_sim", "gcs"}
 
 

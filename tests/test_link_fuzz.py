@@ -8,7 +8,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from gcs.link import MavConnection
-from gcs.testing import MemoryLink
+from gcs.link.testing import MemoryLink
 from mavlink_dialect.codec import MavCodec
 
 _SENDER = MavCodec(1, 1)

@@ -16,7 +16,7 @@ from gcs.link import (
     UdpTransport,
     open_transport,
 )
-from gcs.testing import FakeClock, MemoryLink
+from gcs.link.testing import FakeClock, MemoryLink
 
 
 class TestHeartbeatMonitor:

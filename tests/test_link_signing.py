@@ -9,7 +9,7 @@ import time
 import pytest
 
 from gcs.link import MavConnection, UdpTransport, open_transport
-from gcs.testing import MemoryLink
+from gcs.link.testing import MemoryLink
 from mavlink_dialect.codec import MavCodec, SigningKeyError
 
 KEY = bytes(range(32))

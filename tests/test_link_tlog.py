@@ -14,7 +14,7 @@ import pytest
 from pymavlink import mavutil
 
 from gcs.link import MavConnection, TlogWriter, use_dialect_in_mavutil
-from gcs.testing import MemoryLink
+from gcs.link.testing import MemoryLink
 from mavlink_dialect.codec import dialect
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from gcs.link_watchdog import LinkWatchdog
+from gcs.link.watchdog import LinkWatchdog
 
 
 def test_that_telemetry_alone_keeps_the_link_alive_and_silence_over_the_limit_is_lost() -> None:

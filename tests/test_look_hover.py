@@ -1,5 +1,5 @@
 """The look hover before the final descent: a camera that has seen the payload must see it again there
-(`gcs/mission/look_hover.py` saw_payload); a tipped payload that rolled away is never grasped blind."""
+(`gcs/planner/phases/look_hover.py` saw_payload); a tipped payload that rolled away is never grasped blind."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import math
 from types import SimpleNamespace
 from typing import Any, cast
 
-from gcs.mission import events as ev
-from gcs.mission.fsm import MissionFsm, Phase
-from gcs.mission.look_hover import saw_payload
+from gcs.planner import events as ev
+from gcs.planner.fsm import MissionFsm, Phase
+from gcs.planner.phases.look_hover import saw_payload
 
 
 def _runner(last_accept_t_s: float | None, hover_t_s: float | None, arrived_t_s: float = 40.0) -> Any:

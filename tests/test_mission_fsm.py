@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from gcs.mission import MissionStateError
-from gcs.mission import events as ev
-from gcs.mission.fsm import TRANSITIONS, MissionFsm, Phase
+from gcs.planner import events as ev
+from gcs.planner.fsm import TRANSITIONS, MissionFsm, Phase
 
 NOMINAL = [
     ev.PreflightPassed(1.0), ev.TakeoffReached(5.0, 1.5), ev.TargetLocked(9.0, (1.0, 2.0, 0.1)),

@@ -11,13 +11,13 @@ from pathlib import Path
 import pytest
 
 from gcs.autopilot import FlightMode
-from gcs.mission import events as ev
 from gcs.mission import load_mission
-from gcs.mission.build import mpc_config
-from gcs.mission.fsm import Phase
-from gcs.mission.observation import Observation, PreflightReport
-from gcs.mission.runner import PHASE_HANDLERS, MissionRunner
 from gcs.mpc import TrajectoryMpc
+from gcs.planner import events as ev
+from gcs.planner.build import mpc_config
+from gcs.planner.fsm import Phase
+from gcs.planner.observation import Observation, PreflightReport
+from gcs.planner.runner import PHASE_HANDLERS, MissionRunner
 
 ROOT = Path(__file__).resolve().parents[1]
 GOOD = {"COM_OF_LOSS_T": 1.0, "MPC_THR_HOVER": 0.5}  # as the IO layer reads them: PX4 names

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from gcs.cli import main as cli_main
 from gcs.composition import load_with_sim, sim_config, validate_main
 from gcs.mission import MissionFileError, load_mission, parse_mission
-from gcs.mission.geometry import ClearanceMeter, ellipse_distance, reachable
+from gcs.planner.geometry import ClearanceMeter, ellipse_distance, reachable
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "missions"
@@ -106,7 +106,7 @@ class TestMissionSchema:
 
     @pytest.mark.parametrize("path", MISSIONS, ids=[p.stem for p in MISSIONS])
     def test_that_the_standalone_simulator_builds_the_same_world(self, path: Path) -> None:
-        from hil_sim.cli import load_sim_config  # reads the file's sim: (and camera:) without the GCS
+        from hil_sim.server.cli import load_sim_config  # reads the file's sim: (and camera:) without the GCS
 
         assert load_sim_config(path) == load_with_sim(path)[1]
 

@@ -26,7 +26,7 @@ from gcs.perception import (
     parse_camera,
 )
 from gcs.perception.recording import read_recording
-from hil_sim.camera_stream import CMD_START, CameraStreamServer
+from hil_sim.server.camera_stream import CMD_START, CameraStreamServer
 
 SPEC = test_camera(width_px=80, height_px=60)
 

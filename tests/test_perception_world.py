@@ -24,7 +24,7 @@ from gcs.perception import (
     PerceptionPipeline,
 )
 from gcs.perception.detector import REJECT_SIZE_LARGE
-from hil_sim.camera import CameraRenderer, camera_pose_world, load_egl_plugin
+from hil_sim.physics.camera import CameraRenderer, camera_pose_world, load_egl_plugin
 
 SPEC = test_camera()
 BLOB = BlobConfig()

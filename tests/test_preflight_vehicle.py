@@ -13,10 +13,10 @@ import pytest
 
 from aerocommon import frames
 from gcs.autopilot import PX4
+from gcs.flight.preflight import VehicleFacts, anchor_offset, check_vehicle
 from gcs.mission import load_mission
 from gcs.mission.schema import Mission, parse_mission
-from gcs.preflight import VehicleFacts, anchor_offset, check_vehicle
-from gcs.vehicle_state import VehicleStateTracker
+from gcs.vehicle.state import VehicleStateTracker
 from mavlink_dialect.codec import dialect
 
 ROOT = Path(__file__).resolve().parents[1]

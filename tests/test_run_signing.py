@@ -22,7 +22,7 @@ from gcs.link.connection import MavConnection
 from gcs.mission.errors import MissionFileError
 from gcs.mission.link_config import apply_signing, check_link
 from gcs.mission.schema import load_mission
-from hil_sim.signing import signing_from_args
+from hil_sim.server.signing import signing_from_args
 from mavlink_dialect.codec import SigningKeyError
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -63,7 +63,7 @@ def test_that_an_mpc_exception_in_flight_holds_then_lands_and_exits_1(tmp_path: 
 
 
 def test_that_a_failure_in_the_io_layer_still_holds_then_lands(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from gcs.command_executor import CommandExecutor
+    from gcs.flight.executor import CommandExecutor
 
     real_execute = CommandExecutor.execute
     calls = {"n": 0}

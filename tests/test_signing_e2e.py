@@ -15,8 +15,8 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil
 
-from hil_sim.server import SimServer
-from hil_sim.signing import SIGN_NON_USB, SimSigning
+from hil_sim.server.server import SimServer
+from hil_sim.server.signing import SIGN_NON_USB, SimSigning
 from mavlink_dialect import jamming_gripper as mav
 from mavlink_dialect.codec import SigningKeyError, load_signing_key
 

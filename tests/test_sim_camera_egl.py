@@ -1,7 +1,7 @@
 """The simulator camera's EGL fast path: pybullet's eglRenderer shadow-map pass is switched off.
 
 pybullet 3.2.7's EGL plugin ignores ``shadow=0`` and clears a 4096x4096 shadow-depth texture on
-every frame (about 50 ms of the 60 ms a 320x240 frame cost here). ``hil_sim.camera`` clears the
+every frame (about 50 ms of the 60 ms a 320x240 frame cost here). ``hil_sim.physics.camera`` clears the
 plugin's ``useShadowMap`` flag after loading it; this test fails if a pybullet upgrade moves the flag,
 so the regression is seen here and not as a ten-times slower simulator.
 """
@@ -13,7 +13,7 @@ import importlib.util
 import pybullet as p
 import pytest
 
-from hil_sim import camera
+from hil_sim.physics import camera
 
 
 @pytest.fixture(name="egl_client")

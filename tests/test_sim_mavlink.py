@@ -19,11 +19,11 @@ from typing import Any
 import pytest
 
 from aerocommon.px4 import Px4Mode
-from hil_sim.autopilot import AutopilotConfig
-from hil_sim.autopilot_gripper import RESULT_CANCELLED
-from hil_sim.config import FaultsConfig, SimConfig, VehicleParams
-from hil_sim.realism_config import RealismConfig
-from hil_sim.server import SimServer
+from hil_sim.config.realism import RealismConfig
+from hil_sim.config.sim import FaultsConfig, SimConfig, VehicleParams
+from hil_sim.px4.autopilot import AutopilotConfig
+from hil_sim.px4.gripper_commands import RESULT_CANCELLED
+from hil_sim.server.server import SimServer
 from mavlink_dialect import jamming_gripper as mav
 from mavlink_dialect.codec import MavCodec
 
@@ -528,7 +528,7 @@ class TestMavutilClient:
     @pytest.mark.slow
     @pytest.mark.parametrize("preset", ["ideal", "px4"])
     async def test_that_mavutil_flies_offboard_grabs_releases_lands_and_disarms(self, preset: str) -> None:
-        from hil_sim.realism_config import RealismConfig
+        from hil_sim.config.realism import RealismConfig
 
         peer = Peer()
         port = peer.port
@@ -582,7 +582,7 @@ class TestCli:
     def test_that_a_bad_mission_file_exits_2_with_a_message(self, tmp_path, capsys) -> None:
         import argparse
 
-        from hil_sim.cli import main
+        from hil_sim.server.cli import main
 
         bad = tmp_path / "bad.yaml"
         bad.write_text("version: 1\nsim: [not, a, mapping\n")

@@ -11,12 +11,12 @@ from types import SimpleNamespace
 import pytest
 
 from aerocommon.px4 import Px4Mode
-from hil_sim.clock import SimClock
-from hil_sim.commander import Commander, CommanderInput
-from hil_sim.config import FaultsConfig
-from hil_sim.faults import LinkFaults
-from hil_sim.flight_stack import IdleSetpoint, TrajectorySetpoint
-from hil_sim.setpoint_decoding import SetpointRejected, convert_attitude_target, convert_position_target
+from hil_sim.config.sim import FaultsConfig
+from hil_sim.px4.commander import Commander, CommanderInput
+from hil_sim.px4.flight_stack import IdleSetpoint, TrajectorySetpoint
+from hil_sim.px4.setpoint_decoding import SetpointRejected, convert_attitude_target, convert_position_target
+from hil_sim.server.clock import SimClock
+from hil_sim.server.faults import LinkFaults
 
 ACCEPTED, TEMP_REJECTED = 0, 1
 NAN = float("nan")
@@ -290,7 +290,7 @@ def test_that_a_grant_between_physics_steps_is_echoed_with_the_granted_time() ->
 
 
 def test_that_unknown_autopilot_params_are_refused_by_name() -> None:
-    from hil_sim.autopilot import AutopilotConfig
+    from hil_sim.px4.autopilot import AutopilotConfig
 
     with pytest.raises(ValueError, match="COM_OF_LOS_T"):
         AutopilotConfig(params={"COM_OF_LOS_T": 1.0})
@@ -300,7 +300,7 @@ def test_that_the_fast_telemetry_conversions_equal_gcs_frames() -> None:
     import numpy as np
 
     from aerocommon.frames import euler_from_quat, quat_enu_flu_to_ned_frd
-    from hil_sim.autopilot_streams import euler_fast, q_enu_flu_to_ned_frd_fast
+    from hil_sim.px4.streams import euler_fast, q_enu_flu_to_ned_frd_fast
 
     rng = np.random.default_rng(0)
     for _ in range(200):

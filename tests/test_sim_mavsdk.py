@@ -46,10 +46,10 @@ async def _run_client(*args: str) -> dict:
 @pytest.mark.slow
 @pytest.mark.parametrize("preset", ["ideal", "px4"])
 async def test_that_mavsdk_flies_offboard_grabs_releases_lands_and_disarms(preset: str) -> None:
-    from hil_sim.autopilot import AutopilotConfig
-    from hil_sim.config import SimConfig, VehicleParams
-    from hil_sim.realism_config import RealismConfig
-    from hil_sim.server import SimServer
+    from hil_sim.config.realism import RealismConfig
+    from hil_sim.config.sim import SimConfig, VehicleParams
+    from hil_sim.px4.autopilot import AutopilotConfig
+    from hil_sim.server.server import SimServer
 
     port = _free_udp_port()
     ap = AutopilotConfig(params={"PD_GRIPPER_TO": 1.0})
@@ -80,7 +80,7 @@ async def test_that_mavsdk_flies_offboard_grabs_releases_lands_and_disarms(prese
 
 @pytest.mark.slow
 async def test_that_mavsdk_connects_on_px4_sitl_default_ports() -> None:
-    from hil_sim.server import SimServer
+    from hil_sim.server.server import SimServer
 
     try:
         for port in (14580, 18570, 14540):

@@ -9,8 +9,7 @@ import pybullet as p
 import pytest
 from pydantic import ValidationError
 
-from hil_sim.airframe import Airframe, Mixer, _allocation
-from hil_sim.config import (
+from hil_sim.config.sim import (
     BoxObstacle,
     CylinderObstacle,
     LoadCellConfig,
@@ -20,9 +19,10 @@ from hil_sim.config import (
     WindConfig,
     WorldConfig,
 )
-from hil_sim.flight_stack import AttitudeSetpoint, TrajectorySetpoint
-from hil_sim.sensors import LoadCell
-from hil_sim.simulation import Simulation
+from hil_sim.physics.airframe import Airframe, Mixer, _allocation
+from hil_sim.physics.sensors import LoadCell
+from hil_sim.physics.simulation import Simulation
+from hil_sim.px4.flight_stack import AttitudeSetpoint, TrajectorySetpoint
 
 NAN = float("nan")
 # The paper's Table 1 (identified closed-loop lags of the authors' simulated vehicle).

@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from hil_sim.config import GripperMountConfig, PayloadConfig, SimConfig
-from hil_sim.flight_stack import AttitudeSetpoint, TrajectorySetpoint
-from hil_sim.gripper import GripperState, UgGripper, UgParams
-from hil_sim.membrane import equilibrium_penetration
-from hil_sim.simulation import Simulation
+from hil_sim.config.sim import GripperMountConfig, PayloadConfig, SimConfig
+from hil_sim.physics.gripper import GripperState, UgGripper, UgParams
+from hil_sim.physics.membrane import equilibrium_penetration
+from hil_sim.physics.simulation import Simulation
+from hil_sim.px4.flight_stack import AttitudeSetpoint, TrajectorySetpoint
 
 NAN = float("nan")
 LEVEL = (1.0, 0.0, 0.0, 0.0)

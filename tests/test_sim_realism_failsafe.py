@@ -7,11 +7,11 @@ from typing import Any
 import pytest
 
 from aerocommon.px4 import Px4Mode
-from hil_sim.autopilot import Autopilot, AutopilotConfig
-from hil_sim.config import SimConfig
-from hil_sim.flight_stack import TrajectorySetpoint
-from hil_sim.realism_config import RealismConfig
-from hil_sim.simulation import Simulation
+from hil_sim.config.realism import RealismConfig
+from hil_sim.config.sim import SimConfig
+from hil_sim.physics.simulation import Simulation
+from hil_sim.px4.autopilot import Autopilot, AutopilotConfig
+from hil_sim.px4.flight_stack import TrajectorySetpoint
 from mavlink_dialect import jamming_gripper as mav
 
 GCS = mav.MAVLink(None, srcSystem=255, srcComponent=190)

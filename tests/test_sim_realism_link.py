@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from test_sim_mavlink import lockstep_sim, run
 
-from hil_sim.config import SimConfig, VehicleParams
-from hil_sim.realism_config import RealismConfig
+from hil_sim.config.realism import RealismConfig
+from hil_sim.config.sim import SimConfig, VehicleParams
 from mavlink_dialect import jamming_gripper as mav
 
 _R = 6_378_137.0

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from hil_sim.autopilot import Autopilot
-from hil_sim.autopilot_streams import VehicleSnapshot
-from hil_sim.config import SimConfig
-from hil_sim.flight_stack import AttitudeSetpoint
-from hil_sim.link_rate import LinkRateLimiter
-from hil_sim.realism import (
+from hil_sim.config.realism import EstimatorRealism, EstimatorReset, GripperRealism, PropulsionRealism, RealismConfig
+from hil_sim.config.sim import SimConfig
+from hil_sim.physics.simulation import Simulation
+from hil_sim.px4.autopilot import Autopilot
+from hil_sim.px4.flight_stack import AttitudeSetpoint
+from hil_sim.px4.realism import (
     EstimatorModel,
     GripperBetaEstimate,
     HoverThrustEstimator,
@@ -22,8 +22,8 @@ from hil_sim.realism import (
     mixer_command,
     thrust_fraction,
 )
-from hil_sim.realism_config import EstimatorRealism, EstimatorReset, GripperRealism, PropulsionRealism, RealismConfig
-from hil_sim.simulation import Simulation
+from hil_sim.px4.streams import VehicleSnapshot
+from hil_sim.server.link_rate import LinkRateLimiter
 
 
 def _snap(t: float, z: float = 0.0, vz: float = 0.0) -> VehicleSnapshot:

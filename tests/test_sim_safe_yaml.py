@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from aerocommon.safe_yaml import YamlInputError
-from hil_sim.cli import load_sim_config
+from hil_sim.server.cli import load_sim_config
 
 BOMB = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
     f"{c}: &{c} [{', '.join(['*' + p] * 10)}]\n" for p, c in zip("abcdefgh", "bcdefghi", strict=True))

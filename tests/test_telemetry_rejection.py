@@ -9,8 +9,8 @@ import pytest
 from test_vehicle_commands import vehicle_and_autopilot
 
 from gcs.link.errors import LinkTimeout
-from gcs.telemetry_checks import param_reject_reason, reject_reason
-from gcs.vehicle_state import VehicleStateTracker
+from gcs.vehicle.plausibility import param_reject_reason, reject_reason
+from gcs.vehicle.state import VehicleStateTracker
 from mavlink_dialect.codec import MavCodec, dialect
 
 PX4 = MavCodec(1, 1)

@@ -1,4 +1,4 @@
-"""Issue 11, item 4: the final descent near obstacles (gcs.mission.guidance), without flying.
+"""Issue 11, item 4: the final descent near obstacles (gcs.planner.guidance), without flying.
 
 The MPC is the real compiled one (cached); the geometry is the tight-space test missions'.
 """
@@ -9,10 +9,10 @@ from pathlib import Path
 
 import pytest
 
-from gcs.mission.build import mpc_config, mpc_obstacles
-from gcs.mission.guidance import Guidance
 from gcs.mission.schema import Mission, load_mission
 from gcs.mpc import TrajectoryMpc, costs, select_obstacles
+from gcs.planner.build import mpc_config, mpc_obstacles
+from gcs.planner.guidance import Guidance
 
 DATA = Path(__file__).resolve().parent / "data" / "missions"
 

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from gcs.link import MavConnection
-from gcs.timesync import TimesyncClient, TimesyncEstimator
-from hil_sim.config import SimConfig
-from hil_sim.server import SimServer
-from hil_sim.timesync import CompanionClock, CompanionClockConfig, timesync_answer
+from gcs.link.timesync import TimesyncClient, TimesyncEstimator
+from hil_sim.config.sim import SimConfig
+from hil_sim.px4.timesync import CompanionClock, CompanionClockConfig, timesync_answer
+from hil_sim.server.server import SimServer
 from mavlink_dialect import jamming_gripper as mav
 
 OFFSET_S, DRIFT_PPM = 4321.25, 350.0

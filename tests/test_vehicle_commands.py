@@ -21,7 +21,7 @@ from gcs.link import (
     UdpTransport,
     open_transport,
 )
-from gcs.vehicle import Vehicle
+from gcs.vehicle.proxy import Vehicle
 from mavlink_dialect.codec import dialect
 
 ACCEPTED = dialect.MAV_RESULT_ACCEPTED

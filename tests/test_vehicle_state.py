@@ -10,7 +10,7 @@ import pytest
 from aerocommon import frames
 from aerocommon.px4 import Px4Mode
 from gcs.autopilot import FlightMode
-from gcs.vehicle_state import VehicleStateTracker
+from gcs.vehicle.state import VehicleStateTracker
 from mavlink_dialect.codec import MavCodec, dialect
 
 
@@ -70,7 +70,7 @@ class TestVehicleStateTracker:
         _feed(t, px4, px4.mav.local_position_ned_encode(1_000, 0, 0, 0, 0, 0, 0))
         _feed(t, px4, px4.mav.ug_gripper_status_encode(1_000_000, 0.0, 1.0, 0.0, 0, 0, 0))
         _feed(t, other, other.mav.local_position_ned_encode(1_000, 0, 0, 0, 0, 0, 0))
-        assert t.heard == 2 and t.state.heartbeats == 0  # the link watchdog's input (gcs.flight)
+        assert t.heard == 2 and t.state.heartbeats == 0  # the link watchdog's input (gcs.flight.flight)
 
     def test_that_landed_state_and_gripper_status_are_tracked(self, px4) -> None:
         t = VehicleStateTracker()

@@ -8,7 +8,7 @@ import pytest
 
 from aerocommon.px4 import Px4Mode
 from gcs.link import LinkTimeout, MavConnection, UdpTransport, open_transport
-from gcs.vehicle import Vehicle
+from gcs.vehicle.proxy import Vehicle
 from mavlink_dialect.codec import dialect
 
 

@@ -1,6 +1,6 @@
 """The RGB-D camera's optics and mount: what the simulator renders with and the GCS assumes.
 
-One `CameraConfig` describes both the simulator's camera (`hil_sim.camera`) and what the GCS
+One `CameraConfig` describes both the simulator's camera (`hil_sim.physics.camera`) and what the GCS
 assumes about the real one, so the two cannot disagree; it lives in the neutral layer because
 both ends read it. (The MPC keeps its own, smaller view of the camera, field of view and mount for
 its perception cost, in `gcs.mpc.MpcCameraConfig`.)

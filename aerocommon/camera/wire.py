@@ -1,6 +1,6 @@
 """RGB-D camera frame and its wire encoding (the one module both ends import).
 
-The simulator's stream server (`hil_sim.camera_stream`), the GCS stream client and the
+The simulator's stream server (`hil_sim.server.camera_stream`), the GCS stream client and the
 replay recorder (`gcs.perception.sources`) all use `encode_frame` / `FrameHeader.unpack`,
 so the format lives here only.
 
@@ -31,7 +31,7 @@ width x height or above `MAX_PIXELS`, fx/fy not finite > 0, cx/cy off the image,
 A recording (`gcs.perception.sources.FrameRecorder`) is these frames back to back in one file.
 
 The stream's client -> server requests (START/STOP, `REQUEST_STRUCT`) are defined here too and
-documented with the stream protocol in `hil_sim.camera_stream`.
+documented with the stream protocol in `hil_sim.server.camera_stream`.
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ __all__ = [
 
 
 class LinkError(Exception):
-    """Base of every error raised by the transports, ``gcs.link`` and ``gcs.vehicle``."""
+    """Base of every error raised by the transports, ``gcs.link`` and ``gcs.vehicle.proxy``."""
 
 
 class LinkUrlError(LinkError, ValueError):

@@ -34,7 +34,7 @@ from gcs.force.tracker import ForceTracker, StiffnessEstimator
 
 __all__ = ["ForceCommand", "ForceController", "ForcePhase"]
 
-_GRIPPER_CLOSED = 2   # UG_GRIPPER_STATE_CLOSED / hil_sim.gripper.GripperState.CLOSED
+_GRIPPER_CLOSED = 2   # UG_GRIPPER_STATE_CLOSED / hil_sim.physics.gripper.GripperState.CLOSED
 
 
 class ForcePhase(StrEnum):

@@ -3,7 +3,7 @@
 ``link: {require_signing: true, signing_key_file: keys/vehicle.key}`` makes `aerograsp run` sign
 everything it sends and refuse unsigned frames, as ``--signing-key FILE --require-signing`` does; a
 relative key path is resolved against the mission file's folder. `check_link` (called by
-`validate` and `run` alike, `gcs.mission.commands`; not by `load_mission`, so a flight log's copy of
+`validate` and `run` alike, `gcs.flight.commands`; not by `load_mission`, so a flight log's copy of
 the mission still reads without the key) reads the key file as the link will: it
 must exist, hold 32 raw bytes or 64 hex characters and be private (no group/other access), see
 docs/signing.md. The command line wins over the file for the key; signing is required when either

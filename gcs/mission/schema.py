@@ -23,17 +23,17 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from gcs.control import XyCascadeConfig
-from gcs.mission._components import (
+from gcs.mission.components import (
     BlobConfig,
     ForceControlConfig,
     MpcConfig,
     TrackerConfig,
 )
 from gcs.mission.errors import MissionFileError, from_validation_error
-from gcs.mission.geometry import inside_any, reachable
 from gcs.mission.link_config import Link
 from gcs.mission.safe_yaml import check_values, load_yaml_file
 from gcs.perception.config import MissionCameraConfig
+from gcs.planner.geometry import inside_any, reachable
 
 __all__ = [
     "SUPPORTED_VERSION",
@@ -225,7 +225,7 @@ class Mission(_Model):
     control: Control = Field(default_factory=Control, description="Low-level control mode, tare, capacity.")
     link: Link = Field(default_factory=Link, description="MAVLink signing: require_signing, signing_key_file "
                        "(relative to the mission file); default: as the command line says.")
-    # kept raw: the simulator's own model (hil_sim.config.SimConfig) validates it at the composition
+    # kept raw: the simulator's own model (hil_sim.config.sim.SimConfig) validates it at the composition
     # root (gcs.composition.sim_config), so the mission format does not import the simulator
     sim: dict[str, Any] | None = Field(None, description="Simulator world and ground truth (hil_sim's "
                                        "SimConfig); None for a real vehicle.")

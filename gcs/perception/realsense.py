@@ -3,7 +3,7 @@
 Colour (RGB8) and depth (Z16) streams at one D435 mode (`D435_MODES`), depth aligned to colour by
 librealsense (`rs.align`, the same maths as `align_depth_to_color` here, which the tests check on
 synthetic frames), the colour stream's intrinsics read from the device. Frames are stamped on
-arrival with the host's monotonic clock (`time_base` "companion"); `gcs.frame_feed` puts them on
+arrival with the host's monotonic clock (`time_base` "companion"); `gcs.flight.frame_feed` puts them on
 vehicle time through TIMESYNC. Without the package the constructor raises `CameraSourceError`
 naming the extra to install; without a device (or with the wrong serial) `start()` does.
 """

@@ -83,9 +83,9 @@ def _fmt(row: dict[str, str]) -> str:
 
 def main(args: argparse.Namespace) -> int:
     """`aerograsp replay LOG_DIR`."""
-    from gcs.mission.build import perception_config  # the mission layer: only for the command
     from gcs.mission.errors import MissionFileError
     from gcs.mission.schema import load_mission
+    from gcs.planner.build import perception_config  # the mission layer: only for the command
 
     log_dir = Path(args.log_dir)
     try:

@@ -2,7 +2,7 @@
 
 Every source speaks `FrameSource`: `start()` / `stop()` streaming, `await read_frame()` for the next
 frame (None at the end of the stream), `aclose()`; `async for frame in source` starts it and reads
-until the end. The GCS (`gcs.app`) uses only this protocol and builds a source with
+until the end. The GCS (`gcs.flight.app`) uses only this protocol and builds a source with
 `make_frame_source(parse_camera("sim" | "realsense:SERIAL" | "replay:DIR"))`, so a new camera is
 one class plus one case there.
 
@@ -11,10 +11,10 @@ one class plus one case there.
 - `ReplaySource`: a flight's recorded frames (`gcs.perception.recording`, `--record-camera`).
 - `RealSenseSource` (`gcs.perception.realsense`): an Intel RealSense via `pyrealsense2` (hardware
   only; without the package or a device it raises `CameraSourceError` saying so).
-- `none` (no class): the mission flies on its prior alone; `gcs.flight` handles it.
+- `none` (no class): the mission flies on its prior alone; `gcs.flight.flight` handles it.
 
 This is the IO edge: the pipeline behind it only sees frames stamped with vehicle time (see
-`time_base` and `gcs.timesync`).
+`time_base` and `gcs.link.timesync`).
 """
 
 from __future__ import annotations
@@ -71,7 +71,7 @@ class FrameSource(Protocol):
     """A camera: start/stop streaming, read the next frame, close.
 
     `time_base` says which clock the frames' `t_us` is on: "vehicle" (used as is) or "companion"
-    (the GCS host's clock; `gcs.frame_feed` maps it to vehicle time through TIMESYNC).
+    (the GCS host's clock; `gcs.flight.frame_feed` maps it to vehicle time through TIMESYNC).
     """
 
     time_base: TimeBase

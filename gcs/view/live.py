@@ -101,14 +101,14 @@ class LiveView:
 
 
 def attach(flight: Any, listen: str | None, solids: list[dict[str, Any]] | None = None) -> LiveView:
-    """A LiveView wired to a `gcs.flight.Flight`: its operator commands take the Ctrl-C path.
+    """A LiveView wired to a `gcs.flight.flight.Flight`: its operator commands take the Ctrl-C path.
 
     LAND: `OperatorAbort` to the runner, exactly what the first Ctrl-C does (abort_land: the vehicle
     lands, the log is written, exit 1). HOLD: the same abort, and the flight stops sending the
     runner's setpoints and commands and asks the autopilot to hold position once (`flight.operator_hold`),
     as when a pilot takes over; the run ends when the abort phase times out or the vehicle lands.
     """
-    from gcs.mission import events as ev
+    from gcs.planner import events as ev
 
     def control(action: str) -> str:
         runner = flight.runner

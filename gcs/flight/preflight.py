@@ -1,0 +1,196 @@
+"""Preflight that reads the vehicle (sans-IO): frame anchoring, failsafe parameters, RC, estimator, battery.
+
+Theory of operation
+-------------------
+`VehicleFacts` folds the telemetry preflight needs (SYS_STATUS, BATTERY_STATUS, RC_CHANNELS,
+ESTIMATOR_STATUS) as it arrives; the IO layer (`gcs.flight.flight.Flight.preflight`) feeds it, reads the
+profile's parameters, then calls `check_vehicle` (rules -> problems that refuse the flight, and the
+lines it prints and logs) and `anchor_offset` (mission frame contract, DESIGN.md):
+  origin: home      the body's local position at preflight maps to `home.position_m` (gripper on the
+                    ground, so the body stands `vehicle.rest_height_m` above it on its squashed
+                    membrane): offset = home - local.
+  origin: geodetic  the autopilot's GPS_GLOBAL_ORIGIN, placed in the mission frame by a local tangent
+                    plane around the mission's origin, is the offset; the vehicle must then be within
+                    `home.tolerance_m` of home in xy, or preflight refuses.
+The offset goes to `VehicleStateTracker.anchor`, the one ENU boundary; nothing else shifts.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from gcs.autopilot import AutopilotProfile, ParamKey
+from gcs.mission.schema import GeodeticOrigin, Mission
+from mavlink_dialect.codec import dialect
+
+__all__ = ["FACT_TYPES", "VEHICLE_PARAM_KEYS", "Anchor", "VehicleFacts", "anchor_offset", "check_vehicle"]
+
+# read besides the profile's `preflight_params` (which the mission runner checks itself)
+VEHICLE_PARAM_KEYS = (ParamKey.OFFBOARD_LOSS_ACTION, ParamKey.DATALINK_LOSS_ACTION, ParamKey.RC_LOSS_ACTION)
+FACT_TYPES = ("SYS_STATUS", "BATTERY_STATUS", "RC_CHANNELS", "ESTIMATOR_STATUS")
+_EARTH_RADIUS_M = 6_371_000.0  # PX4's map projection (CONSTANTS_RADIUS_OF_EARTH): a sphere, as the autopilot uses
+MIN_BATTERY_PCT = 30.0  # refuse below: a grasp mission needs hover time for retries and the return
+# PX4 data-link-loss action NAV_DLL_ACT: 0 disabled, 1 hold, 2 return, 3 land, 5 terminate, 6 disarm
+_DLL_NAMES = {0: "disabled", 1: "hold", 2: "return", 3: "land", 5: "terminate", 6: "disarm"}
+# PX4 offboard-loss action COM_OBL_RC_ACT: 0 position, 1 altitude, 2 manual, 3 return, 4 land, 5 hold,
+# 6 terminate, 7 disarm; 0-2 need RC (else PX4 falls back to its RC-loss action)
+_OBL_NAMES = {0: "position", 1: "altitude", 2: "manual", 3: "return", 4: "land", 5: "hold", 6: "terminate",
+              7: "disarm"}
+_ESTIMATOR_NEEDED = (dialect.ESTIMATOR_ATTITUDE | dialect.ESTIMATOR_VELOCITY_HORIZ | dialect.ESTIMATOR_VELOCITY_VERT
+                     | dialect.ESTIMATOR_POS_HORIZ_REL | dialect.ESTIMATOR_POS_VERT_ABS)
+_ESTIMATOR_BAD = dialect.ESTIMATOR_GPS_GLITCH | dialect.ESTIMATOR_ACCEL_ERROR
+_SYS_NEEDED = dialect.MAV_SYS_STATUS_SENSOR_3D_GYRO | dialect.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+
+
+@dataclass(slots=True)
+class VehicleFacts:
+    """What preflight learned from telemetry (None: never received)."""
+
+    battery_pct: float | None = None
+    battery_v: float | None = None
+    sensors_present: int | None = None
+    sensors_health: int | None = None
+    estimator_flags: int | None = None
+    rc_channels: int | None = None  # RC_CHANNELS.chancount (0: no receiver)
+    rc_rssi: int | None = None
+    types: set[str] = field(default_factory=set)
+
+    def handle(self, msg: Any) -> None:  # a decoded MAVLink message (IO edge: fields by type)
+        t = msg.get_type()
+        self.types.add(t)
+        if t == "SYS_STATUS":
+            self.sensors_present, self.sensors_health = msg.onboard_control_sensors_present, msg.onboard_control_sensors_health
+            if msg.battery_remaining >= 0:
+                self.battery_pct = float(msg.battery_remaining)
+            if msg.voltage_battery not in (0, 65535):
+                self.battery_v = msg.voltage_battery * 1e-3
+        elif t == "BATTERY_STATUS" and msg.battery_remaining >= 0:
+            self.battery_pct = float(msg.battery_remaining)
+        elif t == "RC_CHANNELS":
+            self.rc_channels, self.rc_rssi = int(msg.chancount), int(msg.rssi)
+        elif t == "ESTIMATOR_STATUS":
+            self.estimator_flags = int(msg.flags)
+
+    @property
+    def rc_present(self) -> bool | None:
+        """An RC receiver with channels (RC_CHANNELS) or reported by SYS_STATUS; None if neither says."""
+        if self.rc_channels is not None:
+            return self.rc_channels > 0
+        if self.sensors_present is not None:
+            bit = dialect.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
+            return bool(self.sensors_present & bit and (self.sensors_health or 0) & bit)
+        return None
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"battery_pct": self.battery_pct, "battery_v": self.battery_v, "rc_present": self.rc_present,
+                "estimator_flags": self.estimator_flags, "sensors_present": self.sensors_present,
+                "sensors_health": self.sensors_health, "messages": sorted(self.types)}
+
+
+def check_vehicle(facts: VehicleFacts, params: dict[str, float], profile: AutopilotProfile, *,
+                  datalink_action_required: bool = True) -> tuple[list[str], list[str]]:
+    """(problems that refuse the flight, lines to print and log).
+
+    `datalink_action_required`: a disabled data-link-loss action refuses (a vehicle over `--connect`);
+    the embedded simulator, whose parameters the mission cannot set, only gets a warning line.
+    """
+    problems: list[str] = []
+    lines: list[str] = []
+
+    def param(key: ParamKey) -> tuple[str, float | None]:
+        try:
+            name = profile.param_name(key)
+        except KeyError:
+            return key.value, None
+        return name, params.get(name)
+
+    name, dll = param(ParamKey.DATALINK_LOSS_ACTION)
+    if dll is None:
+        lines.append(f"{name}: not readable (data-link-loss action unknown)")
+    else:
+        lines.append(f"{name} = {dll:g} ({_DLL_NAMES.get(int(dll), '?')})")
+        if int(dll) == 0 and datalink_action_required:
+            problems.append(f"{name} = 0: the data-link-loss failsafe is disabled; set it to hold, return or land")
+        elif int(dll) == 0:
+            lines.append(f"warning: {name} = 0 (data-link-loss failsafe disabled); a vehicle would be refused")
+        elif int(dll) in (5, 6):
+            problems.append(f"{name} = {dll:g} ({_DLL_NAMES[int(dll)]}): a link loss would drop the vehicle")
+    name, obl = param(ParamKey.OFFBOARD_LOSS_ACTION)
+    rc = facts.rc_present
+    lines.append(f"RC receiver: {'present' if rc else 'absent' if rc is False else 'unknown'}")
+    if obl is None:
+        lines.append(f"{name}: not readable (offboard-loss action unknown)")
+    else:
+        lines.append(f"{name} = {obl:g} ({_OBL_NAMES.get(int(obl), '?')})")
+        if int(obl) in (6, 7):
+            problems.append(f"{name} = {obl:g} ({_OBL_NAMES[int(obl)]}): losing the GCS's setpoints would drop "
+                            "the vehicle; use hold (5) or land (4)")
+        elif int(obl) in (0, 1, 2) and rc is False:
+            lines.append(f"note: {name} = {obl:g} needs RC; without it the autopilot uses its RC-loss action")
+    name, rcl = param(ParamKey.RC_LOSS_ACTION)
+    lines.append(f"{name} = {rcl:g}" if rcl is not None else f"{name}: not readable")
+    if facts.estimator_flags is not None:
+        f = facts.estimator_flags
+        ok = (f & _ESTIMATOR_NEEDED) == _ESTIMATOR_NEEDED and not f & _ESTIMATOR_BAD
+        lines.append(f"estimator (ESTIMATOR_STATUS): flags {f:#x} {'ok' if ok else 'NOT OK'}")
+        if not ok:
+            problems.append(f"estimator not healthy (ESTIMATOR_STATUS flags {f:#x}: needs attitude, velocity and "
+                            "position, no GPS glitch or accelerometer error)")
+    elif facts.sensors_health is not None and facts.sensors_present is not None:
+        ok = (facts.sensors_health & _SYS_NEEDED) == _SYS_NEEDED
+        lines.append(f"estimator (SYS_STATUS gyro/accel health): {'ok' if ok else 'NOT OK'}")
+        if not ok:
+            problems.append("estimator not healthy: SYS_STATUS reports the gyro or accelerometer unhealthy")
+    else:
+        problems.append("no estimator health: neither ESTIMATOR_STATUS nor SYS_STATUS arrived")
+    if facts.battery_pct is None:
+        lines.append("battery: unknown")
+    else:
+        volts = f", {facts.battery_v:.2f} V" if facts.battery_v is not None else ""
+        lines.append(f"battery: {facts.battery_pct:.0f} %{volts}")
+        if facts.battery_pct < MIN_BATTERY_PCT:
+            problems.append(f"battery at {facts.battery_pct:.0f} %, below {MIN_BATTERY_PCT:.0f} %")
+    return problems, lines
+
+
+@dataclass(frozen=True, slots=True)
+class Anchor:
+    """The mission frame's offset from the autopilot's local ENU frame, or why there is none."""
+
+    offset_enu_m: tuple[float, float, float] | None
+    problem: str | None = None
+    line: str = ""
+
+
+def _tangent_enu(origin: GeodeticOrigin, lat_deg: float, lon_deg: float, alt_m: float) -> tuple[float, float, float]:
+    east = math.radians(lon_deg - origin.lon_deg) * _EARTH_RADIUS_M * math.cos(math.radians(origin.lat_deg))
+    north = math.radians(lat_deg - origin.lat_deg) * _EARTH_RADIUS_M
+    return east, north, alt_m - origin.alt_m
+
+
+def anchor_offset(m: Mission, local_body_enu_m: tuple[float, float, float],
+                  gps_origin: tuple[float, float, float] | None) -> Anchor:
+    """The offset for `VehicleStateTracker.anchor` per `m.frame.origin` (see the module doc)."""
+    hx, hy, hz = m.home.position_m
+    lx, ly, lz = local_body_enu_m
+    if not all(math.isfinite(v) for v in local_body_enu_m):
+        return Anchor(None, f"no finite local position to anchor the mission frame (got {local_body_enu_m})")
+    origin = m.frame.origin
+    if origin == "home":
+        off = (hx - lx, hy - ly, hz + m.vehicle.rest_height_m - lz)
+        return Anchor(off, None, f"frame: origin home, local ({lx:.2f}, {ly:.2f}, {lz:.2f}) m -> home; "
+                                 f"offset ({off[0]:.2f}, {off[1]:.2f}, {off[2]:.2f}) m")
+    assert isinstance(origin, GeodeticOrigin)
+    if gps_origin is None:
+        return Anchor(None, "frame origin is geodetic but the autopilot sent no GPS_GLOBAL_ORIGIN")
+    off = _tangent_enu(origin, *gps_origin)
+    px, py = lx + off[0], ly + off[1]
+    d = math.hypot(px - hx, py - hy)
+    line = (f"frame: geodetic origin, autopilot origin at ({off[0]:.2f}, {off[1]:.2f}, {off[2]:.2f}) m; "
+            f"vehicle at ({px:.2f}, {py:.2f}) m, {d:.2f} m from home")
+    if d > m.home.tolerance_m:
+        return Anchor(None, f"vehicle is {d:.2f} m from home {list(m.home.position_m[:2])} in xy "
+                            f"(at [{px:.2f}, {py:.2f}]), more than home.tolerance_m = {m.home.tolerance_m:g} m", line)
+    return Anchor(off, None, line)

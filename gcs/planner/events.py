@@ -1,0 +1,262 @@
+"""Planner events (what happened) and commands (what the IO layer must do).
+
+Events drive the FSM (`fsm.py`); every event carries the vehicle time `t_s` at which the runner
+observed it. Commands are what `MissionRunner.step` returns; the asyncio layer (`gcs/flight/app.py`)
+executes them through the vehicle proxy and reports refusals back as `CommandRejected` events.
+All positions and velocities are world ENU, yaw ENU from +x counter-clockwise, SI units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from gcs.autopilot import FlightMode
+
+__all__ = [
+    # events
+    "Event", "PreflightPassed", "PreflightFailed", "TakeoffReached", "TargetLocked", "TargetLost",
+    "FunnelEntered", "FunnelLeft", "ContactDetected", "ForceSteady", "Jammed", "GraspConfirmed",
+    "GraspRetry", "GraspFailed", "AtDropoff", "Released", "AtHome", "Landed", "LinkLost",
+    "CommandRejected", "FailsafeEngaged", "PilotTakeover", "InternalError", "PhaseTimeout", "OperatorAbort",
+    # commands
+    "Command", "Arm", "Disarm", "SetMode", "VelocitySetpoint", "AttitudeThrustSetpoint", "GripperClose",
+    "GripperOpen", "GripperTare", "Land", "Hold",
+]
+
+
+@dataclass(frozen=True, slots=True)
+class Event:
+    """Base of every planner event."""
+
+    t_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class PreflightPassed(Event):
+    """Link, parameters, gripper and camera checks all passed."""
+
+
+@dataclass(frozen=True, slots=True)
+class PreflightFailed(Event):
+    reason: str
+
+
+@dataclass(frozen=True, slots=True)
+class TakeoffReached(Event):
+    altitude_m: float
+
+
+@dataclass(frozen=True, slots=True)
+class TargetLocked(Event):
+    """c_lock went to 1: the camera confirmed the payload."""
+
+    position_m: tuple[float, float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class TargetLost(Event):
+    """No usable detection for longer than the mission's timeout (or never seen at all)."""
+
+    reason: str
+
+
+@dataclass(frozen=True, slots=True)
+class FunnelEntered(Event):
+    """The vehicle is above the target, inside the funnel (25): final descent."""
+
+
+@dataclass(frozen=True, slots=True)
+class FunnelLeft(Event):
+    """Pushed out of the funnel (gust, target update): climb back and re-approach."""
+
+
+@dataclass(frozen=True, slots=True)
+class ContactDetected(Event):
+    """f_m > delta and rising (paper Remark 2): switch zeta to force control."""
+
+    force_n: float
+    speed_m_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class ForceSteady(Event):
+    """|e_f| < c_e1 and |de_f/dt| < c_e2: the gripper close command is sent."""
+
+    force_n: float
+
+
+@dataclass(frozen=True, slots=True)
+class Jammed(Event):
+    """The membrane reports CLOSED (beta below the closed threshold)."""
+
+    beta: float
+
+
+@dataclass(frozen=True, slots=True)
+class GraspConfirmed(Event):
+    mass_kg: float
+
+
+@dataclass(frozen=True, slots=True)
+class GraspRetry(Event):
+    """The weighed mass was too small and an attempt is left: reopen and try again."""
+
+    mass_kg: float
+    attempt: int
+
+
+@dataclass(frozen=True, slots=True)
+class GraspFailed(Event):
+    """The weighed mass was too small on the last attempt."""
+
+    mass_kg: float
+    attempt: int
+
+
+@dataclass(frozen=True, slots=True)
+class AtDropoff(Event):
+    """Over the drop-off centre at release height."""
+
+
+@dataclass(frozen=True, slots=True)
+class Released(Event):
+    """The membrane is open again and the load cell no longer carries the payload."""
+
+
+@dataclass(frozen=True, slots=True)
+class AtHome(Event):
+    """Over the start position."""
+
+
+@dataclass(frozen=True, slots=True)
+class Landed(Event):
+    """On the ground and disarmed (or landed and still)."""
+
+    speed_m_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class LinkLost(Event):
+    silent_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class CommandRejected(Event):
+    """The vehicle refused a command (e.g. SetMode(EXTERNAL)), after the proxy's retries."""
+
+    command: str
+    result: str
+
+
+@dataclass(frozen=True, slots=True)
+class FailsafeEngaged(Event):
+    """The autopilot left the commanded mode on its own (offboard loss, battery, ...)."""
+
+    mode: str  # the FlightMode it went to, or "DISARMED"
+
+
+@dataclass(frozen=True, slots=True)
+class PilotTakeover(Event):
+    """The pilot switched the autopilot to a mode of theirs (RC takeover): the GCS yields at once."""
+
+    mode: str  # the FlightMode the pilot selected
+
+
+@dataclass(frozen=True, slots=True)
+class InternalError(Event):
+    """The GCS itself failed (exception, dead task, non-finite or stale input): hold, then land."""
+
+    reason: str
+
+
+@dataclass(frozen=True, slots=True)
+class PhaseTimeout(Event):
+    phase: str
+    limit_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class LimitExceeded(Event):
+    """A measured value broke a limit of the airframe or a sensor (abort to land).
+
+    kind: the summary's abort_kind (payload_too_heavy, thrust_saturated, load_cell_fault);
+    reason: names the phase, the measured value and the limit.
+    """
+
+    kind: str
+    reason: str
+
+
+@dataclass(frozen=True, slots=True)
+class OperatorAbort(Event):
+    """Ctrl-C or an explicit stop request."""
+
+    reason: str = "operator abort"
+
+
+# ------------------------------------------------------------------------------------------- commands
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """Base of every command to the IO layer."""
+
+
+@dataclass(frozen=True, slots=True)
+class Arm(Command):
+    pass
+
+
+@dataclass(frozen=True, slots=True)
+class Disarm(Command):
+    pass
+
+
+@dataclass(frozen=True, slots=True)
+class SetMode(Command):
+    mode: FlightMode  # EXTERNAL, HOLD, LAND; the vehicle proxy's profile encodes it
+
+
+@dataclass(frozen=True, slots=True)
+class VelocitySetpoint(Command):
+    """Trajectory mode (zeta = 0): world ENU velocity and yaw rate."""
+
+    velocity_m_s: tuple[float, float, float]
+    yaw_rate_rad_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class AttitudeThrustSetpoint(Command):
+    """Force mode (zeta = 1) or `control.low_level: paper`: attitude (FLU roll/pitch from the xy
+    cascade, yaw_rad) and a collective thrust u_T."""
+
+    yaw_rad: float
+    thrust_n: float
+    thrust_normalized: float
+    roll_rad: float = 0.0
+    pitch_rad: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class GripperClose(Command):
+    pass
+
+
+@dataclass(frozen=True, slots=True)
+class GripperOpen(Command):
+    pass
+
+
+@dataclass(frozen=True, slots=True)
+class GripperTare(Command):
+    """Zero the load cell (UG_GRIPPER_ACTION_TARE), sent in hover before the final descent."""
+
+
+@dataclass(frozen=True, slots=True)
+class Land(Command):
+    pass
+
+
+@dataclass(frozen=True, slots=True)
+class Hold(Command):
+    pass

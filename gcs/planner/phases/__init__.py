@@ -1,0 +1,1 @@
+"""The phase handlers of the planner (free flight and grasp), each taking a narrow context."""

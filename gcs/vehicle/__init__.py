@@ -1,0 +1,1 @@
+"""The vehicle proxy (every setpoint and command goes through it), its state and telemetry plausibility."""

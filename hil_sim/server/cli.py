@@ -1,0 +1,138 @@
+"""``aerograsp sim [MISSION.yaml] [--listen URL] [--speed X | --lockstep] [--serial-pty]``: the simulator standalone.
+
+``main(args, config=None)`` takes the parsed namespace (from the composition root ``gcs.composition``
+or :func:`build_parser` for ``python -m hil_sim``): ``mission: Path | None``, ``listen: str | list[str] |
+None``, ``speed: float | None``, ``lockstep: bool``, ``serial_pty: bool`` and optionally ``seed: int``
+and ``camera_port: int``. ``config`` is the world when the caller resolved it (``aerograsp sim
+MISSION.yaml``: the mission checked as a whole, the same world ``aerograsp run`` builds); without it
+the simulator reads the file's ``sim:`` section itself (:func:`load_sim_config`). It prints where it
+listens, then serves until interrupted.
+Exit codes: 0 after Ctrl-C / SIGTERM, 2 bad input (mission file, URL), 3 a port cannot be opened.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import signal
+import sys
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from aerocommon.safe_yaml import check_values, load_yaml_file
+from hil_sim.config.sim import SimConfig
+
+__all__ = ["build_parser", "load_sim_config", "main"]
+
+EXIT_OK, EXIT_BAD_INPUT, EXIT_LINK = 0, 2, 3
+
+
+def load_sim_config(mission: Path | None) -> SimConfig:
+    """The ``sim:`` section of a mission file as a SimConfig (a default world without a file).
+
+    The simulator renders with the file's top-level ``camera:`` unless ``sim.camera`` is given (as
+    ``aerograsp run`` does); the rest of the mission is the GCS's business and is not checked here.
+
+    Raises:
+        ValueError: the file is unreadable or its ``sim:`` section invalid (message names file, field, rule).
+    """
+    if mission is None:
+        return SimConfig()
+    # the same hostile-input limits as the GCS (size, UTF-8, depth, aliases, duplicate keys, non-finite)
+    data = load_yaml_file(Path(mission))  # YamlInputError is a ValueError naming file, path, rule, value
+    check_values(data, mission)
+    if not isinstance(data, dict):
+        raise ValueError(f"{mission}: $: top level must be a mapping (got {type(data).__name__})")
+    sim = data.get("sim") or {}
+    if not isinstance(sim, dict):
+        raise ValueError(f"{mission}: $.sim: must be a mapping (got {type(sim).__name__})")
+    sim = dict(sim)
+    if "camera" not in sim and data.get("camera") is not None:
+        sim["camera"] = data["camera"]
+    try:
+        return SimConfig.model_validate(sim)
+    except ValidationError as exc:
+        err = exc.errors(include_url=False)[0]
+        where = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in err["loc"])
+        raise ValueError(f"{mission}: $.sim{where}: {err['msg']} (got {err.get('input')!r})") from None
+
+
+async def _serve(args: argparse.Namespace, config: SimConfig) -> int:
+    from hil_sim.server.server import SimServer
+    from hil_sim.server.signing import signing_from_args
+    from mavlink_dialect.codec import SigningKeyError
+
+    try:
+        signing = signing_from_args(args)
+    except SigningKeyError as exc:
+        print(f"aerograsp sim: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    listen = getattr(args, "listen", None)
+    speed = getattr(args, "speed", None) or 1.0
+    server = SimServer(
+        config,
+        listen=listen,
+        speed=speed,
+        lockstep=bool(getattr(args, "lockstep", False)),
+        serial_pty=bool(getattr(args, "serial_pty", False)),
+        camera_port=getattr(args, "camera_port", 5601),
+        seed=int(getattr(args, "seed", 0) or 0),
+        signing=signing,
+    )
+    try:
+        await server.start()
+    except (OSError, ValueError) as exc:
+        print(f"aerograsp sim: cannot open the simulator's links: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT if isinstance(exc, ValueError) and not isinstance(exc, OSError) else EXIT_LINK
+    clock = "lockstep (waiting for UG_SIM_LOCKSTEP grants)" if server.clock.lockstep else f"real time x {speed:g}"
+    print(f"aerograsp sim: MAVLink system 1 (PX4 emulation), clock {clock}", flush=True)
+    for addr in server.addresses:
+        print(f"  {addr}", flush=True)
+    if server.pty_device:
+        print(f"  connect a serial client to {server.pty_device}", flush=True)
+    stop = asyncio.Event()
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        with contextlib.suppress(NotImplementedError, RuntimeError):
+            loop.add_signal_handler(sig, stop.set)
+    try:
+        await stop.wait()
+    finally:
+        await server.aclose()
+    return EXIT_OK
+
+
+def main(args: argparse.Namespace, config: SimConfig | None = None) -> int:
+    """Run the simulator standalone until interrupted; return the exit code.
+
+    `config`: the world, if the caller resolved it; otherwise read from ``args.mission``.
+    """
+    if config is None:
+        try:
+            config = load_sim_config(getattr(args, "mission", None))
+        except ValueError as exc:
+            print(f"aerograsp sim: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    try:
+        return asyncio.run(_serve(args, config))
+    except KeyboardInterrupt:
+        return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The same options as ``aerograsp sim`` (plus --camera-port), for ``python -m hil_sim``."""
+    p = argparse.ArgumentParser(prog="python -m hil_sim", description="the bundled PX4-like HIL simulator")
+    p.add_argument("mission", type=Path, nargs="?", metavar="MISSION.yaml")
+    p.add_argument("--listen", metavar="URL", action="append",
+                   help="link URL (repeatable; default: PX4 SITL's UDP 14580 -> 14540 and 18570 -> 14550)")
+    clock = p.add_mutually_exclusive_group()
+    clock.add_argument("--speed", type=float, metavar="X", help="X times real time (default 1; inf = unthrottled)")
+    clock.add_argument("--lockstep", action="store_true", help="advance only on UG_SIM_LOCKSTEP grants")
+    p.add_argument("--serial-pty", action="store_true", help="also expose MAVLink on a pseudo-terminal")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--camera-port", type=int, default=5601, help="camera stream TCP port (default 5601; 0 = any)")
+    p.add_argument("--signing-key", type=Path, metavar="FILE", help="MAVLink 2 signing key (32 bytes, chmod 600)")
+    p.add_argument("--require-signing", action="store_true", help="require signed traffic on every link")
+    return p

@@ -1,0 +1,421 @@
+"""The simulator as an asyncio server: Simulation + PX4-like Autopilot on MAVLink links + camera stream.
+
+Wire contract
+-------------
+* MAVLink 2, aerograsp dialect (common.xml + jamming_gripper.xml), system 1, component 1.
+* Default links, as PX4 SITL: UDP bound on **14580** sending to **127.0.0.1:14540** (offboard
+  API: ``udpin://0.0.0.0:14540`` connects exactly as to PX4 SITL) and UDP bound on **18570**
+  sending to **127.0.0.1:14550** (GCS, QGroundControl). Both also answer the latest sender, so
+  ``udpout://127.0.0.1:14580`` works as well.
+* ``listen=[URL, ...]`` replaces the defaults with ``aerocommon.transport.url`` forms: ``udpout:HOST:PORT``
+  (send there from an ephemeral port, answer the sender), ``udpin:HOST:PORT`` (bind, answer whoever
+  sends), ``tcpin:HOST:PORT`` (TCP server), ``tcp:HOST:PORT``, ``DEVICE:BAUD`` (a real serial port).
+* ``serial_pty=True`` adds a pseudo-terminal carrying the same MAVLink, as a Pixhawk on USB
+  (:attr:`SimServer.pty_device`, e.g. ``/dev/pts/5``; baud is irrelevant).
+* Camera: ``hil_sim.server.camera_stream`` TCP server (default 127.0.0.1:5601); frames are rendered only
+  while a client streams.
+* Time: ``hil_sim.server.clock`` (real time x speed, or lockstep via UG_SIM_LOCKSTEP; the echo goes to
+  every link). In lockstep the server sends an extra HEARTBEAT whenever a wall second passed
+  without one (waiting for a grant, or slower than real time), for wall-clock link-loss detectors.
+* Faults: ``hil_sim.server.faults`` on every link (vehicle-time loss/latency/outage; lockstep messages
+  bypass them).
+
+Embedding::
+
+    async with SimServer(config, listen=["udpout:127.0.0.1:24540"], lockstep=True) as srv:
+        print(srv.addresses)      # where it listens / sends
+        await srv.wait_closed()   # or do other work; leaving the block stops it
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import math
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from aerocommon.transport import PtyTransport, Transport, UdpTransport, open_transport
+from aerocommon.transport.errors import LinkClosed
+from hil_sim.config.sim import SimConfig
+from hil_sim.px4.autopilot import Autopilot, AutopilotConfig
+from hil_sim.px4.timesync import CompanionClock
+from hil_sim.server.clock import SimClock
+from hil_sim.server.faults import LinkFaults
+from hil_sim.server.link_rate import LinkRateLimiter
+from hil_sim.server.links import LinkInfo, Outbox, drop_partial_frame, encode_limited
+from hil_sim.server.signing import SimSigning
+from hil_sim.server.truth import truth_snapshot
+from mavlink_dialect import jamming_gripper as mav
+from mavlink_dialect.codec import MAVLinkMessage
+
+__all__ = ["DEFAULT_LINKS", "LinkInfo", "SimServer"]
+
+log = logging.getLogger(__name__)
+
+# (bind port, send-to port) of PX4 SITL instance 0: the onboard/API link and the GCS link.
+DEFAULT_LINKS = ((14580, 14540), (18570, 14550))
+_AUTOPILOT_HZ = 100.0  # autopilot tick (commander + streams) rate, in vehicle time; the fastest stream is 100 Hz
+_BATCH_STEPS = 50  # physics steps between yields to the event loop
+
+
+class SimServer:
+    """Run the simulator and serve it over MAVLink (see module docstring).
+
+    Args:
+        config: the mission's ``sim:`` section (default: an empty world).
+        listen: link URLs replacing the PX4 SITL defaults.
+        speed: real-time factor (``math.inf``: as fast as possible).
+        lockstep: start in lockstep, waiting for the GCS's first UG_SIM_LOCKSTEP grant.
+        serial_pty: also expose MAVLink on a pseudo-terminal.
+        camera_port: TCP port of the camera stream (0: any free port, None: no camera stream).
+        seed: seed for the simulation's noise and the link faults.
+        autopilot: identity/origin/parameter overrides of the autopilot face.
+    """
+
+    def __init__(
+        self,
+        config: SimConfig | None = None,
+        *,
+        listen: Sequence[str] | str | None = None,
+        speed: float = 1.0,
+        lockstep: bool = False,
+        serial_pty: bool = False,
+        camera_port: int | None = 5601,
+        seed: int = 0,
+        autopilot: AutopilotConfig | None = None,
+        unix_epoch_s: float | None = None,
+        signing: SimSigning | None = None,
+    ) -> None:
+        self.signing = signing or SimSigning()  # MAV_SIGN_CFG-like policy of every link (hil_sim/server/signing.py)
+        self.config = config or SimConfig()
+        self._listen = [listen] if isinstance(listen, str) else list(listen or [])
+        self.clock = SimClock(speed=speed, lockstep=lockstep)
+        self._serial_pty = serial_pty
+        self._camera_port = camera_port
+        self._seed = seed
+        # A mission's sim: section may carry the autopilot settings (geodetic origin, params).
+        from_config = getattr(self.config, "autopilot", None)
+        self._ap_config = autopilot or (AutopilotConfig.model_validate(dict(from_config)) if isinstance(
+            from_config, dict) else from_config) or AutopilotConfig()
+        self._unix_epoch_s = unix_epoch_s
+        self.links: list[LinkInfo] = []
+        self.outbox = Outbox()  # a grant's last telemetry waits for its echo: one datagram (issue 16)
+        self.pty_device: str | None = None
+        self.camera: Any = None
+        self.camera_frames = 0
+        self.sim: Any = None
+        self.autopilot: Autopilot | None = None
+        self.companion = CompanionClock(self.config.companion_clock)  # camera stamps, TIMESYNC tests
+        self.faults: LinkFaults[MAVLinkMessage, tuple[LinkInfo, bytes]] = LinkFaults(self.config.faults, seed=seed + 7919)
+        self.steps = 0
+        self._tasks: list[asyncio.Task[None]] = []
+        self._wake = asyncio.Event()
+        self._closed = asyncio.Event()
+        self._next_cam_t = 0.0
+        self._stopping = False
+        self.handler_errors = 0
+        self._last_hb_wall = 0.0
+        self._last_hb: Any = None  # the last vehicle-time HEARTBEAT (repeated on the wall clock in lockstep)
+        self._waiting = False  # lockstep: the loop waits for a grant
+        self._wall_timer: asyncio.TimerHandle | None = None
+
+    # ---- lifetime -----------------------------------------------------------------------------
+
+    async def __aenter__(self) -> SimServer:
+        await self.start()
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()
+
+    async def start(self) -> None:
+        """Build the simulation, open the links and the camera stream, start the loop."""
+        import time
+
+        from hil_sim.physics.simulation import Simulation
+
+        # The EGL renderer plugin costs ~0.7 s to load: only when a camera stream can ask for frames.
+        self.sim = Simulation(self.config, seed=self._seed, egl=None if self._camera_port is not None else False)
+        epoch = time.time() if self._unix_epoch_s is None else self._unix_epoch_s
+        self.autopilot = Autopilot(self.sim, self._ap_config, unix_epoch_s=epoch)
+        try:
+            await self._open_links()
+            if self._camera_port is not None:
+                from hil_sim.server.camera_stream import CameraStreamServer
+
+                self.camera = CameraStreamServer(port=self._camera_port)
+                await self.camera.start()
+        except BaseException:
+            await self.aclose()
+            raise
+        for link in self.links:
+            self._tasks.append(asyncio.create_task(self._reader(link), name=f"sim-rx-{link.name}"))
+        self._tasks.append(asyncio.create_task(self._run(), name="sim-loop"))
+
+    async def _open_links(self) -> None:
+        sysid = self._ap_config.system_id
+        t: Transport
+        if not self._listen:
+            for bind, peer in DEFAULT_LINKS:
+                t = await UdpTransport.open(local=("0.0.0.0", bind), remote=("127.0.0.1", peer), follow_sender=True)
+                self.links.append(LinkInfo(f"udp bind :{bind} -> 127.0.0.1:{peer}", t, self.signing.codec(sysid), True))
+        for url in self._listen:
+            if url.startswith(("udpout:", "udpout://")):
+                from aerocommon.transport.url import parse_link_url
+
+                u = parse_link_url(url)
+                t = await UdpTransport.open(remote=(u.host, u.port), follow_sender=True)
+            else:
+                t = await open_transport(url)
+            self.links.append(LinkInfo(url, t, self.signing.codec(sysid), isinstance(t, UdpTransport)))
+        if self._serial_pty:
+            pty = await PtyTransport.open()
+            self.pty_device = pty.device
+            self.links.append(LinkInfo(f"serial pty {pty.device}", pty, self.signing.codec(sysid, trusted=True),
+                                       trusted=True))
+        rate = self.config.realism.link.data_rate_b_s
+        if rate is not None:
+            for link in self.links:
+                link.limiter = LinkRateLimiter(rate)
+
+    async def aclose(self) -> None:
+        """Stop the loop, close links, the camera stream and the simulation (idempotent)."""
+        self._stopping = True  # the loop also ends by itself should a cancellation get lost
+        self._wake.set()
+        if self._wall_timer is not None:
+            self._wall_timer.cancel()
+            self._wall_timer = None
+        for task in self._tasks:
+            task.cancel()
+        for task in self._tasks:
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await task
+        self._tasks.clear()
+        for link in self.links:
+            with contextlib.suppress(Exception):
+                await link.transport.aclose()
+        self.links.clear()
+        if self.camera is not None:
+            with contextlib.suppress(Exception):
+                await self.camera.aclose()
+            self.camera = None
+        if self.sim is not None:
+            self.sim.close()
+            self.sim = None
+        self._closed.set()
+
+    async def wait_closed(self) -> None:
+        """Wait until :meth:`aclose` ran (e.g. serve until cancelled)."""
+        await self._closed.wait()
+
+    @property
+    def addresses(self) -> list[str]:
+        """Human-readable list of where the server listens and sends."""
+        out = []
+        for link in self.links:
+            local = link.local_address
+            out.append(f"{link.name}" + (f" (bound {local[0]}:{local[1]})" if local else ""))
+        if self.camera is not None:
+            out.append(f"camera stream tcp 127.0.0.1:{self.camera.port}")
+        return out
+
+    def udp_port(self, index: int = 0) -> int:
+        """The local port of the ``index``-th link (e.g. to learn an ephemeral port)."""
+        addr = self.links[index].local_address
+        if addr is None:
+            msg = f"link {index} ({self.links[index].name}) has no local address"
+            raise ValueError(msg)
+        return addr[1]
+
+    # ---- inbound ------------------------------------------------------------------------------
+
+    async def _reader(self, link: LinkInfo) -> None:
+        # Chunks are handled from the transport's IO callback (no loop turn between a grant's datagram
+        # and the loop's wake-up, issue 16); this task handles what was queued before, and the close.
+        link.transport.receive_with(lambda data: self._on_chunk(link, data))
+        while True:
+            try:
+                data = await link.transport.recv()
+            except LinkClosed:
+                return
+            self._on_chunk(link, data)
+
+    def _on_chunk(self, link: LinkInfo, data: bytes) -> None:
+        ap = self.autopilot
+        if ap is None or self.sim is None:
+            return
+        if link.datagrams:
+            drop_partial_frame(link.codec)
+        msgs = link.codec.feed(data)
+        self.signing.after_feed(link, ap.statustext)  # rejected frames: counted and said (STATUSTEXT)
+        for msg in msgs:
+            if isinstance(msg, mav.MAVLink_setup_signing_message):
+                self.signing.setup_signing(msg, link, self.links, self._ap_config.system_id, ap.statustext)
+                continue
+            if isinstance(msg, mav.MAVLink_ug_sim_lockstep_message):
+                if msg.target_system in (0, self._ap_config.system_id):
+                    self.clock.grant(int(msg.time_usec), self.sim.t_s, asyncio.get_running_loop().time())
+                    self._wake.set()
+                continue
+            if self.faults.passthrough:
+                self._handle(msg)
+            else:
+                self.faults.uplink(self.sim.t_s, msg)
+        self._flush()
+
+    def _handle(self, msg: Any) -> None:
+        """One inbound message into the autopilot; a bug there must not take the link down."""
+        try:
+            self.autopilot.handle(msg)  # type: ignore[union-attr]
+        except Exception:
+            self.handler_errors += 1
+            log.exception("simulator: error handling %s", msg.get_type())
+            self.autopilot.statustext(f"Internal error handling {msg.get_type()}")  # type: ignore[union-attr]
+
+    # ---- outbound -----------------------------------------------------------------------------
+
+    def _flush(self, tail: Any = None, *, hold: bool = False) -> None:
+        """Send what the autopilot produced (through the link faults), then ``tail`` (the lockstep echo,
+        which no fault delays), packed into as few writes as possible; ``hold``: written later (`Outbox`)."""
+        ap = self.autopilot
+        if ap is None or self.sim is None:
+            return
+        out = ap.drain()
+        t = self.sim.t_s
+        for msg in out:
+            if msg.get_msgId() == 0:  # HEARTBEAT
+                self._last_hb_wall = time.monotonic()
+                self._last_hb = msg
+        intervals = ap.streams.interval_s
+        for link in self.links:
+            if link.limiter is not None:
+                link.limiter.update_rate_mult(t, intervals)
+        pending: dict[int, list[bytes]] = {id(link): [] for link in self.links}
+        if self.faults.passthrough:
+            for link in self.links:
+                frames = pending[id(link)]
+                for msg in out:
+                    frame = encode_limited(link, msg, t, intervals)
+                    if frame is not None:
+                        frames.append(frame)
+        else:
+            for msg in out:
+                for link in self.links:
+                    frame = encode_limited(link, msg, t, intervals)
+                    if frame is not None:
+                        self.faults.downlink(t, (link, frame))
+            for item in self.faults.pop_downlink(t):
+                link, frame = item
+                pending[id(link)].append(frame)
+        for link in self.links:
+            frames = pending[id(link)]
+            if tail is not None:
+                frames.append(link.codec.encode(tail))
+            self.outbox.send(link, frames, hold=hold)
+
+    # ---- the loop -----------------------------------------------------------------------------
+
+    async def _run(self) -> None:
+        loop = asyncio.get_running_loop()
+        sim, ap, clock = self.sim, self.autopilot, self.clock
+        assert ap is not None
+        dt = sim.dt_s
+        every = max(1, round(1.0 / (dt * _AUTOPILOT_HZ)))
+        ap.tick()
+        self._flush()
+        while not self._stopping:
+            target = clock.target_s(sim.t_s, loop.time())
+            n = 0
+            while sim.t_s + dt <= target + 1e-9 and not self._stopping:
+                self.outbox.release()  # the held tick goes before anything of the next one
+                if not self.faults.passthrough:
+                    for msg in self.faults.pop_uplink(sim.t_s):
+                        self._handle(msg)
+                sim.step()
+                self.steps += 1
+                if self.steps % every == 0:
+                    ap.tick()
+                    await self._camera_tick()
+                    self._flush(hold=True)  # the echo may follow at once: then both in one write
+                n += 1
+                if n >= _BATCH_STEPS:
+                    n = 0
+                    self.outbox.release()
+                    self._wall_heartbeat()
+                    await asyncio.sleep(0)
+                    target = clock.target_s(sim.t_s, loop.time())
+            reached = clock.take_echo(sim.t_s, dt)
+            # the echo goes last, in the same write as the telemetry before it (one datagram a tick)
+            self._flush(None if reached is None else ap.mav.ug_sim_lockstep_encode(0, 0, reached, self.camera_frames))
+            if clock.lockstep:
+                self._wake.clear()
+                if clock.reached(sim.t_s, dt):
+                    # waiting for a grant: the wall timer keeps the wall-clock HEARTBEAT going (one
+                    # re-arming timer instead of a time-out scheduled and cancelled every tick, issue 16)
+                    self._waiting = True
+                    if self._wall_timer is None:
+                        self._wall_timer = loop.call_later(1.0, self._on_wall_timer)
+                    try:
+                        await self._wake.wait()
+                    finally:
+                        self._waiting = False
+            elif clock.unthrottled:
+                await asyncio.sleep(0)
+            else:
+                due = clock.wall_at(sim.t_s + dt)
+                delay = 0.001 if due is None else max(0.001, due - loop.time())
+                await asyncio.sleep(delay)
+
+    def _on_wall_timer(self) -> None:
+        """Lockstep, once a wall second while the loop waits for grants: the wall-clock HEARTBEAT."""
+        self._wall_timer = None
+        if self._stopping or not self.clock.lockstep:
+            return
+        if self._waiting:
+            self._wall_heartbeat()
+        self._wall_timer = asyncio.get_running_loop().call_later(1.0, self._on_wall_timer)
+
+    def _wall_heartbeat(self) -> None:
+        """Lockstep: a HEARTBEAT at least once per wall second, whatever the vehicle-time pace.
+
+        A GCS detects link loss on the wall clock; when lockstep runs slower than real time (camera
+        rendering) or waits for a grant, the 1 Hz vehicle-time heartbeat alone would look like a
+        lost link. The extra one repeats the last vehicle-time HEARTBEAT (never newer state: a mode
+        change seen early would make the run depend on machine speed); a dropped link stays silent.
+        """
+        if self.clock.lockstep and time.monotonic() - self._last_hb_wall >= 1.0:
+            self._last_hb_wall = time.monotonic()
+            msg = self._last_hb
+            if msg is None or self.faults.link_down(self.sim.t_s):
+                return  # (no loss draw: the fault RNG must not depend on the wall clock)
+            for link in self.links:
+                link.transport.send(link.codec.encode(msg))
+
+    async def _camera_tick(self) -> None:
+        cam = self.camera
+        if cam is None or not cam.wants_frames():
+            return
+        t = self.sim.t_s
+        if t + 1e-9 < self._next_cam_t:
+            return
+        rate = float(getattr(self.config.camera, "rate_hz", 15.0))
+        self._next_cam_t = max(self._next_cam_t + 1.0 / rate, t)
+        if self.faults.camera_frame_lost():
+            return
+        frame = self.sim.render_camera(t_us=self.companion.us(t))  # stamped by the companion's clock
+        if self.clock.lockstep:
+            await cam.send(frame)  # lockstep: never drop (the run must not depend on machine speed)
+        else:
+            cam.publish(frame)
+        self.camera_frames += 1
+
+    def truth(self) -> dict[str, Any]:
+        """Simulator truth for judging a run, never on the wire (issue 12 item 7): `hil_sim.server.truth`."""
+        return truth_snapshot(self.sim, self.autopilot)
+
+    @property
+    def vehicle_time_s(self) -> float:
+        return float(self.sim.t_s) if self.sim is not None else math.nan
