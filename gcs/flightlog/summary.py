@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from gcs.planner.abort import ABORT_KINDS
+
 __all__ = ["ABORT_KINDS", "METRICS_SOURCES", "SUMMARY_KEYS", "RunStats", "make_summary", "percentiles_ms", "write_summary"]
 
 SUMMARY_KEYS: tuple[str, ...] = (
@@ -24,9 +26,6 @@ SUMMARY_KEYS: tuple[str, ...] = (
     "payload_mass_estimate_kg", "payload_prior_error_m", "payload_estimate_error_m",
     "first_detection_t_s", "mpc_solve_ms", "messages_dropped", "log_dir", "metrics_source",
 )
-# the contract's abort kinds (DESIGN.md); a finer kind of a limit (issue 11) may be added to it
-ABORT_KINDS = ("pilot_takeover", "autopilot_failsafe", "link_lost", "internal_error", "payload_absent", "target_lost",
-               "grasp_failed", "payload_too_heavy", "timeout", "operator", "preflight")
 METRICS_SOURCES = ("simulator_truth", "vehicle_estimate")
 
 

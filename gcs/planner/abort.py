@@ -1,0 +1,30 @@
+"""Why a flight ended early: the one list of abort kinds (DESIGN.md's summary contract).
+
+Producers (the planner's FSM and phases, the flight's link watchdog and supervisor, preflight) name
+an `AbortKind`; the summary writes its value. A `StrEnum`, so a kind compares and serialises as the
+contract's string.
+"""
+
+from __future__ import annotations
+
+from enum import StrEnum
+
+__all__ = ["ABORT_KINDS", "AbortKind"]
+
+
+class AbortKind(StrEnum):
+    PILOT_TAKEOVER = "pilot_takeover"          # the pilot switched to a mode the GCS did not command
+    AUTOPILOT_FAILSAFE = "autopilot_failsafe"  # the autopilot's own failsafe took the vehicle
+    LINK_LOST = "link_lost"                    # the vehicle fell silent for longer than the link time-out
+    INTERNAL_ERROR = "internal_error"          # ours: an exception, bad telemetry, a dead task
+    PAYLOAD_ABSENT = "payload_absent"          # the camera never saw the payload
+    TARGET_LOST = "target_lost"                # the payload was seen and then lost
+    GRASP_FAILED = "grasp_failed"              # the grasp did not hold after its retries
+    PAYLOAD_TOO_HEAVY = "payload_too_heavy"    # weighed heavier than the vehicle can carry
+    PAYLOAD_UNREACHABLE = "payload_unreachable"  # closer to an obstacle than the hull allows
+    TIMEOUT = "timeout"                        # a phase ran out of time
+    OPERATOR = "operator"                      # the operator pressed ABORT/LAND (live view, Ctrl-C)
+    PREFLIGHT = "preflight"                    # preflight refused to fly
+
+
+ABORT_KINDS: tuple[str, ...] = tuple(k.value for k in AbortKind)
