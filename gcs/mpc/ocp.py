@@ -18,13 +18,23 @@ import casadi as cs
 import numpy as np
 from numpy.typing import NDArray
 
-from . import costs
 from .config import MpcConfig
+from .costs import (
+    Expr,
+    Vector,
+    camera_point,
+    effort_cost,
+    grasp_cost,
+    perception_cost,
+    repulsion_cost,
+    speed_reference,
+    tracking_cost,
+)
 
 __all__ = ["Ocp", "build_ocp", "euler_step", "rollout", "stage_state_cost"]
 
 
-def euler_step(x: costs.Vector | NDArray[np.float64], u: costs.Vector | NDArray[np.float64], cfg: MpcConfig) -> costs.Vector:
+def euler_step(x: Vector | NDArray[np.float64], u: Vector | NDArray[np.float64], cfg: MpcConfig) -> Vector:
     """(6) integrated with forward Euler over T_s: x = (p_xyz, yaw, v_xyz, v_yaw), u in body frame."""
     ts = cfg.ts_s
     k, tau = cfg.model.k, cfg.model.tau_s
@@ -58,19 +68,19 @@ def rollout(x0: NDArray[np.float64], u: NDArray[np.float64], cfg: MpcConfig) -> 
     return np.array(out)
 
 
-def stage_state_cost(x: costs.Vector, n: int, z: cs.SX, cfg: MpcConfig, n_o: int) -> costs.Expr:
+def stage_state_cost(x: Vector, n: int, z: cs.SX, cfg: MpcConfig, n_o: int) -> Expr:
     """J_P + J_T + J_G + J_R of (42) at state x of stage n, parameters z of (5)."""
     p_w, yaw, v_b = x[0:3], x[3], x[4:8]
     p_ref, yaw_ref, v0, v_n = z[0:3], z[3], z[4], z[5]
     p_vis, c_lock, z_safe = z[6:9], z[9], z[10]
     cam = cfg.camera
-    p_c = costs.camera_point(p_w, yaw, p_vis, cam.rotation_body_cam(), np.asarray(cam.offset_body_m))
-    j_p = costs.perception_cost(p_c, c_lock, cfg.perception, cam.half_tan_h, cam.half_tan_v)
-    v_ref = costs.speed_reference(n, cfg.horizon, v0, v_n)
-    j_t = costs.tracking_cost(p_w, yaw, v_b, p_ref, yaw_ref, v_ref, c_lock, cfg.tracking)
-    j_g = costs.grasp_cost(p_w, v_b, p_vis, z_safe, _GraspView(cfg))
+    p_c = camera_point(p_w, yaw, p_vis, cam.rotation_body_cam(), np.asarray(cam.offset_body_m))
+    j_p = perception_cost(p_c, c_lock, cfg.perception, cam.half_tan_h, cam.half_tan_v)
+    v_ref = speed_reference(n, cfg.horizon, v0, v_n)
+    j_t = tracking_cost(p_w, yaw, v_b, p_ref, yaw_ref, v_ref, c_lock, cfg.tracking)
+    j_g = grasp_cost(p_w, v_b, p_vis, z_safe, _GraspView(cfg))
     obs = [(z[11 + 4 * i], z[12 + 4 * i], z[13 + 4 * i], z[14 + 4 * i]) for i in range(n_o)]
-    j_r = costs.repulsion_cost(p_w[0], p_w[1], obs, cfg.repulsion)
+    j_r = repulsion_cost(p_w[0], p_w[1], obs, cfg.repulsion)
     return j_p + j_t + j_g + j_r
 
 
@@ -128,7 +138,7 @@ def _build_cached(cfg: MpcConfig) -> Ocp:
     n_h, n_o = cfg.horizon, cfg.n_obstacles
     u = cs.SX.sym("U", 4 * n_h)
     p = cs.SX.sym("P", cfg.n_params)
-    x: costs.Vector = p[0:8]
+    x: Vector = p[0:8]
     z = p[8:]
     total = cs.SX(0)
     xs = [x]
@@ -136,7 +146,7 @@ def _build_cached(cfg: MpcConfig) -> Ocp:
         u_n = u[4 * n : 4 * n + 4]
         x = euler_step(x, u_n, cfg)
         xs.append(x)
-        total = total + costs.effort_cost(u_n, cfg.q_u) + stage_state_cost(x, n + 1, z, cfg, n_o)
+        total = total + effort_cost(u_n, cfg.q_u) + stage_state_cost(x, n + 1, z, cfg, n_o)
     total = cs.cse(total)  # share repeated subexpressions (cos/sin of yaw, ...): ~10 % fewer operations
     cost_fn = cs.Function("J", [u, p], [total])
     grad_fn = cs.Function("dJ", [u, p], [cs.gradient(total, u)])

@@ -16,8 +16,8 @@ import casadi as cs
 import numpy as np
 from numpy.typing import NDArray
 
-from . import costs
 from .config import MpcConfig
+from .costs import effort_cost
 from .ocp import Ocp, euler_step, rollout, stage_state_cost
 
 __all__ = ["MsOcp", "build_ms_ocp"]
@@ -66,7 +66,7 @@ def _build_cached(cfg: MpcConfig) -> MsOcp:
     for k in range(n_h):
         w += [xs[k], us[k]]
         g.append(xs[k + 1] - euler_step(xs[k], us[k], cfg))  # (8c)
-        total = total + costs.effort_cost(us[k], cfg.q_u) + stage_state_cost(xs[k + 1], k + 1, z, cfg, n_o)
+        total = total + effort_cost(us[k], cfg.q_u) + stage_state_cost(xs[k + 1], k + 1, z, cfg, n_o)
     w.append(xs[n_h])
     ub_u = np.array([cfg.u_max_m_s] * 3 + [cfg.u_max_yaw_rad_s])
     ubw = np.concatenate([np.r_[np.full(_NX, np.inf), ub_u]] * n_h + [np.full(_NX, np.inf)])

@@ -1,8 +1,8 @@
 """Solver back-ends for the OCP: PANOC (alpaqa, compiled C), IPOPT (CasADi) as the reference, and the
 classical multiple-shooting baselines (IPOPT and fatrop on ``ocp_ms``, optionally JIT-compiled).
 
-Both take the start guess U0 and the packed parameter P and return the raw outcome. Status is
-honest: ``converged`` (tolerance met), ``capped`` (iteration or time cap hit, or the line search
+Every back-end takes the start guess U0 and the packed parameter P and returns the raw outcome
+(`RawSolve`); `make_backend` picks one by name (`BACKENDS`). Status is honest: ``converged`` (tolerance met), ``capped`` (iteration or time cap hit, or the line search
 stopped making progress: the iterate is finite and usable but not certified), ``failed``
 (non-finite iterate or a solver error: do not use it).
 """
@@ -12,9 +12,10 @@ from __future__ import annotations
 import contextlib
 import tempfile
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from datetime import timedelta
-from typing import Any, Literal, Protocol
+from typing import Literal, Protocol, TypeAlias
 
 import casadi as cs
 import numpy as np
@@ -28,6 +29,12 @@ from .ocp_ms import build_ms_ocp
 __all__ = ["BACKENDS", "Backend", "IpoptBackend", "MsBackend", "PanocBackend", "RawSolve", "SolveStatus", "make_backend"]
 
 SolveStatus = Literal["converged", "capped", "failed"]
+
+# a CasADi option value (its own stub's _GenericType, minus Function)
+_CasadiOption: TypeAlias = bool | int | float | str | Sequence["_CasadiOption"] | Mapping[str, "_CasadiOption"] | None
+
+_IPOPT_OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+_IPOPT_CAPPED = ("Maximum_Iterations_Exceeded", "Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded")
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,6 +55,8 @@ class RawSolve:
 
 
 class Backend(Protocol):
+    """A solver for the built OCP: ``solve(U0, P)`` from a start guess for one parameter vector."""
+
     name: str
 
     def solve(self, u0: NDArray[np.float64], p: NDArray[np.float64]) -> RawSolve: ...
@@ -124,9 +133,9 @@ class IpoptBackend:
         elapsed, cpu = time.perf_counter() - t0, time.thread_time() - c0
         ret = str(stats.get("return_status", "unknown"))
         u = np.asarray(sol["x"].full(), dtype=float).ravel()
-        if ret in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+        if ret in _IPOPT_OK:
             status: SolveStatus = "converged"
-        elif ret in ("Maximum_Iterations_Exceeded", "Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded"):
+        elif ret in _IPOPT_CAPPED:
             status = "capped"
         else:
             status = "failed"
@@ -136,9 +145,7 @@ class IpoptBackend:
         return RawSolve(u, status, ret, int(stats.get("iter_count", 0)), elapsed, cost, cpu)
 
 
-_JIT_OPTS: dict[str, Any] = {"jit": True, "compiler": "shell", "jit_options": {"compiler": "gcc", "flags": ["-O3"]}}
-_IPOPT_OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-_IPOPT_CAPPED = ("Maximum_Iterations_Exceeded", "Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded")
+_JIT_OPTS: dict[str, _CasadiOption] = {"jit": True, "compiler": "shell", "jit_options": {"compiler": "gcc", "flags": ["-O3"]}}
 
 
 class MsBackend:
@@ -152,7 +159,7 @@ class MsBackend:
         self.name = f"{plugin}_ms" + ("_jit" if jit else "")
         self._ms = build_ms_ocp(ocp)
         self._plugin = plugin
-        o: dict[str, Any] = {"print_time": False, "error_on_fail": False, "expand": True}
+        o: dict[str, _CasadiOption] = {"print_time": False, "error_on_fail": False, "expand": True}
         if plugin == "ipopt":
             o["ipopt"] = {"tol": opts.ipopt_tol, "max_iter": opts.ipopt_max_iter,
                           "max_wall_time": opts.ipopt_max_time_s, "print_level": 0, "sb": "yes"}

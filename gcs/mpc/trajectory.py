@@ -2,8 +2,8 @@
 
 Theory of operation: the OCP for (N, N_o) is built once (ocp.py) and, for PANOC, compiled once
 (build_cache.py). Each ``solve(x0, params, t_s)`` packs P = (x0, z), starts the solver from the
-previous solution shifted by the elapsed vehicle time (cold start from zeros on the first call, after
-a failure, on a time jump backwards or beyond the horizon), and returns an ``MpcResult`` that is never
+previous solution shifted by the elapsed vehicle time (a cold start, `straight_guess`, on the first
+call, after a failure, on a time jump backwards or beyond the horizon), and returns an ``MpcResult`` that is never
 None: on ``failed`` the command is zero velocity (hover) and the previous plan is dropped.
 """
 
@@ -71,9 +71,9 @@ class TrajectoryMpc:
 
     Args:
         config: the MPC configuration (defaults: the paper's N = 26, Ts = 0.1 s, N_o = 2).
-        solver: "panoc" (compiled alpaqa, the paper's) or "ipopt" (CasADi reference);
-            default ``config.solver_name``. The first PANOC instance of a formulation compiles it
-            (about 10-30 s) unless the cache already holds it.
+        solver: "panoc" (compiled alpaqa, the paper's), "ipopt" (CasADi reference) or one of the
+            multiple-shooting baselines of ``solver.BACKENDS``; default ``config.solver_name``. The
+            first PANOC instance of a formulation compiles it (10-60 s) unless the cache holds it.
     """
 
     def __init__(self, config: MpcConfig | None = None, solver: str | None = None) -> None:
