@@ -22,7 +22,8 @@ from aerocommon.camera.wire import (
     decode_frame,
     encode_frame,
 )
-from gcs.perception.sources import MAX_CONSECUTIVE_REJECTED, CameraSourceError, SimCameraSource
+from gcs.perception import CameraSourceError
+from gcs.perception.sources import MAX_CONSECUTIVE_REJECTED, SimCameraSource
 
 W, H = 8, 6
 # field index in HEADER_STRUCT (see the wire format table) -> name

@@ -213,6 +213,6 @@ class TestReplay:
         assert (rs.kind, rs.serial) == ("realsense", "123456789012") and parse_camera("realsense").serial is None
         rp = parse_camera("replay:runs/x")
         assert rp.kind == "replay" and rp.path == Path("runs/x")
-        for bad in ("webcam", "replay:", "sim:1", ""):
+        for bad in ("webcam", "replay:", "sim:1", "", "realsense:", "realsense:no spaces"):
             with pytest.raises(ValueError, match=r"sim, none, realsense\[:SERIAL\] or replay:DIR"):
                 parse_camera(bad)

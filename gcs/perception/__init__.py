@@ -7,18 +7,21 @@ Typical use (sans-IO core; the frame source is the IO edge)::
     records = pipeline.process(frame)                          # every camera frame
     pipeline.handle_timer(t_s)                                 # time passes (c_lock drops)
     pipeline.c_lock, pipeline.estimate_enu_m, pipeline.confirmed
+
+Cameras (the IO edge): `FrameSource` (`frame_source`) is the protocol; `make_frame_source(parse_camera(text))`
+(`sources`) builds the simulator stream, a replay or a RealSense (`realsense`). `recording` writes and reads
+`--record-camera` recordings and `detections.csv`; `replay` is `aerograsp replay`.
 """
 
 from aerocommon.camera.wire import CameraFrame, FrameDecodeError, Intrinsics, decode_frame, encode_frame
 from gcs.perception.config import BlobConfig, CameraConfig, PerceptionConfig, TrackerConfig
 from gcs.perception.detector import Blob, BlobDetector
+from gcs.perception.frame_source import CameraSourceError, FrameSource
 from gcs.perception.pipeline import PerceptionPipeline
 from gcs.perception.realsense import RealSenseSource, realsense_available
 from gcs.perception.recording import CameraRecorder, DetectionLog
 from gcs.perception.records import RECORD_FIELDS, DetectionRecord
 from gcs.perception.sources import (
-    CameraSourceError,
-    FrameSource,
     FrameSourceConfig,
     ReplaySource,
     SimCameraSource,

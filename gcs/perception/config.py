@@ -1,8 +1,9 @@
 """Typed configuration of the camera, the blob detector and the payload tracker.
 
 `CameraConfig` (optics and mount) lives in the neutral layer, `aerocommon.camera.config`, as the
-simulator renders with it too. The mission YAML loader composes
-these models (`PerceptionConfig` holds all three).
+simulator renders with it too; `MissionCameraConfig` adds which camera to fly with. The mission file
+(`gcs.mission.schema`) holds these models; `PerceptionConfig` bundles camera, blob and tracker for
+the pipeline.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from aerocommon.camera.config import CameraConfig
+from aerocommon.constants import CAMERA_SPEC_HELP, CAMERA_SPEC_PATTERN
 
 __all__ = ["BlobConfig", "CameraConfig", "MissionCameraConfig", "PerceptionConfig", "TrackerConfig"]
 
@@ -20,8 +22,8 @@ class MissionCameraConfig(CameraConfig):
     """The mission's `camera:` section: the optics and mount, and which camera to fly with."""
 
     source: str = Field(
-        "sim", pattern=r"^(sim|none|realsense(:[A-Za-z0-9_-]+)?|replay:.+)$",
-        description="sim, none, realsense[:SERIAL] or replay:DIR (`run --camera` overrides). Default sim.",
+        "sim", pattern=CAMERA_SPEC_PATTERN,
+        description=f"{CAMERA_SPEC_HELP} (`run --camera` overrides). Default sim.",
     )
     required: bool = Field(
         False, description="Refuse in preflight without a camera (none, or one that fails). Default false.")

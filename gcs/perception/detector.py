@@ -18,7 +18,7 @@ the camera frame. Steps here:
    partly out-of-view payload is smaller, so it passes; a much larger object of the same colour
    at any range fails.
 5. The point: the centroid ray scaled to the median z-depth, pushed along the ray by the
-   distance from the visible surface to the payload's centre (about 3/4 of its radius for the
+   distance from the visible surface to the payload's centre (pi/4 of its radius for the
    front half of a cylinder), so the result is the payload's centre, not its skin.
 
 Sans-IO: a pure function of the frame and the configs.

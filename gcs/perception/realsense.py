@@ -13,14 +13,15 @@ from __future__ import annotations
 import asyncio
 import time
 from collections.abc import AsyncIterator
-from typing import Any
+from types import ModuleType
+from typing import Protocol
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from aerocommon.camera.wire import CameraFrame, Intrinsics
+from gcs.perception.frame_source import CameraSourceError, TimeBase, frames_of
 from gcs.perception.recording import depth_from_counts
-from gcs.perception.sources import CameraSourceError, TimeBase, frames_of
 
 __all__ = ["D435_MODES", "RealSenseSource", "align_depth_to_color", "check_d435_mode", "realsense_available"]
 
@@ -32,6 +33,25 @@ D435_MODES: dict[tuple[int, int], tuple[int, ...]] = {
     (640, 360): (6, 15, 30, 60),
     (424, 240): (6, 15, 30, 60),
 }
+
+
+# The few pyrealsense2 calls this module makes, typed here: the package ships no type information.
+class _RsFrame(Protocol):
+    def get_data(self) -> ArrayLike: ...
+
+
+class _RsFrameset(Protocol):
+    def get_color_frame(self) -> _RsFrame: ...
+    def get_depth_frame(self) -> _RsFrame: ...
+
+
+class _RsAlign(Protocol):
+    def process(self, frames: _RsFrameset) -> _RsFrameset: ...
+
+
+class _RsPipeline(Protocol):
+    def wait_for_frames(self) -> _RsFrameset: ...
+    def stop(self) -> None: ...
 
 
 def realsense_available() -> bool:
@@ -101,11 +121,11 @@ class RealSenseSource:
             msg = ("RealSense source: the 'pyrealsense2' package is not installed "
                    "(pip install 'aerograsp[realsense]'); use --camera sim, replay:DIR or none instead")
             raise CameraSourceError(msg) from exc
-        self._rs: Any = rs  # pyrealsense2 ships no type information: an IO edge
+        self._rs: ModuleType = rs
         self._profile = (width_px, height_px, rate_hz)
         self.serial = serial
-        self._pipe: Any = None
-        self._align: Any = None
+        self._pipe: _RsPipeline | None = None
+        self._align: _RsAlign | None = None
         self.depth_scale_m = 0.001
         self.intrinsics: Intrinsics | None = None
         self._seq = 0
@@ -114,7 +134,8 @@ class RealSenseSource:
     def streaming(self) -> bool:
         return self._pipe is not None
 
-    def _device_config(self) -> Any:
+    def _device_config(self) -> object:
+        """The `rs.config` for our device and mode (raises `CameraSourceError` without the device)."""
         rs = self._rs
         devices = [d.get_info(rs.camera_info.serial_number) for d in rs.context().query_devices()]
         if not devices:
@@ -156,8 +177,8 @@ class RealSenseSource:
         if pipe is not None:
             await asyncio.to_thread(pipe.stop)
 
-    def _wait(self, pipe: Any, intrinsics: Intrinsics) -> CameraFrame:
-        frames = self._align.process(pipe.wait_for_frames())
+    def _wait(self, pipe: _RsPipeline, align: _RsAlign, intrinsics: Intrinsics) -> CameraFrame:
+        frames = align.process(pipe.wait_for_frames())
         t_us = time.monotonic_ns() // 1000  # the companion's clock; TIMESYNC maps it to vehicle time
         rgb = np.asanyarray(frames.get_color_frame().get_data()).copy()
         counts = np.asanyarray(frames.get_depth_frame().get_data())
@@ -169,11 +190,11 @@ class RealSenseSource:
         """The next aligned colour + depth frame (starts the pipeline on first use)."""
         if self._pipe is None:
             await self.start()
-        if self._pipe is None or self.intrinsics is None:  # pragma: no cover - start either runs or raises
+        if self._pipe is None or self._align is None or self.intrinsics is None:  # pragma: no cover - start runs or raises
             msg = "RealSense source: not started"
             raise CameraSourceError(msg)
-        try:
-            return await asyncio.to_thread(self._wait, self._pipe, self.intrinsics)  # wait_for_frames blocks
+        try:  # wait_for_frames blocks
+            return await asyncio.to_thread(self._wait, self._pipe, self._align, self.intrinsics)
         except RuntimeError as exc:
             msg = f"RealSense source: no frame from the device ({exc})"
             raise CameraSourceError(msg) from exc

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from numpy.typing import ArrayLike
 
+from aerocommon.constants import ExitCode
 from gcs.perception.config import PerceptionConfig
 from gcs.perception.pipeline import PerceptionPipeline
 from gcs.perception.recording import (
@@ -31,8 +32,6 @@ from gcs.perception.recording import (
 from gcs.perception.records import DetectionRecord
 
 __all__ = ["ReplayedFrame", "main", "replay_recording"]
-
-EXIT_OK, EXIT_DIFFERENT, EXIT_BAD_INPUT = 0, 1, 2
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,7 +94,7 @@ def main(args: argparse.Namespace) -> int:
         frames = list(replay_recording(log_dir, perception_config(mission), (px, py, pz - 0.5 * mission.payload.size_m[1])))
     except (MissionFileError, FileNotFoundError, OSError, ValueError, KeyError) as exc:
         print(f"aerograsp replay {log_dir}: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return ExitCode.BAD_INPUT
     fields = DETECTION_LOG_FIELDS
     k = same = 0
     for fr in frames:
@@ -110,4 +109,4 @@ def main(args: argparse.Namespace) -> int:
     extra = len(logged) - k
     print(f"{same} of {k} detection rows identical to the flight's log"
           + (f"; {extra} logged rows not replayed" if extra > 0 else ""))
-    return EXIT_OK if same == k and extra <= 0 else EXIT_DIFFERENT
+    return ExitCode.OK if same == k and extra <= 0 else ExitCode.FAILED

@@ -1,17 +1,16 @@
-"""Frame sources: one protocol (`FrameSource`), its implementations and the factory that builds them.
+"""The frame sources the GCS can fly with, and the one factory and parser that pick them.
 
-Every source speaks `FrameSource`: `start()` / `stop()` streaming, `await read_frame()` for the next
-frame (None at the end of the stream), `aclose()`; `async for frame in source` starts it and reads
-until the end. The GCS (`gcs.flight.app`) uses only this protocol and builds a source with
-`make_frame_source(parse_camera("sim" | "realsense:SERIAL" | "replay:DIR"))`, so a new camera is
-one class plus one case there.
+Every source speaks `gcs.perception.frame_source.FrameSource`. The GCS (`gcs.flight.camera`) builds one
+with `make_frame_source(parse_camera(text))`, where the text follows the one grammar of
+`aerocommon.constants.CAMERA_SPEC_PATTERN` (`sim | none | realsense[:SERIAL] | replay:DIR`), so a new
+camera is one class plus one case in each of the two functions here.
 
 - `SimCameraSource`: the simulator's camera stream over TCP (the frame format and the start/stop
   requests are `aerocommon.camera.wire`). `stop()` asks the simulator to stop rendering for us.
 - `ReplaySource`: a flight's recorded frames (`gcs.perception.recording`, `--record-camera`).
 - `RealSenseSource` (`gcs.perception.realsense`): an Intel RealSense via `pyrealsense2` (hardware
   only; without the package or a device it raises `CameraSourceError` saying so).
-- `none` (no class): the mission flies on its prior alone; `gcs.flight.flight` handles it.
+- `none` (no class): the mission flies on its prior alone; `gcs.flight.camera` handles it.
 
 This is the IO edge: the pipeline behind it only sees frames stamped with vehicle time (see
 `time_base` and `gcs.link.timesync`).
@@ -22,9 +21,10 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import os
+import re
 from collections.abc import AsyncIterator
 from pathlib import Path
-from typing import Literal, Protocol, runtime_checkable
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -38,18 +38,18 @@ from aerocommon.camera.wire import (
     decode_frame,
     encode_request,
 )
+from aerocommon.constants import CAMERA_SPEC_HELP, CAMERA_SPEC_PATTERN
+from gcs.perception.frame_source import CameraSourceError, FrameSource, TimeBase, frames_of
+from gcs.perception.realsense import RealSenseSource
 from gcs.perception.recording import read_recording, recording_dir
 
 __all__ = [
     "CAMERA_KINDS",
     "DEFAULT_STREAM_PORT",
-    "CameraSourceError",
-    "FrameSource",
+    "MAX_CONSECUTIVE_REJECTED",
     "FrameSourceConfig",
     "ReplaySource",
     "SimCameraSource",
-    "TimeBase",
-    "frames_of",
     "make_frame_source",
     "parse_camera",
 ]
@@ -58,54 +58,6 @@ __all__ = [
 DEFAULT_STREAM_PORT = 5601
 # bad frames in a row before the stream counts as broken (a camera that only sends garbage is no camera)
 MAX_CONSECUTIVE_REJECTED = 50
-# the clock a source stamps frames with: vehicle time already, or the companion's clock (TIMESYNC maps it)
-TimeBase = Literal["vehicle", "companion"]
-
-
-class CameraSourceError(ConnectionError):
-    """A frame source could not be opened or broke (host, file or device named in the message)."""
-
-
-@runtime_checkable
-class FrameSource(Protocol):
-    """A camera: start/stop streaming, read the next frame, close.
-
-    `time_base` says which clock the frames' `t_us` is on: "vehicle" (used as is) or "companion"
-    (the GCS host's clock; `gcs.flight.frame_feed` maps it to vehicle time through TIMESYNC).
-    """
-
-    time_base: TimeBase
-
-    @property
-    def streaming(self) -> bool:
-        """True between `start()` and `stop()`."""
-        ...
-
-    async def start(self) -> None:
-        """Begin streaming (opens the connection, file or device on first use)."""
-        ...
-
-    async def stop(self) -> None:
-        """Stop streaming; frames already in flight may still be read."""
-        ...
-
-    async def read_frame(self) -> CameraFrame | None:
-        """The next frame (waits for it); None when the stream has ended."""
-        ...
-
-    async def aclose(self) -> None:
-        """Stop and release the connection, file or device."""
-        ...
-
-    def __aiter__(self) -> AsyncIterator[CameraFrame]: ...
-
-
-async def frames_of(source: FrameSource) -> AsyncIterator[CameraFrame]:
-    """`async for` over a source: start it, read until the stream ends (sources' `__aiter__`)."""
-    if not source.streaming:
-        await source.start()
-    while (frame := await source.read_frame()) is not None:
-        yield frame
 
 
 class SimCameraSource:
@@ -318,20 +270,24 @@ class FrameSourceConfig(BaseModel):
 
 
 def parse_camera(text: str) -> FrameSourceConfig:
-    """`sim`, `none`, `realsense`, `realsense:SERIAL` or `replay:DIR` as a `FrameSourceConfig`.
+    """A camera text of `CAMERA_SPEC_PATTERN` (`sim`, `none`, `realsense[:SERIAL]`, `replay:DIR`) as a
+    `FrameSourceConfig`.
 
     Raises:
         ValueError: any other text (the message lists the forms).
     """
-    kind, _, arg = text.strip().partition(":")
-    if kind in ("sim", "none") and not arg:
-        return FrameSourceConfig(kind=kind)  # type: ignore[arg-type]
-    if kind == "realsense":
-        return FrameSourceConfig(kind="realsense", serial=arg or None)
-    if kind == "replay" and arg:
-        return FrameSourceConfig(kind="replay", path=Path(arg))
-    msg = f"camera must be sim, none, realsense[:SERIAL] or replay:DIR (got {text!r})"
-    raise ValueError(msg)
+    spec = text.strip()
+    if re.fullmatch(CAMERA_SPEC_PATTERN, spec) is None:
+        msg = f"camera must be {CAMERA_SPEC_HELP} (got {text!r})"
+        raise ValueError(msg)
+    kind, _, arg = spec.partition(":")
+    match kind:
+        case "sim" | "none":
+            return FrameSourceConfig(kind=kind)
+        case "realsense":
+            return FrameSourceConfig(kind="realsense", serial=arg or None)
+        case _:  # the pattern leaves only replay:DIR
+            return FrameSourceConfig(kind="replay", path=Path(arg))
 
 
 def make_frame_source(cfg: FrameSourceConfig) -> FrameSource:
@@ -349,9 +305,7 @@ def make_frame_source(cfg: FrameSourceConfig) -> FrameSource:
                 msg = "camera replay: no recording given (replay:DIR)"
                 raise CameraSourceError(msg)
             return ReplaySource(cfg.path, realtime=cfg.realtime)
-        case "realsense":
-            from gcs.perception.realsense import RealSenseSource  # hardware only: imported on demand
-
+        case "realsense":  # pyrealsense2 itself is imported only here, by the constructor
             return RealSenseSource(cfg.width_px, cfg.height_px, int(cfg.rate_hz or 30), serial=cfg.serial)
         case "none":
             msg = "camera none: there is no frame source to build (the mission flies on its prior)"
