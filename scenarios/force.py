@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from gcs.force.config import G0_M_S2, ForceControlConfig
+from aerocommon.constants import STANDARD_GRAVITY_M_S2
+from gcs.force.config import ForceControlConfig
 from gcs.force.controller import ForceCommand, ForceController
 from hil_sim.physics.gripper import UgGripper, UgParams
 
@@ -31,7 +32,7 @@ class ForcePlant:
 
     def __init__(self, gripper: UgGripper, mass_kg: float = 1.84, z0_m: float = 0.0, vz0_m_s: float = -0.1,
                  thrust_lag_s: float = 0.03, damping_n_s_m: float = 2.0, noise_n: float = 0.02,
-                 latency_samples: int = 0, seed: int = 0, g0_m_s2: float = G0_M_S2,
+                 latency_samples: int = 0, seed: int = 0, g0_m_s2: float = STANDARD_GRAVITY_M_S2,
                  ground_z_m: float | None = 0.0) -> None:
         self.gripper = gripper
         self.mass_kg, self.g0 = mass_kg, g0_m_s2

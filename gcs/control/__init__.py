@@ -1,4 +1,8 @@
-"""Low-level control shared by both modes (paper Fig. 3): the xy cascade and the `paper` low-level mode."""
+"""Low-level control (paper Fig. 3), sans-IO: the xy position/velocity cascade both modes share.
+
+`gcs.planner.low_level` flies it together with the sliding-mode altitude law (40) of `gcs.force`
+(force mode, and trajectory mode under `control.low_level: paper`).
+"""
 
 from gcs.control.xy_cascade import TiltCommand, XyCascade, XyCascadeConfig
 

@@ -25,9 +25,9 @@ from dataclasses import dataclass
 
 from pydantic import BaseModel, ConfigDict, Field
 
-__all__ = ["TiltCommand", "XyCascade", "XyCascadeConfig"]
+from aerocommon.constants import STANDARD_GRAVITY_M_S2
 
-_G0 = 9.80665
+__all__ = ["TiltCommand", "XyCascade", "XyCascadeConfig"]
 
 
 class XyCascadeConfig(BaseModel):
@@ -60,7 +60,7 @@ class TiltCommand:
 class XyCascade:
     """Sans-IO xy cascade; call ``reset`` when it takes over, then ``step`` every control tick."""
 
-    def __init__(self, config: XyCascadeConfig | None = None, g0_m_s2: float = _G0) -> None:
+    def __init__(self, config: XyCascadeConfig | None = None, g0_m_s2: float = STANDARD_GRAVITY_M_S2) -> None:
         self.config = config if config is not None else XyCascadeConfig()
         self.g0 = g0_m_s2
         self.reset()

@@ -21,19 +21,21 @@ Public API (sans-IO; vehicle time in seconds; ENU altitude, z up; SI units):
     ThrustMapping(ThrustMapConfig(...)).normalise(u_T_n) -> NormalisedThrust(thrust, saturated)
 
 Building blocks: SlidingModeAltitude (35)-(40) with sat (38) or sign (37); ForceTracker (41) with
-anti-windup; ContactDetector (Remark 2); SteadyStateDetector (c_e1, c_e2); StiffnessEstimator.
+anti-windup; ContactDetector (Remark 2), ForceFilter, LoadCellMonitor; SteadyStateDetector (c_e1, c_e2)
+and WindowedSteadyDetector (gusts); StiffnessEstimator; LoadCellTare (hover tare, baseline, noise-aware
+contact threshold, plausibility). Gravity is `aerocommon.constants.STANDARD_GRAVITY_M_S2` unless configured.
 """
 
-from gcs.force.config import G0_M_S2, ForceControlConfig, ThrustMapConfig
+from gcs.force.config import ForceControlConfig, ThrustMapConfig
 from gcs.force.contact import ContactDetector, ForceFilter, LoadCellMonitor
 from gcs.force.controller import ForceCommand, ForceController, ForcePhase
-from gcs.force.grasp import GraspVerdict, PayloadWeigher, SteadyStateDetector, WeighResult
+from gcs.force.grasp import GraspVerdict, PayloadWeigher, SteadyStateDetector, WeighResult, WindowedSteadyDetector
 from gcs.force.smc import SlidingModeAltitude, SmcOutput, sat, sign
+from gcs.force.tare import LoadCellTare, TareStep
 from gcs.force.thrust import MassFeedForward, NormalisedThrust, ThrustMapping
 from gcs.force.tracker import ForceTracker, StiffnessEstimator
 
 __all__ = [
-    "G0_M_S2",
     "ContactDetector",
     "ForceCommand",
     "ForceControlConfig",
@@ -43,6 +45,7 @@ __all__ = [
     "ForceTracker",
     "GraspVerdict",
     "LoadCellMonitor",
+    "LoadCellTare",
     "MassFeedForward",
     "NormalisedThrust",
     "PayloadWeigher",
@@ -50,9 +53,11 @@ __all__ = [
     "SmcOutput",
     "SteadyStateDetector",
     "StiffnessEstimator",
+    "TareStep",
     "ThrustMapConfig",
     "ThrustMapping",
     "WeighResult",
+    "WindowedSteadyDetector",
     "sat",
     "sign",
 ]

@@ -1,4 +1,4 @@
-"""Configuration of the force-control subsystem (Table 2 defaults)."""
+"""Configuration of the force-control subsystem: the thrust map and the controller (Table 2 defaults)."""
 
 from __future__ import annotations
 
@@ -6,9 +6,9 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-__all__ = ["G0_M_S2", "ForceControlConfig", "ThrustMapConfig"]
+from aerocommon.constants import STANDARD_GRAVITY_M_S2
 
-G0_M_S2 = 9.80665
+__all__ = ["ForceControlConfig", "ThrustMapConfig"]
 
 
 class ThrustMapConfig(BaseModel):
@@ -75,7 +75,7 @@ class ForceControlConfig(BaseModel):
     stale_timeout_s: float = Field(0.2, gt=0, description="load cell stale after this long without a sample [s], default 0.2")
     # vehicle
     empty_mass_kg: float = Field(1.84, gt=0, description="vehicle mass without payload [kg], default 1.84")
-    g0_m_s2: float = Field(G0_M_S2, gt=0, description="gravity [m/s^2], default 9.80665")
+    g0_m_s2: float = Field(STANDARD_GRAVITY_M_S2, gt=0, description="gravity [m/s^2], default 9.80665")
     thrust_min_n: float = Field(0.0, ge=0, description="lowest thrust u_T [N], default 0")
     thrust_max_n: float = Field(36.0, gt=0, description="highest thrust u_T [N], default 36 (6 rotors x 6 N)")
     # grasp check after lift

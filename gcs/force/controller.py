@@ -2,8 +2,9 @@
 
 Theory of operation (one ``step`` per load-cell sample, 100 Hz, on vehicle time):
 
-  APPROACH  descend at approach_speed (SMC velocity law) until Remark 2's contact test fires;
-            the contact altitude z_c becomes the origin of the penetration x = z_c - z.
+  APPROACH  descend at approach_speed (SMC velocity law, (40) with c = 0; right after a hover it
+            flies on the thrust that hover took, within 5 % of m g0) until Remark 2's contact test
+            fires; the contact altitude z_c becomes the origin of the penetration x = z_c - z.
   TRACKING  x_r from (41), z_r = z_c - x_r, u_T from (40). CLOSE once steady (|e_f| < c_e1 and
             |de_f/dt| < c_e2 for steady_hold_s, or steady on average over steady_window_s in gusts;
             not before min_contact_s).
@@ -38,6 +39,8 @@ _GRIPPER_CLOSED = 2   # UG_GRIPPER_STATE_CLOSED / hil_sim.physics.gripper.Grippe
 
 
 class ForcePhase(StrEnum):
+    """Where force mode is (module docstring); HOLD only labels the commands of ``hold``."""
+
     APPROACH = "approach"
     TRACKING = "tracking"
     JAMMING = "jamming"
@@ -48,6 +51,8 @@ class ForcePhase(StrEnum):
 
 @dataclass(frozen=True, slots=True)
 class ForceCommand:
+    """One tick's output: the thrust to send, the close decision and the diagnostics the log keeps."""
+
     t_s: float
     thrust_n: float            # cumulative thrust u_T [N]
     thrust_norm: float         # u_T mapped for SET_ATTITUDE_TARGET (level, held yaw)
@@ -143,19 +148,8 @@ class ForceController:
         cfg = self.config
         dt = 0.0 if self._t_last_s is None else max(t_s - self._t_last_s, 0.0)
         self._t_last_s = t_s
-        if f_m_n is not None:
-            self.monitor.sample(t_s if f_m_t_s is None else f_m_t_s, f_m_n)
-            if math.isfinite(f_m_n):
-                self._f_n = f_m_n
-                self.filter.update(t_s if f_m_t_s is None else f_m_t_s, f_m_n)
-        if gripper_state is not None and self.close_sent and int(gripper_state) == _GRIPPER_CLOSED:
-            self.closed = True
-        if not (math.isfinite(z_m) and math.isfinite(vz_m_s)):
-            self._enter_fault(t_s, z_m, f"vehicle state not finite (z = {z_m!r}, vz = {vz_m_s!r})")
-        elif self.phase is not ForcePhase.FAULT:
-            reason = self.monitor.check(t_s)
-            if reason is not None:
-                self._enter_fault(t_s, z_m, reason)
+        self._take_sample(t_s if f_m_t_s is None else f_m_t_s, f_m_n, gripper_state)
+        self._check_health(t_s, z_m, vz_m_s)
         if self.phase is ForcePhase.FAULT:
             return self._fault_command(t_s, z_m, vz_m_s)
 
@@ -163,7 +157,7 @@ class ForceController:
         f_lp = self.filter.value_n if self.filter.value_n is not None else f
         if self.phase is ForcePhase.APPROACH:
             if self.filter.value_n is not None and self.contact.update(t_s, f_lp, self.filter.rate_n_s):
-                self.z_contact_m = z_m
+                self.z_contact_m = z_m  # origin of the penetration x = z_c - z
                 self.phase = ForcePhase.TRACKING
             else:
                 out = self.smc.velocity(-cfg.approach_speed_m_s, vz_m_s, f - self.approach_bias_n,
@@ -172,33 +166,13 @@ class ForceController:
 
         # force tracking (41) -> altitude reference -> SMC (40)
         e_f = cfg.nominal_force_n - f
-        x_m = self.z_contact_m - z_m
-        k_est = self.stiffness.update(x_m, f) if f_m_n is not None else self.stiffness.k_n_m
+        k_est = self.stiffness.update(self.z_contact_m - z_m, f) if f_m_n is not None else self.stiffness.k_n_m
         fade = min(1.0, cfg.stiffness_ref_n_m / k_est)
-        scale = fade if cfg.stiffness_gain_scheduling else 1.0
-        x_r = self.tracker.step(dt, e_f, scale, self._sat)
-        vz_ff = 0.0
-        if beta is not None and math.isfinite(beta) and self.close_sent:
-            if self._beta_prev is not None and beta < self._beta_prev:
-                ff_scale = fade if cfg.feedforward_fade_by_stiffness else 1.0
-                ff_scale *= min(1.0, max(0.0, 1.0 - (f_lp - cfg.nominal_force_n) / cfg.feedforward_gate_n))
-                dx_ff = cfg.shrink_feedforward_m * (self._beta_prev - beta) * ff_scale
-                self._x_ff_m += dx_ff
-                vz_ff = -dx_ff / dt if dt > 0.0 else 0.0     # the reference rate the shrinkage announces
-            self._beta_prev = beta
+        x_r = self.tracker.step(dt, e_f, fade if cfg.stiffness_gain_scheduling else 1.0, self._sat)
+        vz_ff = self._shrink_feedforward(dt, beta, fade, f_lp)
         z_ref = self.z_contact_m - (x_r + self._x_ff_m)
         out = self.smc.position(z_ref, z_m, vz_m_s, f, self.mass.mass_kg, vz_ff if cfg.feedforward_rate else 0.0)
-
-        if self.phase is ForcePhase.TRACKING and self.contact.contact_t_s is not None:
-            steady = self.steady.update(t_s, cfg.nominal_force_n - f_lp, -self.filter.rate_n_s)
-            if f_m_n is not None and cfg.steady_window_s > 0.0:
-                steady = self.steady_avg.update(t_s, cfg.nominal_force_n - f_lp) or steady
-            if steady and t_s - self.contact.contact_t_s >= cfg.min_contact_s:
-                self.close_sent = True
-                self.phase = ForcePhase.JAMMING
-                self._beta_prev = beta if beta is not None and math.isfinite(beta) else None
-        if self.phase is ForcePhase.JAMMING and self.closed:
-            self.phase = ForcePhase.JAMMED
+        self._advance_close(t_s, f_lp, f_m_n is not None, beta)
         return self._command(t_s, out, e_f, z_ref, k_est)
 
     def hold(self, t_s: float, z_ref_m: float, z_m: float, vz_m_s: float,
@@ -217,6 +191,54 @@ class ForceController:
         return self._command(t_s, out, math.nan, z_ref_m, phase=ForcePhase.HOLD)
 
     # -- helpers ---------------------------------------------------------------------------------
+    def _take_sample(self, sample_t_s: float, f_m_n: float | None, gripper_state: int | None) -> None:
+        """Feed a new load-cell sample (if any) to the monitor and filter; note the gripper's CLOSED."""
+        if f_m_n is not None:
+            self.monitor.sample(sample_t_s, f_m_n)
+            if math.isfinite(f_m_n):
+                self._f_n = f_m_n
+                self.filter.update(sample_t_s, f_m_n)
+        if gripper_state is not None and self.close_sent and int(gripper_state) == _GRIPPER_CLOSED:
+            self.closed = True
+
+    def _check_health(self, t_s: float, z_m: float, vz_m_s: float) -> None:
+        """Enter FAULT on a non-finite vehicle state or an unhealthy (NaN, stale) load cell."""
+        if not (math.isfinite(z_m) and math.isfinite(vz_m_s)):
+            self._enter_fault(t_s, z_m, f"vehicle state not finite (z = {z_m!r}, vz = {vz_m_s!r})")
+        elif self.phase is not ForcePhase.FAULT:
+            reason = self.monitor.check(t_s)
+            if reason is not None:
+                self._enter_fault(t_s, z_m, reason)
+
+    def _shrink_feedforward(self, dt: float, beta: float | None, fade: float, f_lp: float) -> float:
+        """After CLOSE, add the penetration the membrane's shrinkage announces (beta falling) to
+        ``_x_ff_m``; returns the reference rate dz_r/dt it implies [m/s] (0 when none)."""
+        cfg = self.config
+        vz_ff = 0.0
+        if beta is not None and math.isfinite(beta) and self.close_sent:
+            if self._beta_prev is not None and beta < self._beta_prev:
+                ff_scale = fade if cfg.feedforward_fade_by_stiffness else 1.0
+                ff_scale *= min(1.0, max(0.0, 1.0 - (f_lp - cfg.nominal_force_n) / cfg.feedforward_gate_n))
+                dx_ff = cfg.shrink_feedforward_m * (self._beta_prev - beta) * ff_scale
+                self._x_ff_m += dx_ff
+                vz_ff = -dx_ff / dt if dt > 0.0 else 0.0
+            self._beta_prev = beta
+        return vz_ff
+
+    def _advance_close(self, t_s: float, f_lp: float, new_sample: bool, beta: float | None) -> None:
+        """TRACKING -> JAMMING once steady (not before min_contact_s); JAMMING -> JAMMED once CLOSED."""
+        cfg = self.config
+        if self.phase is ForcePhase.TRACKING and self.contact.contact_t_s is not None:
+            steady = self.steady.update(t_s, cfg.nominal_force_n - f_lp, -self.filter.rate_n_s)
+            if new_sample and cfg.steady_window_s > 0.0:
+                steady = self.steady_avg.update(t_s, cfg.nominal_force_n - f_lp) or steady
+            if steady and t_s - self.contact.contact_t_s >= cfg.min_contact_s:
+                self.close_sent = True
+                self.phase = ForcePhase.JAMMING
+                self._beta_prev = beta if beta is not None and math.isfinite(beta) else None
+        if self.phase is ForcePhase.JAMMING and self.closed:
+            self.phase = ForcePhase.JAMMED
+
     def _enter_fault(self, t_s: float, z_m: float, reason: str) -> None:
         self.phase = ForcePhase.FAULT
         self.fault = f"force mode stopped: {reason}"

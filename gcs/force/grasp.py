@@ -6,6 +6,8 @@ import math
 from dataclasses import dataclass
 from enum import StrEnum
 
+from aerocommon.constants import STANDARD_GRAVITY_M_S2
+
 __all__ = ["GraspVerdict", "PayloadWeigher", "SteadyStateDetector", "WeighResult", "WindowedSteadyDetector"]
 
 
@@ -75,7 +77,7 @@ class PayloadWeigher:
     """
 
     def __init__(self, min_weight_n: float, window_s: float, settle_s: float = 0.3,
-                 g0_m_s2: float = 9.80665) -> None:
+                 g0_m_s2: float = STANDARD_GRAVITY_M_S2) -> None:
         self.min_weight_n, self.window_s, self.settle_s, self.g0 = min_weight_n, window_s, settle_s, g0_m_s2
         self._t0_s: float | None = None
         self._sum = 0.0

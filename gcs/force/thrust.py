@@ -5,7 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from gcs.force.config import G0_M_S2, ThrustMapConfig
+from aerocommon.constants import STANDARD_GRAVITY_M_S2
+from gcs.force.config import ThrustMapConfig
 
 __all__ = ["MassFeedForward", "NormalisedThrust", "ThrustMapping"]
 
@@ -25,7 +26,7 @@ class ThrustMapping:
     describes the propulsion, so it does not change with the payload (the payload enters u_T).
     """
 
-    def __init__(self, config: ThrustMapConfig | None = None, g0_m_s2: float = G0_M_S2) -> None:
+    def __init__(self, config: ThrustMapConfig | None = None, g0_m_s2: float = STANDARD_GRAVITY_M_S2) -> None:
         self.config = config if config is not None else ThrustMapConfig()
         c = self.config
         self.newton_per_unit = (c.max_thrust_n if c.max_thrust_n is not None
