@@ -11,7 +11,6 @@ other contact models (eq. (1) literally, and their later blend).
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import random
@@ -19,10 +18,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from aerocommon.constants import STANDARD_GRAVITY_M_S2
+from aerocommon.constants import STANDARD_GRAVITY_M_S2, ExitCode
 from gcs.force.config import ForceControlConfig
 from gcs.force.controller import ForceCommand, ForceController
 from hil_sim.physics.gripper import UgGripper, UgParams
+from scenarios.options import ScenarioOptions
 
 __all__ = ["ForcePlant", "ScenarioRun", "main", "run_force_scenario", "scenario_summary"]
 
@@ -217,13 +217,14 @@ def plot_runs(run_sat: ScenarioRun, run_sign: ScenarioRun, path: Path, nominal_n
     plt.close(fig)
 
 
-def main(args: argparse.Namespace) -> int:
-    summary, run_sat, run_sign = build_summary(seed=getattr(args, "seed", 0) or 0)
+def main(opts: ScenarioOptions) -> int:
+    """``aerograsp scenario force``: the summary to ``opts.summary`` (else stdout), the figure to ``opts.plot``."""
+    summary, run_sat, run_sign = build_summary(seed=opts.seed)
     text = json.dumps(summary, indent=2)
-    if getattr(args, "summary", None):
-        Path(args.summary).write_text(text + "\n")
+    if opts.summary is not None:
+        opts.summary.write_text(text + "\n")
     else:
         print(text)
-    if getattr(args, "plot", None):
-        plot_runs(run_sat, run_sign, Path(args.plot))
-    return 0
+    if opts.plot is not None:
+        plot_runs(run_sat, run_sign, opts.plot)
+    return ExitCode.OK

@@ -14,22 +14,23 @@ readings recorded in docs/deviations.md.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from aerocommon.constants import ExitCode
 from gcs.mpc.config import MpcConfig, RepulsionWeights, SolverOptions
 from gcs.mpc.obstacles import Ellipse, distance_to_ellipse
 from gcs.mpc.trajectory import MpcResult, TrajectoryMpc
+from scenarios.mpc_plot import plot_run
+from scenarios.options import ScenarioOptions
 
 __all__ = ["SCENARIOS", "ScenarioRun", "ScenarioSpec", "main", "run_scenario", "scenario_config", "target_in_fov"]
 
@@ -197,24 +198,22 @@ def run_scenario(which: str, solver: str = "panoc", config: MpcConfig | None = N
                        np.array(fov), results, time.perf_counter() - wall0)
 
 
-def main(args: argparse.Namespace) -> int:
-    """CLI hook for ``aerograsp scenario {1,2,3}``: 0 when the acceptance checks pass, else 1."""
-    which = str(args.which)
-    if which not in SCENARIOS:
-        print(f"scenario: must be one of {sorted(SCENARIOS)} (got {which!r})", file=sys.stderr)
-        return 2
-    run = run_scenario(which, solver=getattr(args, "solver", None) or "panoc")
+def main(opts: ScenarioOptions) -> int:
+    """``aerograsp scenario {1,2,3}``: 0 when the acceptance checks pass, else 1 (2: not an MPC scenario)."""
+    if opts.which not in SCENARIOS:
+        print(f"scenario: must be one of {sorted(SCENARIOS)} (got {opts.which!r})", file=sys.stderr)
+        return ExitCode.BAD_INPUT
+    which = opts.which
+    run = run_scenario(which, solver=opts.solver)
     summary = run.summary()
-    if getattr(args, "summary", None):
-        Path(args.summary).write_text(json.dumps(summary, indent=2) + "\n")
-    if getattr(args, "plot", None):
-        from scenarios.mpc_plot import plot_run
-
-        plot_run(run, Path(args.plot))
+    if opts.summary is not None:
+        opts.summary.write_text(json.dumps(summary, indent=2) + "\n")
+    if opts.plot is not None:
+        plot_run(run, opts.plot)
     sm = summary["mpc_solve_ms"]
     print(f"scenario {which} ({summary['solver']}): final error {summary['final_position_error_m']:.3f} m, "
           f"target in FoV {100 * summary['target_in_fov_fraction']:.0f} %, "
           f"solve p50/p99/max {sm['p50']:.2f}/{sm['p99']:.2f}/{sm['max']:.2f} ms")
     for name, ok in summary["checks"].items():
         print(f"  {'ok  ' if ok else 'FAIL'} {name}")
-    return 0 if summary["accepted"] else 1
+    return ExitCode.OK if summary["accepted"] else ExitCode.FAILED

@@ -3,23 +3,58 @@
 Left: the 3-D path with the body +x direction (red) and the camera's optical axis (green) every
 second, the visual target and the obstacle ellipses as cylinders. Right: position and yaw, the FoV
 state (image coordinates s_x, s_y against the FoV bounds, in view or not), and the inputs.
+`plot_run` takes any record shaped like `scenarios.mpc.ScenarioRun` (`PlottableRun`), so this module
+does not import the scenarios it draws.
 """
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
+from numpy.typing import NDArray
+
+from gcs.mpc.config import MpcConfig
+from gcs.mpc.obstacles import Ellipse
 
 if TYPE_CHECKING:
-    from scenarios.mpc import ScenarioRun
+    from matplotlib.figure import Figure
 
-__all__ = ["plot_run"]
+__all__ = ["PlottableRun", "PlottableSpec", "plot_run"]
 
 
-def _image_coords(run: ScenarioRun) -> np.ndarray:
+class PlottableSpec(Protocol):
+    """What the plot reads of a scenario's definition."""
+
+    @property
+    def name(self) -> str: ...
+    @property
+    def p_vis_m(self) -> tuple[float, float, float]: ...
+    @property
+    def obstacles(self) -> tuple[Ellipse, ...]: ...
+
+
+class PlottableRun(Protocol):
+    """What the plot reads of a closed-loop record: states (K + 1, 8), inputs (K, 4), in_fov (K + 1)."""
+
+    @property
+    def spec(self) -> PlottableSpec: ...
+    @property
+    def config(self) -> MpcConfig: ...
+    @property
+    def solver(self) -> str: ...
+    @property
+    def states(self) -> NDArray[np.float64]: ...
+    @property
+    def inputs(self) -> NDArray[np.float64]: ...
+    @property
+    def in_fov(self) -> NDArray[np.bool_]: ...
+
+
+def _image_coords(run: PlottableRun) -> NDArray[np.float64]:
+    """(s_x, s_y) of the target at every state (nan when it is behind the camera)."""
     cam = run.config.camera
     r_cb = cam.rotation_body_cam().T
     out = []
@@ -31,20 +66,13 @@ def _image_coords(run: ScenarioRun) -> np.ndarray:
     return np.array(out)
 
 
-def plot_run(run: ScenarioRun, path: Path) -> None:
-    """Write the figure for one closed-loop run to path (PNG, PDF or SVG by suffix)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    xs, t = run.states, np.arange(len(run.states)) * run.config.ts_s
-    cam = run.config.camera
-    fig = plt.figure(figsize=(13, 7))
+def _plot_path(fig: Figure, run: PlottableRun) -> None:
+    """The left half: the 3-D path, heading and optical axis every second, target, obstacles; equal scales."""
+    xs = run.states
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     ax.plot(xs[:, 0], xs[:, 1], xs[:, 2], "k-", lw=1.2, label="path")
     step = max(1, round(1.0 / run.config.ts_s))
-    r_bc = cam.rotation_body_cam()
+    r_bc = run.config.camera.rotation_body_cam()
     for x in xs[::step]:
         c, s = math.cos(x[3]), math.sin(x[3])
         rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -75,6 +103,11 @@ def plot_run(run: ScenarioRun, path: Path) -> None:
     ax.set_title(f"Scenario {run.spec.name} ({run.solver})")
     ax.legend(loc="upper left", fontsize=8)
 
+
+def _plot_signals(fig: Figure, run: PlottableRun) -> None:
+    """The right column: pose, the target's image coordinates against the FoV, the inputs."""
+    xs, t = run.states, np.arange(len(run.states)) * run.config.ts_s
+    cam = run.config.camera
     a1 = fig.add_subplot(3, 2, 2)
     for i, lab in enumerate(("x", "y", "z")):
         a1.plot(t, xs[:, i], label=f"{lab} [m]")
@@ -102,6 +135,18 @@ def plot_run(run: ScenarioRun, path: Path) -> None:
     a3.set_ylabel("input")
     a3.legend(fontsize=7, ncol=4)
     a3.grid(alpha=0.3)
+
+
+def plot_run(run: PlottableRun, path: Path) -> None:
+    """Write the figure for one closed-loop run to path (PNG, PDF or SVG by suffix)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(13, 7))
+    _plot_path(fig, run)
+    _plot_signals(fig, run)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)

@@ -6,7 +6,6 @@ empty cache the first use compiles it (about 10-30 s).
 
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path
 
@@ -16,6 +15,7 @@ import pytest
 from gcs.mpc import MpcConfig, SolverOptions, TrajectoryMpc, cache_dir
 from gcs.mpc.ocp import euler_step
 from scenarios.mpc import SCENARIOS, ScenarioRun, main, run_scenario, scenario_config
+from scenarios.options import ScenarioOptions
 
 pytestmark = pytest.mark.slow
 
@@ -68,8 +68,8 @@ class TestScenarios:
 
     def test_that_the_cli_hook_writes_the_summary_contract_and_a_plot(self, panoc: TrajectoryMpc,
                                                                       tmp_path: Path) -> None:
-        args = argparse.Namespace(which="3", summary=tmp_path / "s.json", plot=tmp_path / "s.png", solver="panoc")
-        assert main(args) == 0
+        opts = ScenarioOptions(which="3", summary=tmp_path / "s.json", plot=tmp_path / "s.png", solver="panoc")
+        assert main(opts) == 0
         s = json.loads((tmp_path / "s.json").read_text())
         for key in ("scenario", "final_position_error_m", "final_yaw_error_rad", "target_in_fov_fraction",
                     "min_obstacle_clearance_m", "min_altitude_outside_funnel_m", "mpc_solve_ms", "solver"):
