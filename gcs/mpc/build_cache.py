@@ -16,16 +16,34 @@ import os
 import sys
 from collections.abc import Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import casadi as cs
+import numpy as np
+from numpy.typing import NDArray
 
 from .ocp import Ocp
 
-if TYPE_CHECKING:
-    import alpaqa  # ships .pyi files but no py.typed marker, so mypy sees it as untyped (Any)
+__all__ = ["CompiledProblem", "MpcBuildError", "cache_dir", "load_or_compile"]
 
-__all__ = ["MpcBuildError", "cache_dir", "load_or_compile"]
+
+class VariableBounds(Protocol):
+    """The box bounds (8d) on U of a compiled problem."""
+
+    lower: NDArray[np.float64]
+    upper: NDArray[np.float64]
+
+
+class CompiledProblem(Protocol):
+    """What the PANOC back-end uses of alpaqa's ``CasADiProblem`` (alpaqa ships .pyi files but no
+    py.typed marker, so mypy would see it as untyped)."""
+
+    param: NDArray[np.float64]  # P of (5), set before each solve
+
+    @property
+    def variable_bounds(self) -> VariableBounds: ...
+
+    def eval_objective(self, x: NDArray[np.float64]) -> float: ...
 
 
 class MpcBuildError(RuntimeError):
@@ -77,7 +95,7 @@ def _quiet_fds(log_path: Path) -> Iterator[None]:
                 os.close(fd)
 
 
-def load_or_compile(ocp: Ocp) -> alpaqa.CasADiProblem:
+def load_or_compile(ocp: Ocp) -> CompiledProblem:
     """The compiled alpaqa problem for this OCP, built on first use."""
     import alpaqa
     from alpaqa import casadi_loader
@@ -94,7 +112,7 @@ def load_or_compile(ocp: Ocp) -> alpaqa.CasADiProblem:
                 so = casadi_loader.generate_and_compile_casadi_problem_no_load(
                     f, None, C=(ocp.lower, ocp.upper), param=p0, name=ocp.name
                 )
-                problem = alpaqa.load_casadi_problem(str(so))
+                problem: CompiledProblem = alpaqa.load_casadi_problem(str(so))
     except Exception as exc:  # foreign errors (CMake, compiler, loader) become ours, once
         msg = f"MPC build: compiling {ocp.name} failed ({exc}); see {log_path}"
         raise MpcBuildError(msg) from exc
