@@ -1,4 +1,4 @@
-"""MavConnection: codec + transport + heartbeats + signing + tlog, under asyncio.
+"""MavConnection: one MAVLink 2 endpoint under asyncio (transport, codec with signing, heartbeats, tlog).
 
 Theory of operation
 -------------------
@@ -6,8 +6,10 @@ One reader task pulls byte chunks from the transport and feeds the codec
 (:class:`mavlink_dialect.codec.MavCodec`, which owns sequence numbers, signing and the
 counting of malformed frames; it never raises on bad input). Every decoded message is
 stamped (``msg._timestamp``, UNIX s, as mavutil does), written to the tlog, and handed
-to: one-shot waiters (``wait_for``), callbacks (``add_listener``) and subscriber queues
-(``subscribe`` / ``messages``), in that order, synchronously in the reader task.
+to the :class:`~gcs.link.dispatch.Dispatcher`: one-shot waiters (``wait_for``), callbacks
+(``add_listener``) and subscriber queues (``subscribe`` / ``messages``), in that order,
+synchronously in the reader task (or in the transport's IO callback, see ``_reader``).
+What we send goes through the :class:`~gcs.link.outbox.Outbox` (encode, write or hold, log).
 
 One timer task sends our HEARTBEAT (1 Hz by default, as a GCS: MAV_TYPE_GCS,
 MAV_AUTOPILOT_INVALID, system 255 / component 190) and drives the sans-IO
@@ -26,27 +28,46 @@ import contextlib
 import logging
 import time
 from collections.abc import AsyncIterator, Callable
+from contextlib import AbstractAsyncContextManager
 from pathlib import Path
-from typing import Any
+from typing import Unpack
 
-from aerocommon.transport.packing import pack_frames
 from aerocommon.transport.transport import Transport
 from aerocommon.transport.transports import open_transport
 from aerocommon.transport.url import LinkUrl
+from gcs.link.dispatch import Dispatcher, Listener, Predicate
 from gcs.link.errors import LinkClosed, LinkTimeout
 from gcs.link.events import LinkEvent
 from gcs.link.heartbeat import HeartbeatMonitor, HeartbeatSchedule
+from gcs.link.outbox import Outbox
 from gcs.link.sequence import SequenceGaps
-from gcs.link.subscription import LinkStats, Subscription, Types, type_set
+from gcs.link.signing_options import SigningOptions
+from gcs.link.subscription import LinkStats, Subscription, Types
 from gcs.link.timebase import SteppedTimebase
 from gcs.link.tlog import TlogWriter
 from mavlink_dialect.codec import MavCodec, MAVLinkMessage, dialect, load_signing_key
 
-__all__ = ["MavConnection", "LinkStats", "Subscription"]
+__all__ = ["ConnectionOptions", "MavConnection", "LinkStats", "Subscription"]
 
 log = logging.getLogger(__name__)
 
-Listener = Callable[[MAVLinkMessage], None]
+
+class ConnectionOptions(SigningOptions, total=False):
+    """The keyword arguments of `MavConnection(...)` (what `MavConnection.open` passes on)."""
+
+    system_id: int
+    component_id: int
+    signing_link_id: int
+    heartbeat_rate_hz: float | None
+    mav_type: int
+    autopilot: int
+    heartbeat_factory: Callable[[], MAVLinkMessage] | None
+    peer_timeout_s: float | None
+    peer_system_id: int | None
+    peer_component_id: int | None
+    tlog: TlogWriter | str | Path | None
+    clock: Callable[[], float] | None
+    signing_clock: Callable[[], float]
 
 
 class MavConnection:
@@ -108,17 +129,12 @@ class MavConnection:
         self.peer_component_id = peer_component_id
         self._clock = clock
         self._timebase: SteppedTimebase | None = None
-        self._held: list[bytes] | None = None  # frames kept by hold_sends()
+        self._out = Outbox(self.codec, transport, self.tlog)
         self.sequence = SequenceGaps()  # frames lost on the way, per sender (sequence-number gaps)
-        self._listeners: list[tuple[frozenset[str] | None, Listener]] = []
-        self._event_listeners: list[Callable[[LinkEvent], None]] = []
-        self._event_subs: set[asyncio.Queue[LinkEvent | None]] = set()
-        self._subs: set[Subscription] = set()
-        self._waiters: list[tuple[frozenset[str] | None, Callable[[Any], bool] | None, asyncio.Future]] = []
+        self._rx = Dispatcher()
         self._wake = asyncio.Event()
-        self._tasks: list[asyncio.Task] = []
+        self._tasks: list[asyncio.Task[None]] = []
         self._closed = False
-        self._queue_overflow = 0
         self._heartbeats_sent = 0
         self._peer_heartbeats = 0
         self.last_peer_heartbeat: MAVLinkMessage | None = None
@@ -126,7 +142,7 @@ class MavConnection:
     # -- construction -------------------------------------------------------------------
     @classmethod
     async def open(cls, url: str | LinkUrl, *, signing_key_file: str | Path | None = None,
-                   connect_timeout_s: float = 5.0, **kwargs: Any) -> MavConnection:
+                   connect_timeout_s: float = 5.0, **kwargs: Unpack[ConnectionOptions]) -> MavConnection:
         """Open the transport ``url`` names and build a connection on it (not yet running).
 
         ``signing_key_file`` loads a 32-byte key (raw or 64 hex chars); other keyword
@@ -180,14 +196,7 @@ class MavConnection:
     def _finish(self) -> None:
         self._closed = True
         self._wake.set()
-        for _, _, fut in self._waiters:
-            if not fut.done():
-                fut.set_exception(LinkClosed("connection closed"))
-        self._waiters.clear()
-        for sub in list(self._subs):
-            sub.close()
-        for q in list(self._event_subs):
-            q.put_nowait(None)
+        self._rx.close()
         if self.tlog is not None and self._own_tlog:
             self.tlog.close()
 
@@ -208,7 +217,7 @@ class MavConnection:
             self.monitor = HeartbeatMonitor(self.monitor.timeout_s)
         self._wake.set()
 
-    def timeout(self, delay_s: float | None) -> Any:
+    def timeout(self, delay_s: float | None) -> AbstractAsyncContextManager[object]:
         """``asyncio.timeout(delay_s)`` on this connection's clock (the stepped timebase, if any)."""
         return asyncio.timeout(delay_s) if self._timebase is None else self._timebase.timeout(delay_s)
 
@@ -222,28 +231,16 @@ class MavConnection:
         if self._closed:
             msg_text = f"cannot send {msg.get_type()}: connection closed"
             raise LinkClosed(msg_text)
-        frame = self.codec.encode(msg)
-        if self._held is not None:
-            self._held.append(frame)
-        else:
-            self.transport.send(frame)
-        if self.tlog is not None:
-            self.tlog.write(frame)
-        return frame
+        return self._out.send(msg)
 
     def hold_sends(self) -> None:
         """Keep the frames sent from now on until :meth:`release_sends` writes them together (lockstep:
         one tick's setpoint, commands and grant in one datagram instead of one each)."""
-        if self._held is None:
-            self._held = []
+        self._out.hold()
 
     def release_sends(self) -> None:
         """Write the held frames in order, packed into writes of at most ~1200 bytes (whole frames)."""
-        held, self._held = self._held, None
-        if not held or self._closed:
-            return
-        for write in pack_frames(held):
-            self.transport.send(write)
+        self._out.release(write=not self._closed)
 
     def send_heartbeat(self) -> None:
         """Send our HEARTBEAT now (the timer does this at the configured rate)."""
@@ -260,12 +257,7 @@ class MavConnection:
 
         When it holds ``maxsize`` messages the oldest is dropped (counted).
         """
-        sub = Subscription(self, type_set(types), maxsize)
-        if self._closed:
-            sub._put(None)
-        else:
-            self._subs.add(sub)
-        return sub
+        return self._rx.subscribe(types, maxsize)
 
     def messages(self, types: Types = None) -> Subscription:
         """``async for msg in conn.messages("ATTITUDE"): ...`` (same as :meth:`subscribe`)."""
@@ -277,26 +269,17 @@ class MavConnection:
         Callbacks run in the reader task and must not block; an exception is logged and
         the callback stays registered.
         """
-        entry = (type_set(types), callback)
-        self._listeners.append(entry)
-        return lambda: self._listeners.remove(entry) if entry in self._listeners else None
+        return self._rx.add_listener(callback, types)
 
     def add_event_listener(self, callback: Callable[[LinkEvent], None]) -> Callable[[], None]:
         """Call ``callback(event)`` on PeerConnected / LinkLost / LinkRecovered."""
-        self._event_listeners.append(callback)
-        return lambda: self._event_listeners.remove(callback) if callback in self._event_listeners else None
+        return self._rx.add_event_listener(callback)
 
-    async def events(self) -> AsyncIterator[LinkEvent]:
+    def events(self) -> AsyncIterator[LinkEvent]:
         """Async iterator over link events, until the connection closes."""
-        q: asyncio.Queue[LinkEvent | None] = asyncio.Queue()
-        self._event_subs.add(q)
-        try:
-            while (ev := await q.get()) is not None:
-                yield ev
-        finally:
-            self._event_subs.discard(q)
+        return self._rx.events()
 
-    async def wait_for(self, types: Types, predicate: Callable[[Any], bool] | None = None,
+    async def wait_for(self, types: Types, predicate: Predicate | None = None,
                        timeout_s: float = 5.0) -> MAVLinkMessage:
         """Wait for the next received message of ``types`` for which ``predicate(msg)`` holds.
 
@@ -311,9 +294,7 @@ class MavConnection:
         """
         if self._closed:
             raise LinkClosed("connection closed")
-        fut: asyncio.Future = asyncio.get_running_loop().create_future()
-        entry = (type_set(types), predicate, fut)
-        self._waiters.append(entry)
+        fut = self._rx.expect(types, predicate)
         try:
             async with self.timeout(timeout_s):
                 return await fut
@@ -321,8 +302,7 @@ class MavConnection:
             msg = f"no {types} message{' matching the predicate' if predicate else ''} within {timeout_s:g} s"
             raise LinkTimeout(msg) from None
         finally:
-            if entry in self._waiters:
-                self._waiters.remove(entry)
+            self._rx.forget(fut)
 
     async def wait_heartbeat(self, timeout_s: float = 10.0) -> MAVLinkMessage:
         """Wait for a HEARTBEAT from the peer (per ``peer_system_id``/``peer_component_id``)."""
@@ -339,7 +319,7 @@ class MavConnection:
         return LinkStats(
             rx_messages=c.rx_messages, tx_messages=c.tx_messages, rx_bytes=c.rx_bytes, tx_bytes=c.tx_bytes,
             bad_frames=c.bad_frames, bad_signature=c.bad_signature, unsigned_rejected=c.unsigned_rejected,
-            queue_overflow=self._queue_overflow + t.rx_overflow, tx_dropped=t.tx_dropped,
+            queue_overflow=self._rx.queue_overflow + t.rx_overflow, tx_dropped=t.tx_dropped,
             heartbeats_sent=self._heartbeats_sent, peer_heartbeats=self._peer_heartbeats,
             link_losses=self.monitor.loss_count if self.monitor else 0)
 
@@ -381,43 +361,15 @@ class MavConnection:
         return self.peer_component_id is None or msg.get_srcComponent() == self.peer_component_id
 
     def _dispatch(self, msg: MAVLinkMessage) -> None:
-        mtype = msg.get_type()
-        if mtype == "HEARTBEAT" and self._is_peer_heartbeat(msg):
+        if msg.get_type() == "HEARTBEAT" and self._is_peer_heartbeat(msg):
             self._peer_heartbeats += 1
             self.last_peer_heartbeat = msg
             if self.monitor is not None:
                 was_timer = self.monitor.get_timer()
-                self._emit(self.monitor.on_heartbeat(self.now(), msg.get_srcSystem(), msg.get_srcComponent()))
+                self._rx.emit(self.monitor.on_heartbeat(self.now(), msg.get_srcSystem(), msg.get_srcComponent()))
                 if was_timer is None:
                     self._wake.set()
-        for types, pred, fut in list(self._waiters):
-            if fut.done() or (types is not None and mtype not in types):
-                continue
-            try:
-                if pred is None or pred(msg):
-                    fut.set_result(msg)
-            except Exception as exc:  # noqa: BLE001 - report to the waiter, keep the link alive
-                fut.set_exception(exc)
-        for types, cb in list(self._listeners):
-            if types is None or mtype in types:
-                try:
-                    cb(msg)
-                except Exception:  # noqa: BLE001
-                    log.exception("listener %r failed on %s", cb, mtype)
-        for sub in list(self._subs):
-            if sub.types is None or mtype in sub.types:
-                sub._put(msg)
-
-    def _emit(self, events: list[LinkEvent]) -> None:
-        for ev in events:
-            log.info("link event: %s", ev)
-            for cb in list(self._event_listeners):
-                try:
-                    cb(ev)
-                except Exception:  # noqa: BLE001
-                    log.exception("event listener %r failed on %s", cb, ev)
-            for q in list(self._event_subs):
-                q.put_nowait(ev)
+        self._rx.dispatch(msg)
 
     async def _timers(self) -> None:
         while not self._closed:
@@ -428,7 +380,7 @@ class MavConnection:
                 except LinkClosed:
                     return
             if self.monitor is not None:
-                self._emit(self.monitor.handle_timer(now))
+                self._rx.emit(self.monitor.handle_timer(now))
             deadlines = [d for d in (
                 self._hb_schedule.get_timer() if self._hb_schedule else None,
                 self.monitor.get_timer() if self.monitor else None) if d is not None]

@@ -1,16 +1,18 @@
-"""What a MavConnection hands its users: the link's counters and subscriber queues."""
+"""What a MavConnection hands its users: the link's counters and subscriber queues.
+
+A `Subscription` is a listener with a queue: the connection's dispatcher `deliver`s every received
+message of its types, the subscriber iterates them. It keeps its own drop counter (`overflow`);
+`close()` tells its owner through the `on_close` callback it was built with, so it never touches
+the connection.
+"""
 
 from __future__ import annotations
 
 import asyncio
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 from mavlink_dialect.codec import MAVLinkMessage
-
-if TYPE_CHECKING:
-    from gcs.link.connection import MavConnection
 
 __all__ = ["LinkStats", "Subscription", "Types", "type_set"]
 
@@ -18,6 +20,7 @@ Types = str | Iterable[str] | None
 
 
 def type_set(types: Types) -> frozenset[str] | None:
+    """Message type names as a set (None: every type)."""
     if types is None:
         return None
     return frozenset([types]) if isinstance(types, str) else frozenset(types)
@@ -47,24 +50,37 @@ class LinkStats:
 
 
 class Subscription:
-    """An async iterator over received messages of some types; ``close()`` to stop."""
+    """An async iterator over received messages of some types; ``close()`` to stop.
 
-    def __init__(self, conn: MavConnection, types: frozenset[str] | None, maxsize: int) -> None:
-        self._conn = conn
+    Args:
+        types: the message types it wants (None: all).
+        maxsize: queue length; when full, the oldest message is dropped and counted in `overflow`.
+        on_close: called once with this subscription when it is closed (its owner stops delivering).
+    """
+
+    def __init__(self, types: frozenset[str] | None, maxsize: int,
+                 on_close: Callable[[Subscription], None] | None = None) -> None:
         self.types = types
         self._queue: asyncio.Queue[MAVLinkMessage | None] = asyncio.Queue(maxsize)
+        self._on_close = on_close
         self.overflow = 0
 
-    def _put(self, msg: MAVLinkMessage | None) -> None:
+    def wants(self, mtype: str) -> bool:
+        return self.types is None or mtype in self.types
+
+    def deliver(self, msg: MAVLinkMessage | None) -> None:
+        """Queue ``msg`` (None ends the iteration), dropping the oldest when full."""
         if self._queue.full():
             self._queue.get_nowait()  # keep the newest: telemetry is only useful fresh
             self.overflow += 1
-            self._conn._queue_overflow += 1
         self._queue.put_nowait(msg)
 
     def close(self) -> None:
-        self._conn._subs.discard(self)
-        self._put(None)
+        """Stop receiving: the owner is told, and the iteration ends after what is queued."""
+        on_close, self._on_close = self._on_close, None
+        self.deliver(None)
+        if on_close is not None:
+            on_close(self)
 
     def __aiter__(self) -> Subscription:
         return self

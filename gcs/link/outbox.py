@@ -1,0 +1,54 @@
+"""The send side of a MavConnection: encode, write or hold, log (no asyncio).
+
+Each message is encoded by the codec (sequence number, signature), written to the transport at once
+or kept while sends are held, and written to the tlog. Held frames (lockstep: one tick's setpoint,
+commands and time grant) go out together on `release`, packed into writes of whole frames
+(`aerocommon.transport.packing.pack_frames`), so the simulator gets one datagram instead of one each.
+"""
+
+from __future__ import annotations
+
+from aerocommon.transport.packing import pack_frames
+from aerocommon.transport.transport import Transport
+from gcs.link.tlog import TlogWriter
+from mavlink_dialect.codec import MavCodec, MAVLinkMessage
+
+__all__ = ["Outbox"]
+
+
+class Outbox:
+    """Encodes and sends frames on one transport; holds them between `hold` and `release`."""
+
+    def __init__(self, codec: MavCodec, transport: Transport, tlog: TlogWriter | None) -> None:
+        self.codec = codec
+        self.transport = transport
+        self.tlog = tlog
+        self._held: list[bytes] | None = None  # frames kept since hold()
+
+    @property
+    def holding(self) -> bool:
+        return self._held is not None
+
+    def send(self, msg: MAVLinkMessage) -> bytes:
+        """Encode ``msg``, write (or hold) the frame and log it; return the frame."""
+        frame = self.codec.encode(msg)
+        if self._held is not None:
+            self._held.append(frame)
+        else:
+            self.transport.send(frame)
+        if self.tlog is not None:
+            self.tlog.write(frame)
+        return frame
+
+    def hold(self) -> None:
+        """Keep the frames sent from now on until `release` (idempotent)."""
+        if self._held is None:
+            self._held = []
+
+    def release(self, *, write: bool = True) -> None:
+        """Stop holding; write the held frames in order, packed (``write=False`` drops them)."""
+        held, self._held = self._held, None
+        if not held or not write:
+            return
+        for chunk in pack_frames(held):
+            self.transport.send(chunk)
