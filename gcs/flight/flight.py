@@ -155,12 +155,14 @@ class Flight:
     # -------------------------------------------------------------------------------- set-up
     async def open(self) -> None:
         tlog = self.log_dir / "flight.tlog"
+        signing = link_signing_options(getattr(self.args, "signing_key", None),
+                                       bool(getattr(self.args, "require_signing", False)))
         if self.embedded:
             if self._sim_factory is None:
                 msg = "no embedded simulator to fly (give --connect URL, or run through gcs.composition)"
                 raise ValueError(msg)
             # the embedded simulator got the same key (gcs.composition): signed end to end
-            self._conn = conn = await MavConnection.open("udpin:127.0.0.1:0", tlog=tlog, **link_signing_options(self.args))
+            self._conn = conn = await MavConnection.open("udpin:127.0.0.1:0", tlog=tlog, **signing)
             transport = conn.transport
             if not isinstance(transport, UdpTransport):  # pragma: no cover - udpin: always is
                 msg = f"udpin: gave a {type(transport).__name__}"
@@ -171,7 +173,7 @@ class Flight:
             self.judge = TruthJudge(self.sim)
             await self.sim.start()
         else:
-            self._conn = conn = await MavConnection.open(self.args.connect, tlog=tlog, **link_signing_options(self.args))
+            self._conn = conn = await MavConnection.open(self.args.connect, tlog=tlog, **signing)
         conn.start()
         if self.lockstep:
             self.clock = LockstepClock(conn)

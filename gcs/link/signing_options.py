@@ -7,20 +7,30 @@ With a key the GCS signs everything it sends and drops frames whose signature is
 
 from __future__ import annotations
 
-from typing import Any
+from pathlib import Path
+from typing import TypedDict
 
 from mavlink_dialect.codec import SigningKeyError, load_signing_key
 
-__all__ = ["SigningKeyError", "link_signing_options"]
+__all__ = ["SigningKeyError", "SigningOptions", "link_signing_options"]
 
 
-def link_signing_options(args: Any) -> dict[str, Any]:
-    """Keyword arguments for `MavConnection(...)`/`open(...)` from parsed CLI arguments."""
-    path = getattr(args, "signing_key", None)
-    require = bool(getattr(args, "require_signing", False))
-    if path is None:
+class SigningOptions(TypedDict, total=False):
+    """The signing keyword arguments of `MavConnection(...)` / `MavConnection.open(...)`."""
+
+    signing_key: bytes | None
+    require_signed: bool
+
+
+def link_signing_options(key_path: Path | None, require: bool) -> SigningOptions:
+    """Keyword arguments for `MavConnection(...)`/`open(...)`: none without a key, else the loaded key.
+
+    Raises:
+        SigningKeyError: ``require`` without a key, or a key file that is unreadable, malformed or not private.
+    """
+    if key_path is None:
         if require:
             msg = "--require-signing needs --signing-key FILE"
             raise SigningKeyError(msg)
         return {}
-    return {"signing_key": load_signing_key(path), "require_signed": require}
+    return {"signing_key": load_signing_key(key_path), "require_signed": require}

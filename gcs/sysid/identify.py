@@ -294,12 +294,12 @@ def main(args: Any) -> int:
     from gcs.link.signing_options import SigningKeyError, link_signing_options
 
     try:
-        options = link_signing_options(args)
+        options = link_signing_options(getattr(args, "signing_key", None), bool(getattr(args, "require_signing", False)))
     except SigningKeyError as exc:
         print(f"identify: {exc}", file=sys.stderr)
         return 2
     try:
-        fits = asyncio.run(identify_vehicle(str(args.connect), axes, link_options=options))
+        fits = asyncio.run(identify_vehicle(str(args.connect), axes, link_options=dict(options)))
     except IdentificationError as exc:
         print(f"identify: {exc}", file=sys.stderr)
         return 1
