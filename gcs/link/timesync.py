@@ -24,9 +24,11 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
+
+from gcs.link.connection import MavConnection
+from mavlink_dialect.codec import MAVLinkMessage, dialect
 
 __all__ = ["TimesyncClient", "TimesyncEstimator", "TimesyncSample", "monotonic_ns"]
 
@@ -141,7 +143,7 @@ class TimesyncClient:
         period_s: request period (companion time).
     """
 
-    def __init__(self, conn: Any, local_ns: Callable[[], int] = monotonic_ns, period_s: float = 0.1,
+    def __init__(self, conn: MavConnection, local_ns: Callable[[], int] = monotonic_ns, period_s: float = 0.1,
                  estimator: TimesyncEstimator | None = None, *, deferred: bool = False) -> None:
         self.conn = conn
         # lockstep: answers wait for the next poll(), when the simulator is paused at a granted time,
@@ -155,8 +157,8 @@ class TimesyncClient:
         self._last_sent_ns: int | None = None
         self._remove = conn.add_listener(self._on_message, ("TIMESYNC",))
 
-    def _on_message(self, msg: Any) -> None:
-        if int(msg.tc1) == 0:
+    def _on_message(self, msg: MAVLinkMessage) -> None:
+        if not isinstance(msg, dialect.MAVLink_timesync_message) or int(msg.tc1) == 0:
             return  # the autopilot's own request: we do not serve time
         if self.deferred:
             self._pending.append((int(msg.tc1), int(msg.ts1)))

@@ -11,8 +11,9 @@ Bounds are far beyond flight (they catch garbage, not aggressive flying): 100 km
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable
-from typing import Any
+from collections.abc import Iterable
+
+from mavlink_dialect.codec import MAVLinkMessage, dialect
 
 __all__ = ["MAX_ABS", "param_reject_reason", "reject_reason"]
 
@@ -27,7 +28,7 @@ MAX_ABS = {
 _BETA_SLACK = 0.05  # beta is a volume fraction in [0, 1]; a calibrated sensor may overshoot slightly
 
 
-def _bad(m: Any, fields: Iterable[str], bound: float, unit: str) -> str | None:
+def _bad(m: MAVLinkMessage, fields: Iterable[str], bound: float, unit: str) -> str | None:
     for name in fields:
         v = float(getattr(m, name))
         if not math.isfinite(v):
@@ -37,20 +38,20 @@ def _bad(m: Any, fields: Iterable[str], bound: float, unit: str) -> str | None:
     return None
 
 
-def _local_position_ned(m: Any) -> str | None:
+def _local_position_ned(m: dialect.MAVLink_local_position_ned_message) -> str | None:
     return (_bad(m, ("x", "y", "z"), MAX_ABS["position_m"], "m")
             or _bad(m, ("vx", "vy", "vz"), MAX_ABS["velocity_m_s"], "m/s"))
 
 
-def _rates(m: Any) -> str | None:
+def _rates(m: dialect.MAVLink_attitude_message | dialect.MAVLink_attitude_quaternion_message) -> str | None:
     return _bad(m, ("rollspeed", "pitchspeed", "yawspeed"), MAX_ABS["rate_rad_s"], "rad/s")
 
 
-def _attitude(m: Any) -> str | None:
+def _attitude(m: dialect.MAVLink_attitude_message) -> str | None:
     return _bad(m, ("roll", "pitch", "yaw"), MAX_ABS["angle_rad"], "rad") or _rates(m)
 
 
-def _attitude_quaternion(m: Any) -> str | None:
+def _attitude_quaternion(m: dialect.MAVLink_attitude_quaternion_message) -> str | None:
     bad = _bad(m, ("q1", "q2", "q3", "q4"), 1.5, "") or _rates(m)
     if bad:
         return bad
@@ -60,7 +61,7 @@ def _attitude_quaternion(m: Any) -> str | None:
     return None
 
 
-def _ug_gripper_status(m: Any) -> str | None:
+def _ug_gripper_status(m: dialect.MAVLink_ug_gripper_status_message) -> str | None:
     bad = _bad(m, ("force",), MAX_ABS["force_n"], "N") or _bad(m, ("beta",), 1.0 + _BETA_SLACK, "")
     if bad:
         return bad
@@ -72,18 +73,18 @@ def _ug_gripper_status(m: Any) -> str | None:
     return None
 
 
-_CHECKS: dict[str, Callable[[Any], str | None]] = {
-    "LOCAL_POSITION_NED": _local_position_ned,
-    "ATTITUDE": _attitude,
-    "ATTITUDE_QUATERNION": _attitude_quaternion,
-    "UG_GRIPPER_STATUS": _ug_gripper_status,
-}
-
-
-def reject_reason(msg: Any) -> str | None:  # a decoded MAVLink message (IO edge)
+def reject_reason(msg: MAVLinkMessage) -> str | None:
     """Why ``msg`` must be dropped, or None when its values are plausible (or its type is not checked)."""
-    check = _CHECKS.get(msg.get_type())
-    return check(msg) if check is not None else None
+    match msg:
+        case dialect.MAVLink_local_position_ned_message():
+            return _local_position_ned(msg)
+        case dialect.MAVLink_attitude_message():
+            return _attitude(msg)
+        case dialect.MAVLink_attitude_quaternion_message():
+            return _attitude_quaternion(msg)
+        case dialect.MAVLink_ug_gripper_status_message():
+            return _ug_gripper_status(msg)
+    return None
 
 
 def param_reject_reason(value: float | int) -> str | None:

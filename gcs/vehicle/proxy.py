@@ -30,7 +30,7 @@ import math
 import struct
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 from numpy.typing import ArrayLike
 
@@ -145,9 +145,9 @@ class Vehicle:
             raise LinkTimeout(msg) from None
         return self.state
 
-    def _on_heartbeat(self, msg: Any) -> None:  # a decoded HEARTBEAT (IO edge)
+    def _on_heartbeat(self, msg: MAVLinkMessage) -> None:
         # an autopilot: a HEARTBEAT with an autopilot type, not a GCS (QGC, another GCS, a camera)
-        if msg.autopilot != dialect.MAV_AUTOPILOT_INVALID and msg.type != dialect.MAV_TYPE_GCS:
+        if isinstance(msg, dialect.MAVLink_heartbeat_message) and msg.autopilot != dialect.MAV_AUTOPILOT_INVALID and msg.type != dialect.MAV_TYPE_GCS:
             self.autopilots.setdefault((msg.get_srcSystem(), msg.get_srcComponent()), msg)
 
     def retarget(self, system_id: int, component_id: int) -> None:
@@ -318,11 +318,15 @@ class Vehicle:
                                in_progress_timeout_s=in_progress_timeout_s)
             return
         code = ug[action]
+
+        def done(m: MAVLinkMessage) -> bool:
+            return isinstance(m, dialect.MAVLink_ug_gripper_status_message) and m.last_action == code
+
         for _ in range(self.command_retries + 1):
             self.conn.send(self.conn.mav.ug_gripper_command_encode(self.target.system_id,
                                                                    self.target.component_id, code))
             try:
-                await self.conn.wait_for("UG_GRIPPER_STATUS", lambda m: m.last_action == code, timeout_s)
+                await self.conn.wait_for("UG_GRIPPER_STATUS", done, timeout_s)
                 return
             except LinkTimeout:
                 continue
