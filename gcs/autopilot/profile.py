@@ -1,14 +1,16 @@
 """The autopilot seam: what the GCS must know about one autopilot family, behind neutral names.
 
-A profile answers four questions, so that the mission core, the vehicle state and the vehicle
-proxy never spell an autopilot's literals:
+A profile answers five questions, so that the mission core, the vehicle state, the vehicle
+proxy and preflight never spell an autopilot's literals:
   modes      decode HEARTBEAT (base_mode, custom_mode) into a `FlightMode` and a display name;
              encode MAV_CMD_DO_SET_MODE params for a mode the mission commands.
   params     the parameters preflight reads, as neutral `ParamKey` -> the autopilot's name.
-  setpoints  `SetpointRules`: how fast the setpoint stream must run to keep external control,
-             and what "thrust" means in an attitude setpoint.
+  failsafes  what a failsafe parameter's value means (`FailsafeAction`), and the value of an action.
+  setpoints  `SetpointRules`: how fast the setpoint stream must run to keep external control, and
+             how long it must run before external control is requested.
   identity   a name for logs and messages.
-A new autopilot (ArduPilot) is one class satisfying `AutopilotProfile` (see `px4.py`).
+A new autopilot (ArduPilot) is one class satisfying `AutopilotProfile` (see `px4.py`), registered by
+name in `gcs.autopilot.registry`; `tests/fake_autopilot.py` is a second one, with other modes and names.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
+from gcs.autopilot.failsafe import FailsafeAction
 from gcs.autopilot.modes import FlightMode
 
 __all__ = ["AutopilotProfile", "DecodedMode", "ParamKey", "SetpointRules"]
@@ -43,24 +46,23 @@ class DecodedMode:
 
 @dataclass(frozen=True, slots=True)
 class SetpointRules:
-    """Setpoint semantics of external control.
+    """Setpoint rules of external control (attitude setpoints carry thrust normalised to [0, 1],
+    mapped from newtons through `ParamKey.HOVER_THRUST`, as every autopilot MAVLink knows does).
 
     Attributes:
-        min_rate_hz: the stream must run faster than this or external control is refused / lost.
-        stream_before_external_s: stream this long before requesting `FlightMode.EXTERNAL`.
-        thrust_normalized: attitude setpoints carry thrust normalised to [0, 1] (else newtons).
-        hover_thrust_param: the `ParamKey` whose value maps thrust [N] <-> normalised (linear model).
+        min_rate_hz: the stream must run faster than this or external control is refused / lost
+            (`gcs.vehicle.proxy.Vehicle` refuses a slower stream).
+        stream_before_external_s: stream this long before requesting `FlightMode.EXTERNAL`
+            (`aerograsp identify` waits it out).
     """
 
     min_rate_hz: float
     stream_before_external_s: float
-    thrust_normalized: bool = True
-    hover_thrust_param: ParamKey = ParamKey.HOVER_THRUST
 
 
 @runtime_checkable
 class AutopilotProfile(Protocol):
-    """One autopilot family (PX4 today). Implementations are immutable values."""
+    """One autopilot family (`PX4` here, a fake one in the tests). Implementations are immutable values."""
 
     @property
     def name(self) -> str: ...
@@ -96,4 +98,16 @@ class AutopilotProfile(Protocol):
 
     def param_name(self, key: ParamKey) -> str:
         """The autopilot's name for `key`. Raises KeyError when it has none."""
+        ...
+
+    def failsafe_action(self, key: ParamKey, value: float) -> FailsafeAction:
+        """What failsafe parameter `key` set to `value` does (UNKNOWN for a code it does not know).
+
+        Raises:
+            KeyError: `key` is not a failsafe action parameter of this autopilot.
+        """
+        ...
+
+    def failsafe_value(self, key: ParamKey, action: FailsafeAction) -> float | None:
+        """The value of failsafe parameter `key` that selects `action` (None: it cannot)."""
         ...

@@ -1,12 +1,20 @@
-"""PX4 as an `AutopilotProfile`, built on the one PX4 mode table (`aerocommon.px4.Px4Mode`)."""
+"""PX4 as an `AutopilotProfile`, built on the one PX4 mode table (`aerocommon.px4.Px4Mode`).
+
+The failsafe codes are PX4's (v1.14 parameter reference): NAV_DLL_ACT (data-link loss) and NAV_RCL_ACT
+(RC loss) 0 disabled (data link only), 1 hold, 2 return, 3 land, 5 terminate, 6 disarm; COM_OBL_RC_ACT
+(offboard loss) 0 position, 1 altitude, 2 manual (0-2 need RC, else PX4 falls back to its RC-loss
+action), 3 return, 4 land, 5 hold, 6 terminate, 7 disarm.
+"""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
 from aerocommon.px4 import Px4Mode, decode_px4_mode
+from gcs.autopilot.failsafe import FailsafeAction
 from gcs.autopilot.modes import FlightMode
 from gcs.autopilot.profile import DecodedMode, ParamKey, SetpointRules
 from mavlink_dialect.codec import dialect
@@ -27,6 +35,15 @@ _PARAMS: Mapping[ParamKey, str] = MappingProxyType({
     ParamKey.DATALINK_LOSS_ACTION: "NAV_DLL_ACT",
     ParamKey.RC_LOSS_ACTION: "NAV_RCL_ACT",
     ParamKey.HOVER_THRUST: "MPC_THR_HOVER",
+})
+
+A = FailsafeAction
+_LOSS_ACTIONS = {1: A.HOLD, 2: A.RETURN, 3: A.LAND, 5: A.TERMINATE, 6: A.DISARM}
+_FAILSAFES: Mapping[ParamKey, Mapping[int, FailsafeAction]] = MappingProxyType({
+    ParamKey.DATALINK_LOSS_ACTION: {0: A.DISABLED, **_LOSS_ACTIONS},
+    ParamKey.RC_LOSS_ACTION: _LOSS_ACTIONS,
+    ParamKey.OFFBOARD_LOSS_ACTION: {0: A.POSITION, 1: A.ALTITUDE, 2: A.MANUAL, 3: A.RETURN, 4: A.LAND, 5: A.HOLD,
+                                    6: A.TERMINATE, 7: A.DISARM},
 })
 
 
@@ -81,6 +98,13 @@ class Px4Profile:
 
     def param_name(self, key: ParamKey) -> str:
         return self.params[key]
+
+    def failsafe_action(self, key: ParamKey, value: float) -> FailsafeAction:
+        codes = _FAILSAFES[key]
+        return codes.get(int(value), FailsafeAction.UNKNOWN) if math.isfinite(value) else FailsafeAction.UNKNOWN
+
+    def failsafe_value(self, key: ParamKey, action: FailsafeAction) -> float | None:
+        return next((float(code) for code, a in _FAILSAFES.get(key, {}).items() if a is action), None)
 
 
 PX4 = Px4Profile()

@@ -5,13 +5,14 @@ Theory of operation
 `VehicleFacts` folds the telemetry preflight needs (SYS_STATUS, BATTERY_STATUS, RC_CHANNELS,
 ESTIMATOR_STATUS) as it arrives; the IO layer (`gcs.flight.flight.Flight.preflight`) feeds it, reads the
 profile's parameters, then calls `check_vehicle` (rules -> problems that refuse the flight, and the
-lines it prints and logs) and `anchor_offset` (mission frame contract, DESIGN.md):
+lines it prints and logs; failsafe values are judged by the profile's `failsafe_action`, never by an
+autopilot's codes) and `anchor_offset` (mission frame contract, DESIGN.md):
   origin: home      the body's local position at preflight maps to `home.position_m` (gripper on the
                     ground, so the body stands `vehicle.rest_height_m` above it on its squashed
                     membrane): offset = home - local.
-  origin: geodetic  the autopilot's GPS_GLOBAL_ORIGIN, placed in the mission frame by a local tangent
-                    plane around the mission's origin, is the offset; the vehicle must then be within
-                    `home.tolerance_m` of home in xy, or preflight refuses.
+  origin: geodetic  the autopilot's GPS_GLOBAL_ORIGIN, placed in the mission frame by PX4's map
+                    projection around the mission's origin (`aerocommon.geo`), is the offset; the
+                    vehicle must then be within `home.tolerance_m` of home in xy, or preflight refuses.
 The offset goes to `VehicleStateTracker.anchor`, the one ENU boundary; nothing else shifts.
 """
 
@@ -21,23 +22,17 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from gcs.autopilot import AutopilotProfile, ParamKey
+from aerocommon.geo import map_projection_project
+from gcs.autopilot import AutopilotProfile, FailsafeAction, ParamKey
 from gcs.mission.schema import GeodeticOrigin, Mission
-from mavlink_dialect.codec import dialect
+from mavlink_dialect.codec import MAVLinkMessage, dialect
 
 __all__ = ["FACT_TYPES", "VEHICLE_PARAM_KEYS", "Anchor", "VehicleFacts", "anchor_offset", "check_vehicle"]
 
 # read besides the profile's `preflight_params` (which the mission runner checks itself)
 VEHICLE_PARAM_KEYS = (ParamKey.OFFBOARD_LOSS_ACTION, ParamKey.DATALINK_LOSS_ACTION, ParamKey.RC_LOSS_ACTION)
 FACT_TYPES = ("SYS_STATUS", "BATTERY_STATUS", "RC_CHANNELS", "ESTIMATOR_STATUS")
-_EARTH_RADIUS_M = 6_371_000.0  # PX4's map projection (CONSTANTS_RADIUS_OF_EARTH): a sphere, as the autopilot uses
 MIN_BATTERY_PCT = 30.0  # refuse below: a grasp mission needs hover time for retries and the return
-# PX4 data-link-loss action NAV_DLL_ACT: 0 disabled, 1 hold, 2 return, 3 land, 5 terminate, 6 disarm
-_DLL_NAMES = {0: "disabled", 1: "hold", 2: "return", 3: "land", 5: "terminate", 6: "disarm"}
-# PX4 offboard-loss action COM_OBL_RC_ACT: 0 position, 1 altitude, 2 manual, 3 return, 4 land, 5 hold,
-# 6 terminate, 7 disarm; 0-2 need RC (else PX4 falls back to its RC-loss action)
-_OBL_NAMES = {0: "position", 1: "altitude", 2: "manual", 3: "return", 4: "land", 5: "hold", 6: "terminate",
-              7: "disarm"}
 _ESTIMATOR_NEEDED = (dialect.ESTIMATOR_ATTITUDE | dialect.ESTIMATOR_VELOCITY_HORIZ | dialect.ESTIMATOR_VELOCITY_VERT
                      | dialect.ESTIMATOR_POS_HORIZ_REL | dialect.ESTIMATOR_POS_VERT_ABS)
 _ESTIMATOR_BAD = dialect.ESTIMATOR_GPS_GLITCH | dialect.ESTIMATOR_ACCEL_ERROR
@@ -57,21 +52,23 @@ class VehicleFacts:
     rc_rssi: int | None = None
     types: set[str] = field(default_factory=set)
 
-    def handle(self, msg: Any) -> None:  # a decoded MAVLink message (IO edge: fields by type)
-        t = msg.get_type()
-        self.types.add(t)
-        if t == "SYS_STATUS":
-            self.sensors_present, self.sensors_health = msg.onboard_control_sensors_present, msg.onboard_control_sensors_health
-            if msg.battery_remaining >= 0:
+    def handle(self, msg: MAVLinkMessage) -> None:
+        """Fold one received message (the types in `FACT_TYPES`; others are only noted as seen)."""
+        self.types.add(msg.get_type())
+        match msg:
+            case dialect.MAVLink_sys_status_message():
+                self.sensors_present = msg.onboard_control_sensors_present
+                self.sensors_health = msg.onboard_control_sensors_health
+                if msg.battery_remaining >= 0:
+                    self.battery_pct = float(msg.battery_remaining)
+                if msg.voltage_battery not in (0, 65535):
+                    self.battery_v = msg.voltage_battery * 1e-3
+            case dialect.MAVLink_battery_status_message() if msg.battery_remaining >= 0:
                 self.battery_pct = float(msg.battery_remaining)
-            if msg.voltage_battery not in (0, 65535):
-                self.battery_v = msg.voltage_battery * 1e-3
-        elif t == "BATTERY_STATUS" and msg.battery_remaining >= 0:
-            self.battery_pct = float(msg.battery_remaining)
-        elif t == "RC_CHANNELS":
-            self.rc_channels, self.rc_rssi = int(msg.chancount), int(msg.rssi)
-        elif t == "ESTIMATOR_STATUS":
-            self.estimator_flags = int(msg.flags)
+            case dialect.MAVLink_rc_channels_message():
+                self.rc_channels, self.rc_rssi = int(msg.chancount), int(msg.rssi)
+            case dialect.MAVLink_estimator_status_message():
+                self.estimator_flags = int(msg.flags)
 
     @property
     def rc_present(self) -> bool | None:
@@ -93,44 +90,94 @@ def check_vehicle(facts: VehicleFacts, params: dict[str, float], profile: Autopi
                   datalink_action_required: bool = True) -> tuple[list[str], list[str]]:
     """(problems that refuse the flight, lines to print and log).
 
-    `datalink_action_required`: a disabled data-link-loss action refuses (a vehicle over `--connect`);
-    the embedded simulator, whose parameters the mission cannot set, only gets a warning line.
+    The failsafe parameters are judged by what `profile` says they do (`FailsafeAction`), and printed
+    with the autopilot's own names and values. `datalink_action_required`: a disabled data-link-loss
+    action refuses (a vehicle over `--connect`); the embedded simulator, whose parameters the mission
+    cannot set, only gets a warning line.
     """
     problems: list[str] = []
     lines: list[str] = []
-
-    def param(key: ParamKey) -> tuple[str, float | None]:
-        try:
-            name = profile.param_name(key)
-        except KeyError:
-            return key.value, None
-        return name, params.get(name)
-
-    name, dll = param(ParamKey.DATALINK_LOSS_ACTION)
-    if dll is None:
-        lines.append(f"{name}: not readable (data-link-loss action unknown)")
-    else:
-        lines.append(f"{name} = {dll:g} ({_DLL_NAMES.get(int(dll), '?')})")
-        if int(dll) == 0 and datalink_action_required:
-            problems.append(f"{name} = 0: the data-link-loss failsafe is disabled; set it to hold, return or land")
-        elif int(dll) == 0:
-            lines.append(f"warning: {name} = 0 (data-link-loss failsafe disabled); a vehicle would be refused")
-        elif int(dll) in (5, 6):
-            problems.append(f"{name} = {dll:g} ({_DLL_NAMES[int(dll)]}): a link loss would drop the vehicle")
-    name, obl = param(ParamKey.OFFBOARD_LOSS_ACTION)
+    failsafes = _Failsafes(profile, params, problems, lines)
+    failsafes.datalink(datalink_action_required)
     rc = facts.rc_present
     lines.append(f"RC receiver: {'present' if rc else 'absent' if rc is False else 'unknown'}")
-    if obl is None:
-        lines.append(f"{name}: not readable (offboard-loss action unknown)")
+    failsafes.offboard(rc)
+    failsafes.rc_loss()
+    _check_estimator(facts, problems, lines)
+    if facts.battery_pct is None:
+        lines.append("battery: unknown")
     else:
-        lines.append(f"{name} = {obl:g} ({_OBL_NAMES.get(int(obl), '?')})")
-        if int(obl) in (6, 7):
-            problems.append(f"{name} = {obl:g} ({_OBL_NAMES[int(obl)]}): losing the GCS's setpoints would drop "
-                            "the vehicle; use hold (5) or land (4)")
-        elif int(obl) in (0, 1, 2) and rc is False:
-            lines.append(f"note: {name} = {obl:g} needs RC; without it the autopilot uses its RC-loss action")
-    name, rcl = param(ParamKey.RC_LOSS_ACTION)
-    lines.append(f"{name} = {rcl:g}" if rcl is not None else f"{name}: not readable")
+        volts = f", {facts.battery_v:.2f} V" if facts.battery_v is not None else ""
+        lines.append(f"battery: {facts.battery_pct:.0f} %{volts}")
+        if facts.battery_pct < MIN_BATTERY_PCT:
+            problems.append(f"battery at {facts.battery_pct:.0f} %, below {MIN_BATTERY_PCT:.0f} %")
+    return problems, lines
+
+
+@dataclass(slots=True)
+class _Failsafes:
+    """The failsafe parameters' rules, reading values by the profile's names and meanings."""
+
+    profile: AutopilotProfile
+    params: dict[str, float]
+    problems: list[str]
+    lines: list[str]
+
+    def _read(self, key: ParamKey) -> tuple[str, float | None, FailsafeAction]:
+        try:
+            name = self.profile.param_name(key)
+        except KeyError:
+            return key.value, None, FailsafeAction.UNKNOWN
+        value = self.params.get(name)
+        if value is None:
+            return name, None, FailsafeAction.UNKNOWN
+        try:
+            return name, value, self.profile.failsafe_action(key, value)
+        except KeyError:
+            return name, value, FailsafeAction.UNKNOWN
+
+    def _advice(self, key: ParamKey, *actions: FailsafeAction) -> str:
+        """``hold (5) or land (4)``: the actions, with the values that select them."""
+        named = []
+        for a in actions:
+            code = self.profile.failsafe_value(key, a)
+            named.append(f"{a} ({code:g})" if code is not None else f"{a}")
+        return " or ".join(named)
+
+    def datalink(self, required: bool) -> None:
+        name, value, action = self._read(ParamKey.DATALINK_LOSS_ACTION)
+        if value is None:
+            self.lines.append(f"{name}: not readable (data-link-loss action unknown)")
+            return
+        self.lines.append(f"{name} = {value:g} ({action})")
+        if action is FailsafeAction.DISABLED and required:
+            self.problems.append(f"{name} = {value:g}: the data-link-loss failsafe is disabled; set it to hold, "
+                                 "return or land")
+        elif action is FailsafeAction.DISABLED:
+            self.lines.append(f"warning: {name} = {value:g} (data-link-loss failsafe disabled); a vehicle would "
+                              "be refused")
+        elif action.drops_vehicle:
+            self.problems.append(f"{name} = {value:g} ({action}): a link loss would drop the vehicle")
+
+    def offboard(self, rc: bool | None) -> None:
+        key = ParamKey.OFFBOARD_LOSS_ACTION
+        name, value, action = self._read(key)
+        if value is None:
+            self.lines.append(f"{name}: not readable (offboard-loss action unknown)")
+            return
+        self.lines.append(f"{name} = {value:g} ({action})")
+        if action.drops_vehicle:
+            self.problems.append(f"{name} = {value:g} ({action}): losing the GCS's setpoints would drop the "
+                                 f"vehicle; use {self._advice(key, FailsafeAction.HOLD, FailsafeAction.LAND)}")
+        elif action.needs_rc and rc is False:
+            self.lines.append(f"note: {name} = {value:g} needs RC; without it the autopilot uses its RC-loss action")
+
+    def rc_loss(self) -> None:
+        name, value, action = self._read(ParamKey.RC_LOSS_ACTION)
+        self.lines.append(f"{name} = {value:g} ({action})" if value is not None else f"{name}: not readable")
+
+
+def _check_estimator(facts: VehicleFacts, problems: list[str], lines: list[str]) -> None:
     if facts.estimator_flags is not None:
         f = facts.estimator_flags
         ok = (f & _ESTIMATOR_NEEDED) == _ESTIMATOR_NEEDED and not f & _ESTIMATOR_BAD
@@ -145,14 +192,6 @@ def check_vehicle(facts: VehicleFacts, params: dict[str, float], profile: Autopi
             problems.append("estimator not healthy: SYS_STATUS reports the gyro or accelerometer unhealthy")
     else:
         problems.append("no estimator health: neither ESTIMATOR_STATUS nor SYS_STATUS arrived")
-    if facts.battery_pct is None:
-        lines.append("battery: unknown")
-    else:
-        volts = f", {facts.battery_v:.2f} V" if facts.battery_v is not None else ""
-        lines.append(f"battery: {facts.battery_pct:.0f} %{volts}")
-        if facts.battery_pct < MIN_BATTERY_PCT:
-            problems.append(f"battery at {facts.battery_pct:.0f} %, below {MIN_BATTERY_PCT:.0f} %")
-    return problems, lines
 
 
 @dataclass(frozen=True, slots=True)
@@ -165,8 +204,8 @@ class Anchor:
 
 
 def _tangent_enu(origin: GeodeticOrigin, lat_deg: float, lon_deg: float, alt_m: float) -> tuple[float, float, float]:
-    east = math.radians(lon_deg - origin.lon_deg) * _EARTH_RADIUS_M * math.cos(math.radians(origin.lat_deg))
-    north = math.radians(lat_deg - origin.lat_deg) * _EARTH_RADIUS_M
+    """(lat, lon, alt) in the mission frame around its geodetic origin, as PX4 projects (azimuthal equidistant)."""
+    north, east = map_projection_project(origin.lat_deg, origin.lon_deg, lat_deg, lon_deg)
     return east, north, alt_m - origin.alt_m
 
 
