@@ -22,15 +22,13 @@ class LinkError(Exception):
 
 
 class LinkUrlError(LinkError, ValueError):
-    """A connection URL is malformed; the message lists the accepted forms."""
+    """A connection URL is malformed; the message lists the accepted forms (the parser passes them)."""
 
-    def __init__(self, url: str, reason: str) -> None:
+    def __init__(self, url: str, reason: str, accepted_forms: str = "") -> None:
         self.url = url
         self.reason = reason
-        from aerocommon.transport.url import ACCEPTED_FORMS  # late import: url.py imports this module
-
-        msg = f"bad MAVLink connection URL {url!r}: {reason}; accepted forms: {ACCEPTED_FORMS}"
-        super().__init__(msg)
+        msg = f"bad MAVLink connection URL {url!r}: {reason}"
+        super().__init__(f"{msg}; accepted forms: {accepted_forms}" if accepted_forms else msg)
 
 
 class TransportError(LinkError, OSError):

@@ -70,7 +70,7 @@ def parse_link_url(url: str) -> LinkUrl:
         LinkUrlError: the URL matches none of the accepted forms (the message lists them).
     """
     if not isinstance(url, str) or not url.strip():
-        raise LinkUrlError(str(url), "empty URL")
+        raise LinkUrlError(str(url), "empty URL", ACCEPTED_FORMS)
     text = url.strip()
     scheme, sep, rest = text.partition(":")
     key = scheme.lower()
@@ -84,21 +84,21 @@ def parse_link_url(url: str) -> LinkUrl:
     if text.startswith("/") or re.match(r"^COM\d+:", text, re.IGNORECASE):
         return _parse_serial(url, text)
     if "://" in text:
-        raise LinkUrlError(url, f"unknown scheme {scheme!r}")
-    raise LinkUrlError(url, "no known scheme and not a serial DEVICE:BAUD")
+        raise LinkUrlError(url, f"unknown scheme {scheme!r}", ACCEPTED_FORMS)
+    raise LinkUrlError(url, "no known scheme and not a serial DEVICE:BAUD", ACCEPTED_FORMS)
 
 
 def _parse_network(url: str, kind: Kind, rest: str) -> LinkUrl:
     m = _HOSTPORT.match(rest)
     if m is None:
-        raise LinkUrlError(url, f"{kind} needs HOST:PORT (got {rest!r})")
+        raise LinkUrlError(url, f"{kind} needs HOST:PORT (got {rest!r})", ACCEPTED_FORMS)
     host = m.group("v6") or m.group("host") or ""
     port = int(m.group("port"))
     if port > 65535:
-        raise LinkUrlError(url, f"port must be 0..65535 (got {port})")
+        raise LinkUrlError(url, f"port must be 0..65535 (got {port})", ACCEPTED_FORMS)
     listens = kind in _LISTENING
     if port == 0 and not listens:
-        raise LinkUrlError(url, f"{kind} needs a port 1..65535 to send to (got 0)")
+        raise LinkUrlError(url, f"{kind} needs a port 1..65535 to send to (got 0)", ACCEPTED_FORMS)
     if not host:
         host = "0.0.0.0" if listens else "127.0.0.1"
     return LinkUrl(kind=kind, host=host, port=port)
@@ -107,10 +107,10 @@ def _parse_network(url: str, kind: Kind, rest: str) -> LinkUrl:
 def _parse_serial(url: str, rest: str) -> LinkUrl:
     device, sep, baud_text = rest.rpartition(":")
     if not sep or not device:
-        raise LinkUrlError(url, f"serial needs DEVICE:BAUD (got {rest!r})")
+        raise LinkUrlError(url, f"serial needs DEVICE:BAUD (got {rest!r})", ACCEPTED_FORMS)
     if not baud_text.isdigit():
-        raise LinkUrlError(url, f"serial baud rate must be a positive integer (got {baud_text!r})")
+        raise LinkUrlError(url, f"serial baud rate must be a positive integer (got {baud_text!r})", ACCEPTED_FORMS)
     baud = int(baud_text)
     if not 0 < baud <= _BAUDS_MAX:
-        raise LinkUrlError(url, f"serial baud rate must be 1..{_BAUDS_MAX} (got {baud})")
+        raise LinkUrlError(url, f"serial baud rate must be 1..{_BAUDS_MAX} (got {baud})", ACCEPTED_FORMS)
     return LinkUrl(kind="serial", device=device, baud=baud)

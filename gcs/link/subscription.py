@@ -65,6 +65,11 @@ class Subscription:
         self._on_close = on_close
         self.overflow = 0
 
+    @property
+    def pending(self) -> int:
+        """Messages queued and not yet taken."""
+        return self._queue.qsize()
+
     def wants(self, mtype: str) -> bool:
         return self.types is None or mtype in self.types
 
