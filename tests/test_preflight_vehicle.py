@@ -10,8 +10,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fake_autopilot import FAKE
 
 from aerocommon import frames
+from aerocommon.constants import EARTH_RADIUS_M
+from aerocommon.geo import map_projection_project, map_projection_reproject
 from gcs.autopilot import PX4
 from gcs.flight.preflight import VehicleFacts, anchor_offset, check_vehicle
 from gcs.mission import load_mission
@@ -83,6 +86,43 @@ class TestVehicleChecks:
     def test_that_unreadable_parameters_are_reported_not_guessed(self) -> None:
         problems, lines = check_vehicle(_facts(), {}, PX4)
         assert problems == [] and "NAV_DLL_ACT: not readable (data-link-loss action unknown)" in lines
+        _, lines = check_vehicle(_facts(), {**SAFE, "NAV_DLL_ACT": 4.0}, PX4)
+        assert "NAV_DLL_ACT = 4 (unknown)" in lines
+
+    def test_that_the_advice_for_a_dropping_offboard_action_names_px4s_codes(self) -> None:
+        problems, _ = check_vehicle(_facts(), {**SAFE, "COM_OBL_RC_ACT": 7.0}, PX4)
+        assert any(p.endswith("use hold (5) or land (4)") for p in problems), problems
+
+
+FAKE_SAFE = {"FK_GCS_ACT": 13.0, "FK_GUIDED_ACT": 11.0, "FK_RADIO_ACT": 12.0}  # return, hold, land
+
+
+class TestVehicleChecksThroughAnotherAutopilot:
+    """The same rules, judged by the fake family's names and codes (tests/fake_autopilot.py)."""
+
+    def test_that_a_safe_fake_vehicle_passes_and_no_px4_name_is_printed(self) -> None:
+        problems, lines = check_vehicle(_facts(), dict(FAKE_SAFE), FAKE)
+        text = "\n".join(lines)
+        assert problems == []
+        for words in ("FK_GCS_ACT = 13 (return)", "FK_GUIDED_ACT = 11 (hold)", "FK_RADIO_ACT = 12 (land)"):
+            assert words in text
+        assert not any(name in text for name in PX4.params.values())
+
+    @pytest.mark.parametrize(("change", "words"), [
+        ({"FK_GCS_ACT": 10.0}, "FK_GCS_ACT = 10: the data-link-loss failsafe is disabled"),
+        ({"FK_GCS_ACT": 14.0}, "FK_GCS_ACT = 14 (disarm): a link loss would drop the vehicle"),
+        ({"FK_GUIDED_ACT": 14.0}, "FK_GUIDED_ACT = 14 (disarm): losing the GCS's setpoints would drop the vehicle; "
+                                  "use hold (11) or land (12)"),
+    ])
+    def test_that_unsafe_fake_codes_refuse_by_meaning(self, change: dict[str, float], words: str) -> None:
+        problems, _ = check_vehicle(_facts(), {**FAKE_SAFE, **change}, FAKE)
+        assert any(words in p for p in problems), problems
+
+    def test_that_px4_codes_under_px4_names_mean_nothing_to_the_fake(self) -> None:
+        problems, lines = check_vehicle(_facts(rc_count=0), {**SAFE, "NAV_DLL_ACT": 6.0}, FAKE)
+        assert problems == [] and "FK_GCS_ACT: not readable (data-link-loss action unknown)" in lines
+        _, lines = check_vehicle(_facts(rc_count=0), {**FAKE_SAFE, "FK_GUIDED_ACT": 15.0}, FAKE)
+        assert any(ln.startswith("note: FK_GUIDED_ACT = 15 needs RC") for ln in lines)  # 15 is a pilot mode
 
 
 def _mission(**frame: object) -> Mission:
@@ -134,6 +174,16 @@ class TestFrameAnchoring:
         assert far.offset_enu_m is None and far.problem is not None
         assert "3.00 m from home [40.0, -25.0]" in far.problem and "home.tolerance_m = 0.5 m" in far.problem
 
+    def test_that_a_far_geodetic_origin_is_placed_as_px4_projects_it(self) -> None:
+        """5 km off the mission origin (where a flat-earth shortcut is off by metres): PX4's projection
+        keeps distance and bearing, so the offset is the great-circle distance along the bearing."""
+        lat0, lon0 = 49.6266, 6.1590
+        m = _mission(origin={"lat_deg": lat0, "lon_deg": lon0, "alt_m": 300.0})
+        lat, lon = map_projection_reproject(lat0, lon0, 3000.0, -4000.0)  # 3 km north, 4 km west
+        anchor = anchor_offset(m, (40.0 + 4000.0, -25.0 - 3000.0, 0.0), (lat, lon, 300.0))
+        assert anchor.problem is None and anchor.offset_enu_m is not None
+        assert anchor.offset_enu_m == pytest.approx((-4000.0, 3000.0, 0.0), abs=1e-6)
+
     def test_that_a_geodetic_origin_without_gps_global_origin_refuses(self) -> None:
         m = _mission(origin={"lat_deg": 49.6, "lon_deg": 6.1, "alt_m": 300.0})
         assert "no GPS_GLOBAL_ORIGIN" in (anchor_offset(m, (0.0, 0.0, 0.0), None).problem or "")
@@ -142,3 +192,39 @@ class TestFrameAnchoring:
         assert load_mission(SHORT).frame.origin == "home" and load_mission(SHORT).home.tolerance_m == 0.5
         with pytest.raises(Exception, match="lat_deg"):
             _mission(origin={"lat_deg": 95.0, "lon_deg": 6.1, "alt_m": 300.0})
+
+
+def _great_circle(lat0: float, lon0: float, lat: float, lon: float) -> tuple[float, float]:
+    """Haversine distance [m] on PX4's sphere and the initial bearing [rad from north, clockwise]."""
+    p0, p1, dl = math.radians(lat0), math.radians(lat), math.radians(lon - lon0)
+    a = math.sin((p1 - p0) / 2) ** 2 + math.cos(p0) * math.cos(p1) * math.sin(dl / 2) ** 2
+    bearing = math.atan2(math.sin(dl) * math.cos(p1), math.cos(p0) * math.sin(p1) - math.sin(p0) * math.cos(p1) * math.cos(dl))
+    return 2 * EARTH_RADIUS_M * math.asin(math.sqrt(a)), bearing
+
+
+class TestPx4MapProjection:
+    """`aerocommon.geo` is PX4's `map_projection_project`: azimuthal equidistant on a 6 371 000 m sphere."""
+
+    def test_that_the_earth_radius_is_px4s(self) -> None:
+        assert EARTH_RADIUS_M == 6_371_000.0  # CONSTANTS_RADIUS_OF_EARTH, lib/geo/geo.h
+
+    @pytest.mark.parametrize(("ref", "point", "north_east"), [
+        ((0.0, 0.0), (0.0, 1.0), (0.0, EARTH_RADIUS_M * math.pi / 180)),  # one degree along the equator
+        ((0.0, 0.0), (1.0, 0.0), (EARTH_RADIUS_M * math.pi / 180, 0.0)),  # one degree up a meridian
+        ((0.0, 0.0), (90.0, 0.0), (EARTH_RADIUS_M * math.pi / 2, 0.0)),  # the pole: a quarter circle north
+        ((0.0, 0.0), (0.0, -90.0), (0.0, -EARTH_RADIUS_M * math.pi / 2)),  # a quarter of the equator west
+        ((47.3977, 8.5456), (47.3977, 8.5456), (0.0, 0.0)),  # the reference itself (PX4 SITL's home)
+    ])
+    def test_that_known_points_project_where_the_sphere_puts_them(
+            self, ref: tuple[float, float], point: tuple[float, float], north_east: tuple[float, float]) -> None:
+        assert map_projection_project(*ref, *point) == pytest.approx(north_east, abs=1e-6)
+
+    @pytest.mark.parametrize("point", [(47.4077, 8.5456), (47.3977, 8.5656), (47.3877, 8.5256), (48.0, 9.5),
+                                       (46.2, 6.1)])
+    def test_that_distance_and_bearing_from_the_reference_are_kept(self, point: tuple[float, float]) -> None:
+        ref = (47.3977, 8.5456)
+        north, east = map_projection_project(*ref, *point)
+        distance, bearing = _great_circle(*ref, *point)
+        assert math.hypot(north, east) == pytest.approx(distance, rel=1e-9)
+        assert math.atan2(east, north) == pytest.approx(bearing, abs=1e-9)
+        assert map_projection_reproject(*ref, north, east) == pytest.approx(point, abs=1e-9)

@@ -42,13 +42,15 @@ class ScriptedAutopilot:
     params: dict[str, tuple[float, int]] = field(default_factory=dict)
     armed: bool = False
     mode: Px4Mode = Px4Mode.POSCTL
+    custom_mode: int | None = None  # sent instead of `mode`'s (another autopilot family's mode number)
     gripper_ignore: int = 0
     last_action: int = 0
 
     def heartbeat(self):
         base = dialect.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (dialect.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
+        custom = self.mode.custom_mode if self.custom_mode is None else self.custom_mode
         return self.conn.mav.heartbeat_encode(dialect.MAV_TYPE_HEXAROTOR, dialect.MAV_AUTOPILOT_PX4, base,
-                                              self.mode.custom_mode, dialect.MAV_STATE_STANDBY)
+                                              custom, dialect.MAV_STATE_STANDBY)
 
     def on_message(self, m) -> None:
         t = m.get_type()
@@ -88,12 +90,13 @@ class ScriptedAutopilot:
 
 
 @contextlib.asynccontextmanager
-async def vehicle_and_autopilot(**vehicle_kw) -> AsyncIterator[tuple[Vehicle, ScriptedAutopilot]]:
+async def vehicle_and_autopilot(custom_mode: int | None = None,
+                                **vehicle_kw) -> AsyncIterator[tuple[Vehicle, ScriptedAutopilot]]:
     gcs_t = await open_transport("udpin:127.0.0.1:0")
     ap_t = await UdpTransport.open(local=("127.0.0.1", 0), remote=gcs_t.local_address)
-    ap_conn = MavConnection(ap_t, system_id=1, component_id=1, heartbeat_rate_hz=10)
-    ap = ScriptedAutopilot(ap_conn)
-    ap_conn._hb_factory = ap.heartbeat
+    ap_conn = MavConnection(ap_t, system_id=1, component_id=1, heartbeat_rate_hz=10,
+                            heartbeat_factory=lambda: ap.heartbeat())
+    ap = ScriptedAutopilot(ap_conn, custom_mode=custom_mode)
     ap_conn.add_listener(ap.on_message)
     kw = dict(command_timeout_s=0.15, command_retries=3, in_progress_timeout_s=0.5) | vehicle_kw
     async with ap_conn, MavConnection(gcs_t) as gcs:

@@ -20,8 +20,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from gcs.autopilot import PROFILES
 from gcs.control import XyCascadeConfig
 from gcs.mission.components import (
     BlobConfig,
@@ -178,6 +179,16 @@ class Vehicle(_Model):
     offboard_loss_timeout_s: Pos = Field(1.0, description="Required COM_OF_LOSS_T upper bound [s]; 1.0.")
     control_rate_hz: Pos = Field(100.0, description="Planner/setpoint tick in vehicle time [Hz]; 100 (paper).")
     mpc_rate_hz: Pos = Field(20.0, description="MPC re-solve rate [Hz]; 20 (u held in between).")
+    autopilot: str = Field("px4", description="Autopilot family (`gcs.autopilot.PROFILES`: its modes, parameter "
+                           "names, failsafe codes); `run --autopilot` overrides it; px4.")
+
+    @field_validator("autopilot")
+    @classmethod
+    def _known_autopilot(cls, name: str) -> str:
+        if name.strip().lower() not in PROFILES:
+            msg = f"unknown autopilot {name!r}; choose one of: {', '.join(sorted(PROFILES))}"
+            raise ValueError(msg)
+        return name.strip().lower()
 
 
 class Control(_Model):
