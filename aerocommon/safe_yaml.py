@@ -54,7 +54,7 @@ class YamlInputError(ValueError):
         rule: the limit broken; value: the offending value (shortened); show_value: whether the message shows it.
     """
 
-    def __init__(self, file: Path | str, path: str, rule: str, value: Any = None,
+    def __init__(self, file: Path | str, path: str, rule: str, value: object = None,
                  *, show_value: bool = True) -> None:
         self.file = str(file)
         self.path = path
@@ -67,7 +67,7 @@ class YamlInputError(ValueError):
         super().__init__(msg)
 
 
-def json_path(loc: tuple[Any, ...]) -> str:
+def json_path(loc: tuple[object, ...]) -> str:
     """``$.a.b[3]``; a key that is not a plain name is quoted, ``$.flight["\\u0085 "]`` (one printable line)."""
     out = "$"
     for part in loc:
@@ -162,7 +162,7 @@ _LimitedLoader.add_implicit_resolver(
     "tag:yaml.org,2002:float", re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"), list("-+0123456789"))
 
 
-def _short(value: Any) -> Any:
+def _short(value: object) -> object:
     if isinstance(value, _NonFinite):
         return value.yaml_text
     if isinstance(value, str) and len(value) > _SHOW:
@@ -176,8 +176,11 @@ def _where(mark: Any) -> str:
     return f"line {mark.line + 1}, column {mark.column + 1}" if mark is not None else "?"
 
 
-def load_yaml_text(text: str, file: Path | str = "<string>") -> Any:
-    """Parse YAML text under the limits; `YamlInputError` at ``$`` for anything refused."""
+def load_yaml_text(text: str, file: Path | str = "<string>") -> object:
+    """Parse YAML text under the limits; `YamlInputError` at ``$`` for anything refused.
+
+    The data is what `yaml.safe_load` gives (mappings, lists, scalars): a caller validates it (pydantic).
+    """
     loader: _LimitedLoader | None = None
     try:
         loader = _LimitedLoader(text)  # the reader already refuses control characters
@@ -202,7 +205,7 @@ def load_yaml_text(text: str, file: Path | str = "<string>") -> Any:
             loader.dispose()
 
 
-def load_yaml_file(path: Path | str) -> Any:
+def load_yaml_file(path: Path | str) -> object:
     """Read a YAML file under the size, encoding and YAML limits; return the parsed data."""
     path = Path(path)
     try:
@@ -230,7 +233,7 @@ def _decode(raw: bytes, path: Path) -> str:
     return text
 
 
-def _walk(data: Any, path: str, depth: int = 0) -> Iterator[tuple[str, str, Any]]:
+def _walk(data: object, path: str, depth: int = 0) -> Iterator[tuple[str, str, object]]:
     """(JSON path, rule, value) of every value that breaks a value limit."""
     if depth > MAX_DEPTH:
         yield path, f"nested deeper than {MAX_DEPTH} levels", depth
@@ -258,7 +261,7 @@ def _walk(data: Any, path: str, depth: int = 0) -> Iterator[tuple[str, str, Any]
         yield path, f"longer than {MAX_STRING} characters", _short(data)
 
 
-def check_values(data: Any, file: Path | str = "<string>") -> None:
+def check_values(data: object, file: Path | str = "<string>") -> None:
     """Refuse non-finite or out-of-range numbers and huge strings anywhere in `data`, by JSON path."""
     for path, rule, value in _walk(data, "$"):
         raise YamlInputError(file, path, rule, value)

@@ -24,6 +24,7 @@ from __future__ import annotations
 import os
 import stat
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -121,7 +122,7 @@ class MavCodec:
         signing_key: bytes | None = None,
         require_signed: bool = False,
         link_id: int = 0,
-        signing_clock=time.time,
+        signing_clock: Callable[[], float] = time.time,
     ) -> None:
         if not 1 <= system_id <= 255 or not 0 <= component_id <= 255:
             msg = f"system_id must be 1..255 and component_id 0..255 (got {system_id}, {component_id})"

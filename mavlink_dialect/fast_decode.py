@@ -14,15 +14,24 @@ frame) is left to pymavlink: :func:`take_frame` returns ``NOT_HANDLED`` and the 
 
 from __future__ import annotations
 
+import enum
 import struct
 from typing import Any, Final
 
 from mavlink_dialect import jamming_gripper as dialect
 
-__all__ = ["BAD_FRAME", "NOT_HANDLED", "take_frame"]
+__all__ = ["BAD_FRAME", "NOT_HANDLED", "Skipped", "take_frame"]
 
-NOT_HANDLED: Final = object()  # not a frame for this path: let pymavlink parse it
-BAD_FRAME: Final = object()  # a complete frame that pymavlink would return as BAD_DATA / unknown
+
+class Skipped(enum.Enum):
+    """What `take_frame` returns instead of a message."""
+
+    NOT_HANDLED = "not a frame for this path: let pymavlink parse it"
+    BAD_FRAME = "a complete frame that pymavlink would return as BAD_DATA / unknown"
+
+
+NOT_HANDLED: Final = Skipped.NOT_HANDLED
+BAD_FRAME: Final = Skipped.BAD_FRAME
 
 _V2 = dialect.PROTOCOL_MARKER_V2
 _HDR = dialect.HEADER_LEN_V2
@@ -85,7 +94,7 @@ def _crc16(data: bytes) -> int:
     return int(dialect.x25crc(data).crc)
 
 
-def take_frame(mav: Any) -> Any:
+def take_frame(mav: dialect.MAVLink) -> dialect.MAVLink_message | Skipped:
     """Decode the unsigned MAVLink 2 frame at the head of ``mav``'s buffer (a ``dialect.MAVLink``).
 
     Returns the message, ``BAD_FRAME`` (bad CRC or unknown id: consumed and counted as pymavlink
@@ -119,7 +128,7 @@ def take_frame(mav: Any) -> Any:
     if mlen < size:  # MAVLink 2 strips trailing zero bytes
         payload += bytes(size - mlen)
     try:
-        m = plan.cls(*plan.build(plan.unpack(payload[:size])))
+        m: dialect.MAVLink_message = plan.cls(*plan.build(plan.unpack(payload[:size])))
     except Exception:  # noqa: BLE001 - pymavlink turns a failed constructor into BAD_DATA too
         mav.total_receive_errors += 1
         mav.total_packets_received += 1

@@ -12,6 +12,8 @@ import math
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from aerocommon.types import Vec3
+
 __all__ = ["CameraConfig"]
 
 _FROZEN = ConfigDict(extra="forbid", frozen=True)
@@ -34,7 +36,7 @@ class CameraConfig(BaseModel):
         0.1, gt=0.0, description="Nearest valid depth [m]; closer reads 0. Default 0.1."
     )
     depth_max_m: float = Field(10.0, gt=0.0, le=65.0, description="Farthest valid depth [m]. Default 10.")
-    mount_pos_body_m: tuple[float, float, float] = Field(
+    mount_pos_body_m: Vec3 = Field(
         (0.0, -0.10, -0.03), description="Optical centre in body FLU [m]. Default (0, -0.10, -0.03)."
     )
     mount_yaw_deg: float = Field(

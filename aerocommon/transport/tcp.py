@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import asyncio
 import socket
+from collections.abc import Callable
 
 from aerocommon.transport.errors import TransportError
 from aerocommon.transport.transport import Transport
@@ -31,7 +32,7 @@ def _nodelay(transport: asyncio.BaseTransport) -> None:
 
 
 class _StreamProtocol(asyncio.Protocol):
-    def __init__(self, on_data, on_lost) -> None:
+    def __init__(self, on_data: Callable[[bytes], None], on_lost: Callable[[_StreamProtocol], None]) -> None:
         self._on_data = on_data
         self._on_lost = on_lost
         self.transport: asyncio.Transport | None = None

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from aerocommon.geo import map_projection_project
+from aerocommon.types import Vec3
 from gcs.autopilot import AutopilotProfile, FailsafeAction, ParamKey
 from gcs.mission.schema import GeodeticOrigin, Mission
 from mavlink_dialect.codec import MAVLinkMessage, dialect
@@ -198,18 +199,18 @@ def _check_estimator(facts: VehicleFacts, problems: list[str], lines: list[str])
 class Anchor:
     """The mission frame's offset from the autopilot's local ENU frame, or why there is none."""
 
-    offset_enu_m: tuple[float, float, float] | None
+    offset_enu_m: Vec3 | None
     problem: str | None = None
     line: str = ""
 
 
-def _tangent_enu(origin: GeodeticOrigin, lat_deg: float, lon_deg: float, alt_m: float) -> tuple[float, float, float]:
+def _tangent_enu(origin: GeodeticOrigin, lat_deg: float, lon_deg: float, alt_m: float) -> Vec3:
     """(lat, lon, alt) in the mission frame around its geodetic origin, as PX4 projects (azimuthal equidistant)."""
     north, east = map_projection_project(origin.lat_deg, origin.lon_deg, lat_deg, lon_deg)
     return east, north, alt_m - origin.alt_m
 
 
-def anchor_offset(m: Mission, local_body_enu_m: tuple[float, float, float],
+def anchor_offset(m: Mission, local_body_enu_m: Vec3,
                   gps_origin: tuple[float, float, float] | None) -> Anchor:
     """The offset for `VehicleStateTracker.anchor` per `m.frame.origin` (see the module doc)."""
     hx, hy, hz = m.home.position_m

@@ -107,7 +107,7 @@ class SetpointStreamer:
         self._on_trip = on_trip
         self._clock = clock
         self._wake = asyncio.Event()
-        self._task: asyncio.Task | None = None
+        self._task: asyncio.Task[None] | None = None
 
     def now(self) -> float:
         return self._clock() if self._clock is not None else asyncio.get_running_loop().time()

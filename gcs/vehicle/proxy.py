@@ -62,13 +62,13 @@ class ParamValue:
 
 def _encode_param(value: float | int, param_type: int) -> float:
     if param_type in _INT_TYPES:
-        return struct.unpack("<f", struct.pack("<i", int(value)))[0]  # PX4: int bits in the float
+        return float(struct.unpack("<f", struct.pack("<i", int(value)))[0])  # PX4: int bits in the float
     return float(value)
 
 
 def _decode_param(raw: float, param_type: int) -> float | int:
     if param_type in _INT_TYPES:
-        return struct.unpack("<i", struct.pack("<f", raw))[0]
+        return int(struct.unpack("<i", struct.pack("<f", raw))[0])
     return raw
 
 

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from aerocommon import frames
+from aerocommon.types import Vec3
 from gcs.autopilot import PX4, AutopilotProfile, FlightMode
 from gcs.vehicle.plausibility import reject_reason
 from mavlink_dialect.codec import MAVLinkMessage, dialect
@@ -179,7 +180,7 @@ class VehicleStateTracker:
         self._state = value
         self._t_s, self._heartbeats = value.t_s, value.heartbeats
 
-    def anchor(self, offset_enu_m: np.ndarray | tuple[float, float, float]) -> None:
+    def anchor(self, offset_enu_m: np.ndarray | Vec3) -> None:
         """Map the autopilot's local frame into the mission frame: position = local + offset."""
         self.origin_offset_enu_m = np.asarray(offset_enu_m, dtype=float).reshape(3).copy()
         local = self.state.local_position_enu_m
