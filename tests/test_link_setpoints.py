@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from aerocommon import frames
-from gcs.link import Px4Mode, SetpointStream, Target, attitude_thrust_msg, decode_px4_mode, velocity_enu_msg
+from aerocommon.px4 import Px4Mode, decode_px4_mode
+from gcs.link import SetpointStream, Target, attitude_thrust_msg, velocity_enu_msg
 from gcs.link.setpoints import MASK_VELOCITY_ONLY, MASK_VELOCITY_YAW_RATE, velocity_body_msg
 from gcs.link.testing import FakeClock
 from mavlink_dialect.codec import MavCodec, dialect

@@ -1,8 +1,8 @@
 """RGB-D camera frame and its wire encoding (the one module both ends import).
 
-The simulator's stream server (`hil_sim.server.camera_stream`), the GCS stream client and the
-replay recorder (`gcs.perception.sources`) all use `encode_frame` / `FrameHeader.unpack`,
-so the format lives here only.
+The simulator's stream server (`hil_sim.server.camera_stream`, `encode_frame`) and the GCS stream
+client (`gcs.perception.sources`, `FrameHeader.unpack` + `decode_frame`) both use it, so the format
+lives here only.
 
 Wire format of one frame, all little-endian, no padding (`HEADER_STRUCT`, 72 bytes):
 
@@ -28,7 +28,7 @@ Wire format of one frame, all little-endian, no padding (`HEADER_STRUCT`, 72 byt
 followed by the RGB payload and then the depth payload. Depth in metres = count * depth unit.
 A reader refuses (`FrameDecodeError`, with the reason) anything else: sizes inconsistent with
 width x height or above `MAX_PIXELS`, fx/fy not finite > 0, cx/cy off the image, a depth unit not in (0, 1] m.
-A recording (`gcs.perception.sources.FrameRecorder`) is these frames back to back in one file.
+(A camera recording is PNG files, not this format: `gcs.perception.recording`.)
 
 The stream's client -> server requests (START/STOP, `REQUEST_STRUCT`) are defined here too and
 documented with the stream protocol in `hil_sim.server.camera_stream`.

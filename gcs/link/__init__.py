@@ -1,28 +1,33 @@
-"""The MAVLink link: URLs, transports, the connection, heartbeats, signing, tlog.
+"""The GCS's MAVLink link: the connection, heartbeats, commands, setpoint streams, signing, tlog, time sync.
 
-Stable API (other parts and the simulator build on it)::
+The byte transports and URLs live in the neutral layer (`aerocommon.transport`) and are re-exported
+here; the simulator uses those and `mavlink_dialect` directly, never this package. Stable API::
 
     from gcs.link import MavConnection, open_transport, UdpTransport, ...
 
-    # GCS side, from a URL (udpin:/udpout:/tcp:/tcpin:/DEVICE:BAUD, MAVSDK :// forms too)
+    # from a URL (udpin:/udpout:/tcp:/tcpin:/DEVICE:BAUD, MAVSDK :// forms too)
     async with await MavConnection.open("udpin://0.0.0.0:14540") as conn:
         hb = await conn.wait_heartbeat(timeout_s=10)
         conn.send(conn.mav.command_long_encode(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))
-        ack = await conn.wait_for("COMMAND_ACK", lambda m: m.command == 400, timeout_s=0.5)
+        ack = await conn.wait_for("COMMAND_ACK", is_arm_ack, timeout_s=0.5)  # predicate(msg) -> bool
         async for msg in conn.messages(["ATTITUDE", "LOCAL_POSITION_NED"]): ...
         async for ev in conn.events(): ...          # PeerConnected / LinkLost / LinkRecovered
         conn.stats                                  # LinkStats snapshot
 
-    # Autopilot/simulator side, as PX4 SITL (binds 14580, sends to 127.0.0.1:14540):
-    t = await UdpTransport.open(local=("0.0.0.0", 14580), remote=("127.0.0.1", 14540))
-    conn = MavConnection(t, system_id=1, component_id=1, heartbeat_rate_hz=None)
-    # ... TcpServerTransport.listen(host, port), PtyTransport.open() (.device for the GCS)
+    # on a transport you opened, e.g. a peer in a test (tests/test_vehicle_commands.py)
+    t = await UdpTransport.open(local=("127.0.0.1", 0), remote=("127.0.0.1", 14540))
+    conn = MavConnection(t, system_id=1, component_id=1, heartbeat_rate_hz=10)
+
+Rooms: `connection` (lifecycle, clock, stats) with `dispatch` (who hears a message) and `outbox`
+(encode, hold, log); `heartbeat`, `sequence`, `timebase` (lockstep time-outs), `watchdog` are sans-IO
+rules; `commands` (COMMAND_LONG with ack/retry), `setpoints` + `streamer` (ENU setpoints, dead-man),
+`signing_options`, `tlog`, `timesync`; `testing` (in-memory link, fake clock) for tests.
 
 Transport interface: ``send(bytes)`` (never blocks; drops and counts when it cannot),
 ``await recv() -> bytes`` (raises LinkClosed when closed), ``await aclose()``.
 """
 
-from aerocommon.px4 import Px4Mode, decode_px4_mode, mav_cmd_name, mav_result_name
+from aerocommon.px4 import mav_cmd_name, mav_result_name
 from aerocommon.transport.transport import Transport, TransportStats
 from aerocommon.transport.transports import (
     FdTransport,
@@ -59,7 +64,7 @@ __all__ = [
     "LinkRecovered", "LinkStats", "LinkTimeout", "LinkUrl", "LinkUrlError", "MavConnection", "ParamError",
     "PeerConnected", "PtyTransport", "SerialTransport", "Subscription", "TcpServerTransport",
     "TcpTransport", "TlogWriter", "Transport", "TransportError", "TransportStats", "UdpTransport",
-    "open_transport", "parse_link_url", "use_dialect_in_mavutil", "Px4Mode", "decode_px4_mode",
+    "open_transport", "parse_link_url", "use_dialect_in_mavutil",
     "mav_cmd_name", "mav_result_name", "send_command_long", "Target", "attitude_thrust_msg",
     "velocity_body_msg", "velocity_enu_msg", "SetpointStream", "SetpointStreamer",
 ]

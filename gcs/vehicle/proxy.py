@@ -46,7 +46,7 @@ from mavlink_dialect.codec import MAVLinkMessage, dialect
 
 __all__ = ["Vehicle", "ParamValue", "VehicleState", "GripperStatus", "FlightMode"]
 
-_FORCE_ARM_MAGIC = 21196  # PX4: param2 of ARM_DISARM that skips the checks
+_FORCE_ARM_MAGIC = 21196  # common.xml: param2 of ARM_DISARM that forces it past the autopilot's checks
 _INT_TYPES = (dialect.MAV_PARAM_TYPE_INT8, dialect.MAV_PARAM_TYPE_UINT8, dialect.MAV_PARAM_TYPE_INT16,
               dialect.MAV_PARAM_TYPE_UINT16, dialect.MAV_PARAM_TYPE_INT32, dialect.MAV_PARAM_TYPE_UINT32)
 
@@ -206,7 +206,7 @@ class Vehicle:
             else in_progress_timeout_s)
 
     async def arm(self, *, force: bool = False) -> None:
-        """MAV_CMD_COMPONENT_ARM_DISARM(1); ``force`` skips PX4's pre-arm checks."""
+        """MAV_CMD_COMPONENT_ARM_DISARM(1); ``force`` skips the autopilot's pre-arm checks."""
         await self.command(dialect.MAV_CMD_COMPONENT_ARM_DISARM, [1, _FORCE_ARM_MAGIC if force else 0])
 
     async def disarm(self, *, force: bool = False) -> None:
