@@ -30,7 +30,7 @@ import math
 import struct
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 from numpy.typing import ArrayLike
 
@@ -46,7 +46,7 @@ from mavlink_dialect.codec import MAVLinkMessage, dialect
 
 __all__ = ["Vehicle", "ParamValue", "VehicleState", "GripperStatus", "FlightMode"]
 
-_FORCE_ARM_MAGIC = 21196  # PX4: param2 of ARM_DISARM that skips the checks
+_FORCE_ARM_MAGIC = 21196  # common.xml: param2 of ARM_DISARM that forces it past the autopilot's checks
 _INT_TYPES = (dialect.MAV_PARAM_TYPE_INT8, dialect.MAV_PARAM_TYPE_UINT8, dialect.MAV_PARAM_TYPE_INT16,
               dialect.MAV_PARAM_TYPE_UINT16, dialect.MAV_PARAM_TYPE_INT32, dialect.MAV_PARAM_TYPE_UINT32)
 
@@ -62,13 +62,13 @@ class ParamValue:
 
 def _encode_param(value: float | int, param_type: int) -> float:
     if param_type in _INT_TYPES:
-        return struct.unpack("<f", struct.pack("<i", int(value)))[0]  # PX4: int bits in the float
+        return float(struct.unpack("<f", struct.pack("<i", int(value)))[0])  # PX4: int bits in the float
     return float(value)
 
 
 def _decode_param(raw: float, param_type: int) -> float | int:
     if param_type in _INT_TYPES:
-        return struct.unpack("<i", struct.pack("<f", raw))[0]
+        return int(struct.unpack("<i", struct.pack("<f", raw))[0])
     return raw
 
 
@@ -145,9 +145,9 @@ class Vehicle:
             raise LinkTimeout(msg) from None
         return self.state
 
-    def _on_heartbeat(self, msg: Any) -> None:  # a decoded HEARTBEAT (IO edge)
+    def _on_heartbeat(self, msg: MAVLinkMessage) -> None:
         # an autopilot: a HEARTBEAT with an autopilot type, not a GCS (QGC, another GCS, a camera)
-        if msg.autopilot != dialect.MAV_AUTOPILOT_INVALID and msg.type != dialect.MAV_TYPE_GCS:
+        if isinstance(msg, dialect.MAVLink_heartbeat_message) and msg.autopilot != dialect.MAV_AUTOPILOT_INVALID and msg.type != dialect.MAV_TYPE_GCS:
             self.autopilots.setdefault((msg.get_srcSystem(), msg.get_srcComponent()), msg)
 
     def retarget(self, system_id: int, component_id: int) -> None:
@@ -206,7 +206,7 @@ class Vehicle:
             else in_progress_timeout_s)
 
     async def arm(self, *, force: bool = False) -> None:
-        """MAV_CMD_COMPONENT_ARM_DISARM(1); ``force`` skips PX4's pre-arm checks."""
+        """MAV_CMD_COMPONENT_ARM_DISARM(1); ``force`` skips the autopilot's pre-arm checks."""
         await self.command(dialect.MAV_CMD_COMPONENT_ARM_DISARM, [1, _FORCE_ARM_MAGIC if force else 0])
 
     async def disarm(self, *, force: bool = False) -> None:
@@ -318,11 +318,15 @@ class Vehicle:
                                in_progress_timeout_s=in_progress_timeout_s)
             return
         code = ug[action]
+
+        def done(m: MAVLinkMessage) -> bool:
+            return isinstance(m, dialect.MAVLink_ug_gripper_status_message) and m.last_action == code
+
         for _ in range(self.command_retries + 1):
             self.conn.send(self.conn.mav.ug_gripper_command_encode(self.target.system_id,
                                                                    self.target.component_id, code))
             try:
-                await self.conn.wait_for("UG_GRIPPER_STATUS", lambda m: m.last_action == code, timeout_s)
+                await self.conn.wait_for("UG_GRIPPER_STATUS", done, timeout_s)
                 return
             except LinkTimeout:
                 continue
