@@ -3,7 +3,10 @@
 All models are frozen pydantic v2 models that reject unknown keys; every field states its unit and
 default. Frames: world ENU (x east, y north, z up, metres), body FLU, yaw from +x counter-clockwise.
 A mission file's ``sim:`` section is validated with :class:`SimConfig` (the simulator knows nothing
-of the rest of the mission file); ``SimConfig()`` alone is a valid, empty-world configuration with the authors' hexacopter (``shared/reference/ug-model-facts.md``).
+of the rest of the mission file); ``SimConfig()`` alone is a valid, empty-world configuration with the
+authors' hexacopter (``shared/reference/ug-model-facts.md``). The gripper's coefficients are
+:mod:`hil_sim.config.gripper`, the realism presets :mod:`hil_sim.config.realism`; this package imports
+nothing else of the simulator.
 """
 
 from __future__ import annotations
@@ -15,9 +18,8 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from aerocommon.camera.config import CameraConfig
 from aerocommon.types import Vec3
+from hil_sim.config.gripper import UgParams
 from hil_sim.config.realism import RealismConfig
-from hil_sim.physics.gripper import UgParams
-from hil_sim.px4.timesync import CompanionClockConfig
 
 __all__ = [
     "Rgba",
@@ -35,6 +37,7 @@ __all__ = [
     "LoadCellConfig",
     "WindConfig",
     "FaultsConfig",
+    "CompanionClockConfig",
     "SimConfig",
 ]
 
@@ -190,14 +193,7 @@ class VehicleParams(BaseModel):
         if any(i <= 0.0 for i in self.inertia_kg_m2):
             msg = f"vehicle: inertia_kg_m2 must be > 0 on every axis (got {self.inertia_kg_m2})"
             raise ValueError(msg)
-        weight_n = self.mass_kg * 9.81
-        if self.max_total_thrust_n < 1.2 * weight_n:
-            msg = (
-                f"vehicle: max thrust {self.max_total_thrust_n:.1f} N must be >= 1.2 x weight "
-                f"{weight_n:.1f} N (raise max_rotor_speed_rad_s or k_thrust_n_s2)"
-            )
-            raise ValueError(msg)
-        return self
+        return self  # the thrust-to-weight check needs the world's gravity: SimConfig._check
 
 
 class GripperMountConfig(BaseModel):
@@ -315,7 +311,7 @@ class WindConfig(BaseModel):
 
 
 class FaultsConfig(BaseModel):
-    """Link and sensor faults injected per run (the link part is implemented by hil_sim's autopilot)."""
+    """Link and sensor faults injected per run (link and camera: ``hil_sim.server.faults``; wind and load cell: physics)."""
 
     model_config = _FROZEN
     uplink_loss: float = Field(
@@ -331,6 +327,14 @@ class FaultsConfig(BaseModel):
     camera_dropout: float = Field(
         0.0, ge=0.0, le=1.0, description="probability a camera frame is lost; default 0"
     )
+
+
+class CompanionClockConfig(BaseModel):
+    """The simulated companion computer's clock relative to vehicle time (``hil_sim.px4.timesync``)."""
+
+    model_config = _FROZEN
+    offset_s: float = Field(0.0, ge=0.0, le=1e6, description="Companion time at vehicle time 0 [s]. Default 0.")
+    drift_ppm: float = Field(0.0, ge=-1e4, le=1e4, description="Companion clock rate error [ppm]. Default 0.")
 
 
 class SimConfig(BaseModel):
@@ -366,8 +370,16 @@ class SimConfig(BaseModel):
 
     @model_validator(mode="after")
     def _check(self) -> SimConfig:
-        z0 = self.vehicle.start_position_m[2]
+        v = self.vehicle
+        z0 = v.start_position_m[2]
         if not math.isfinite(z0) or z0 < 0.0:
             msg = f"vehicle: start_position_m z must be >= 0 (got {z0})"
+            raise ValueError(msg)
+        weight_n = v.mass_kg * self.physics.gravity_m_s2
+        if v.max_total_thrust_n < 1.2 * weight_n:
+            msg = (
+                f"vehicle: max thrust {v.max_total_thrust_n:.1f} N must be >= 1.2 x weight "
+                f"{weight_n:.1f} N (raise max_rotor_speed_rad_s or k_thrust_n_s2)"
+            )
             raise ValueError(msg)
         return self

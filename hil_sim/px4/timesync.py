@@ -14,20 +14,10 @@ clock is vehicle time.
 
 from __future__ import annotations
 
-from typing import Any
-
-from pydantic import BaseModel, ConfigDict, Field
+from hil_sim.config.sim import CompanionClockConfig  # the settings live in config/; re-exported here
+from mavlink_dialect import jamming_gripper as mav
 
 __all__ = ["CompanionClock", "CompanionClockConfig", "timesync_answer"]
-
-
-class CompanionClockConfig(BaseModel):
-    """The simulated companion computer's clock relative to vehicle time."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    offset_s: float = Field(0.0, ge=0.0, le=1e6, description="Companion time at vehicle time 0 [s]. Default 0.")
-    drift_ppm: float = Field(0.0, ge=-1e4, le=1e4, description="Companion clock rate error [ppm]. Default 0.")
 
 
 class CompanionClock:
@@ -46,9 +36,11 @@ class CompanionClock:
         return round((vehicle_t_s * self._rate + self.config.offset_s) * 1e6)
 
 
-def timesync_answer(mav: Any, t_s: float, msg: Any) -> Any | None:
+def timesync_answer(
+    encoder: mav.MAVLink, t_s: float, msg: mav.MAVLink_timesync_message
+) -> mav.MAVLink_timesync_message | None:
     """PX4's answer to a TIMESYNC at vehicle time t_s: tc1 = our time [ns], ts1 echoed; None for
     an answer (tc1 != 0), which PX4 uses for its own estimate and does not reply to."""
     if int(msg.tc1) != 0:
         return None
-    return mav.timesync_encode(int(t_s * 1e9), int(msg.ts1))
+    return encoder.timesync_encode(int(t_s * 1e9), int(msg.ts1))
