@@ -47,10 +47,10 @@ def _timed(owner: Any, name: str, key: str) -> None:
 
 def physics_baseline(mission: Any, world: Any, duration_s: float = 10.0) -> float:
     """Real-time factor of the bare physics (hover setpoint) on the mission's world."""
-    from hil_sim.physics.simulation import Simulation
     from hil_sim.px4.flight_stack import TrajectorySetpoint
+    from hil_sim.px4.vehicle import px4_simulation
 
-    with Simulation(world, seed=0) as sim:
+    with px4_simulation(world, seed=0) as sim:
         sim.flight.arm()
         x, y, _ = mission.home.position_m
         sim.flight.set_setpoint(TrajectorySetpoint.position((x, y, 1.5)))

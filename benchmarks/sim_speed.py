@@ -17,8 +17,8 @@ import time
 import pybullet as p
 
 from hil_sim.config.sim import PhysicsConfig, SimConfig
-from hil_sim.physics.simulation import Simulation
 from hil_sim.px4.flight_stack import TrajectorySetpoint
+from hil_sim.px4.vehicle import Px4Simulation, px4_simulation
 
 Row = tuple[str, float, float]  # (case, vehicle seconds, wall seconds)
 
@@ -40,7 +40,7 @@ def bare_pybullet(duration_s: float, physics_hz: int) -> Row:
         p.disconnect(physicsClientId=cid)
 
 
-def _run(sim: Simulation, duration_s: float) -> float:
+def _run(sim: Px4Simulation, duration_s: float) -> float:
     t0 = time.perf_counter()
     sim.step_for(duration_s)
     return time.perf_counter() - t0
@@ -50,7 +50,7 @@ def physics_rows(duration_s: float, physics_hz: int) -> list[Row]:
     """Hovering and flying (circle at 2 m/s) without the camera."""
     cfg = SimConfig(physics=PhysicsConfig(physics_hz=physics_hz, control_hz=250 if physics_hz % 250 == 0 else 100))
     rows: list[Row] = []
-    with Simulation(cfg, seed=0, egl=False) as sim:
+    with px4_simulation(cfg, seed=0, egl=False) as sim:
         sim.flight.arm()
         sim.flight.set_setpoint(TrajectorySetpoint.position((0.0, 0.0, 2.0), 0.0))
         sim.step_for(5.0)
@@ -78,7 +78,7 @@ def garage_rows(duration_s: float, physics_hz: int) -> list[Row]:
     sim_section = yaml.safe_load(path.read_text())["sim"]
     cfg = SimConfig.model_validate(sim_section)
     cfg = cfg.model_copy(update={"physics": PhysicsConfig(physics_hz=physics_hz, control_hz=cfg.physics.control_hz)})
-    with Simulation(cfg, seed=0, egl=False) as sim:
+    with px4_simulation(cfg, seed=0, egl=False) as sim:
         x0, y0, _ = sim.truth().position_m
         sim.flight.arm()
         sim.flight.set_setpoint(TrajectorySetpoint.position((x0, y0, 1.5), 0.0))
@@ -104,7 +104,7 @@ def camera_rows(duration_s: float, physics_hz: int) -> tuple[list[Row], list[tup
             cam = CameraConfig(width_px=w, height_px=h, rate_hz=rate)
             cfg = SimConfig(physics=PhysicsConfig(physics_hz=physics_hz, control_hz=250 if physics_hz % 250 == 0 else 100),
                             camera=cam)
-            with Simulation(cfg, seed=0) as sim:
+            with px4_simulation(cfg, seed=0) as sim:
                 sim.flight.arm()
                 sim.flight.set_setpoint(TrajectorySetpoint.position((0.0, 0.0, 2.0), 0.0))
                 sim.step_for(3.0)
@@ -130,7 +130,7 @@ def camera_rows(duration_s: float, physics_hz: int) -> tuple[list[Row], list[tup
 
 
 def server_rows(duration_s: float) -> list[Row]:
-    """The whole simulator server over UDP loopback: Simulation + autopilot telemetry (~400 msg/s) + a GCS.
+    """The whole simulator server over UDP loopback: Px4Simulation + autopilot telemetry (~400 msg/s) + a GCS.
 
     * lockstep: a GCS grants 20 ms ticks (UG_SIM_LOCKSTEP) and waits for each echo, streaming a
       body-velocity setpoint per tick (hovering: zero velocity; flying: 2 m/s forward, turning);
@@ -211,14 +211,14 @@ def server_rows(duration_s: float) -> list[Row]:
 
 
 def autopilot_rows(duration_s: float) -> list[Row]:
-    """Simulation + the sans-IO autopilot at 100 Hz (commander, streams, realism), no sockets: ideal vs px4."""
+    """Px4Simulation + the sans-IO autopilot at 100 Hz (commander, streams, realism), no sockets: ideal vs px4."""
     from hil_sim.config.realism import RealismConfig
     from hil_sim.px4.autopilot import Autopilot
 
     rows: list[Row] = []
     for preset in ("ideal", "px4", "px4_gps"):
         cfg = SimConfig(realism=RealismConfig.model_validate({"preset": preset}))
-        with Simulation(cfg, seed=0, egl=False) as sim:
+        with px4_simulation(cfg, seed=0, egl=False) as sim:
             ap = Autopilot(sim)
             ap.tick()
             ap.commander.arm(sim.t_s)
@@ -226,13 +226,13 @@ def autopilot_rows(duration_s: float) -> list[Row]:
             every = round(0.01 / sim.dt_s)
             for _ in range(round(4.0 / sim.dt_s)):
                 sim.step()
-                if sim._step_count % every == 0:
+                if sim.step_count % every == 0:
                     ap.tick()
                     ap.drain()
             t0 = time.perf_counter()
             for _ in range(round(duration_s / sim.dt_s)):
                 sim.step()
-                if sim._step_count % every == 0:
+                if sim.step_count % every == 0:
                     ap.tick()
                     ap.drain()
             rows.append((f"sim + autopilot hover [{preset}]", duration_s, time.perf_counter() - t0))

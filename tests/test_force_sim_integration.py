@@ -24,8 +24,8 @@ from gcs.force import (
 )
 from hil_sim.config.sim import PayloadConfig, SimConfig
 from hil_sim.physics.gripper import UgParams
-from hil_sim.physics.simulation import Simulation
 from hil_sim.px4.flight_stack import AttitudeSetpoint, TrajectorySetpoint
+from hil_sim.px4.vehicle import px4_simulation
 
 NAN = float("nan")
 
@@ -53,7 +53,7 @@ def run_grasp(time_constant_s: float) -> GraspRecord:
     """Fly the whole grasp with the UG's beta time constant ``time_constant_s``."""
     rec = GraspRecord()
     cfg = SimConfig(payload=PayloadConfig(mass_kg=0.2), gripper=UgParams(time_constant_s=time_constant_s))
-    with Simulation(cfg, seed=4) as sim:
+    with px4_simulation(cfg, seed=4) as sim:
         px, py, _ = sim.payload_pose()[0]
         top_z = sim.payload_pose()[0][2] + sim.config.payload.height_m / 2.0
         sim.flight.arm()

@@ -21,8 +21,8 @@ from hil_sim.config.sim import (
 )
 from hil_sim.physics.airframe import Airframe, Mixer, _allocation
 from hil_sim.physics.sensors import LoadCell
-from hil_sim.physics.simulation import Simulation
 from hil_sim.px4.flight_stack import AttitudeSetpoint, TrajectorySetpoint
+from hil_sim.px4.vehicle import Px4Simulation, px4_simulation
 
 NAN = float("nan")
 # The paper's Table 1 (identified closed-loop lags of the authors' simulated vehicle).
@@ -35,7 +35,7 @@ def tangent_tau(t: np.ndarray, y: np.ndarray, y_inf: float) -> float:
     return 1.5 * (float(t[np.argmax(yn >= 0.632)]) - float(t[np.argmax(yn >= 0.283)]))
 
 
-def take_off(sim: Simulation, z_m: float = 2.0, settle_s: float = 5.0) -> None:
+def take_off(sim: Px4Simulation, z_m: float = 2.0, settle_s: float = 5.0) -> None:
     sim.flight.arm()
     x, y, _ = sim.truth().position_m
     sim.flight.set_setpoint(TrajectorySetpoint.position((x, y, z_m), 0.0))
@@ -67,7 +67,13 @@ class TestSimConfig:
 
     def test_that_an_underpowered_vehicle_is_rejected(self) -> None:
         with pytest.raises(ValidationError, match="max thrust"):
-            VehicleParams(mass_kg=4.0)
+            SimConfig(vehicle=VehicleParams(mass_kg=4.0))
+
+    def test_that_the_thrust_to_weight_check_uses_the_configured_gravity(self) -> None:
+        heavy = VehicleParams(mass_kg=2.8)  # 36.0 N max thrust: 1.2 x weight fits at 9.81, not at 11
+        assert SimConfig(vehicle=heavy).vehicle.mass_kg == 2.8
+        with pytest.raises(ValidationError, match="max thrust"):
+            SimConfig(vehicle=heavy, physics=PhysicsConfig(gravity_m_s2=11.0))
 
 
 class TestWorld:
@@ -76,7 +82,7 @@ class TestWorld:
             BoxObstacle(name="wall", position_m=(5.0, 0.0, 1.5), size_m=(0.2, 4.0, 3.0), yaw_rad=0.0),
             CylinderObstacle(name="pillar", position_m=(-3.0, 2.0, 1.0), radius_m=0.25, height_m=2.0),
         )))
-        with Simulation(cfg, egl=False) as sim:
+        with px4_simulation(cfg, egl=False) as sim:
             cid = sim.client_id
             names = [o.name for o in sim.world.obstacles]
             assert names == ["wall", "pillar"]
@@ -138,7 +144,7 @@ class TestFlightStack:
     @pytest.mark.parametrize(("physics_hz", "control_hz"), [(500, 250), (500, 100), (1000, 500)])
     def test_that_hover_holds_altitude(self, physics_hz: int, control_hz: int) -> None:
         cfg = SimConfig(physics=PhysicsConfig(physics_hz=physics_hz, control_hz=control_hz))
-        with Simulation(cfg, seed=1, egl=False) as sim:
+        with px4_simulation(cfg, seed=1, egl=False) as sim:
             take_off(sim, 2.0, 6.0)
             zs = []
             for _ in range(50):
@@ -151,7 +157,7 @@ class TestFlightStack:
 
     @pytest.mark.slow
     def test_that_velocity_steps_are_first_order_like_table_1(self) -> None:
-        with Simulation(SimConfig(), seed=1, egl=False) as sim:
+        with px4_simulation(SimConfig(), seed=1, egl=False) as sim:
             take_off(sim, 3.0, 5.0)
             for axis, name in enumerate(("x", "y", "z", "yaw")):
                 sim.flight.set_setpoint(TrajectorySetpoint.velocity((0.0, 0.0, 0.0), yaw_rate_rad_s=0.0))
@@ -181,7 +187,7 @@ class TestFlightStack:
                     sim.step_for(4.0)
 
     def test_that_hover_thrust_gives_zero_vertical_acceleration(self) -> None:
-        with Simulation(SimConfig(), seed=1, egl=False) as sim:
+        with px4_simulation(SimConfig(), seed=1, egl=False) as sim:
             take_off(sim, 2.0, 5.0)
             level = (1.0, 0.0, 0.0, 0.0)
             sim.flight.set_setpoint(AttitudeSetpoint(level, sim.flight.hover_thrust))
@@ -197,7 +203,7 @@ class TestFlightStack:
             assert (sim.truth().velocity_m_s[2] - v1) / 0.5 == pytest.approx(0.981, rel=0.12)
 
     def test_that_an_attitude_setpoint_is_tracked(self) -> None:
-        with Simulation(SimConfig(), seed=1, egl=False) as sim:
+        with px4_simulation(SimConfig(), seed=1, egl=False) as sim:
             take_off(sim, 3.0, 5.0)
             roll = 0.2
             q = (math.cos(roll / 2), math.sin(roll / 2), 0.0, 0.0)
@@ -210,7 +216,7 @@ class TestFlightStack:
             assert tr.velocity_m_s[1] < -0.5  # +roll (right wing down in FLU -> tilt to -y) accelerates -y
 
     def test_that_a_landing_is_detected_and_holds_still(self) -> None:
-        with Simulation(SimConfig(), seed=1, egl=False) as sim:
+        with px4_simulation(SimConfig(), seed=1, egl=False) as sim:
             take_off(sim, 1.5, 4.0)
             sim.flight.set_setpoint(TrajectorySetpoint(position_m=(0.0, 0.0, NAN), velocity_m_s=(0.0, 0.0, -0.7)))
             t_touch = None
@@ -227,7 +233,7 @@ class TestFlightStack:
             assert tr.on_ground and abs(tr.velocity_m_s[2]) < 0.01
 
     def test_that_an_empty_trajectory_setpoint_holds_zero_velocity_and_heading(self) -> None:
-        with Simulation(SimConfig(), seed=1, egl=False) as sim:
+        with px4_simulation(SimConfig(), seed=1, egl=False) as sim:
             take_off(sim, 2.0, 4.0)
             sim.flight.set_setpoint(TrajectorySetpoint.velocity((1.0, 0.0, 0.0), yaw_rate_rad_s=0.5))
             sim.step_for(2.0)
@@ -249,7 +255,7 @@ class TestFlightStack:
 class TestCollisions:
     def test_that_flying_into_a_wall_counts_one_collision(self) -> None:
         wall = BoxObstacle(name="wall", position_m=(3.0, 0.0, 1.5), size_m=(0.2, 4.0, 3.0))
-        with Simulation(SimConfig(world=WorldConfig(obstacles=(wall,))), seed=1, egl=False) as sim:
+        with px4_simulation(SimConfig(world=WorldConfig(obstacles=(wall,))), seed=1, egl=False) as sim:
             take_off(sim, 1.5, 4.0)
             assert sim.collisions == 0
             assert sim.min_clearance_m == pytest.approx(3.0 - 0.1 - 0.315, abs=0.05)
@@ -267,7 +273,7 @@ class TestCollisions:
 class TestWind:
     def test_that_position_hold_rejects_a_steady_wind_and_drifts_downwind_when_level(self) -> None:
         cfg = SimConfig(wind=WindConfig(steady_m_s=(4.0, 0.0, 0.0)))
-        with Simulation(cfg, seed=1, egl=False) as sim:
+        with px4_simulation(cfg, seed=1, egl=False) as sim:
             take_off(sim, 2.0, 10.0)
             tr = sim.truth()
             assert math.hypot(tr.position_m[0], tr.position_m[1]) < 0.1
@@ -282,7 +288,7 @@ class TestWind:
         cfg = SimConfig(wind=WindConfig(gust_std_m_s=1.5, gust_tau_s=0.5))
         runs = []
         for seed in (7, 7, 8):
-            with Simulation(cfg, seed=seed, egl=False) as sim:
+            with px4_simulation(cfg, seed=seed, egl=False) as sim:
                 take_off(sim, 2.0, 4.0)
                 runs.append(sim.truth().position_m)
         assert runs[0] == runs[1]
@@ -294,7 +300,7 @@ class TestCameraHook:
         from gcs.perception.config import CameraConfig
 
         spec = CameraConfig(width_px=64, height_px=48, renderer="tiny", rgb_noise_std=0.0, depth_noise_rel=0.0)
-        with Simulation(SimConfig(camera=spec), seed=1, egl=False) as sim:
+        with px4_simulation(SimConfig(camera=spec), seed=1, egl=False) as sim:
             take_off(sim, 1.0, 3.0)
             pos, r_wc = sim.camera_pose()
             body = np.array(sim.truth().position_m)

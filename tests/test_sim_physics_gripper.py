@@ -10,29 +10,29 @@ import pytest
 from hil_sim.config.sim import GripperMountConfig, PayloadConfig, SimConfig
 from hil_sim.physics.gripper import GripperState, UgGripper, UgParams
 from hil_sim.physics.membrane import equilibrium_penetration
-from hil_sim.physics.simulation import Simulation
 from hil_sim.px4.flight_stack import AttitudeSetpoint, TrajectorySetpoint
+from hil_sim.px4.vehicle import Px4Simulation, px4_simulation
 
 NAN = float("nan")
 LEVEL = (1.0, 0.0, 0.0, 0.0)
 D_M = 0.06  # a known payload diameter for the force law
 
 
-def make_sim(payload_mass_kg: float = 0.2, **ug: float) -> Simulation:
+def make_sim(payload_mass_kg: float = 0.2, **ug: float) -> Px4Simulation:
     cfg = SimConfig(
         payload=PayloadConfig(mass_kg=payload_mass_kg, diameter_m=D_M),
         gripper=UgParams(payload_diameter_m=D_M, **ug),
     )
-    return Simulation(cfg, seed=2, egl=False)
+    return px4_simulation(cfg, seed=2, egl=False)
 
 
-def thrust_for_contact(sim: Simulation, force_n: float) -> float:
+def thrust_for_contact(sim: Px4Simulation, force_n: float) -> float:
     """Normalised thrust that leaves ``force_n`` of the weight on the membrane (hover-thrust scaling)."""
     weight_n = sim.config.vehicle.mass_kg * sim.config.physics.gravity_m_s2
     return sim.flight.hover_thrust * (1.0 - force_n / weight_n)
 
 
-def press_on_payload(sim: Simulation, force_n: float) -> None:
+def press_on_payload(sim: Px4Simulation, force_n: float) -> None:
     """Take off, fly over the payload, descend until first touch, then press with ``force_n``."""
     px, py, _ = sim.payload_pose()[0]
     sim.flight.arm()
@@ -48,7 +48,7 @@ def press_on_payload(sim: Simulation, force_n: float) -> None:
     sim.step_for(2.0)
 
 
-def mean_over(sim: Simulation, duration_s: float, fn: object) -> float:
+def mean_over(sim: Px4Simulation, duration_s: float, fn: object) -> float:
     vals = []
     for _ in range(round(duration_s / sim.dt_s)):
         sim.step()
@@ -86,7 +86,7 @@ class TestGripperInPhysics:
         # sticks (stiction); viscous friction alone (stiffness 0) lets it creep at 0.5 N / 30 N s/m.
         cfg = SimConfig(payload=PayloadConfig(enabled=False),
                         gripper_mount=GripperMountConfig(lateral_stiffness_n_m=stiffness_n_m))
-        with Simulation(cfg, seed=2, egl=False) as sim:
+        with px4_simulation(cfg, seed=2, egl=False) as sim:
             sim.flight.arm()
             sim.flight.set_setpoint(AttitudeSetpoint(LEVEL, thrust_for_contact(sim, 3.0)))
             sim.step_for(2.0)

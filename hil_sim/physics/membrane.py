@@ -29,6 +29,9 @@ from hil_sim.physics.world import World
 
 __all__ = ["MembraneContact", "equilibrium_penetration"]
 
+# One pybullet ray hit: (body id, link, hit fraction, hit position, hit normal).
+_Hit = tuple[int, int, float, tuple[float, float, float], tuple[float, float, float]]
+
 _RAY_EPS_M = 0.002  # rays reach this far below the open membrane to see first touch
 _BROADPHASE_MARGIN_M = 0.3  # AABB margin around the membrane for the broadphase query
 _BP_REUSE_M = 0.2  # a broadphase answer stays valid while the vehicle moves less than this per axis
@@ -98,20 +101,31 @@ class MembraneContact:
     # -- per physics step ------------------------------------------------------------------------
     def apply(self, pos: Vec3, rot: Sequence[float], vel: Vec3) -> None:
         """Ray-cast the membrane's penetration, apply F_ug (eq. (1)) + damping + lateral friction."""
-        cid = self._cid
-        r = rot
+        px, py, pz = pos
+        if not self._surface_possible(px, py, pz, rot[8]):
+            self._free(0.0, None)
+            return
+        best_x, best = self._deepest_hit(pos, rot)
+        if best is None or not self._gripper.in_contact(best_x):
+            self._free(max(0.0, best_x), None if best is None else int(best[0]))
+            return
+        self._press(best_x, best, (rot[2], rot[5], rot[8]), vel)
+
+    def _free(self, penetration_m: float, body: int | None) -> None:
+        """No membrane contact this step (nothing below, or the shrunken membrane does not reach it)."""
+        self.penetration_m = penetration_m
+        self._contact_body = body
+        if self.constraint is None:
+            self.contact_force_n = 0.0
+        self._x_prev = penetration_m
+        self.on_ground = False
+        self._touching = False
+        self._slip = (0.0, 0.0, 0.0)
+
+    def _deepest_hit(self, pos: Vec3, r: Sequence[float]) -> tuple[float, _Hit | None]:
+        """The five rays along -z_body: the deepest penetration x [m] and its pybullet hit (None: no hit)."""
         zx, zy, zz = r[2], r[5], r[8]
         px, py, pz = pos
-        if not self._surface_possible(px, py, pz, zz):
-            self.penetration_m = 0.0
-            self._contact_body = None
-            if self.constraint is None:
-                self.contact_force_n = 0.0
-            self._x_prev = 0.0
-            self.on_ground = False
-            self._touching = False
-            self._slip = (0.0, 0.0, 0.0)
-            return
         top = self._offset_m - self._travel_m
         bottom = self._offset_m + _RAY_EPS_M
         froms, tos = [], []
@@ -121,8 +135,9 @@ class MembraneContact:
             cz = pz + r[6] * ox + r[7] * oy
             froms.append((cx - zx * top, cy - zy * top, cz - zz * top))
             tos.append((cx - zx * bottom, cy - zy * bottom, cz - zz * bottom))
-        hits = p.rayTestBatch(froms, tos, physicsClientId=cid)
-        best_x, best = -1.0, None
+        hits = p.rayTestBatch(froms, tos, physicsClientId=self._cid)
+        best_x = -1.0
+        best: _Hit | None = None
         for h in hits:
             hid = h[0]
             if hid < 0 or hid == self._vehicle_id:
@@ -132,46 +147,42 @@ class MembraneContact:
             x = self._travel_m - h[2] * self._ray_len
             if x > best_x:
                 best_x, best = x, h
-        if best is None or not self._gripper.in_contact(best_x):
-            self.penetration_m = max(0.0, best_x)
-            self._contact_body = None if best is None else best[0]
-            if self.constraint is None:
-                self.contact_force_n = 0.0
-            self._x_prev = self.penetration_m
-            self.on_ground = False
-            self._touching = False
-            self._slip = (0.0, 0.0, 0.0)
-            return
-        x = best_x
+        return best_x, best
+
+    def _press(self, x: float, hit: _Hit, z_body: Vec3, vel: Vec3) -> None:
+        """The membrane presses on ``hit``'s body at penetration ``x``: eq. (1) + damping + friction, both ways."""
+        cid = self._cid
+        zx, zy, zz = z_body
+        body = int(hit[0])
         prev_body = self._contact_body
-        xdot = (x - self._x_prev) / self._dt_s if prev_body == best[0] else 0.0
+        xdot = (x - self._x_prev) / self._dt_s if prev_body == body else 0.0
         if not self._touching:
             # First touch after being free: record the speed along -z_body for the mission summary.
             v = vel
             speed = -(v[0] * zx + v[1] * zy + v[2] * zz)
-            if best[0] == self._payload_id and self.first_payload_contact_speed_m_s is None:
+            if body == self._payload_id and self.first_payload_contact_speed_m_s is None:
                 self.first_payload_contact_speed_m_s = speed
-            if best[0] in self._static_ids:
+            if body in self._static_ids:
                 self.last_touchdown_speed_m_s = speed
         self._touching = True
         self._x_prev = x
-        self._contact_body = best[0]
+        self._contact_body = body
         self.penetration_m = x
         fn = self._gripper.force_n(x) + self._damping * xdot
         fn = max(0.0, fn)
         if self.constraint is None:
             self.contact_force_n = fn
-        self.on_ground = best[0] in self._static_ids
-        if prev_body != best[0]:
+        self.on_ground = body in self._static_ids
+        if prev_body != body:
             self._slip = (0.0, 0.0, 0.0)
-        fx, fy, fz = self._lateral_force(vel, best[0], (zx, zy, zz), fn)
+        fx, fy, fz = self._lateral_force(vel, body, z_body, fn)
         fx, fy, fz = fx + zx * fn, fy + zy * fn, fz + zz * fn
-        hp = best[3]
+        hp = hit[3]
         p.applyExternalForce(self._vehicle_id, -1, (fx, fy, fz), hp, p.WORLD_FRAME, physicsClientId=cid)
-        if best[0] not in self._static_ids:
+        if body not in self._static_ids:
             # External forces do not wake a sleeping body (the payload sleeps at rest, see world.py).
-            p.changeDynamics(best[0], -1, activationState=p.ACTIVATION_STATE_WAKE_UP, physicsClientId=cid)
-            p.applyExternalForce(best[0], -1, (-fx, -fy, -fz), hp, p.WORLD_FRAME, physicsClientId=cid)
+            p.changeDynamics(body, -1, activationState=p.ACTIVATION_STATE_WAKE_UP, physicsClientId=cid)
+            p.applyExternalForce(body, -1, (-fx, -fy, -fz), hp, p.WORLD_FRAME, physicsClientId=cid)
 
     def _lateral_force(self, vel: Vec3, body: int, z_body: Vec3, fn: float) -> Vec3:
         """Friction on the vehicle in the membrane's plane: shear spring + damper, capped at mu F_n."""

@@ -1,25 +1,24 @@
-"""The simulated vehicle in its world: pybullet physics + airframe + flight stack + jamming gripper.
+"""The simulated vehicle in its world: pybullet physics + airframe + jamming gripper, stepping an injected controller.
 
-Public API (stable; hil_sim's autopilot and the benchmarks code against it)
---------------------------------------------------------------------------
-``sim = Simulation(sim_config: SimConfig, seed: int = 0, *, egl: bool | None = None)`` builds a
-pybullet DIRECT world; ``egl`` loads pybullet's EGL renderer plugin first (default: unless
-``sim_config.camera.renderer == "tiny"``; costs ~0.7 s; pass ``egl=False`` when no camera is rendered).
+Public API (hil_sim's autopilot, the tests and the benchmarks code against it)
+-----------------------------------------------------------------------------
+``sim = Simulation(sim_config, seed=0, *, controller=..., egl=None)`` builds a pybullet DIRECT world
+around ``controller``, a :class:`Controller` (what turns the vehicle state into rotor thrusts at the
+control rate; PX4's flight stack, built by :func:`hil_sim.px4.vehicle.px4_simulation`). ``egl`` loads
+pybullet's EGL renderer plugin first (default: unless ``sim_config.camera.renderer == "tiny"``; costs
+~0.7 s; pass ``egl=False`` when no camera is rendered).
 
-* ``sim.step() -> None``            one physics step (``sim.dt_s`` = 1 / physics_hz); the flight stack
+* ``sim.step() -> None``            one physics step (``sim.dt_s`` = 1 / physics_hz); the controller
                                      runs every ``physics_hz / control_hz`` steps.
 * ``sim.step_for(duration_s)``      steps until ``t_s`` has advanced by ``duration_s``.
-* ``sim.t_s: float``                vehicle time [s] since start (0 at construction).
+* ``sim.t_s: float``                vehicle time [s] since start (0 at construction); ``sim.step_count``.
 * ``sim.truth() -> Truth``          frozen snapshot: ``t_s``, ``position_m`` (ENU, body origin),
                                      ``velocity_m_s`` (ENU), ``q_wxyz`` (world ENU <- body FLU),
                                      ``rates_flu_rad_s``, ``acceleration_m_s2`` (ENU dv/dt; gravity not
                                      included: specific force = a - g), ``on_ground`` (touching ground/obstacle),
-                                     ``landed`` (flight stack's land detector), ``armed``,
-                                     ``membrane_bottom_m`` (ENU, open membrane's lowest point).
-* ``sim.flight: FlightStack``       ``arm()``, ``disarm()``, ``set_setpoint(TrajectorySetpoint |
-                                     AttitudeSetpoint | IdleSetpoint)``, ``armed``, ``landed``,
-                                     ``hover_thrust`` (MPC_THR_HOVER), ``thrust_norm``,
-                                     ``attitude_sp_wxyz``, ``velocity_sp_m_s`` (see flight_stack.py).
+                                     ``landed`` and ``armed`` (the controller's), ``membrane_bottom_m``
+                                     (ENU, open membrane's lowest point).
+* ``sim.flight``                    the injected controller, with its own type (``Simulation[FlightStack]``).
 * ``sim.gripper: UgGripper``        model state: ``beta``, ``state``, ``close_commanded``.
 * ``sim.gripper_command(close: bool)``  CLOSE (jam) / OPEN (release).
 * ``sim.load_cell_n() -> float``    latest 100 Hz load-cell sample [N], compression positive.
@@ -29,7 +28,8 @@ pybullet DIRECT world; ``egl`` loads pybullet's EGL renderer plugin first (defau
 * ``sim.payload_attached: bool``;  ``sim.payload_pose() -> (position_m ENU of its centre, q_wxyz)``.
 * ``sim.collisions: int``           count of new vehicle-obstacle contacts (ground/payload excluded).
 * ``sim.min_clearance_m: float``    min hull-to-obstacle distance so far (inf if none within range);
-                                     ``sim.clearance_m`` the latest one (20 Hz, within 5 m).
+                                     ``sim.clearance_m`` the latest one (``physics.clearance_hz``, within
+                                     ``physics.clearance_range_m``).
 * ``sim.grasp_event: str | None``   last grasp-logic event ("attached", "released", "dropped: ...").
 * ``sim.first_payload_contact_speed_m_s``  speed along -z_body when the membrane first touched the
                                      payload [m/s] (None before); ``sim.last_touchdown_speed_m_s`` the
@@ -41,21 +41,25 @@ pybullet DIRECT world; ``egl`` loads pybullet's EGL renderer plugin first (defau
 Parts
 -----
 ``Simulation`` owns the pybullet client, the vehicle body and the step: airframe thrust and torques,
-drag on the air-relative velocity, wind gusts, and the flight stack at the control rate. The
+drag on the air-relative velocity, and the controller at the control rate. The
 membrane's contact force and the grasp constraint (eqs. (1)-(3)) are :mod:`hil_sim.physics.membrane`;
 collisions and clearance (truth for the summary) are :mod:`hil_sim.physics.obstacle_metrics`; the scenery
-is :mod:`hil_sim.physics.world`; the load cell is :mod:`hil_sim.physics.sensors`.
+and the vehicle's body are :mod:`hil_sim.physics.world`; the load cell is :mod:`hil_sim.physics.sensors`,
+the wind :mod:`hil_sim.physics.wind`. This package imports
+only ``hil_sim.config`` (and aerocommon): it knows no autopilot.
 """
 
 from __future__ import annotations
 
-import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Generic, Protocol, TypeVar
 
 import numpy as np
 import pybullet as p
+from numpy.typing import NDArray
 
+from aerocommon.camera.config import CameraConfig
 from aerocommon.types import Vec3
 from hil_sim.config.sim import SimConfig
 from hil_sim.physics.airframe import Airframe
@@ -63,10 +67,38 @@ from hil_sim.physics.gripper import GraspLogic, UgGripper
 from hil_sim.physics.membrane import MembraneContact, equilibrium_penetration
 from hil_sim.physics.obstacle_metrics import ObstacleMetrics
 from hil_sim.physics.sensors import LoadCell
-from hil_sim.physics.world import World
-from hil_sim.px4.flight_stack import FlightStack
+from hil_sim.physics.wind import Wind
+from hil_sim.physics.world import World, vehicle_body
 
-__all__ = ["Simulation", "Truth"]
+if TYPE_CHECKING:
+    from aerocommon.camera.wire import CameraFrame
+    from hil_sim.physics.camera import CameraRenderer
+
+__all__ = ["Controller", "Quat", "Simulation", "Truth"]
+
+Quat = tuple[float, float, float, float]
+
+
+class Controller(Protocol):
+    """What the physics steps at the control rate: vehicle state in, per-rotor thrusts out.
+
+    ``update`` gets vehicle time and the true state (world ENU, body FLU, quaternion wxyz) and returns
+    the per-rotor thrust commands [N], or None for motors off. ``armed`` and ``landed`` are read into
+    :class:`Truth` (a real vehicle's land detector is its controller's).
+    """
+
+    @property
+    def armed(self) -> bool: ...
+
+    @property
+    def landed(self) -> bool: ...
+
+    def update(
+        self, t_s: float, pos_m: Vec3, vel_m_s: Vec3, q_wxyz: Quat, rates_flu_rad_s: Vec3
+    ) -> Sequence[float] | None: ...
+
+
+C_co = TypeVar("C_co", bound=Controller, covariant=True)
 
 
 @dataclass(frozen=True, slots=True)
@@ -85,11 +117,11 @@ class Truth:
     membrane_bottom_m: Vec3
 
 
-class Simulation:
+class Simulation(Generic[C_co]):
     """See the module docstring for the API."""
 
     def __init__(
-        self, sim_config: SimConfig | None = None, seed: int = 0, *, egl: bool | None = None
+        self, sim_config: SimConfig | None = None, seed: int = 0, *, controller: C_co, egl: bool | None = None
     ) -> None:
         cfg = sim_config if sim_config is not None else SimConfig()
         self.config = cfg
@@ -124,61 +156,31 @@ class Simulation:
         self.gripper = UgGripper(cfg.gripper)
         self.grasp = GraspLogic(cfg.gripper)
         self.airframe = Airframe(cfg.vehicle, self.dt_s)
-        self.flight = FlightStack(cfg.vehicle, cfg.flight_stack, ph.gravity_m_s2)
+        self._flight = controller
         self.load_cell = LoadCell(cfg.load_cell, self._rng)
         self._offset_m = cfg.gripper_mount.membrane_offset_m
         self._travel_m = cfg.gripper.travel_m
 
-        self.vehicle_id = self._make_vehicle()
+        # Start resting on the membrane at the static equilibrium (no bounce on the first step).
+        x_eq = equilibrium_penetration(self.gripper, self._travel_m, cfg.vehicle.mass_kg * ph.gravity_m_s2)
+        self.vehicle_id = vehicle_body(cid, cfg, x_eq)
         self.membrane = MembraneContact(cid, self.vehicle_id, self.world, cfg, self.gripper, self.grasp, self.dt_s)
         self.obstacles = ObstacleMetrics(cid, self.vehicle_id, self.world.obstacle_ids, ph)
-        # Wind (Gauss-Markov gusts, updated at the control rate).
-        self._wind_steady = cfg.wind.steady_m_s
-        self._gust = [0.0, 0.0, 0.0]
-        self.wind_m_s: Vec3 = tuple(cfg.wind.steady_m_s)  # type: ignore[assignment]
+        self.wind = Wind(cfg.wind, self._rng)
         self._acc: Vec3 = (0.0, 0.0, 0.0)
         self._v_prev: Vec3 = (0.0, 0.0, 0.0)
-        self._camera: Any = None
+        self._camera: tuple[CameraConfig, CameraRenderer] | None = None
         self._read_state()
 
-    # -- construction -------------------------------------------------------------------------
-    def _make_vehicle(self) -> int:
-        cid, v = self.client_id, self.config.vehicle
-        hull_z = 0.0
-        housing_bottom = -(self._offset_m - self._travel_m)
-        housing_h = max(0.005, -housing_bottom - v.hull_height_m / 2.0)
-        col = p.createCollisionShapeArray(
-            [p.GEOM_CYLINDER, p.GEOM_CYLINDER],
-            radii=[v.hull_radius_m, self.config.gripper_mount.membrane_radius_m],
-            lengths=[v.hull_height_m, housing_h],
-            collisionFramePositions=[[0.0, 0.0, hull_z], [0.0, 0.0, housing_bottom + housing_h / 2.0]],
-            physicsClientId=cid,
-        )
-        vis = p.createVisualShapeArray(
-            [p.GEOM_CYLINDER, p.GEOM_CYLINDER, p.GEOM_SPHERE],
-            radii=[v.hull_radius_m, self.config.gripper_mount.membrane_radius_m, 0.0375],
-            lengths=[0.02, housing_h, 0.0],
-            rgbaColors=[[0.15, 0.15, 0.15, 1.0], [0.3, 0.3, 0.8, 1.0], [0.9, 0.6, 0.2, 1.0]],
-            visualFramePositions=[
-                [0.0, 0.0, 0.0],
-                [0.0, 0.0, housing_bottom + housing_h / 2.0],
-                [0.0, 0.0, -self._offset_m + 0.0375],
-            ],
-            physicsClientId=cid,
-        )
-        # Start resting on the membrane at the static equilibrium (no bounce on the first step).
-        x_eq = equilibrium_penetration(self.gripper, self._travel_m, v.mass_kg * self.config.physics.gravity_m_s2)
-        sx, sy, sz = v.start_position_m
-        z0 = sz + self._offset_m - x_eq
-        orn = p.getQuaternionFromEuler([0.0, 0.0, v.start_yaw_rad])
-        body = p.createMultiBody(
-            v.mass_kg, col, vis, basePosition=[sx, sy, z0], baseOrientation=orn, physicsClientId=cid
-        )
-        p.changeDynamics(
-            body, -1, localInertiaDiagonal=list(v.inertia_kg_m2), linearDamping=0.0, angularDamping=0.0,
-            lateralFriction=0.8, physicsClientId=cid,
-        )
-        return body
+    @property
+    def step_count(self) -> int:
+        """Physics steps taken so far (``t_s = step_count * dt_s``)."""
+        return self._step_count
+
+    @property
+    def flight(self) -> C_co:
+        """The injected controller (PX4's flight stack in :func:`hil_sim.px4.vehicle.px4_simulation`)."""
+        return self._flight
 
     # -- stepping -----------------------------------------------------------------------------
     def _read_state(self) -> None:
@@ -195,7 +197,7 @@ class Simulation:
         r = self._rot
         thrust, tx, ty, tz = self.airframe.step()
         # Linear drag on the air-relative velocity, in body axes.
-        wx, wy, wz = self.wind_m_s
+        wx, wy, wz = self.wind.velocity_m_s
         vx, vy, vz = self._vel[0] - wx, self._vel[1] - wy, self._vel[2] - wz
         dx, dy, dz = self.airframe.drag
         bx = -dx * (r[0] * vx + r[3] * vy + r[6] * vz)
@@ -234,14 +236,7 @@ class Simulation:
         # Acceleration by finite difference over one physics step, refreshed at the control rate.
         v, v0 = self._vel, self._v_prev
         self._acc = ((v[0] - v0[0]) / self.dt_s, (v[1] - v0[1]) / self.dt_s, (v[2] - v0[2]) / self.dt_s)
-        w = self.config.wind
-        if w.gust_std_m_s > 0.0:
-            a = math.exp(-dt_c / w.gust_tau_s)
-            s = w.gust_std_m_s * math.sqrt(1.0 - a * a)
-            n = self._rng.normal(0.0, 1.0, 3)
-            self._gust = [a * g + s * float(k) for g, k in zip(self._gust, n, strict=True)]
-            st = self._wind_steady
-            self.wind_m_s = (st[0] + self._gust[0], st[1] + self._gust[1], st[2] + self._gust[2])
+        self.wind.step(dt_c)
         if self._step_count > 0:
             self.gripper.step(dt_c)  # exact discretisation: the control period loses nothing
         cmd = self.flight.update(self.t_s, self._pos, self._vel, self._q_wxyz(), self._rates_flu())
@@ -353,13 +348,13 @@ class Simulation:
         return self.obstacles.clearance_m
 
     # -- camera hook --------------------------------------------------------------------------
-    def camera_pose(self, spec: Any = None) -> tuple[Any, Any]:
+    def camera_pose(self, spec: CameraConfig | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(camera position ENU [m], R_world_cam) for the camera mount in ``spec`` (or the config's)."""
         from hil_sim.physics.camera import camera_pose_world
 
         return camera_pose_world(self._pos, self._q_wxyz(), spec if spec is not None else self.config.camera)
 
-    def render_camera(self, spec: Any = None, t_us: int | None = None) -> Any:
+    def render_camera(self, spec: CameraConfig | None = None, t_us: int | None = None) -> CameraFrame:
         """Render one RGB-D frame from the vehicle's camera (hil_sim.physics.camera.CameraRenderer)."""
         from hil_sim.physics.camera import CameraRenderer
 
@@ -387,7 +382,7 @@ class Simulation:
     def __del__(self) -> None:
         self.close()
 
-    def __enter__(self) -> Simulation:
+    def __enter__(self) -> Simulation[C_co]:
         return self
 
     def __exit__(self, *exc: object) -> None:

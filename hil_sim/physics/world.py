@@ -1,7 +1,8 @@
 """The pybullet world built from a mission's ``sim:`` section: ground, obstacles, payload, drop-off marker.
 
 Every pybullet call passes ``physicsClientId`` explicitly so several worlds can live in one process.
-World frame ENU (pybullet's z is up, as ENU). The vehicle body is created by :mod:`hil_sim.physics.simulation`.
+World frame ENU (pybullet's z is up, as ENU). :func:`vehicle_body` adds the vehicle's rigid body (hull and
+gripper housing) standing on its membrane; :mod:`hil_sim.physics.simulation` calls both.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import pybullet as p
 
 from hil_sim.config.sim import BoxObstacle, CylinderObstacle, SimConfig
 
-__all__ = ["World", "ObstacleBody"]
+__all__ = ["ObstacleBody", "World", "vehicle_body"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -118,6 +119,46 @@ def _add_obstacle(cid: int, ob: BoxObstacle | CylinderObstacle) -> int:
             physicsClientId=cid,
         )
         orn = [0.0, 0.0, 0.0, 1.0]
-    return p.createMultiBody(
+    return int(p.createMultiBody(
         0.0, col, vis, basePosition=list(ob.position_m), baseOrientation=orn, physicsClientId=cid
+    ))
+
+
+def vehicle_body(cid: int, config: SimConfig, rest_penetration_m: float) -> int:
+    """The vehicle's body: hull and gripper housing (collision), plus the membrane (visual only; its
+    contact is :mod:`hil_sim.physics.membrane`'s rays), resting on the membrane pressed ``rest_penetration_m``."""
+    v, mount = config.vehicle, config.gripper_mount
+    offset_m, travel_m = mount.membrane_offset_m, config.gripper.travel_m
+    hull_z = 0.0
+    housing_bottom = -(offset_m - travel_m)
+    housing_h = max(0.005, -housing_bottom - v.hull_height_m / 2.0)
+    col = p.createCollisionShapeArray(
+        [p.GEOM_CYLINDER, p.GEOM_CYLINDER],
+        radii=[v.hull_radius_m, mount.membrane_radius_m],
+        lengths=[v.hull_height_m, housing_h],
+        collisionFramePositions=[[0.0, 0.0, hull_z], [0.0, 0.0, housing_bottom + housing_h / 2.0]],
+        physicsClientId=cid,
     )
+    vis = p.createVisualShapeArray(
+        [p.GEOM_CYLINDER, p.GEOM_CYLINDER, p.GEOM_SPHERE],
+        radii=[v.hull_radius_m, mount.membrane_radius_m, 0.0375],
+        lengths=[0.02, housing_h, 0.0],
+        rgbaColors=[[0.15, 0.15, 0.15, 1.0], [0.3, 0.3, 0.8, 1.0], [0.9, 0.6, 0.2, 1.0]],
+        visualFramePositions=[
+            [0.0, 0.0, 0.0],
+            [0.0, 0.0, housing_bottom + housing_h / 2.0],
+            [0.0, 0.0, -offset_m + 0.0375],
+        ],
+        physicsClientId=cid,
+    )
+    sx, sy, sz = v.start_position_m
+    z0 = sz + offset_m - rest_penetration_m
+    orn = p.getQuaternionFromEuler([0.0, 0.0, v.start_yaw_rad])
+    body = p.createMultiBody(
+        v.mass_kg, col, vis, basePosition=[sx, sy, z0], baseOrientation=orn, physicsClientId=cid
+    )
+    p.changeDynamics(
+        body, -1, localInertiaDiagonal=list(v.inertia_kg_m2), linearDamping=0.0, angularDamping=0.0,
+        lateralFriction=0.8, physicsClientId=cid,
+    )
+    return int(body)
