@@ -93,23 +93,23 @@ class SimulationTruth:
         return float(self._payload.height_m)
 
     def payload_position_m(self) -> Vec3:
-        (x, y, z), _ = self._server.sim.payload_pose()
+        (x, y, z), _ = self._server.simulation.payload_pose()
         return (float(x), float(y), float(z))
 
     def touching_free_payload(self) -> bool:
-        sim = self._server.sim
+        sim = self._server.simulation
         return bool(sim.penetration_m > 0.0 and not sim.payload_attached)
 
     def vertical_speed_m_s(self) -> float:
-        return abs(float(self._server.sim.truth().velocity_m_s[2]))
+        return abs(float(self._server.simulation.truth().velocity_m_s[2]))
 
     @property
     def collisions(self) -> int:
-        return int(self._server.sim.collisions)
+        return int(self._server.simulation.collisions)
 
     @property
     def min_clearance_m(self) -> float:
-        return float(self._server.sim.min_clearance_m)
+        return float(self._server.simulation.min_clearance_m)
 
 
 class EmbeddedSimulator:

@@ -300,7 +300,7 @@ def test_that_the_fast_telemetry_conversions_equal_gcs_frames() -> None:
     import numpy as np
 
     from aerocommon.frames import euler_from_quat, quat_enu_flu_to_ned_frd
-    from hil_sim.px4.streams import euler_fast, q_enu_flu_to_ned_frd_fast
+    from hil_sim.px4.snapshot import euler_fast, q_enu_flu_to_ned_frd_fast
 
     rng = np.random.default_rng(0)
     for _ in range(200):

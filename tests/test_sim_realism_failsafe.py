@@ -9,9 +9,9 @@ import pytest
 from aerocommon.px4 import Px4Mode
 from hil_sim.config.realism import RealismConfig
 from hil_sim.config.sim import SimConfig
-from hil_sim.physics.simulation import Simulation
 from hil_sim.px4.autopilot import Autopilot, AutopilotConfig
 from hil_sim.px4.flight_stack import TrajectorySetpoint
+from hil_sim.px4.vehicle import px4_simulation
 from mavlink_dialect import jamming_gripper as mav
 
 GCS = mav.MAVLink(None, srcSystem=255, srcComponent=190)
@@ -23,7 +23,7 @@ class Flight:
     def __init__(self, pilot: dict[str, Any] | None = None, params: dict[str, float] | None = None,
                  battery_s: float = 1200.0) -> None:
         realism = RealismConfig.model_validate({"preset": "px4", "pilot": pilot or {}})
-        self.sim = Simulation(SimConfig(realism=realism, payload={"enabled": False}), egl=False)  # type: ignore[arg-type]
+        self.sim = px4_simulation(SimConfig(realism=realism, payload={"enabled": False}), egl=False)  # type: ignore[arg-type]
         self.ap = Autopilot(self.sim, AutopilotConfig(params=params or {}, battery_capacity_s=battery_s))
         self.texts: list[str] = []
         self.modes: list[tuple[float, Px4Mode]] = []
@@ -45,15 +45,14 @@ class Flight:
             ap.tick()
             if not self.modes or self.modes[-1][1] is not ap.commander.mode:
                 self.modes.append((t, ap.commander.mode))
-            for m in ap.drain():
+            for m in (o.msg for o in ap.drain()):
                 if m.get_type() == "STATUSTEXT":
                     self.texts.append(m.text)
 
     def start(self) -> None:
         self.run(0.5)
         c, t = self.ap.commander, self.sim.t_s
-        assert c.set_mode(t, Px4Mode.OFFBOARD).accepted and c.arm(t).accepted
-        self.ap._sync_flight()
+        assert c.set_mode(t, Px4Mode.OFFBOARD).accepted and c.arm(t).accepted  # the next tick arms the flight stack
         self.run(3.0)
 
     def mode_at(self, t_s: float) -> Px4Mode:
@@ -147,25 +146,25 @@ def test_that_battery_thresholds_warn_and_com_low_bat_act_lands(flight) -> None:
 
 def test_that_failsafe_params_are_offered_only_with_the_pilot_model_and_the_parameter_file_applies() -> None:
     ideal = RealismConfig(preset="ideal")
-    with Simulation(SimConfig(realism=ideal, payload={"enabled": False}), egl=False) as sim:  # type: ignore[arg-type]
+    with px4_simulation(SimConfig(realism=ideal, payload={"enabled": False}), egl=False) as sim:  # type: ignore[arg-type]
         names = {s.name for s in Autopilot(sim).param_specs}
     assert "NAV_DLL_ACT" not in names and "COM_OBL_RC_ACT" in names  # ideal: as before issue 12
     realism = RealismConfig.model_validate({"preset": "px4", "params": {"NAV_DLL_ACT": 2}})
-    with Simulation(SimConfig(realism=realism, payload={"enabled": False}), egl=False) as sim:  # type: ignore[arg-type]
+    with px4_simulation(SimConfig(realism=realism, payload={"enabled": False}), egl=False) as sim:  # type: ignore[arg-type]
         ap = Autopilot(sim)
         assert ap.commander.params["NAV_DLL_ACT"] == 2 and ap.commander.params["NAV_RCL_ACT"] == 2  # PX4 default
         ap.handle(GCS.param_request_read_encode(1, 1, b"NAV_DLL_ACT", -1))
-        pv = [m for m in ap.drain() if m.get_type() == "PARAM_VALUE"]
+        pv = [o.msg for o in ap.drain() if o.msg.get_type() == "PARAM_VALUE"]
         assert pv and pv[0].param_id == "NAV_DLL_ACT"
     bad = RealismConfig.model_validate({"preset": "px4", "params": {"NAV_BOGUS": 1}})
-    with Simulation(SimConfig(realism=bad, payload={"enabled": False}), egl=False) as sim:  # type: ignore[arg-type]
+    with px4_simulation(SimConfig(realism=bad, payload={"enabled": False}), egl=False) as sim:  # type: ignore[arg-type]
         with pytest.raises(ValueError, match="NAV_BOGUS"):
             Autopilot(sim)
 
 
 def test_that_payload_attached_on_the_wire_is_the_grippers_own_load_cell_judgement() -> None:
     realism = RealismConfig(preset="px4")
-    with Simulation(SimConfig(realism=realism, payload={"enabled": False}), egl=False) as sim:  # type: ignore[arg-type]
+    with px4_simulation(SimConfig(realism=realism, payload={"enabled": False}), egl=False) as sim:  # type: ignore[arg-type]
         ap = Autopilot(sim)
         sim.gripper_command(True)
         assert ap.realism.gripper_wire(-1.0, 0.0, False)[1] is True  # 1 N hanging after a close
@@ -203,13 +202,13 @@ def test_that_a_joystick_is_manual_control_and_its_loss_is_rc_loss(flight) -> No
 def test_that_odometry_streams_at_px4s_rate_and_counts_an_estimator_reset() -> None:
     realism = RealismConfig.model_validate(
         {"preset": "px4", "estimator": {"resets": [{"t_s": 1.0, "jump_m": (0.4, 0.0, 0.0)}]}})
-    with Simulation(SimConfig(realism=realism, payload={"enabled": False}), egl=False) as sim:  # type: ignore[arg-type]
+    with px4_simulation(SimConfig(realism=realism, payload={"enabled": False}), egl=False) as sim:  # type: ignore[arg-type]
         ap = Autopilot(sim)
         odo, lpn = [], []
         for _ in range(200):  # 2 s at rest
             sim.step_for(0.01)
             ap.tick()
-            for m in ap.drain():
+            for m in (o.msg for o in ap.drain()):
                 if m.get_type() == "ODOMETRY":
                     odo.append(m)
                 elif m.get_type() == "LOCAL_POSITION_NED":

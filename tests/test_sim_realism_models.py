@@ -11,7 +11,6 @@ from pydantic import ValidationError
 
 from hil_sim.config.realism import EstimatorRealism, EstimatorReset, GripperRealism, PropulsionRealism, RealismConfig
 from hil_sim.config.sim import SimConfig
-from hil_sim.physics.simulation import Simulation
 from hil_sim.px4.autopilot import Autopilot
 from hil_sim.px4.flight_stack import AttitudeSetpoint
 from hil_sim.px4.realism import (
@@ -22,7 +21,8 @@ from hil_sim.px4.realism import (
     mixer_command,
     thrust_fraction,
 )
-from hil_sim.px4.streams import VehicleSnapshot
+from hil_sim.px4.snapshot import VehicleSnapshot
+from hil_sim.px4.vehicle import px4_simulation
 from hil_sim.server.link_rate import LinkRateLimiter
 
 
@@ -89,7 +89,7 @@ class TestPropulsion:
     def test_that_a_linear_thrust_map_is_wrong_by_the_configured_amount(self, preset: str) -> None:
         cfg = SimConfig(realism=RealismConfig(preset=preset), payload={"enabled": False})  # type: ignore[arg-type]
         t_cmd = 0.7
-        with Simulation(cfg, egl=False) as sim:
+        with px4_simulation(cfg, egl=False) as sim:
             Autopilot(sim)  # installs the thrust model
             sim.flight.arm()
             sim.flight.set_setpoint(AttitudeSetpoint((1.0, 0.0, 0.0, 0.0), t_cmd))
@@ -116,7 +116,7 @@ class TestPropulsion:
         pr = cfg.realism.propulsion
         truth = hover_thrust_for(cfg.vehicle.mass_kg * 9.81 / cfg.vehicle.max_total_thrust_n,
                                  pr.thr_mdl_fac, pr.rotor_curve_factor)
-        with Simulation(cfg, egl=False) as sim:
+        with px4_simulation(cfg, egl=False) as sim:
             ap = Autopilot(sim)
             assert ap.commander.params["MPC_THR_HOVER"] == pytest.approx(0.5)
             ap.tick()
@@ -133,15 +133,16 @@ class TestPropulsion:
     def test_that_the_hover_estimate_moves_after_a_payload_pickup(self) -> None:
         """Closed loop on a point mass: hover thrust rises 10.9 % (0.2 kg on 1.84 kg) at t = 10 s."""
         pr = PropulsionRealism(hover_estimator=True)
-        hte = HoverThrustEstimator(pr, tuned_hover=0.5)
+        g = 9.81
+        hte = HoverThrustEstimator(pr, g, tuned_hover=0.5)
         rng = np.random.default_rng(0)
         vz, dt, true_h = 0.0, 0.01, 0.586
         history = []
         for i in range(2000):
             if i == 1000:
                 true_h *= 2.04 / 1.84
-            thrust = hte.hover_thrust * (1.0 - 0.5 * vz / 9.81)  # PX4's velocity loop uses the estimate
-            acc = 9.81 * (thrust / true_h - 1.0)
+            thrust = hte.hover_thrust * (1.0 - 0.5 * vz / g)  # PX4's velocity loop uses the estimate
+            acc = g * (thrust / true_h - 1.0)
             vz += acc * dt
             hte.update(dt, thrust, acc + float(rng.normal(0.0, 0.3)), vz, in_air=True)
             history.append(hte.hover_thrust)

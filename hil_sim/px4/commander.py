@@ -13,9 +13,10 @@ snapshot (world ENU, from the simulation). It never touches sockets or clocks. T
 * :meth:`offboard_setpoint` with an already decoded ENU setpoint (a ``hil_sim.px4.flight_stack``
   setpoint; the MAVLink decoding lives in ``hil_sim.px4.setpoint_decoding``). Every accepted setpoint
   is the "offboard heartbeat" (§1.4);
-* :meth:`update` once per control tick: runs the mode logic (takeoff reached -> hold, touchdown ->
-  idle -> auto-disarm after COM_DISARM_LAND, offboard loss after COM_OF_LOSS_T -> COM_OBL_RC_ACT) and
-  returns the setpoint the flight stack must track, in ENU.
+* :meth:`update` once per control tick: runs the mode logic (touchdown -> idle -> auto-disarm after
+  COM_DISARM_LAND, offboard loss after COM_OF_LOSS_T -> COM_OBL_RC_ACT) and returns the setpoint the
+  flight stack must track, in ENU; what each mode flies (hold, takeoff, land, return) is the
+  :class:`~hil_sim.px4.navigator.Navigator`'s.
 
 Rules
 -----
@@ -23,8 +24,9 @@ Rules
    present: the newest setpoint is younger than COM_OF_LOSS_T (PX4's offboardCheck.cpp; the docs'
    "stream at > 2 Hz first" is advice to clients, not the test, so MAVSDK's set-then-start passes).
 2. In OFFBOARD, a setpoint gap longer than COM_OF_LOSS_T is a loss: the commander leaves OFFBOARD for
-   the COM_OBL_RC_ACT action (no RC exists in the simulator, so the manual modes 0-2 fall back to
-   Hold, see docs/deviations.md).
+   the COM_OBL_RC_ACT action; the manual modes 0-2 need manual control (``sim.realism.pilot``):
+   without the pilot model they fall back to Hold (docs/deviations.md), with it and no RC present
+   to NAV_RCL_ACT.
 3. Disarming in the air is denied unless forced (param2 = 21196); arming needs the vehicle landed,
    upright and a mode that can arm.
 4. After touchdown the vehicle is disarmed after COM_DISARM_LAND seconds (<= 0 disables it); an
@@ -41,7 +43,8 @@ from numpy.typing import NDArray
 
 from aerocommon.px4 import Px4Mode  # the one PX4 mode table
 from aerocommon.types import Vec3
-from hil_sim.px4.flight_stack import IdleSetpoint, Setpoint, TrajectorySetpoint
+from hil_sim.px4.flight_stack import IdleSetpoint, Setpoint
+from hil_sim.px4.navigator import HOLD_ON_ENTRY, Navigator
 from hil_sim.px4.params import PARAM_SPECS, READ_ONLY, SPEC_BY_NAME
 
 __all__ = [
@@ -74,9 +77,6 @@ class CommanderInput:
     landed: bool
 
 
-_NAN = float("nan")
-
-
 @dataclass(frozen=True, slots=True)
 class CommandOutcome:
     """A MAV_RESULT and, when not accepted, the reason PX4 would put in a STATUSTEXT."""
@@ -89,22 +89,11 @@ class CommandOutcome:
         return self.result == _ACCEPTED
 
 
-_TAKEOFF_REACHED_M = 0.15
-_RTL_REACHED_M = 0.3
-
-
-@dataclass(slots=True)
-class _Hold:
-    position_m: Vec3
-    yaw_rad: float
-
-
 @dataclass(slots=True)
 class _Flags:
     ever_airborne: bool = False
     landed_since_s: float | None = None
     armed_at_s: float = 0.0
-    rtl_phase: str = "climb"
     events: list[str] = field(default_factory=list)
 
 
@@ -123,8 +112,7 @@ class Commander:
         self.failsafe = False
         self._last_sp_s: float | None = None
         self._offboard_sp: Setpoint | None = None
-        self._hold: _Hold | None = None
-        self._takeoff_alt_m = 0.0
+        self._nav = Navigator()
         self._f = _Flags()
         self._state: CommanderInput | None = None
         # Manual control (RC or joystick): None = the simulator has none (legacy: manual modes -> Hold);
@@ -196,9 +184,10 @@ class Commander:
         self.failsafe = False
         landed_since = t_s if st is None or st.landed else None  # the preflight auto-disarm counts from arming
         self._f = _Flags(armed_at_s=t_s, landed_since_s=landed_since, events=self._f.events)
+        self._nav.rtl_phase = "climb"
         if st is not None:
             self.home_m = st.position_m
-            self._hold = _Hold(st.position_m, st.yaw_rad)
+            self._nav.hold_at(st)
         return CommandOutcome(_ACCEPTED)
 
     def disarm(self, t_s: float, force: bool = False) -> CommandOutcome:
@@ -230,7 +219,7 @@ class Commander:
         if altitude_rel_m is not None and not (0.0 < altitude_rel_m <= 500.0):
             return CommandOutcome(_DENIED, f"Takeoff denied: altitude {altitude_rel_m:.1f} m outside (0, 500]")
         alt = self.params["MIS_TAKEOFF_ALT"] if altitude_rel_m is None else altitude_rel_m
-        self._takeoff_alt_m = self.home_m[2] + alt
+        self._nav.takeoff_alt_m = self.home_m[2] + alt
         self._enter(Px4Mode.AUTO_TAKEOFF)
         return CommandOutcome(_ACCEPTED)
 
@@ -249,8 +238,8 @@ class Commander:
     def update(self, t_s: float, state: CommanderInput) -> Setpoint:
         """Run the mode logic at vehicle time ``t_s``; return the setpoint for the flight stack."""
         self._state = state
-        if self._hold is None:
-            self._hold = _Hold(state.position_m, state.yaw_rad)
+        if self._nav.hold is None:
+            self._nav.hold_at(state)
         if not self.armed:
             return IdleSetpoint()
         f = self._f
@@ -302,7 +291,7 @@ class Commander:
     def hold_here(self) -> None:
         """Latch the hold setpoint at the present state (the pilot released the sticks)."""
         if self._state is not None:
-            self._hold = _Hold(self._state.position_m, self._state.yaw_rad)
+            self._nav.hold_at(self._state)
 
     def announce(self, text: str) -> None:
         """Queue a STATUSTEXT for the autopilot."""
@@ -351,57 +340,18 @@ class Commander:
 
     def _enter(self, mode: Px4Mode) -> None:
         st = self._state
-        if st is not None and mode in (Px4Mode.AUTO_LOITER, Px4Mode.POSCTL, Px4Mode.AUTO_LAND, Px4Mode.ALTCTL,
-                                       Px4Mode.STABILIZED, Px4Mode.AUTO_RTL, Px4Mode.AUTO_TAKEOFF):
-            self._hold = _Hold(st.position_m, st.yaw_rad)
+        if st is not None and mode in HOLD_ON_ENTRY:
+            self._nav.hold_at(st)
         if mode is Px4Mode.AUTO_RTL:
-            self._f.rtl_phase = "climb"
+            self._nav.rtl_phase = "climb"
         if mode is Px4Mode.OFFBOARD:
             self.failsafe = False
         self.mode = mode
 
     def _mode_setpoint(self, st: CommanderInput) -> Setpoint:
-        # The flight stack keeps a landed vehicle at minimum thrust until a setpoint climbs, so
-        # hold/land/offboard need no special ground handling here.
-        hold = self._hold
-        assert hold is not None  # set in update()
-        mode = self.mode
-        x, y, z = hold.position_m
-        if mode is Px4Mode.OFFBOARD:
-            sp = self._offboard_sp
-            return sp if sp is not None else IdleSetpoint()
-        if mode is Px4Mode.AUTO_TAKEOFF:
-            err = self._takeoff_alt_m - st.position_m[2]
-            if err <= _TAKEOFF_REACHED_M:
-                self._hold = _Hold((x, y, self._takeoff_alt_m), hold.yaw_rad)
-                self.mode = Px4Mode.AUTO_LOITER
-                return TrajectorySetpoint.position((x, y, self._takeoff_alt_m), hold.yaw_rad)
-            vz = min(self.params["MPC_TKO_SPEED"], max(0.3, err))  # climb at MPC_TKO_SPEED, slow at the end
-            return TrajectorySetpoint((x, y, _NAN), (_NAN, _NAN, vz), hold.yaw_rad)
-        if mode is Px4Mode.AUTO_LAND:
-            return TrajectorySetpoint((x, y, _NAN), (_NAN, _NAN, -self.params["MPC_LAND_SPEED"]), hold.yaw_rad)
-        if mode is Px4Mode.AUTO_RTL:
-            return self._rtl_setpoint(st)
-        # AUTO_LOITER, POSCTL, AUTO_READY (and, with centred sticks, ALTCTL/STABILIZED): hold where entered.
-        return TrajectorySetpoint.position((x, y, z), hold.yaw_rad)
-
-    def _rtl_setpoint(self, st: CommanderInput) -> Setpoint:
-        hold = self._hold
-        assert hold is not None
-        hx, hy, hz = self.home_m
-        px, py, pz = st.position_m
-        alt = max(hz + self.params["RTL_RETURN_ALT"], hold.position_m[2])
-        if self._f.rtl_phase == "climb":
-            if pz >= alt - _RTL_REACHED_M:
-                self._f.rtl_phase = "return"
-                self._hold = _Hold((hx, hy, alt), hold.yaw_rad)
-            return TrajectorySetpoint.position((hold.position_m[0], hold.position_m[1], alt), hold.yaw_rad)
-        target = hold.position_m
-        if float(np.hypot(px - hx, py - hy)) <= _RTL_REACHED_M:
-            self._enter(Px4Mode.AUTO_LAND)
-            target = (hx, hy, pz)
-            self._hold = _Hold(target, hold.yaw_rad)
-        return TrajectorySetpoint.position(target, hold.yaw_rad)
+        # Takeoff reached switches to Loiter, home reached to Land; neither re-latches the hold point.
+        sp, self.mode = self._nav.setpoint(self.mode, st, self.home_m, self.params, self._offboard_sp)
+        return sp
 
 
 def tilt_from_quat(q_wxyz: NDArray[np.float64] | tuple[float, ...]) -> float:

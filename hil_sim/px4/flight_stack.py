@@ -134,7 +134,7 @@ def _wrap(a: float) -> float:
 class FlightStack:
     """The cascade controller, mixer and land detector (see module docstring)."""
 
-    def __init__(self, vehicle: VehicleParams, params: FlightStackParams, gravity_m_s2: float = 9.81) -> None:
+    def __init__(self, vehicle: VehicleParams, params: FlightStackParams, gravity_m_s2: float) -> None:
         self.vehicle = vehicle
         self.params = params
         self.g = gravity_m_s2
@@ -243,6 +243,23 @@ class FlightStack:
     def _position_velocity(
         self, dt: float, sp: TrajectorySetpoint, pos: Vec3, vel: Vec3, yaw: float
     ) -> tuple[tuple[float, float, float, float], float, bool, bool]:
+        """Position P and velocity PI -> (attitude setpoint, normalised thrust, climbing, descending)."""
+        v_sp = self._velocity_setpoint(sp, pos)
+        # Yaw setpoint.
+        if not math.isnan(sp.yaw_rad):
+            self._yaw_sp = sp.yaw_rad
+        elif not math.isnan(sp.yaw_rate_rad_s):
+            self._yaw_sp = _wrap(self._yaw_sp + sp.yaw_rate_rad_s * dt)
+        tx, ty, tz, mag, thrust_norm = self._thrust_vector(dt, v_sp, vel)
+        q_sp = self._attitude_from_thrust(tx / mag, ty / mag, tz / mag)
+        climbing = v_sp[2] > 0.1 or (not math.isnan(sp.position_m[2]) and sp.position_m[2] > pos[2] + 0.1)
+        # "Hit ground": a descent is commanded but the vehicle moves at less than half of it (a vehicle
+        # that merely starts descending follows within ~tau, so this does not fire in the air).
+        descending = v_sp[2] < -0.05 and abs(vel[2]) < 0.5 * abs(v_sp[2])
+        return q_sp, thrust_norm, climbing, descending
+
+    def _velocity_setpoint(self, sp: TrajectorySetpoint, pos: Vec3) -> list[float]:
+        """Per axis: P on a finite position plus the finite velocity as feed-forward, within the limits."""
         p = self.params
         v_sp = [0.0, 0.0, 0.0]
         kp_pos = self._kp_pos
@@ -257,11 +274,13 @@ class FlightStack:
             v_sp[1] *= s
         v_sp[2] = min(p.max_vel_up_m_s, max(-p.max_vel_down_m_s, v_sp[2]))
         self.velocity_sp_m_s = (v_sp[0], v_sp[1], v_sp[2])
-        # Yaw setpoint.
-        if not math.isnan(sp.yaw_rad):
-            self._yaw_sp = sp.yaw_rad
-        elif not math.isnan(sp.yaw_rate_rad_s):
-            self._yaw_sp = _wrap(self._yaw_sp + sp.yaw_rate_rad_s * dt)
+        return v_sp
+
+    def _thrust_vector(
+        self, dt: float, v_sp: list[float], vel: Vec3
+    ) -> tuple[float, float, float, float, float]:
+        """Velocity PI -> normalised thrust vector (tx, ty, tz), its norm and the thrust to command."""
+        p = self.params
         # Velocity PI -> acceleration (PX4 PositionControl::_velocityControl).
         acc = [0.0, 0.0, 0.0]
         lim = p.vel_i_limit_m_s2
@@ -301,19 +320,16 @@ class FlightStack:
             thrust_norm = min(thrust_norm, self._gc_thrust)
         else:
             self._gc_thrust = None
-        # Attitude from the thrust direction and the yaw setpoint.
-        zx, zy, zz = tx / mag, ty / mag, tz / mag
+        return tx, ty, tz, mag, thrust_norm
+
+    def _attitude_from_thrust(self, zx: float, zy: float, zz: float) -> tuple[float, float, float, float]:
+        """The attitude whose body z is the unit thrust direction and whose heading is the yaw setpoint."""
         cx, cy = math.cos(self._yaw_sp), math.sin(self._yaw_sp)
         yx, yy, yz = zy * 0.0 - zz * cy, zz * cx - zx * 0.0, zx * cy - zy * cx  # z x (cx, cy, 0)
         n = math.sqrt(yx * yx + yy * yy + yz * yz)
         yx, yy, yz = yx / n, yy / n, yz / n
         xx, xy, xz = yy * zz - yz * zy, yz * zx - yx * zz, yx * zy - yy * zx
-        q_sp = _rot_to_quat((xx, yx, zx, xy, yy, zy, xz, yz, zz))
-        climbing = v_sp[2] > 0.1 or (not math.isnan(sp.position_m[2]) and sp.position_m[2] > pos[2] + 0.1)
-        # "Hit ground": a descent is commanded but the vehicle moves at less than half of it (a vehicle
-        # that merely starts descending follows within ~tau, so this does not fire in the air).
-        descending = v_sp[2] < -0.05 and abs(vel[2]) < 0.5 * abs(v_sp[2])
-        return q_sp, thrust_norm, climbing, descending
+        return _rot_to_quat((xx, yx, zx, xy, yy, zy, xz, yz, zz))
 
     def _attitude_rate(
         self,

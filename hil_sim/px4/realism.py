@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from aerocommon.types import Vec3
-from hil_sim.px4.streams import VehicleSnapshot
+from hil_sim.px4.snapshot import VehicleSnapshot
 
 if TYPE_CHECKING:
     from hil_sim.config.realism import EstimatorRealism, GripperRealism, PropulsionRealism
@@ -128,7 +128,7 @@ class EstimatorModel:
 class HoverThrustEstimator:
     """PX4's zero-order hover-thrust EKF (mc_hover_thrust_estimator/zero_order_hover_thrust_ekf.cpp)."""
 
-    def __init__(self, cfg: PropulsionRealism, g: float = 9.81, tuned_hover: float = 0.5) -> None:
+    def __init__(self, cfg: PropulsionRealism, g: float, tuned_hover: float = 0.5) -> None:
         self.cfg = cfg
         self.g = g
         self.hover_thrust = cfg.mpc_thr_hover_init if cfg.mpc_thr_hover_init is not None else tuned_hover

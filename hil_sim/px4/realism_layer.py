@@ -1,7 +1,8 @@
 """The autopilot's realism layer (issue 12): what PX4 on a real vehicle reports and how it maps frames.
 
 Owned by :class:`~hil_sim.px4.autopilot.Autopilot`, configured by ``sim.realism``
-(``hil_sim.config.realism``). Sans-IO, driven by the autopilot tick:
+(``hil_sim.config.realism``); it works on the simulation it is given (flight stack, gripper, truth),
+never on the autopilot. Sans-IO, driven by the autopilot tick:
 
 * frames: the local NED origin is the boot position (PX4's estimator origin) when
   ``frames.boot_relative``; inbound local setpoints are shifted back into the world frame;
@@ -15,11 +16,10 @@ Owned by :class:`~hil_sim.px4.autopilot.Autopilot`, configured by ``sim.realism`
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Any
 
 from aerocommon.types import Vec3
 from hil_sim.config.realism import RealismConfig
-from hil_sim.px4.flight_stack import TrajectorySetpoint
+from hil_sim.px4.flight_stack import Setpoint, TrajectorySetpoint
 from hil_sim.px4.realism import (
     EstimatorModel,
     GripperBetaEstimate,
@@ -27,7 +27,8 @@ from hil_sim.px4.realism import (
     hover_thrust_for,
     thrust_fraction,
 )
-from hil_sim.px4.streams import VehicleSnapshot
+from hil_sim.px4.snapshot import VehicleSnapshot
+from hil_sim.px4.vehicle import Px4Simulation
 
 __all__ = ["AutopilotRealism"]
 
@@ -35,36 +36,33 @@ __all__ = ["AutopilotRealism"]
 class AutopilotRealism:
     """Frames, estimate, propulsion and gripper-knowledge models for one autopilot."""
 
-    def __init__(self, sim: Any, boot: VehicleSnapshot, seed: int = 0) -> None:
-        cfg = getattr(getattr(sim, "config", None), "realism", None)
-        self.cfg: RealismConfig = cfg if isinstance(cfg, RealismConfig) else RealismConfig()
+    def __init__(self, sim: Px4Simulation, boot: VehicleSnapshot, seed: int = 0) -> None:
+        self.cfg: RealismConfig = sim.config.realism
         self.sim = sim
         c = self.cfg
         self.local_origin_m: Vec3 = boot.position_m if c.frames.boot_relative else (0.0, 0.0, 0.0)
         self.estimator = EstimatorModel(c.estimator, seed) if c.estimator.active else None
-        fl = getattr(sim, "flight", None)
+        fl = sim.flight
         pr = c.propulsion
-        if fl is not None and (pr.thr_mdl_fac != 0.0 or pr.rotor_curve_factor != 0.0):
+        if pr.thr_mdl_fac != 0.0 or pr.rotor_curve_factor != 0.0:
             fac, k = pr.thr_mdl_fac, pr.rotor_curve_factor
             fl.thrust_curve = lambda t: thrust_fraction(t, fac, k)
-        physics = getattr(getattr(sim, "config", None), "physics", None)
-        g_m_s2 = float(physics.gravity_m_s2) if physics is not None else 9.81
+        g_m_s2 = sim.config.physics.gravity_m_s2
         self.hte: HoverThrustEstimator | None = None
-        if pr.hover_estimator and fl is not None:
+        if pr.hover_estimator:
             w_frac = fl.vehicle.mass_kg * g_m_s2 / fl.max_total_thrust_n
             tuned = round(hover_thrust_for(w_frac, pr.thr_mdl_fac, pr.rotor_curve_factor) / 0.05) * 0.05
             self.hte = HoverThrustEstimator(pr, g_m_s2, tuned)
-        if self.hte is not None and fl is not None:
             fl.hover_thrust = self.hte.hover_thrust
-        g = getattr(sim, "gripper", None)
+        g = sim.gripper
         self.beta_estimate = GripperBetaEstimate.of(c.gripper, g.params.time_constant_s, float(g.beta)) \
-            if c.gripper.estimated_beta and g is not None else None
+            if c.gripper.estimated_beta else None
         self._t_last = boot.t_s
         self._t_param = boot.t_s
 
     # ---- frames -------------------------------------------------------------------------------
 
-    def world_setpoint(self, sp: Any) -> Any:
+    def world_setpoint(self, sp: Setpoint) -> Setpoint:
         """A local-frame setpoint (ENU axes, relative to the local origin) in the world frame."""
         o = self.local_origin_m
         if o == (0.0, 0.0, 0.0) or not isinstance(sp, TrajectorySetpoint):

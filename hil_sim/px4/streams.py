@@ -3,9 +3,13 @@
 The default rates are PX4's ``configure_streams_to_default()`` for ``MAVLINK_MODE_ONBOARD``
 (shared/reference/px4-mavlink-facts.md §1.5), plus the dialect's UG_GRIPPER_STATUS at 100 Hz.
 SET_MESSAGE_INTERVAL changes a rate (0 = default, < 0 = stop); REQUEST_MESSAGE builds any message
-below once. Every builder converts world ENU / body FLU to PX4's NED / FRD through ``aerocommon.frames`` and
-stamps vehicle time. The geodetic position is a flat-earth (local tangent plane) projection of the
-ENU position around the configured origin, ample for a flight of a few hundred metres.
+below once. Every builder converts world ENU / body FLU to PX4's NED / FRD (``aerocommon.frames`` and
+:mod:`hil_sim.px4.snapshot`'s fast views) and stamps vehicle time. Latitude and longitude are PX4's map
+projection (:func:`hil_sim.px4.geo.reproject`) of the local position around the estimator origin, whose
+own position is the projection of the boot point around the configured world origin.
+
+:class:`StreamBuilder` reads the parts it is given (:class:`TelemetrySources`) and queues on an
+:class:`~hil_sim.px4.outbox.Outbox`; it never sees the autopilot.
 """
 
 from __future__ import annotations
@@ -13,22 +17,24 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import cached_property
-from typing import TYPE_CHECKING, Any
 
 from aerocommon.frames import enu_to_ned
 from aerocommon.px4 import Px4Mode
 from aerocommon.types import Vec3
 from hil_sim.physics.gripper import classify_beta
+from hil_sim.px4.autopilot_config import AutopilotConfig
+from hil_sim.px4.commander import Commander
+from hil_sim.px4.failsafe import Failsafes
+from hil_sim.px4.geo import reproject
+from hil_sim.px4.gripper_commands import GripperCommands
+from hil_sim.px4.outbox import Outbox
+from hil_sim.px4.realism_layer import AutopilotRealism
+from hil_sim.px4.snapshot import AutopilotState
+from hil_sim.px4.vehicle import Px4Simulation
 from mavlink_dialect import jamming_gripper as mav
+from mavlink_dialect.codec import MAVLinkMessage
 
-if TYPE_CHECKING:
-    from hil_sim.px4.autopilot import Autopilot
-
-__all__ = ["DEFAULT_RATES_HZ", "StreamBuilder", "VehicleSnapshot", "euler_fast", "q_enu_flu_to_ned_frd_fast",
-           "snapshot_of"]
-
-_EARTH_RADIUS_M = 6_378_137.0
+__all__ = ["DEFAULT_RATES_HZ", "StreamBuilder", "TelemetrySources"]
 
 DEFAULT_RATES_HZ: dict[str, float] = {
     "HEARTBEAT": 1.0,
@@ -50,83 +56,6 @@ DEFAULT_RATES_HZ: dict[str, float] = {
 }
 
 
-@dataclass(frozen=True)
-class VehicleSnapshot:
-    """The vehicle state every builder of one tick reads (ENU / FLU, vehicle time).
-
-    The NED/FRD views are computed once per snapshot, on first use (several streams share them).
-    """
-
-    t_s: float
-    position_m: Vec3
-    velocity_m_s: Vec3
-    q_wxyz: tuple[float, float, float, float]
-    rates_flu_rad_s: Vec3
-    yaw_enu_rad: float
-    tilt_rad: float
-    landed: bool
-
-    @cached_property
-    def q_ned_frd(self) -> tuple[float, float, float, float]:
-        return q_enu_flu_to_ned_frd_fast(self.q_wxyz)
-
-    @cached_property
-    def euler_ned_rad(self) -> Vec3:
-        return euler_fast(self.q_ned_frd)
-
-    @cached_property
-    def rates_frd_rad_s(self) -> Vec3:
-        p, q, r = self.rates_flu_rad_s
-        return (p, -q, -r)
-
-    @cached_property
-    def position_ned_m(self) -> Vec3:
-        e, n, u = self.position_m
-        return (n, e, -u)
-
-    @cached_property
-    def velocity_ned_m_s(self) -> Vec3:
-        e, n, u = self.velocity_m_s
-        return (n, e, -u)
-
-
-# Pure-Python versions of aerocommon.frames' conversions for the 100 Hz telemetry path (numpy's overhead
-# on 4-vectors cost ~0.1 ms per call); tests/test_sim_mavlink_units.py checks them against aerocommon.frames.
-_S = math.sqrt(0.5)
-
-
-def q_enu_flu_to_ned_frd_fast(q: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
-    """Same as aerocommon.frames.quat_enu_flu_to_ned_frd: q_NED_ENU * q * q_FLU_FRD, w >= 0."""
-    w, x, y, z = q
-    # q_NED_ENU = (0, s, s, 0); a * q:
-    aw, ax, ay, az = _S * (-x - y), _S * (w + z), _S * (w - z), _S * (y - x)
-    # (a) * q_FLU_FRD with q_FLU_FRD = (0, 1, 0, 0):
-    rw, rx, ry, rz = -ax, aw, az, -ay
-    n = math.sqrt(rw * rw + rx * rx + ry * ry + rz * rz)
-    if rw < 0.0:
-        n = -n
-    return (rw / n, rx / n, ry / n, rz / n)
-
-
-def euler_fast(q: tuple[float, float, float, float]) -> Vec3:
-    """Same as aerocommon.frames.euler_from_quat (intrinsic Z-Y-X roll, pitch, yaw) for a unit quaternion."""
-    w, x, y, z = q
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw
-
-
-def snapshot_of(sim: Any) -> VehicleSnapshot:
-    """Read the simulation's truth into a snapshot (the land detector is the flight stack's)."""
-    tr = sim.truth()
-    w, x, y, z = tr.q_wxyz
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    tilt = math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (x * x + y * y))))
-    return VehicleSnapshot(float(sim.t_s), tr.position_m, tr.velocity_m_s, tr.q_wxyz, tr.rates_flu_rad_s,
-                           yaw, tilt, bool(tr.landed))
-
-
 _SENSORS = (mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL | mav.MAV_SYS_STATUS_SENSOR_3D_MAG
             | mav.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE | mav.MAV_SYS_STATUS_SENSOR_GPS
             | mav.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL | mav.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
@@ -140,21 +69,56 @@ _CAPABILITIES = (mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | mav.MAV_PROTOCOL_CAPA
 _PX4_VERSION = 0x010F00FF  # v1.15.0 release, as PX4 encodes flight_sw_version
 
 
-class StreamBuilder:
-    """Builds telemetry messages for an :class:`~hil_sim.px4.autopilot.Autopilot` and schedules streams."""
+@dataclass(frozen=True, slots=True)
+class TelemetrySources:
+    """What the telemetry reads: the autopilot's parts and the vehicle's sensors, never the autopilot."""
 
-    def __init__(self, ap: Autopilot, overrides_hz: dict[str, float]) -> None:
-        self.ap = ap
-        self._builders: dict[int, tuple[str, Callable[[], Any]]] = {}
-        for name in DEFAULT_RATES_HZ:
-            self._builders[getattr(mav, f"MAVLINK_MSG_ID_{name}")] = (name, getattr(self, f"_{name.lower()}"))
-        self._builders[mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION] = ("AUTOPILOT_VERSION", self._autopilot_version)
+    encoder: mav.MAVLink  # the autopilot's identity (system, component)
+    config: AutopilotConfig
+    commander: Commander
+    realism: AutopilotRealism
+    failsafes: Failsafes | None
+    gripper_commands: GripperCommands
+    state: AutopilotState  # the estimate the streams report, the armed time
+    sim: Px4Simulation  # vehicle time, gripper, load cell, thrust
+    unix_epoch_s: float  # what vehicle time 0 is on SYSTEM_TIME
+
+
+class StreamBuilder:
+    """Builds telemetry messages and queues the streams that are due (see the module docstring).
+
+    Args:
+        src: what the builders read.
+        out: where due streams are queued (as stream emissions).
+        overrides_hz: per-message rate overrides (``AutopilotConfig.stream_rates_hz``).
+    """
+
+    def __init__(self, src: TelemetrySources, out: Outbox, overrides_hz: dict[str, float]) -> None:
+        self._mav, self._config, self._commander = src.encoder, src.config, src.commander
+        self._realism, self._failsafes, self._gripper_commands = src.realism, src.failsafes, src.gripper_commands
+        self._state, self._sim, self._unix_epoch_s = src.state, src.sim, src.unix_epoch_s
+        self._out = out
+        o = self._realism.local_origin_m  # the estimator origin, fixed at boot
+        self._origin_m = o
+        self._origin_deg = reproject(self._config.origin_lat_deg, self._config.origin_lon_deg, o[1], o[0])
+        by_name: dict[str, Callable[[], MAVLinkMessage]] = {
+            "HEARTBEAT": self._heartbeat, "ATTITUDE": self._attitude, "ATTITUDE_QUATERNION": self._attitude_quaternion,
+            "LOCAL_POSITION_NED": self._local_position_ned, "ODOMETRY": self._odometry,
+            "GLOBAL_POSITION_INT": self._global_position_int, "ALTITUDE": self._altitude,
+            "GPS_RAW_INT": self._gps_raw_int, "GPS_GLOBAL_ORIGIN": self._gps_global_origin,
+            "EXTENDED_SYS_STATE": self._extended_sys_state, "SYS_STATUS": self._sys_status,
+            "BATTERY_STATUS": self._battery_status, "HOME_POSITION": self._home_position, "VFR_HUD": self._vfr_hud,
+            "SYSTEM_TIME": self._system_time, "UG_GRIPPER_STATUS": self._ug_gripper_status,
+            "AUTOPILOT_VERSION": self._autopilot_version,
+        }
+        self._builders: dict[int, Callable[[], MAVLinkMessage]] = {
+            _msg_id(name): build for name, build in by_name.items()}
         unknown = set(overrides_hz) - set(DEFAULT_RATES_HZ)
         if unknown:
             msg = f"stream_rates_hz: unknown message(s) {sorted(unknown)} (known: {sorted(DEFAULT_RATES_HZ)})"
             raise ValueError(msg)
         self._default: dict[int, float] = {
-            getattr(mav, f"MAVLINK_MSG_ID_{n}"): overrides_hz.get(n, hz) for n, hz in DEFAULT_RATES_HZ.items()
+            _msg_id(n): overrides_hz.get(n, hz) for n, hz in DEFAULT_RATES_HZ.items()
         }
         self.interval_s: dict[int, float] = {i: 1.0 / hz for i, hz in self._default.items() if hz > 0.0}
         self._next_s: dict[int, float] = dict.fromkeys(self.interval_s, 0.0)
@@ -171,13 +135,13 @@ class StreamBuilder:
             self.interval_s.pop(msg_id, None)
             return True
         self.interval_s[msg_id] = 1.0 / hz
-        self._next_s[msg_id] = self.ap.t_s
+        self._next_s[msg_id] = self._sim.t_s
         return True
 
-    def build(self, msg_id: int) -> Any | None:
+    def build(self, msg_id: int) -> MAVLinkMessage | None:
         """One message of type ``msg_id`` now, or None if we do not produce it."""
-        entry = self._builders.get(msg_id)
-        return entry[1]() if entry else None
+        build = self._builders.get(msg_id)
+        return build() if build is not None else None
 
     def tick(self, t_s: float) -> None:
         """Queue every stream that is due at ``t_s``; a late stream is not sent twice (no bursts)."""
@@ -185,28 +149,29 @@ class StreamBuilder:
         for msg_id, period in self.interval_s.items():
             due = nxt.get(msg_id, 0.0)
             if t_s + 1e-9 >= due:
-                m = self._builders[msg_id][1]()
-                m._ug_stream = True  # a stream emission: the link's rate limiter may decimate it
-                self.ap.send(m)
+                self._out.send(self._builders[msg_id](), stream=True)  # the link's rate limiter may decimate it
                 due += period
                 nxt[msg_id] = due if due > t_s else t_s + period
 
     # ---- builders -------------------------------------------------------------------------
 
     def _ms(self) -> int:
-        return round(self.ap.t_s * 1000.0)
+        return round(self._sim.t_s * 1000.0)
 
     def _us(self) -> int:
-        return round(self.ap.t_s * 1e6)
+        return round(self._sim.t_s * 1e6)
+
+    def geodetic_deg(self, pos_m: Vec3) -> tuple[float, float]:
+        """(lat, lon) [deg] of a world ENU position: PX4's projection of it relative to the estimator origin."""
+        o, (lat0, lon0) = self._origin_m, self._origin_deg
+        return reproject(lat0, lon0, pos_m[1] - o[1], pos_m[0] - o[0])
 
     def _geodetic(self, pos_m: Vec3) -> tuple[int, int, int]:
-        cfg = self.ap.config
-        lat = cfg.origin_lat_deg + math.degrees(pos_m[1] / _EARTH_RADIUS_M)
-        lon = cfg.origin_lon_deg + math.degrees(pos_m[0] / (_EARTH_RADIUS_M * math.cos(math.radians(cfg.origin_lat_deg))))
-        return round(lat * 1e7), round(lon * 1e7), round((cfg.origin_alt_m + pos_m[2]) * 1000.0)
+        lat, lon = self.geodetic_deg(pos_m)
+        return round(lat * 1e7), round(lon * 1e7), round((self._config.origin_alt_m + pos_m[2]) * 1000.0)
 
-    def _heartbeat(self) -> Any:
-        c = self.ap.commander
+    def _heartbeat(self) -> MAVLinkMessage:
+        c = self._commander
         base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         if c.armed:
             base |= mav.MAV_MODE_FLAG_SAFETY_ARMED
@@ -217,32 +182,32 @@ class StreamBuilder:
         status = mav.MAV_STATE_STANDBY
         if c.armed:
             status = mav.MAV_STATE_CRITICAL if c.failsafe else mav.MAV_STATE_ACTIVE
-        return self.ap.mav.heartbeat_encode(mav.MAV_TYPE_HEXAROTOR, mav.MAV_AUTOPILOT_PX4, base, c.mode.custom_mode, status, 3)
+        return self._mav.heartbeat_encode(mav.MAV_TYPE_HEXAROTOR, mav.MAV_AUTOPILOT_PX4, base, c.mode.custom_mode, status, 3)
 
-    def _attitude(self) -> Any:
-        s = self.ap.snapshot
+    def _attitude(self) -> MAVLinkMessage:
+        s = self._state.estimate
         roll, pitch, yaw = s.euler_ned_rad
         r = s.rates_frd_rad_s
-        return self.ap.mav.attitude_encode(self._ms(), roll, pitch, yaw, r[0], r[1], r[2])
+        return self._mav.attitude_encode(self._ms(), roll, pitch, yaw, r[0], r[1], r[2])
 
-    def _attitude_quaternion(self) -> Any:
-        s = self.ap.snapshot
+    def _attitude_quaternion(self) -> MAVLinkMessage:
+        s = self._state.estimate
         q = s.q_ned_frd
         r = s.rates_frd_rad_s
-        return self.ap.mav.attitude_quaternion_encode(self._ms(), q[0], q[1], q[2], q[3], r[0], r[1], r[2])
+        return self._mav.attitude_quaternion_encode(self._ms(), q[0], q[1], q[2], q[3], r[0], r[1], r[2])
 
-    def _local_position_ned(self) -> Any:
-        s = self.ap.snapshot
-        o = self.ap.realism.local_origin_m  # PX4: relative to the estimator origin (boot position)
+    def _local_position_ned(self) -> MAVLinkMessage:
+        s = self._state.estimate
+        o = self._realism.local_origin_m  # PX4: relative to the estimator origin (boot position)
         p, v = s.position_ned_m, s.velocity_ned_m_s
-        return self.ap.mav.local_position_ned_encode(self._ms(), p[0] - o[1], p[1] - o[0], p[2] + o[2],
+        return self._mav.local_position_ned_encode(self._ms(), p[0] - o[1], p[1] - o[0], p[2] + o[2],
                                                      v[0], v[1], v[2])
 
-    def _odometry(self) -> Any:
+    def _odometry(self) -> MAVLinkMessage:
         """PX4's ODOMETRY stream: the local pose (LOCAL_NED), the velocity in body FRD, and the estimator's
         reset counter (a position reset, `sim.realism.estimator.resets`, increments it)."""
-        s = self.ap.snapshot
-        o = self.ap.realism.local_origin_m
+        s = self._state.estimate
+        o = self._realism.local_origin_m
         p, v, q = s.position_ned_m, s.velocity_ned_m_s, s.q_ned_frd
         w, x, y, z = q  # v_body = R(q)^T v_ned
         vb = (
@@ -251,99 +216,106 @@ class StreamBuilder:
             2 * (x * z + w * y) * v[0] + 2 * (y * z - w * x) * v[1] + (1 - 2 * (x * x + y * y)) * v[2],
         )
         r = s.rates_frd_rad_s
-        est = self.ap.realism.estimator
+        est = self._realism.estimator
         unknown = [math.nan] + [0.0] * 20
-        return self.ap.mav.odometry_encode(
+        return self._mav.odometry_encode(
             self._us(), mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_BODY_FRD, p[0] - o[1], p[1] - o[0], p[2] + o[2],
             q, vb[0], vb[1], vb[2], r[0], r[1], r[2], unknown, unknown,
             est.reset_counter if est is not None else 0, mav.MAV_ESTIMATOR_TYPE_AUTOPILOT, 100)
 
-    def _global_position_int(self) -> Any:
-        s = self.ap.snapshot
+    def _global_position_int(self) -> MAVLinkMessage:
+        s = self._state.estimate
         lat, lon, alt = self._geodetic(s.position_m)
-        rel = round((s.position_m[2] - self.ap.commander.home_m[2]) * 1000.0)
+        rel = round((s.position_m[2] - self._commander.home_m[2]) * 1000.0)
         v = s.velocity_ned_m_s
         hdg = round(math.degrees(math.pi / 2.0 - s.yaw_enu_rad) * 100.0) % 36000
-        return self.ap.mav.global_position_int_encode(
+        return self._mav.global_position_int_encode(
             self._ms(), lat, lon, alt, rel, round(v[0] * 100), round(v[1] * 100), round(v[2] * 100), hdg)
 
-    def _altitude(self) -> Any:
-        s = self.ap.snapshot
-        amsl = self.ap.config.origin_alt_m + s.position_m[2]
-        rel = s.position_m[2] - self.ap.commander.home_m[2]
-        local = s.position_m[2] - self.ap.realism.local_origin_m[2]
-        return self.ap.mav.altitude_encode(self._us(), amsl, amsl, local, rel, float("nan"), float("nan"))
+    def _altitude(self) -> MAVLinkMessage:
+        s = self._state.estimate
+        amsl = self._config.origin_alt_m + s.position_m[2]
+        rel = s.position_m[2] - self._commander.home_m[2]
+        local = s.position_m[2] - self._realism.local_origin_m[2]
+        return self._mav.altitude_encode(self._us(), amsl, amsl, local, rel, float("nan"), float("nan"))
 
-    def _gps_raw_int(self) -> Any:
-        s = self.ap.snapshot
+    def _gps_raw_int(self) -> MAVLinkMessage:
+        s = self._state.estimate
         lat, lon, alt = self._geodetic(s.position_m)
         vel = round(math.hypot(s.velocity_m_s[0], s.velocity_m_s[1]) * 100)
-        return self.ap.mav.gps_raw_int_encode(self._us(), mav.GPS_FIX_TYPE_3D_FIX, lat, lon, alt, 80, 120, vel, 65535, 12)
+        return self._mav.gps_raw_int_encode(self._us(), mav.GPS_FIX_TYPE_3D_FIX, lat, lon, alt, 80, 120, vel, 65535, 12)
 
-    def _gps_global_origin(self) -> Any:
-        lat, lon, alt = self._geodetic(self.ap.realism.local_origin_m)
-        return self.ap.mav.gps_global_origin_encode(lat, lon, alt, self._us())
+    def _gps_global_origin(self) -> MAVLinkMessage:
+        lat, lon, alt = self._geodetic(self._realism.local_origin_m)
+        return self._mav.gps_global_origin_encode(lat, lon, alt, self._us())
 
-    def _extended_sys_state(self) -> Any:
-        c, s = self.ap.commander, self.ap.snapshot
+    def _extended_sys_state(self) -> MAVLinkMessage:
+        c, s = self._commander, self._state.estimate
         landed = mav.MAV_LANDED_STATE_ON_GROUND if (s.landed or not c.armed) else mav.MAV_LANDED_STATE_IN_AIR
         if landed == mav.MAV_LANDED_STATE_IN_AIR and c.mode is Px4Mode.AUTO_TAKEOFF:
             landed = mav.MAV_LANDED_STATE_TAKEOFF
         elif landed == mav.MAV_LANDED_STATE_IN_AIR and c.mode is Px4Mode.AUTO_LAND:
             landed = mav.MAV_LANDED_STATE_LANDING
-        return self.ap.mav.extended_sys_state_encode(mav.MAV_VTOL_STATE_UNDEFINED, landed)
+        return self._mav.extended_sys_state_encode(mav.MAV_VTOL_STATE_UNDEFINED, landed)
 
     def _battery(self) -> tuple[int, int, int]:
         """(voltage mV, current cA, remaining %) from a linear drain over armed time."""
-        frac = max(0.0, 1.0 - self.ap.armed_time_s / self.ap.config.battery_capacity_s)
+        frac = max(0.0, 1.0 - self._state.armed_time_s / self._config.battery_capacity_s)
         volts = 4 * (3.5 + 0.7 * frac)  # a 4S pack from 16.8 V full to 14.0 V empty
-        current = 1500 if self.ap.commander.armed else 50
+        current = 1500 if self._commander.armed else 50
         return int(volts * 1000), current, round(frac * 100)
 
-    def _sys_status(self) -> Any:
+    def _sys_status(self) -> MAVLinkMessage:
         mv, ca, pct = self._battery()
         sensors = _SENSORS
-        fs = self.ap.failsafes
-        if fs is not None and fs.rc_present(self.ap.t_s):  # sim.realism.pilot: RC (or joystick) as PX4 reports it
+        fs = self._failsafes
+        if fs is not None and fs.rc_present(self._sim.t_s):  # sim.realism.pilot: RC (or joystick) as PX4 reports it
             sensors |= mav.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
-        return self.ap.mav.sys_status_encode(sensors, sensors, sensors, 250, mv, ca, pct, 0, 0, 0, 0, 0, 0)
+        return self._mav.sys_status_encode(sensors, sensors, sensors, 250, mv, ca, pct, 0, 0, 0, 0, 0, 0)
 
-    def _battery_status(self) -> Any:
+    def _battery_status(self) -> MAVLinkMessage:
         mv, ca, pct = self._battery()
         cells = [mv // 4] * 4 + [65535] * 6
-        return self.ap.mav.battery_status_encode(0, mav.MAV_BATTERY_FUNCTION_ALL, mav.MAV_BATTERY_TYPE_LIPO, 2500,
+        return self._mav.battery_status_encode(0, mav.MAV_BATTERY_FUNCTION_ALL, mav.MAV_BATTERY_TYPE_LIPO, 2500,
                                                  cells, ca, -1, -1, pct)
 
-    def _home_position(self) -> Any:
-        home = self.ap.commander.home_m
+    def _home_position(self) -> MAVLinkMessage:
+        home = self._commander.home_m
         lat, lon, alt = self._geodetic(home)
-        o = self.ap.realism.local_origin_m
+        o = self._realism.local_origin_m
         n = enu_to_ned((home[0] - o[0], home[1] - o[1], home[2] - o[2]))
-        return self.ap.mav.home_position_encode(lat, lon, alt, n[0], n[1], n[2], [1.0, 0.0, 0.0, 0.0],
+        return self._mav.home_position_encode(lat, lon, alt, n[0], n[1], n[2], [1.0, 0.0, 0.0, 0.0],
                                                 0.0, 0.0, 0.0, self._us())
 
-    def _vfr_hud(self) -> Any:
-        s = self.ap.snapshot
+    def _vfr_hud(self) -> MAVLinkMessage:
+        s = self._state.estimate
         gs = math.hypot(s.velocity_m_s[0], s.velocity_m_s[1])
         hdg = round(math.degrees(math.pi / 2.0 - s.yaw_enu_rad)) % 360
-        thr = int(round(100 * float(getattr(self.ap.sim.flight, "thrust_norm", 0.0))))
-        return self.ap.mav.vfr_hud_encode(gs, gs, hdg, thr, self.ap.config.origin_alt_m + s.position_m[2], s.velocity_m_s[2])
+        thr = int(round(100 * float(self._sim.flight.thrust_norm)))
+        return self._mav.vfr_hud_encode(gs, gs, hdg, thr, self._config.origin_alt_m + s.position_m[2], s.velocity_m_s[2])
 
-    def _system_time(self) -> Any:
-        return self.ap.mav.system_time_encode(int((self.ap.unix_epoch_s + self.ap.t_s) * 1e6), self._ms())
+    def _system_time(self) -> MAVLinkMessage:
+        return self._mav.system_time_encode(int((self._unix_epoch_s + self._sim.t_s) * 1e6), self._ms())
 
-    def _ug_gripper_status(self) -> Any:
-        sim = self.ap.sim
+    def _ug_gripper_status(self) -> MAVLinkMessage:
+        sim = self._sim
         g = sim.gripper
         force = float(sim.load_cell_n())
         # What the gripper itself knows (realism.gripper): its own beta model, load-cell "attached".
-        beta, attached = self.ap.realism.gripper_wire(force, float(g.beta), bool(sim.payload_attached))
+        beta, attached = self._realism.gripper_wire(force, float(g.beta), bool(sim.payload_attached))
         # Mass estimate from the hanging weight (tension reads negative); the GCS refines it in flight.
-        mass = max(0.0, -force / 9.81) if attached else 0.0
-        return self.ap.mav.ug_gripper_status_encode(
+        mass = max(0.0, -force / self._sim.config.physics.gravity_m_s2) if attached else 0.0
+        return self._mav.ug_gripper_status_encode(
             round(sim.load_cell_sample_t_s * 1e6), force, beta, mass,
-            int(classify_beta(beta, g.params)), int(attached), self.ap.last_gripper_action)
+            int(classify_beta(beta, g.params)), int(attached), self._gripper_commands.last_action)
 
-    def _autopilot_version(self) -> Any:
-        return self.ap.mav.autopilot_version_encode(
+    def _autopilot_version(self) -> MAVLinkMessage:
+        return self._mav.autopilot_version_encode(
             _CAPABILITIES, _PX4_VERSION, _PX4_VERSION, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0x26AC, 0x0011, 1)
+
+
+def _msg_id(name: str) -> int:
+    """MAVLINK_MSG_ID_<name> of the dialect."""
+    msg_id = getattr(mav, f"MAVLINK_MSG_ID_{name}")
+    assert isinstance(msg_id, int)
+    return msg_id

@@ -1,21 +1,30 @@
-"""The simulator's links: what one link holds and how frames leave on it (packing, PX4's rate limiter).
+"""The simulator's links: opening them, what one link holds and how frames leave on it.
 
-Split from `hil_sim.server.server` (which owns the loop): a `LinkInfo` per transport, whole frames packed
-into as few writes as possible, and the per-link rate limiter's decision made before encoding.
+`hil_sim.server.server` owns the loop; this is the wire below it: `open_links` opens PX4 SITL's default
+UDP pair or the given URLs (plus a pty), a `LinkInfo` per transport, whole frames packed into as few
+writes as possible (`Outbox`), and the per-link rate limiter's decision made before encoding.
 """
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
-from aerocommon.transport import Transport
+from aerocommon.transport import PtyTransport, Transport, UdpTransport, open_transport
 from aerocommon.transport.packing import pack_frames
+from aerocommon.transport.url import parse_link_url
+from hil_sim.px4.outbox import Outgoing
 from hil_sim.server.link_rate import LinkRateLimiter
+from hil_sim.server.signing import SimSigning
 from mavlink_dialect import jamming_gripper as mav
 from mavlink_dialect.codec import MavCodec
 
-__all__ = ["LinkInfo", "Outbox", "drop_partial_frame", "encode_limited", "send_packed"]
+__all__ = ["DEFAULT_LINKS", "LinkInfo", "Outbox", "drop_partial_frame", "encode_limited", "open_links",
+           "send_packed"]
+
+# (bind port, send-to port) of PX4 SITL instance 0: the onboard/API link and the GCS link.
+DEFAULT_LINKS = ((14580, 14540), (18570, 14550))
 
 
 @dataclass(slots=True)
@@ -31,8 +40,46 @@ class LinkInfo:
 
     @property
     def local_address(self) -> tuple[str, int] | None:
-        addr = getattr(self.transport, "local_address", None)
+        addr = getattr(self.transport, "local_address", None)  # only socket transports have one
         return addr if isinstance(addr, tuple) else None
+
+
+async def open_links(listen: Sequence[str], *, serial_pty: bool, signing: SimSigning, system_id: int,
+                     data_rate_b_s: float | None) -> tuple[list[LinkInfo], str | None]:
+    """Open the links (PX4 SITL's defaults without ``listen``) and the pty; return them and the pty's device.
+
+    ``data_rate_b_s``: PX4's rate limiter on every link (``sim.realism.link``; None: unlimited). When a
+    link fails to open, the ones opened before it are closed and the error is raised.
+    """
+    links: list[LinkInfo] = []
+    pty_device: str | None = None
+    try:
+        t: Transport
+        if not listen:
+            for bind, peer in DEFAULT_LINKS:
+                t = await UdpTransport.open(local=("0.0.0.0", bind), remote=("127.0.0.1", peer), follow_sender=True)
+                links.append(LinkInfo(f"udp bind :{bind} -> 127.0.0.1:{peer}", t, signing.codec(system_id), True))
+        for url in listen:
+            if url.startswith(("udpout:", "udpout://")):
+                u = parse_link_url(url)
+                t = await UdpTransport.open(remote=(u.host, u.port), follow_sender=True)
+            else:
+                t = await open_transport(url)
+            links.append(LinkInfo(url, t, signing.codec(system_id), isinstance(t, UdpTransport)))
+        if serial_pty:
+            pty = await PtyTransport.open()
+            pty_device = pty.device
+            links.append(LinkInfo(f"serial pty {pty.device}", pty, signing.codec(system_id, trusted=True),
+                                  trusted=True))
+    except BaseException:
+        for link in links:
+            with contextlib.suppress(Exception):
+                await link.transport.aclose()
+        raise
+    if data_rate_b_s is not None:
+        for link in links:
+            link.limiter = LinkRateLimiter(data_rate_b_s)
+    return links, pty_device
 
 
 def send_packed(link: LinkInfo, frames: list[bytes]) -> None:
@@ -90,13 +137,13 @@ def drop_partial_frame(codec: MavCodec) -> None:
         m.expected_length = mav.HEADER_LEN_V1 + 2
 
 
-def encode_limited(link: LinkInfo, msg: Any, t: float, intervals: dict[int, float]) -> bytes | None:
+def encode_limited(link: LinkInfo, out: Outgoing, t: float, intervals: dict[int, float]) -> bytes | None:
     """The encoded frame for ``link``, or None when its rate limiter decimates this stream message."""
-    lim = link.limiter
+    msg, lim = out.msg, link.limiter
     if lim is None:
         return link.codec.encode(msg)
     msg_id = msg.get_msgId()
-    if getattr(msg, "_ug_stream", False) and not lim.admit(t, msg_id, intervals.get(msg_id)):
+    if out.stream and not lim.admit(t, msg_id, intervals.get(msg_id)):
         return None  # decided before encoding: a dropped message uses no sequence number
     frame = link.codec.encode(msg)
     lim.record(msg_id, len(frame))

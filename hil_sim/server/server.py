@@ -19,6 +19,11 @@ Wire contract
   without one (waiting for a grant, or slower than real time), for wall-clock link-loss detectors.
 * Faults: ``hil_sim.server.faults`` on every link (vehicle-time loss/latency/outage; lockstep messages
   bypass them).
+* Signing: ``hil_sim.server.signing`` (PX4's MAV_SIGN_CFG) on every link's codec.
+
+Inside: the vehicle is :func:`hil_sim.px4.vehicle.px4_simulation` (physics flown by PX4's flight stack),
+its MAVLink face :class:`~hil_sim.px4.autopilot.Autopilot` (``autopilot=`` sets its identity, origin
+and parameters); the links are :mod:`hil_sim.server.links`.
 
 Embedding::
 
@@ -37,15 +42,15 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from aerocommon.transport import PtyTransport, Transport, UdpTransport, open_transport
 from aerocommon.transport.errors import LinkClosed
 from hil_sim.config.sim import SimConfig
 from hil_sim.px4.autopilot import Autopilot, AutopilotConfig
 from hil_sim.px4.timesync import CompanionClock
+from hil_sim.px4.vehicle import Px4Simulation, px4_simulation
+from hil_sim.server.camera_stream import CameraStreamServer
 from hil_sim.server.clock import SimClock
 from hil_sim.server.faults import LinkFaults
-from hil_sim.server.link_rate import LinkRateLimiter
-from hil_sim.server.links import LinkInfo, Outbox, drop_partial_frame, encode_limited
+from hil_sim.server.links import DEFAULT_LINKS, LinkInfo, Outbox, drop_partial_frame, encode_limited, open_links
 from hil_sim.server.signing import SimSigning
 from hil_sim.server.truth import truth_snapshot
 from mavlink_dialect import jamming_gripper as mav
@@ -54,9 +59,6 @@ from mavlink_dialect.codec import MAVLinkMessage
 __all__ = ["DEFAULT_LINKS", "LinkInfo", "SimServer"]
 
 log = logging.getLogger(__name__)
-
-# (bind port, send-to port) of PX4 SITL instance 0: the onboard/API link and the GCS link.
-DEFAULT_LINKS = ((14580, 14540), (18570, 14550))
 _AUTOPILOT_HZ = 100.0  # autopilot tick (commander + streams) rate, in vehicle time; the fastest stream is 100 Hz
 _BATCH_STEPS = 50  # physics steps between yields to the event loop
 
@@ -96,17 +98,14 @@ class SimServer:
         self._serial_pty = serial_pty
         self._camera_port = camera_port
         self._seed = seed
-        # A mission's sim: section may carry the autopilot settings (geodetic origin, params).
-        from_config = getattr(self.config, "autopilot", None)
-        self._ap_config = autopilot or (AutopilotConfig.model_validate(dict(from_config)) if isinstance(
-            from_config, dict) else from_config) or AutopilotConfig()
+        self._ap_config = autopilot or AutopilotConfig()
         self._unix_epoch_s = unix_epoch_s
         self.links: list[LinkInfo] = []
         self.outbox = Outbox()  # a grant's last telemetry waits for its echo: one datagram (issue 16)
         self.pty_device: str | None = None
-        self.camera: Any = None
+        self.camera: CameraStreamServer | None = None
         self.camera_frames = 0
-        self.sim: Any = None
+        self.sim: Px4Simulation | None = None  # from start() to aclose()
         self.autopilot: Autopilot | None = None
         self.companion = CompanionClock(self.config.companion_clock)  # camera stamps, TIMESYNC tests
         self.faults: LinkFaults[MAVLinkMessage, tuple[LinkInfo, bytes]] = LinkFaults(self.config.faults, seed=seed + 7919)
@@ -118,7 +117,7 @@ class SimServer:
         self._stopping = False
         self.handler_errors = 0
         self._last_hb_wall = 0.0
-        self._last_hb: Any = None  # the last vehicle-time HEARTBEAT (repeated on the wall clock in lockstep)
+        self._last_hb: MAVLinkMessage | None = None  # the last vehicle-time HEARTBEAT (repeated on the wall clock in lockstep)
         self._waiting = False  # lockstep: the loop waits for a grant
         self._wall_timer: asyncio.TimerHandle | None = None
 
@@ -133,19 +132,15 @@ class SimServer:
 
     async def start(self) -> None:
         """Build the simulation, open the links and the camera stream, start the loop."""
-        import time
-
-        from hil_sim.physics.simulation import Simulation
-
         # The EGL renderer plugin costs ~0.7 s to load: only when a camera stream can ask for frames.
-        self.sim = Simulation(self.config, seed=self._seed, egl=None if self._camera_port is not None else False)
+        self.sim = px4_simulation(self.config, seed=self._seed, egl=None if self._camera_port is not None else False)
         epoch = time.time() if self._unix_epoch_s is None else self._unix_epoch_s
         self.autopilot = Autopilot(self.sim, self._ap_config, unix_epoch_s=epoch)
         try:
-            await self._open_links()
+            self.links, self.pty_device = await open_links(
+                self._listen, serial_pty=self._serial_pty, signing=self.signing, system_id=self._ap_config.system_id,
+                data_rate_b_s=self.config.realism.link.data_rate_b_s)
             if self._camera_port is not None:
-                from hil_sim.server.camera_stream import CameraStreamServer
-
                 self.camera = CameraStreamServer(port=self._camera_port)
                 await self.camera.start()
         except BaseException:
@@ -154,32 +149,6 @@ class SimServer:
         for link in self.links:
             self._tasks.append(asyncio.create_task(self._reader(link), name=f"sim-rx-{link.name}"))
         self._tasks.append(asyncio.create_task(self._run(), name="sim-loop"))
-
-    async def _open_links(self) -> None:
-        sysid = self._ap_config.system_id
-        t: Transport
-        if not self._listen:
-            for bind, peer in DEFAULT_LINKS:
-                t = await UdpTransport.open(local=("0.0.0.0", bind), remote=("127.0.0.1", peer), follow_sender=True)
-                self.links.append(LinkInfo(f"udp bind :{bind} -> 127.0.0.1:{peer}", t, self.signing.codec(sysid), True))
-        for url in self._listen:
-            if url.startswith(("udpout:", "udpout://")):
-                from aerocommon.transport.url import parse_link_url
-
-                u = parse_link_url(url)
-                t = await UdpTransport.open(remote=(u.host, u.port), follow_sender=True)
-            else:
-                t = await open_transport(url)
-            self.links.append(LinkInfo(url, t, self.signing.codec(sysid), isinstance(t, UdpTransport)))
-        if self._serial_pty:
-            pty = await PtyTransport.open()
-            self.pty_device = pty.device
-            self.links.append(LinkInfo(f"serial pty {pty.device}", pty, self.signing.codec(sysid, trusted=True),
-                                       trusted=True))
-        rate = self.config.realism.link.data_rate_b_s
-        if rate is not None:
-            for link in self.links:
-                link.limiter = LinkRateLimiter(rate)
 
     async def aclose(self) -> None:
         """Stop the loop, close links, the camera stream and the simulation (idempotent)."""
@@ -210,6 +179,14 @@ class SimServer:
     async def wait_closed(self) -> None:
         """Wait until :meth:`aclose` ran (e.g. serve until cancelled)."""
         await self._closed.wait()
+
+    @property
+    def simulation(self) -> Px4Simulation:
+        """The running simulation (between :meth:`start` and :meth:`aclose`); RuntimeError otherwise."""
+        if self.sim is None:
+            msg = "SimServer: the simulation runs only between start() and aclose()"
+            raise RuntimeError(msg)
+        return self.sim
 
     @property
     def addresses(self) -> list[str]:
@@ -266,18 +243,21 @@ class SimServer:
                 self.faults.uplink(self.sim.t_s, msg)
         self._flush()
 
-    def _handle(self, msg: Any) -> None:
+    def _handle(self, msg: MAVLinkMessage) -> None:
         """One inbound message into the autopilot; a bug there must not take the link down."""
+        ap = self.autopilot
+        if ap is None:
+            return
         try:
-            self.autopilot.handle(msg)  # type: ignore[union-attr]
+            ap.handle(msg)
         except Exception:
             self.handler_errors += 1
             log.exception("simulator: error handling %s", msg.get_type())
-            self.autopilot.statustext(f"Internal error handling {msg.get_type()}")  # type: ignore[union-attr]
+            ap.statustext(f"Internal error handling {msg.get_type()}")
 
     # ---- outbound -----------------------------------------------------------------------------
 
-    def _flush(self, tail: Any = None, *, hold: bool = False) -> None:
+    def _flush(self, tail: MAVLinkMessage | None = None, *, hold: bool = False) -> None:
         """Send what the autopilot produced (through the link faults), then ``tail`` (the lockstep echo,
         which no fault delays), packed into as few writes as possible; ``hold``: written later (`Outbox`)."""
         ap = self.autopilot
@@ -285,10 +265,10 @@ class SimServer:
             return
         out = ap.drain()
         t = self.sim.t_s
-        for msg in out:
-            if msg.get_msgId() == 0:  # HEARTBEAT
+        for o in out:
+            if o.msg.get_msgId() == 0:  # HEARTBEAT
                 self._last_hb_wall = time.monotonic()
-                self._last_hb = msg
+                self._last_hb = o.msg
         intervals = ap.streams.interval_s
         for link in self.links:
             if link.limiter is not None:
@@ -297,14 +277,14 @@ class SimServer:
         if self.faults.passthrough:
             for link in self.links:
                 frames = pending[id(link)]
-                for msg in out:
-                    frame = encode_limited(link, msg, t, intervals)
+                for o in out:
+                    frame = encode_limited(link, o, t, intervals)
                     if frame is not None:
                         frames.append(frame)
         else:
-            for msg in out:
+            for o in out:
                 for link in self.links:
-                    frame = encode_limited(link, msg, t, intervals)
+                    frame = encode_limited(link, o, t, intervals)
                     if frame is not None:
                         self.faults.downlink(t, (link, frame))
             for item in self.faults.pop_downlink(t):
@@ -321,7 +301,7 @@ class SimServer:
     async def _run(self) -> None:
         loop = asyncio.get_running_loop()
         sim, ap, clock = self.sim, self.autopilot, self.clock
-        assert ap is not None
+        assert sim is not None and ap is not None  # start() built them before starting this task
         dt = sim.dt_s
         every = max(1, round(1.0 / (dt * _AUTOPILOT_HZ)))
         ap.tick()
@@ -389,23 +369,22 @@ class SimServer:
         if self.clock.lockstep and time.monotonic() - self._last_hb_wall >= 1.0:
             self._last_hb_wall = time.monotonic()
             msg = self._last_hb
-            if msg is None or self.faults.link_down(self.sim.t_s):
+            if msg is None or self.sim is None or self.faults.link_down(self.sim.t_s):
                 return  # (no loss draw: the fault RNG must not depend on the wall clock)
             for link in self.links:
                 link.transport.send(link.codec.encode(msg))
 
     async def _camera_tick(self) -> None:
-        cam = self.camera
-        if cam is None or not cam.wants_frames():
+        cam, sim = self.camera, self.sim
+        if cam is None or sim is None or not cam.wants_frames():
             return
-        t = self.sim.t_s
+        t = sim.t_s
         if t + 1e-9 < self._next_cam_t:
             return
-        rate = float(getattr(self.config.camera, "rate_hz", 15.0))
-        self._next_cam_t = max(self._next_cam_t + 1.0 / rate, t)
+        self._next_cam_t = max(self._next_cam_t + 1.0 / self.config.camera.rate_hz, t)
         if self.faults.camera_frame_lost():
             return
-        frame = self.sim.render_camera(t_us=self.companion.us(t))  # stamped by the companion's clock
+        frame = sim.render_camera(t_us=self.companion.us(t))  # stamped by the companion's clock
         if self.clock.lockstep:
             await cam.send(frame)  # lockstep: never drop (the run must not depend on machine speed)
         else:
@@ -413,7 +392,7 @@ class SimServer:
         self.camera_frames += 1
 
     def truth(self) -> dict[str, Any]:
-        """Simulator truth for judging a run, never on the wire (issue 12 item 7): `hil_sim.server.truth`."""
+        """Simulator truth for judging a run (a JSON row), never on the wire (issue 12 item 7): `hil_sim.server.truth`."""
         return truth_snapshot(self.sim, self.autopilot)
 
     @property

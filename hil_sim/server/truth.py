@@ -1,22 +1,21 @@
 """Simulator truth for judging a run: labelled, world ENU, never on the wire (issue 12 item 7).
 
-The composition root reads it (through `SimServer.truth()`) for the summary's simulator-truth
-figures. It includes what the autopilot reports instead (its estimate and the gripper's own beta),
-so a judge can see the difference.
+`SimServer.truth()` returns it as a JSON row (tests and tools judge a run with it; the composition
+root's summary reads the simulation itself). It includes what the autopilot reports instead (its
+estimate and the gripper's own beta), so a judge can see the difference.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-if TYPE_CHECKING:
-    from hil_sim.physics.simulation import Simulation
-    from hil_sim.px4.autopilot import Autopilot
+from hil_sim.px4.autopilot import Autopilot
+from hil_sim.px4.vehicle import Px4Simulation
 
 __all__ = ["truth_snapshot"]
 
 
-def truth_snapshot(sim: Simulation | None, ap: Autopilot | None) -> dict[str, Any]:
+def truth_snapshot(sim: Px4Simulation | None, ap: Autopilot | None) -> dict[str, Any]:
     """The simulation's true state next to what the autopilot reports; ``running: False`` before start."""
     if sim is None or ap is None:
         return {"source": "simulator truth", "running": False}
