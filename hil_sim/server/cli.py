@@ -1,13 +1,12 @@
 """``aerograsp sim [MISSION.yaml] [--listen URL] [--speed X | --lockstep] [--serial-pty]``: the simulator standalone.
 
 ``main(args, config=None)`` takes the parsed namespace (from the composition root ``gcs.composition``
-or :func:`build_parser` for ``python -m hil_sim``): ``mission: Path | None``, ``listen: str | list[str] |
-None``, ``speed: float | None``, ``lockstep: bool``, ``serial_pty: bool`` and optionally ``seed: int``
-and ``camera_port: int``. ``config`` is the world when the caller resolved it (``aerograsp sim
-MISSION.yaml``: the mission checked as a whole, the same world ``aerograsp run`` builds); without it
-the simulator reads the file's ``sim:`` section itself (:func:`load_sim_config`). It prints where it
-listens, then serves until interrupted.
-Exit codes: 0 after Ctrl-C / SIGTERM, 2 bad input (mission file, URL), 3 a port cannot be opened.
+or :func:`build_parser` for ``python -m hil_sim``) and turns it into :class:`SimOptions` once, at the
+top; everything below reads the typed options. ``config`` is the world when the caller resolved it
+(``aerograsp sim MISSION.yaml``: the mission checked as a whole, the same world ``aerograsp run``
+builds); without it the simulator reads the file's ``sim:`` section itself (:func:`load_sim_config`).
+It prints where it listens, then serves until interrupted.
+Exit codes: 0 after Ctrl-C / SIGTERM, 2 bad input (mission file, URL, signing key), 3 a port cannot be opened.
 """
 
 from __future__ import annotations
@@ -17,16 +16,53 @@ import asyncio
 import contextlib
 import signal
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 from pydantic import ValidationError
 
+from aerocommon.constants import ExitCode
 from aerocommon.safe_yaml import check_values, load_yaml_file
 from hil_sim.config.sim import SimConfig
 
-__all__ = ["build_parser", "load_sim_config", "main"]
+__all__ = ["SimOptions", "build_parser", "load_sim_config", "main"]
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_LINK = 0, 2, 3
+EXIT_OK, EXIT_BAD_INPUT, EXIT_LINK = int(ExitCode.OK), int(ExitCode.BAD_INPUT), int(ExitCode.LINK)
+DEFAULT_CAMERA_PORT = 5601
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """The options of one standalone simulator (``aerograsp sim`` / ``python -m hil_sim``)."""
+
+    mission: Path | None = None           # the world's mission file (None: an empty world)
+    listen: tuple[str, ...] = ()          # link URLs replacing PX4 SITL's default UDP pair
+    speed: float = 1.0                    # X times real time (math.inf: unthrottled)
+    lockstep: bool = False                # advance only on UG_SIM_LOCKSTEP grants
+    serial_pty: bool = False              # also expose MAVLink on a pseudo-terminal
+    camera_port: int | None = DEFAULT_CAMERA_PORT  # camera stream TCP port (0: any free one)
+    seed: int = 0                         # noise and fault seed
+    signing_key: Path | None = None       # MAVLink 2 signing key file
+    require_signing: bool = False         # refuse unsigned traffic on every link
+
+    @classmethod
+    def from_namespace(cls, ns: argparse.Namespace) -> SimOptions:
+        """The parsed command line as options: the one reading of argparse (absent values keep their defaults;
+        ``aerograsp sim`` has no --camera-port, ``python -m hil_sim`` has)."""
+        given = vars(ns)
+        mission, listen, key = given.get("mission"), given.get("listen") or (), given.get("signing_key")
+        camera_port = given.get("camera_port", DEFAULT_CAMERA_PORT)
+        return cls(
+            mission=None if mission is None else Path(mission),
+            listen=(listen,) if isinstance(listen, str) else tuple(listen),
+            speed=float(given.get("speed") or 1.0),
+            lockstep=bool(given.get("lockstep", False)),
+            serial_pty=bool(given.get("serial_pty", False)),
+            camera_port=None if camera_port is None else int(camera_port),
+            seed=int(given.get("seed") or 0),
+            signing_key=None if key is None else Path(key),
+            require_signing=bool(given.get("require_signing", False)),
+        )
 
 
 def load_sim_config(mission: Path | None) -> SimConfig:
@@ -59,34 +95,24 @@ def load_sim_config(mission: Path | None) -> SimConfig:
         raise ValueError(f"{mission}: $.sim{where}: {err['msg']} (got {err.get('input')!r})") from None
 
 
-async def _serve(args: argparse.Namespace, config: SimConfig) -> int:
+async def _serve(opts: SimOptions, config: SimConfig) -> int:
     from hil_sim.server.server import SimServer
-    from hil_sim.server.signing import signing_from_args
+    from hil_sim.server.signing import signing_from_options
     from mavlink_dialect.codec import SigningKeyError
 
     try:
-        signing = signing_from_args(args)
+        signing = signing_from_options(opts.signing_key, opts.require_signing)
     except SigningKeyError as exc:
         print(f"aerograsp sim: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    listen = getattr(args, "listen", None)
-    speed = getattr(args, "speed", None) or 1.0
-    server = SimServer(
-        config,
-        listen=listen,
-        speed=speed,
-        lockstep=bool(getattr(args, "lockstep", False)),
-        serial_pty=bool(getattr(args, "serial_pty", False)),
-        camera_port=getattr(args, "camera_port", 5601),
-        seed=int(getattr(args, "seed", 0) or 0),
-        signing=signing,
-    )
+    server = SimServer(config, listen=opts.listen, speed=opts.speed, lockstep=opts.lockstep,
+                       serial_pty=opts.serial_pty, camera_port=opts.camera_port, seed=opts.seed, signing=signing)
     try:
         await server.start()
     except (OSError, ValueError) as exc:
         print(f"aerograsp sim: cannot open the simulator's links: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT if isinstance(exc, ValueError) and not isinstance(exc, OSError) else EXIT_LINK
-    clock = "lockstep (waiting for UG_SIM_LOCKSTEP grants)" if server.clock.lockstep else f"real time x {speed:g}"
+    clock = "lockstep (waiting for UG_SIM_LOCKSTEP grants)" if server.clock.lockstep else f"real time x {opts.speed:g}"
     print(f"aerograsp sim: MAVLink system 1 (PX4 emulation), clock {clock}", flush=True)
     for addr in server.addresses:
         print(f"  {addr}", flush=True)
@@ -104,19 +130,21 @@ async def _serve(args: argparse.Namespace, config: SimConfig) -> int:
     return EXIT_OK
 
 
-def main(args: argparse.Namespace, config: SimConfig | None = None) -> int:
+def main(args: argparse.Namespace | SimOptions, config: SimConfig | None = None) -> int:
     """Run the simulator standalone until interrupted; return the exit code.
 
-    `config`: the world, if the caller resolved it; otherwise read from ``args.mission``.
+    `args`: the parsed command line (converted to :class:`SimOptions` here) or the options.
+    `config`: the world, if the caller resolved it; otherwise read from the options' mission file.
     """
+    opts = args if isinstance(args, SimOptions) else SimOptions.from_namespace(args)
     if config is None:
         try:
-            config = load_sim_config(getattr(args, "mission", None))
+            config = load_sim_config(opts.mission)
         except ValueError as exc:
             print(f"aerograsp sim: {exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
     try:
-        return asyncio.run(_serve(args, config))
+        return asyncio.run(_serve(opts, config))
     except KeyboardInterrupt:
         return EXIT_OK
 

@@ -16,14 +16,17 @@ trusted link. Here the serial pty stands for USB; `SimSigning` builds each link'
 
 from __future__ import annotations
 
+import argparse
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from pathlib import Path
+from typing import Protocol
 
-from mavlink_dialect.codec import MavCodec
+from mavlink_dialect import jamming_gripper as mav
+from mavlink_dialect.codec import MavCodec, load_signing_key
 
-__all__ = ["SIGN_ALWAYS", "SIGN_NON_USB", "SIGN_OFF", "SimSigning"]
+__all__ = ["SIGN_ALWAYS", "SIGN_NON_USB", "SIGN_OFF", "SimSigning", "signing_from_args", "signing_from_options"]
 
 SIGN_OFF, SIGN_NON_USB, SIGN_ALWAYS = 0, 1, 2  # MAV_SIGN_CFG values
 _REPORT_EVERY_S = 1.0  # wall time between STATUSTEXTs about rejected frames, per link
@@ -32,6 +35,7 @@ _REPORT_EVERY_S = 1.0  # wall time between STATUSTEXTs about rejected frames, pe
 class _Link(Protocol):
     name: str
     codec: MavCodec
+    trusted: bool  # the serial pty stands for USB
 
 
 @dataclass(slots=True)
@@ -100,13 +104,12 @@ class SimSigning:
         seen.pending_unsigned = seen.pending_bad = 0
         seen.reported_at = now
 
-    def setup_signing(self, msg: Any, link: _Link, links: Sequence[Any], system_id: int,
-                      statustext: Callable[[str], None]) -> bool:
+    def setup_signing(self, msg: mav.MAVLink_setup_signing_message, link: _Link, links: Sequence[_Link],
+                      system_id: int, statustext: Callable[[str], None]) -> bool:
         """Handle SETUP_SIGNING from `link`; True when the new key was installed on every link."""
         if msg.target_system not in (0, system_id):
             return False
-        trusted = bool(getattr(link, "trusted", False))
-        if self.active and not trusted:
+        if self.active and not link.trusted:
             statustext("Signing: SETUP_SIGNING refused (untrusted link)")
             return False
         key = bytes(msg.secret_key)
@@ -114,7 +117,7 @@ class SimSigning:
         for other in links:
             old = other.codec
             self._carry(old)
-            other.codec = self.codec(system_id, trusted=bool(getattr(other, "trusted", False)))
+            other.codec = self.codec(system_id, trusted=other.trusted)
             if self.active:
                 # the sender's initial timestamp: nothing older is accepted (replays of earlier traffic)
                 other.codec.mav.signing.timestamp = max(other.codec.mav.signing.timestamp,
@@ -129,12 +132,17 @@ class SimSigning:
         self.rejected_bad_signature += max(old.stats.bad_signature - seen.bad, 0)
 
 
-def signing_from_args(args: Any) -> SimSigning:
-    """`aerograsp sim --signing-key FILE [--require-signing]`: MAV_SIGN_CFG 1 with a key (signed traffic
-    required except on the serial pty, which stands for USB), 2 with --require-signing; no key: off
-    until SETUP_SIGNING provisions one. Raises `SigningKeyError` (bad or unsafe key file)."""
-    from mavlink_dialect.codec import load_signing_key
+def signing_from_options(key_path: Path | None, require: bool) -> SimSigning:
+    """`--signing-key FILE [--require-signing]`: MAV_SIGN_CFG 1 with a key (signed traffic required except
+    on the serial pty, which stands for USB), 2 with ``require``; no key: off until SETUP_SIGNING
+    provisions one. Raises `SigningKeyError` (bad or unsafe key file)."""
+    key = None if key_path is None else load_signing_key(key_path)
+    return SimSigning(key=key, mode=SIGN_ALWAYS if require else SIGN_NON_USB)
 
-    path = getattr(args, "signing_key", None)
-    key = None if path is None else load_signing_key(path)
-    return SimSigning(key=key, mode=SIGN_ALWAYS if getattr(args, "require_signing", False) else SIGN_NON_USB)
+
+def signing_from_args(args: argparse.Namespace) -> SimSigning:
+    """`signing_from_options` of a parsed `aerograsp sim` / `aerograsp run` namespace (its ``signing_key``
+    and ``require_signing``, absent ones meaning no key / not required)."""
+    ns = vars(args)
+    key_path = ns.get("signing_key")
+    return signing_from_options(None if key_path is None else Path(key_path), bool(ns.get("require_signing", False)))
