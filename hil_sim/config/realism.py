@@ -180,7 +180,7 @@ class RealismConfig(BaseModel):
     pilot: PilotRealism = Field(default_factory=PilotRealism, description="item 5, pilot and failsafes")
     params: dict[str, float] = Field(
         default_factory=dict, description="the vehicle's parameter file (PX4 names, e.g. {NAV_DLL_ACT: 2}) over "
-        "PX4's defaults; sim.autopilot params still override; default none")
+        "PX4's defaults; AutopilotConfig.params (given by code) still override; default none")
 
     @model_validator(mode="before")
     @classmethod
@@ -205,7 +205,7 @@ class RealismConfig(BaseModel):
         return out
 
 
-_PX4: dict[str, dict[str, Any]] = {
+_PX4: dict[str, dict[str, object]] = {
     "frames": {"boot_relative": True},
     "estimator": {"pos_noise_std_m": 0.02, "pos_bias_std_m": 0.03, "vel_noise_std_m_s": 0.03,
                   "vel_bias_std_m_s": 0.01, "att_noise_std_rad": 0.005, "att_bias_std_rad": 0.005,
@@ -215,7 +215,7 @@ _PX4: dict[str, dict[str, Any]] = {
     "gripper": {"estimated_beta": True, "tau_error_fraction": 0.2},
     "pilot": {"enabled": True, "rc_present": True},
 }
-PRESETS: dict[str, dict[str, dict[str, Any]]] = {
+PRESETS: dict[str, dict[str, dict[str, object]]] = {  # preset -> section -> field -> value
     "ideal": {},
     "px4": _PX4,
     "px4_gps": {**_PX4, "estimator": {**_PX4["estimator"], "pos_noise_std_m": 0.3, "pos_bias_std_m": 1.5,

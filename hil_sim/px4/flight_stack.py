@@ -4,7 +4,8 @@ Theory of operation
 -------------------
 ``FlightStack.update(t_s, pos, vel, q, rates)`` runs one control tick on explicit time and state (world
 ENU, body FLU, quaternion wxyz) and returns per-rotor thrust commands [N] for the airframe (or ``None``
-when disarmed: motors off). The commander (hil_sim's autopilot) chooses the setpoint with
+when disarmed: motors off): it is the :class:`~hil_sim.physics.simulation.Controller` the physics
+steps (``hil_sim.px4.vehicle`` injects it). The autopilot hands it the commander's setpoint with
 ``set_setpoint``:
 
 * ``TrajectorySetpoint``: PX4's ``trajectory_setpoint`` semantics per axis. A finite position is
@@ -14,8 +15,9 @@ when disarmed: motors off). The commander (hil_sim's autopilot) chooses the setp
   to the MPC_*_VEL_MAX limits. The velocity PI output is an acceleration turned into a thrust vector
   with the hover thrust (as PX4's ``PositionControl``), with the tilt limit.
 * ``AttitudeSetpoint``: quaternion + normalised collective thrust in [0, 1], as PX4 maps
-  SET_ATTITUDE_TARGET: ``thrust_n = thrust_norm * max_total_thrust`` (linear), so the hover thrust
-  ``hover_thrust`` (MPC_THR_HOVER) gives zero vertical acceleration.
+  SET_ATTITUDE_TARGET: ``thrust_n = thrust_norm * max_total_thrust`` (linear; with ``thrust_curve`` set,
+  the realism's thrust model, through it), so the hover thrust ``hover_thrust`` (MPC_THR_HOVER) gives
+  zero vertical acceleration.
 * ``IdleSetpoint``: armed, rotors at idle.
 
 Velocity responses are close to first order (Table 1) because the velocity P gain dominates and the
@@ -142,7 +144,7 @@ class FlightStack:
         self.max_total_thrust_n = vehicle.max_total_thrust_n
         true_hover = vehicle.mass_kg * gravity_m_s2 / self.max_total_thrust_n
         self.hover_thrust: float = params.hover_thrust if params.hover_thrust is not None else true_hover
-        # Delivered thrust fraction for a normalised thrust (None: linear). hil_sim.px4.realism sets PX4's
+        # Delivered thrust fraction for a normalised thrust (None: linear). hil_sim.px4.realism_layer sets PX4's
         # THR_MDL_FAC inverse over the rotor's true curve here.
         self.thrust_curve: Callable[[float], float] | None = None
         self.armed = False

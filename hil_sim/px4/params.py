@@ -1,7 +1,7 @@
 """The parameters the simulated autopilot honours: PX4's names, types, defaults and ranges.
 
-The autopilot face serves them over the parameter protocol (PARAM_REQUEST_READ/LIST, PARAM_SET) and
-the commander reads them; defaults are PX4's (shared/reference/px4-mavlink-facts.md) unless the doc
+``hil_sim.px4.param_protocol`` serves them over the parameter protocol (PARAM_REQUEST_READ/LIST,
+PARAM_SET) and the commander reads them; defaults are PX4's (shared/reference/px4-mavlink-facts.md) unless the doc
 string says otherwise.
 """
 

@@ -9,7 +9,7 @@ passes either way, including frames that were in flight. The simulator's own loc
 messages bypass the faults (they are not part of the vehicle's link).
 
 The sensor faults of ``FaultsConfig``/``SimConfig`` are wired elsewhere: wind and load-cell noise/bias
-live in the Simulation, camera dropouts are drawn here (:meth:`camera_frame_lost`) by the server's
+live in the physics (``hil_sim.physics.wind``, ``hil_sim.physics.sensors``), camera dropouts are drawn here (:meth:`camera_frame_lost`) by the server's
 camera loop.
 """
 
