@@ -33,9 +33,9 @@ class TestEglShadowMapSwitch:
         spec = importlib.util.find_spec("eglRenderer")
         assert spec is not None and spec.origin is not None
         # Idempotent: the flag is already 0 after load_egl_plugin, and reads back as a valid flag.
-        assert camera._disable_egl_shadow_map(spec.origin) is True
+        assert camera.disable_egl_shadow_map(spec.origin) is True
 
     def test_that_a_library_without_the_flag_is_left_alone(self, tmp_path) -> None:
         fake = tmp_path / "not_elf.so"
         fake.write_bytes(b"this is not an ELF file")
-        assert camera._disable_egl_shadow_map(str(fake)) is False
+        assert camera.disable_egl_shadow_map(str(fake)) is False

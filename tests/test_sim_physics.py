@@ -19,7 +19,7 @@ from hil_sim.config.sim import (
     WindConfig,
     WorldConfig,
 )
-from hil_sim.physics.airframe import Airframe, Mixer, _allocation
+from hil_sim.physics.airframe import Airframe, Mixer, allocation_matrix
 from hil_sim.physics.sensors import LoadCell
 from hil_sim.px4.flight_stack import AttitudeSetpoint, TrajectorySetpoint
 from hil_sim.px4.vehicle import Px4Simulation, px4_simulation
@@ -102,14 +102,14 @@ class TestMixer:
     def test_that_the_mixer_reproduces_an_unsaturated_wrench(self) -> None:
         params = VehicleParams()
         rotor = Mixer(params).mix(18.0, (0.3, -0.2, 0.05))
-        wrench = _allocation(params) @ np.array(rotor)
+        wrench = allocation_matrix(params) @ np.array(rotor)
         assert wrench == pytest.approx([18.0, 0.3, -0.2, 0.05], abs=1e-9)
 
     def test_that_saturation_sacrifices_yaw_before_roll(self) -> None:
         params = VehicleParams()
         mixer = Mixer(params)
         rotor = mixer.mix(30.0, (0.5, 0.0, 1.0))
-        wrench = _allocation(params) @ np.array(rotor)
+        wrench = allocation_matrix(params) @ np.array(rotor)
         assert max(rotor) <= mixer.max_rotor_thrust_n + 1e-9
         assert wrench[1] == pytest.approx(0.5, abs=1e-6)
         assert abs(wrench[3]) < 1.0

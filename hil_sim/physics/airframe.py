@@ -12,10 +12,11 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 
 from hil_sim.config.sim import VehicleParams
 
-__all__ = ["Mixer", "Airframe", "rotor_layout"]
+__all__ = ["Airframe", "Mixer", "allocation_matrix", "rotor_layout"]
 
 
 def rotor_layout(params: VehicleParams) -> tuple[list[tuple[float, float]], list[int]]:
@@ -29,7 +30,7 @@ def rotor_layout(params: VehicleParams) -> tuple[list[tuple[float, float]], list
     return positions, spins
 
 
-def _allocation(params: VehicleParams) -> np.ndarray:
+def allocation_matrix(params: VehicleParams) -> NDArray[np.float64]:
     """4 x n matrix mapping rotor thrusts [N] to (collective thrust, tau_x, tau_y, tau_z) in FLU."""
     positions, spins = rotor_layout(params)
     a = np.zeros((4, params.rotor_count))
@@ -49,7 +50,7 @@ class Mixer:
         self._n = params.rotor_count
         self.max_rotor_thrust_n = params.k_thrust_n_s2 * params.max_rotor_speed_rad_s**2
         self.idle_rotor_thrust_n = params.idle_thrust_fraction * self.max_rotor_thrust_n
-        b = np.linalg.pinv(_allocation(params))  # n x 4
+        b = np.linalg.pinv(allocation_matrix(params))  # n x 4
         self._b_rp = [(float(b[i, 1]), float(b[i, 2])) for i in range(self._n)]
         self._b_yaw = [float(b[i, 3]) for i in range(self._n)]
 

@@ -48,7 +48,8 @@ from aerocommon.camera.config import CameraConfig
 from aerocommon.camera.wire import CameraFrame, Intrinsics
 from aerocommon.frames import camera_to_body_rotation, quat_to_rotation
 
-__all__ = ["CameraFrame", "CameraRenderer", "camera_pose_world", "load_egl_plugin", "unload_egl_plugin"]
+__all__ = ["CameraFrame", "CameraRenderer", "camera_pose_world", "disable_egl_shadow_map", "load_egl_plugin",
+           "unload_egl_plugin"]
 
 log = logging.getLogger(__name__)
 
@@ -102,7 +103,7 @@ def load_egl_plugin(client_id: int) -> bool:
     if plugin_id < 0:
         return False
     _EGL_CLIENTS.add(client_id)
-    _disable_egl_shadow_map(filename)
+    disable_egl_shadow_map(filename)
     return True
 
 
@@ -136,7 +137,7 @@ def _elf_symbols(filename: str, names: tuple[str, ...]) -> dict[str, tuple[int, 
     return found
 
 
-def _disable_egl_shadow_map(filename: str) -> bool:
+def disable_egl_shadow_map(filename: str) -> bool:
     """Clear the loaded eglRenderer plugin's `useShadowMap` flag (see the module docstring)."""
     try:
         syms = _elf_symbols(filename, ("useShadowMap", "PyInit_eglRenderer"))

@@ -37,13 +37,13 @@ from aerocommon.px4 import Px4Mode
 from hil_sim.px4.autopilot_config import AutopilotConfig
 from hil_sim.px4.commander import FORCE_MAGIC, Commander, CommanderInput, CommandOutcome
 from hil_sim.px4.failsafe import FAILSAFE_PARAMS, Failsafes
-from hil_sim.px4.flight_stack import Setpoint
 from hil_sim.px4.gripper_commands import GripperCommands
 from hil_sim.px4.outbox import SEV_CRITICAL, SEV_INFO, SEV_WARNING, MessageQueue, Outgoing
 from hil_sim.px4.param_protocol import ParamProtocol
 from hil_sim.px4.params import PARAM_SPECS, ParamSpec
 from hil_sim.px4.realism_layer import AutopilotRealism
 from hil_sim.px4.setpoint_decoding import SetpointRejected, convert_attitude_target, convert_position_target
+from hil_sim.px4.setpoints import Setpoint
 from hil_sim.px4.snapshot import AutopilotState, VehicleSnapshot, snapshot_of
 from hil_sim.px4.streams import StreamBuilder, TelemetrySources
 from hil_sim.px4.timesync import timesync_answer

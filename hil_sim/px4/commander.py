@@ -43,9 +43,9 @@ from numpy.typing import NDArray
 
 from aerocommon.px4 import Px4Mode  # the one PX4 mode table
 from aerocommon.types import Vec3
-from hil_sim.px4.flight_stack import IdleSetpoint, Setpoint
 from hil_sim.px4.navigator import HOLD_ON_ENTRY, Navigator
 from hil_sim.px4.params import PARAM_SPECS, READ_ONLY, SPEC_BY_NAME
+from hil_sim.px4.setpoints import IdleSetpoint, Setpoint
 
 __all__ = [
     "FORCE_MAGIC",

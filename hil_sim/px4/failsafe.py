@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from aerocommon.px4 import Px4Mode
 from hil_sim.config.realism import PilotRealism
 from hil_sim.px4.commander import Commander
-from hil_sim.px4.flight_stack import TrajectorySetpoint
+from hil_sim.px4.setpoints import TrajectorySetpoint
 
 __all__ = ["DLL_ACTIONS", "FAILSAFE_PARAMS", "Failsafes", "RCL_ACTIONS"]
 

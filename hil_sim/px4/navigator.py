@@ -17,7 +17,7 @@ import numpy as np
 
 from aerocommon.px4 import Px4Mode
 from aerocommon.types import Vec3
-from hil_sim.px4.flight_stack import IdleSetpoint, Setpoint, TrajectorySetpoint
+from hil_sim.px4.setpoints import IdleSetpoint, Setpoint, TrajectorySetpoint
 
 __all__ = ["HOLD_ON_ENTRY", "Hold", "ModeInput", "Navigator"]
 

@@ -19,7 +19,6 @@ from dataclasses import replace
 
 from aerocommon.types import Vec3
 from hil_sim.config.realism import RealismConfig
-from hil_sim.px4.flight_stack import Setpoint, TrajectorySetpoint
 from hil_sim.px4.realism import (
     EstimatorModel,
     GripperBetaEstimate,
@@ -27,6 +26,7 @@ from hil_sim.px4.realism import (
     hover_thrust_for,
     thrust_fraction,
 )
+from hil_sim.px4.setpoints import Setpoint, TrajectorySetpoint
 from hil_sim.px4.snapshot import VehicleSnapshot
 from hil_sim.px4.vehicle import Px4Simulation
 

@@ -14,7 +14,7 @@ import math
 
 from aerocommon.frames import ned_to_enu, quat_ned_frd_to_enu_flu, yaw_enu_to_ned, yaw_ned_to_enu
 from aerocommon.types import Vec3
-from hil_sim.px4.flight_stack import AttitudeSetpoint, TrajectorySetpoint
+from hil_sim.px4.setpoints import AttitudeSetpoint, TrajectorySetpoint
 from mavlink_dialect import jamming_gripper as mav
 
 __all__ = [

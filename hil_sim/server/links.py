@@ -2,7 +2,8 @@
 
 `hil_sim.server.server` owns the loop; this is the wire below it: `open_links` opens PX4 SITL's default
 UDP pair or the given URLs (plus a pty), a `LinkInfo` per transport, whole frames packed into as few
-writes as possible (`Outbox`), and the per-link rate limiter's decision made before encoding.
+writes as possible (`Outbox`), the per-link rate limiter's decision made before encoding, and the link
+faults on the way out (`encode_for_links`).
 """
 
 from __future__ import annotations
@@ -15,13 +16,14 @@ from aerocommon.transport import PtyTransport, Transport, UdpTransport, open_tra
 from aerocommon.transport.packing import pack_frames
 from aerocommon.transport.url import parse_link_url
 from hil_sim.px4.outbox import Outgoing
+from hil_sim.server.faults import LinkFaults
 from hil_sim.server.link_rate import LinkRateLimiter
 from hil_sim.server.signing import SimSigning
 from mavlink_dialect import jamming_gripper as mav
-from mavlink_dialect.codec import MavCodec
+from mavlink_dialect.codec import MavCodec, MAVLinkMessage
 
-__all__ = ["DEFAULT_LINKS", "LinkInfo", "Outbox", "drop_partial_frame", "encode_limited", "open_links",
-           "send_packed"]
+__all__ = ["DEFAULT_LINKS", "LinkInfo", "Outbox", "drop_partial_frame", "encode_for_links", "encode_limited",
+           "open_links", "send_packed"]
 
 # (bind port, send-to port) of PX4 SITL instance 0: the onboard/API link and the GCS link.
 DEFAULT_LINKS = ((14580, 14540), (18570, 14550))
@@ -148,3 +150,32 @@ def encode_limited(link: LinkInfo, out: Outgoing, t: float, intervals: dict[int,
     frame = link.codec.encode(msg)
     lim.record(msg_id, len(frame))
     return frame
+
+
+def encode_for_links(links: Sequence[LinkInfo], out: Sequence[Outgoing], t: float, intervals: dict[int, float],
+                     faults: LinkFaults[MAVLinkMessage, tuple[LinkInfo, bytes]]) -> dict[int, list[bytes]]:
+    """Each link's frames due now (by ``id(link)``): ``out`` through its rate limiter, then the link faults.
+
+    Every message is encoded on every link at ``t`` (sequence numbers and limiter decisions as they happen);
+    with faults configured, frames wait in ``faults``' downlink queue and what is due comes out.
+    """
+    for link in links:
+        if link.limiter is not None:
+            link.limiter.update_rate_mult(t, intervals)
+    pending: dict[int, list[bytes]] = {id(link): [] for link in links}
+    if faults.passthrough:
+        for link in links:
+            frames = pending[id(link)]
+            for o in out:
+                frame = encode_limited(link, o, t, intervals)
+                if frame is not None:
+                    frames.append(frame)
+        return pending
+    for o in out:
+        for link in links:
+            frame = encode_limited(link, o, t, intervals)
+            if frame is not None:
+                faults.downlink(t, (link, frame))
+    for link, frame in faults.pop_downlink(t):
+        pending[id(link)].append(frame)
+    return pending

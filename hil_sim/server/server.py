@@ -2,7 +2,8 @@
 
 Wire contract
 -------------
-* MAVLink 2, aerograsp dialect (common.xml + jamming_gripper.xml), system 1, component 1.
+* MAVLink 2, aerograsp dialect (common.xml + jamming_gripper.xml), system 1 (``AutopilotConfig.system_id``),
+  component 1.
 * Default links, as PX4 SITL: UDP bound on **14580** sending to **127.0.0.1:14540** (offboard
   API: ``udpin://0.0.0.0:14540`` connects exactly as to PX4 SITL) and UDP bound on **18570**
   sending to **127.0.0.1:14550** (GCS, QGroundControl). Both also answer the latest sender, so
@@ -50,7 +51,7 @@ from hil_sim.px4.vehicle import Px4Simulation, px4_simulation
 from hil_sim.server.camera_stream import CameraStreamServer
 from hil_sim.server.clock import SimClock
 from hil_sim.server.faults import LinkFaults
-from hil_sim.server.links import DEFAULT_LINKS, LinkInfo, Outbox, drop_partial_frame, encode_limited, open_links
+from hil_sim.server.links import DEFAULT_LINKS, LinkInfo, Outbox, drop_partial_frame, encode_for_links, open_links
 from hil_sim.server.signing import SimSigning
 from hil_sim.server.truth import truth_snapshot
 from mavlink_dialect import jamming_gripper as mav
@@ -269,27 +270,7 @@ class SimServer:
             if o.msg.get_msgId() == 0:  # HEARTBEAT
                 self._last_hb_wall = time.monotonic()
                 self._last_hb = o.msg
-        intervals = ap.streams.interval_s
-        for link in self.links:
-            if link.limiter is not None:
-                link.limiter.update_rate_mult(t, intervals)
-        pending: dict[int, list[bytes]] = {id(link): [] for link in self.links}
-        if self.faults.passthrough:
-            for link in self.links:
-                frames = pending[id(link)]
-                for o in out:
-                    frame = encode_limited(link, o, t, intervals)
-                    if frame is not None:
-                        frames.append(frame)
-        else:
-            for o in out:
-                for link in self.links:
-                    frame = encode_limited(link, o, t, intervals)
-                    if frame is not None:
-                        self.faults.downlink(t, (link, frame))
-            for item in self.faults.pop_downlink(t):
-                link, frame = item
-                pending[id(link)].append(frame)
+        pending = encode_for_links(self.links, out, t, ap.streams.interval_s, self.faults)
         for link in self.links:
             frames = pending[id(link)]
             if tail is not None:
