@@ -10,8 +10,7 @@ second for the same text, MAVLink 2 chunks beyond 50 bytes).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 from mavlink_dialect import jamming_gripper as mav
 from mavlink_dialect.codec import MAVLinkMessage
@@ -34,8 +33,7 @@ class Outbox(Protocol):
         """Send a STATUSTEXT (rate-limited per text)."""
 
 
-@dataclass(frozen=True, slots=True)
-class Outgoing:
+class Outgoing(NamedTuple):  # a tuple: built for every message on the 100 Hz path
     """One queued message and whether it is a stream emission (else a reply, always sent)."""
 
     msg: MAVLinkMessage
