@@ -10,7 +10,7 @@ snapshot (world ENU, from the simulation). It never touches sockets or clocks. T
   each returns a :class:`CommandOutcome` with the MAV_RESULT PX4 would send and, on denial, the
   STATUSTEXT reason (PX4 answers TEMPORARILY_REJECTED for a denied transition, see
   shared/reference/px4-mavlink-facts.md §1.3);
-* :meth:`offboard_setpoint` with an already decoded ENU setpoint (a ``hil_sim.px4.flight_stack``
+* :meth:`offboard_setpoint` with an already decoded ENU setpoint (a ``hil_sim.px4.setpoints``
   setpoint; the MAVLink decoding lives in ``hil_sim.px4.setpoint_decoding``). Every accepted setpoint
   is the "offboard heartbeat" (§1.4);
 * :meth:`update` once per control tick: runs the mode logic (touchdown -> idle -> auto-disarm after

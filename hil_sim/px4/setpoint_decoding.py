@@ -2,7 +2,7 @@
 
 The inbound half of the simulator's MAVLink boundary (the outbound half is
 ``hil_sim.px4.streams``): NED/FRD on the wire becomes world ENU / body FLU here, through
-``aerocommon.frames``, and the result is a :mod:`hil_sim.px4.flight_stack` setpoint that the
+``aerocommon.frames``, and the result is a :mod:`hil_sim.px4.setpoints` setpoint that the
 :class:`~hil_sim.px4.commander.Commander` admits and the flight stack tracks. Decoding honours the
 type_mask and frames as PX4's ``mavlink_receiver`` does and rejects (never clamps) what PX4 would
 refuse, with the STATUSTEXT text as the exception message.
