@@ -4,8 +4,9 @@ Theory of operation
 -------------------
 ``FlightStack.update(t_s, pos, vel, q, rates)`` runs one control tick on explicit time and state (world
 ENU, body FLU, quaternion wxyz) and returns per-rotor thrust commands [N] for the airframe (or ``None``
-when disarmed: motors off). The commander (hil_sim's autopilot) chooses the setpoint with
-``set_setpoint``:
+when disarmed: motors off): it is the :class:`~hil_sim.physics.simulation.Controller` the physics
+steps (``hil_sim.px4.vehicle`` injects it). The autopilot hands it the commander's setpoint with
+``set_setpoint`` (the types are :mod:`hil_sim.px4.setpoints`, re-exported here):
 
 * ``TrajectorySetpoint``: PX4's ``trajectory_setpoint`` semantics per axis. A finite position is
   tracked (P, with the finite velocity as feed-forward); otherwise a finite velocity is tracked;
@@ -14,8 +15,9 @@ when disarmed: motors off). The commander (hil_sim's autopilot) chooses the setp
   to the MPC_*_VEL_MAX limits. The velocity PI output is an acceleration turned into a thrust vector
   with the hover thrust (as PX4's ``PositionControl``), with the tilt limit.
 * ``AttitudeSetpoint``: quaternion + normalised collective thrust in [0, 1], as PX4 maps
-  SET_ATTITUDE_TARGET: ``thrust_n = thrust_norm * max_total_thrust`` (linear), so the hover thrust
-  ``hover_thrust`` (MPC_THR_HOVER) gives zero vertical acceleration.
+  SET_ATTITUDE_TARGET: ``thrust_n = thrust_norm * max_total_thrust`` (linear; with ``thrust_curve`` set,
+  the realism's thrust model, through it), so the hover thrust ``hover_thrust`` (MPC_THR_HOVER) gives
+  zero vertical acceleration.
 * ``IdleSetpoint``: armed, rotors at idle.
 
 Velocity responses are close to first order (Table 1) because the velocity P gain dominates and the
@@ -32,81 +34,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 
 from aerocommon.types import Vec3
 from hil_sim.config.sim import FlightStackParams, VehicleParams
 from hil_sim.physics.airframe import Mixer
+from hil_sim.px4.setpoints import AttitudeSetpoint, IdleSetpoint, Setpoint, TrajectorySetpoint  # re-exported
 
-__all__ = ["TrajectorySetpoint", "AttitudeSetpoint", "IdleSetpoint", "Setpoint", "FlightStack"]
-
-_NAN = float("nan")
-
-
-def _finite3(v: Vec3, what: str) -> None:
-    if len(v) != 3 or any(math.isinf(c) for c in v):
-        msg = f"{what}: must be 3 finite-or-NaN numbers (got {v})"
-        raise ValueError(msg)
-
-
-@dataclass(frozen=True, slots=True)
-class TrajectorySetpoint:
-    """Position / velocity / yaw setpoint, world ENU. NaN means 'not set' (PX4 trajectory_setpoint)."""
-
-    position_m: Vec3 = (_NAN, _NAN, _NAN)
-    velocity_m_s: Vec3 = (_NAN, _NAN, _NAN)
-    yaw_rad: float = _NAN
-    yaw_rate_rad_s: float = _NAN
-
-    def __post_init__(self) -> None:
-        _finite3(self.position_m, "TrajectorySetpoint.position_m")
-        _finite3(self.velocity_m_s, "TrajectorySetpoint.velocity_m_s")
-        if math.isinf(self.yaw_rad) or math.isinf(self.yaw_rate_rad_s):
-            msg = f"TrajectorySetpoint: yaw must be finite or NaN (got {self.yaw_rad}, {self.yaw_rate_rad_s})"
-            raise ValueError(msg)
-
-    @classmethod
-    def position(cls, position_m: Vec3, yaw_rad: float = _NAN) -> TrajectorySetpoint:
-        """Hold a position [m] (ENU) and optionally a yaw [rad]."""
-        pos = (float(position_m[0]), float(position_m[1]), float(position_m[2]))
-        return cls(position_m=pos, yaw_rad=yaw_rad)
-
-    @classmethod
-    def velocity(
-        cls, velocity_m_s: Vec3, yaw_rad: float = _NAN, yaw_rate_rad_s: float = _NAN
-    ) -> TrajectorySetpoint:
-        """Track an ENU velocity [m/s] with a yaw [rad] or a yaw rate [rad/s] (CCW positive)."""
-        v = (float(velocity_m_s[0]), float(velocity_m_s[1]), float(velocity_m_s[2]))
-        return cls(velocity_m_s=v, yaw_rad=yaw_rad, yaw_rate_rad_s=yaw_rate_rad_s)
-
-
-@dataclass(frozen=True, slots=True)
-class AttitudeSetpoint:
-    """Attitude (quaternion wxyz, world ENU <- body FLU) + normalised collective thrust in [0, 1]."""
-
-    q_wxyz: tuple[float, float, float, float]
-    thrust_norm: float
-    body_rates_ff_rad_s: Vec3 = (0.0, 0.0, 0.0)
-
-    def __post_init__(self) -> None:
-        if not (0.0 <= self.thrust_norm <= 1.0):
-            msg = f"AttitudeSetpoint.thrust_norm must be in [0, 1] (got {self.thrust_norm})"
-            raise ValueError(msg)
-        n = math.sqrt(sum(c * c for c in self.q_wxyz)) if len(self.q_wxyz) == 4 else 0.0
-        if not (math.isfinite(n) and abs(n - 1.0) < 0.1):
-            msg = f"AttitudeSetpoint.q_wxyz must be a unit quaternion (got {self.q_wxyz})"
-            raise ValueError(msg)
-        if any(not math.isfinite(c) for c in self.body_rates_ff_rad_s):
-            msg = f"AttitudeSetpoint.body_rates_ff_rad_s must be finite (got {self.body_rates_ff_rad_s})"
-            raise ValueError(msg)
-
-
-@dataclass(frozen=True, slots=True)
-class IdleSetpoint:
-    """Armed with the rotors at idle (PX4 after arming, before a setpoint)."""
-
-
-Setpoint = TrajectorySetpoint | AttitudeSetpoint | IdleSetpoint
+__all__ = ["AttitudeSetpoint", "FlightStack", "IdleSetpoint", "Setpoint", "TrajectorySetpoint"]
 
 
 def _rot_to_quat(m: tuple[float, ...]) -> tuple[float, float, float, float]:
@@ -134,7 +68,7 @@ def _wrap(a: float) -> float:
 class FlightStack:
     """The cascade controller, mixer and land detector (see module docstring)."""
 
-    def __init__(self, vehicle: VehicleParams, params: FlightStackParams, gravity_m_s2: float = 9.81) -> None:
+    def __init__(self, vehicle: VehicleParams, params: FlightStackParams, gravity_m_s2: float) -> None:
         self.vehicle = vehicle
         self.params = params
         self.g = gravity_m_s2
@@ -142,7 +76,7 @@ class FlightStack:
         self.max_total_thrust_n = vehicle.max_total_thrust_n
         true_hover = vehicle.mass_kg * gravity_m_s2 / self.max_total_thrust_n
         self.hover_thrust: float = params.hover_thrust if params.hover_thrust is not None else true_hover
-        # Delivered thrust fraction for a normalised thrust (None: linear). hil_sim.px4.realism sets PX4's
+        # Delivered thrust fraction for a normalised thrust (None: linear). hil_sim.px4.realism_layer sets PX4's
         # THR_MDL_FAC inverse over the rotor's true curve here.
         self.thrust_curve: Callable[[float], float] | None = None
         self.armed = False
@@ -243,6 +177,23 @@ class FlightStack:
     def _position_velocity(
         self, dt: float, sp: TrajectorySetpoint, pos: Vec3, vel: Vec3, yaw: float
     ) -> tuple[tuple[float, float, float, float], float, bool, bool]:
+        """Position P and velocity PI -> (attitude setpoint, normalised thrust, climbing, descending)."""
+        v_sp = self._velocity_setpoint(sp, pos)
+        # Yaw setpoint.
+        if not math.isnan(sp.yaw_rad):
+            self._yaw_sp = sp.yaw_rad
+        elif not math.isnan(sp.yaw_rate_rad_s):
+            self._yaw_sp = _wrap(self._yaw_sp + sp.yaw_rate_rad_s * dt)
+        tx, ty, tz, mag, thrust_norm = self._thrust_vector(dt, v_sp, vel)
+        q_sp = self._attitude_from_thrust(tx / mag, ty / mag, tz / mag)
+        climbing = v_sp[2] > 0.1 or (not math.isnan(sp.position_m[2]) and sp.position_m[2] > pos[2] + 0.1)
+        # "Hit ground": a descent is commanded but the vehicle moves at less than half of it (a vehicle
+        # that merely starts descending follows within ~tau, so this does not fire in the air).
+        descending = v_sp[2] < -0.05 and abs(vel[2]) < 0.5 * abs(v_sp[2])
+        return q_sp, thrust_norm, climbing, descending
+
+    def _velocity_setpoint(self, sp: TrajectorySetpoint, pos: Vec3) -> list[float]:
+        """Per axis: P on a finite position plus the finite velocity as feed-forward, within the limits."""
         p = self.params
         v_sp = [0.0, 0.0, 0.0]
         kp_pos = self._kp_pos
@@ -257,11 +208,13 @@ class FlightStack:
             v_sp[1] *= s
         v_sp[2] = min(p.max_vel_up_m_s, max(-p.max_vel_down_m_s, v_sp[2]))
         self.velocity_sp_m_s = (v_sp[0], v_sp[1], v_sp[2])
-        # Yaw setpoint.
-        if not math.isnan(sp.yaw_rad):
-            self._yaw_sp = sp.yaw_rad
-        elif not math.isnan(sp.yaw_rate_rad_s):
-            self._yaw_sp = _wrap(self._yaw_sp + sp.yaw_rate_rad_s * dt)
+        return v_sp
+
+    def _thrust_vector(
+        self, dt: float, v_sp: list[float], vel: Vec3
+    ) -> tuple[float, float, float, float, float]:
+        """Velocity PI -> normalised thrust vector (tx, ty, tz), its norm and the thrust to command."""
+        p = self.params
         # Velocity PI -> acceleration (PX4 PositionControl::_velocityControl).
         acc = [0.0, 0.0, 0.0]
         lim = p.vel_i_limit_m_s2
@@ -301,19 +254,16 @@ class FlightStack:
             thrust_norm = min(thrust_norm, self._gc_thrust)
         else:
             self._gc_thrust = None
-        # Attitude from the thrust direction and the yaw setpoint.
-        zx, zy, zz = tx / mag, ty / mag, tz / mag
+        return tx, ty, tz, mag, thrust_norm
+
+    def _attitude_from_thrust(self, zx: float, zy: float, zz: float) -> tuple[float, float, float, float]:
+        """The attitude whose body z is the unit thrust direction and whose heading is the yaw setpoint."""
         cx, cy = math.cos(self._yaw_sp), math.sin(self._yaw_sp)
         yx, yy, yz = zy * 0.0 - zz * cy, zz * cx - zx * 0.0, zx * cy - zy * cx  # z x (cx, cy, 0)
         n = math.sqrt(yx * yx + yy * yy + yz * yz)
         yx, yy, yz = yx / n, yy / n, yz / n
         xx, xy, xz = yy * zz - yz * zy, yz * zx - yx * zz, yx * zy - yy * zx
-        q_sp = _rot_to_quat((xx, yx, zx, xy, yy, zy, xz, yz, zz))
-        climbing = v_sp[2] > 0.1 or (not math.isnan(sp.position_m[2]) and sp.position_m[2] > pos[2] + 0.1)
-        # "Hit ground": a descent is commanded but the vehicle moves at less than half of it (a vehicle
-        # that merely starts descending follows within ~tau, so this does not fire in the air).
-        descending = v_sp[2] < -0.05 and abs(vel[2]) < 0.5 * abs(v_sp[2])
-        return q_sp, thrust_norm, climbing, descending
+        return _rot_to_quat((xx, yx, zx, xy, yy, zy, xz, yz, zz))
 
     def _attitude_rate(
         self,
