@@ -34,6 +34,7 @@ from typing import Any, Literal
 
 from numpy.typing import ArrayLike
 
+from aerocommon.types import Vec3
 from gcs.autopilot import PX4, AutopilotProfile, FlightMode
 from gcs.link.commands import NAN, send_command_long
 from gcs.link.connection import MavConnection
@@ -361,3 +362,15 @@ class Vehicle:
 
     def _on_deadman(self) -> None:
         self.deadman_trips += 1
+
+    # -- the mission's per-tick setpoints (gcs.flight.executor): one message each, sent at once, no stream
+    def send_velocity_setpoint(self, velocity_enu_m_s: Vec3, yaw_rate_rad_s: float) -> None:
+        """One SET_POSITION_TARGET_LOCAL_NED now: world ENU velocity [m/s] and yaw rate (CCW +) [rad/s],
+        stamped with the vehicle time of the newest state (the control loop re-sends every tick)."""
+        self.conn.send(velocity_enu_msg(self.conn.mav, self.target, int(self.state.t_s * 1000), velocity_enu_m_s,
+                                        yaw_rate_rad_s=yaw_rate_rad_s))
+
+    def send_attitude_setpoint(self, q_enu_flu: tuple[float, float, float, float], thrust: float) -> None:
+        """One SET_ATTITUDE_TARGET now: attitude (w, x, y, z; FLU -> ENU) and normalised thrust in [0, 1],
+        stamped with the vehicle time of the newest state."""
+        self.conn.send(attitude_thrust_msg(self.conn.mav, self.target, int(self.state.t_s * 1000), q_enu_flu, thrust))
