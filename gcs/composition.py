@@ -165,13 +165,16 @@ def _fly(mission: Mission, sim: SimConfig | None, args: argparse.Namespace) -> i
     from gcs.flight.app import run_mission  # heavy imports only when flying
 
     # args.signing_key/require_signing already merged with the mission's link: and checked (commands.run_main)
+    from gcs.flight.options import RunOptions
+
     embedded = (embedded_factory(sim, signing_from_args(args))
                 if sim is not None and getattr(args, "connect", None) is None else None)
+    solids = None
     if embedded is not None and getattr(args, "view", None) is not None:  # the live view's map (display only)
         from gcs.view.scene import solids_from_sim_section
 
-        args.view_solids = solids_from_sim_section(mission.sim)
-    return run_mission(mission, args, embedded=embedded)
+        solids = solids_from_sim_section(mission.sim)
+    return run_mission(mission, RunOptions.from_namespace(args), embedded=embedded, view_solids=solids)
 
 
 def run_main(args: argparse.Namespace) -> int:

@@ -1,4 +1,5 @@
-"""Contact lost before CLOSE (gcs/planner/phases/grasp.py `_contact_lost`): the membrane is not on the
+"""Contact lost before CLOSE (gcs/planner/phases/grasp.py `_contact_lost`; the
+stalled descent before it: gcs/planner/phases/descend.py `descent_stalled`): the membrane is not on the
 payload (slid off its edge, or the hull sits on it), so the mission climbs back and descends again
 instead of pressing on nothing until the contact timeout."""
 
@@ -36,18 +37,18 @@ def test_that_a_lost_contact_goes_back_to_the_approach() -> None:
 
 
 def test_that_a_force_mode_descent_without_progress_is_a_stall_and_progress_restarts_the_clock() -> None:
-    from gcs.planner.phases.grasp import _DESCENT_STALL_S, _STALL_DZ_M, _descent_stalled
+    from gcs.planner.phases.descend import _DESCENT_STALL_S, _STALL_DZ_M, descent_stalled
 
     grasp = GraspAttempt()
     t, z = 50.0, 0.30
     for _ in range(100):  # 1 s at 0.1 m/s: descending, never a stall
         t, z = t + 0.01, z - 0.001
-        assert not _descent_stalled(grasp, t, z)
+        assert not descent_stalled(grasp, t, z)
     # the hull on the payload's edge: 1.5 cm of sag in 1.5 s. The clock runs from the last 3 cm of
     # progress (at most 0.3 s before the stall began at 0.1 m/s)
     t0, fired = t, None
     while t < t0 + _DESCENT_STALL_S + 0.05:
         t, z = t + 0.01, z - 0.5 * _STALL_DZ_M / (100 * _DESCENT_STALL_S)
-        if fired is None and _descent_stalled(grasp, t, z):
+        if fired is None and descent_stalled(grasp, t, z):
             fired = t
     assert fired is not None and t0 + _DESCENT_STALL_S - 0.3 <= fired <= t0 + _DESCENT_STALL_S + 0.05

@@ -1,6 +1,7 @@
 """Issue 13 items 1-2, sans-IO: every fault in every phase ends in the safe action; the GCS yields to the pilot.
 
-The real runner (MPC, force controller) is driven by hand through `SafetySupervisor.tick`; faults are
+The real runner (MPC, force controller) is driven by hand through `SafetySupervisor.tick` (one
+`TickInputs` in, the `TickOutput`'s commands out); faults are
 injected in the observation path (non-finite or stale streams), as a dead task, or as an exception
 raised by the phase handler of the phase under test.
 """
@@ -22,6 +23,7 @@ from gcs.planner.fsm import Phase
 from gcs.planner.observation import Observation, PreflightReport
 from gcs.planner.runner import PHASE_HANDLERS, MissionRunner
 from gcs.planner.supervisor import InputCheck, SafetySupervisor, StreamStamps
+from gcs.planner.tick import TickInputs
 
 ROOT = Path(__file__).resolve().parents[1]
 GOOD = {"COM_OF_LOSS_T": 1.0, "MPC_THR_HOVER": 0.5}
@@ -45,6 +47,10 @@ def _obs(t: float, pos=(0.0, 0.0, 1.2), mode: FlightMode = EXT, armed: bool = Tr
                        **kw)  # type: ignore[arg-type]
 
 
+def _tick(sup: SafetySupervisor, obs: Observation, stamps: StreamStamps) -> list[ev.Command]:
+    return sup.tick(TickInputs(obs, stamps)).commands
+
+
 def _fresh(t: float) -> StreamStamps:
     return StreamStamps(position_t_s=t, attitude_t_s=t, force_t_s=t, camera_t_s=t)
 
@@ -53,8 +59,8 @@ def _in_phase(mission, mpc, phase: Phase) -> tuple[MissionRunner, SafetySupervis
     r = MissionRunner(mission, mpc=mpc)
     sup = SafetySupervisor(r, InputCheck(camera=True))
     r.preflight(PreflightReport(True, GOOD, 0, True), 0.0)
-    sup.tick(_obs(0.0, mode=FlightMode.HOLD, armed=False), _fresh(0.0))
-    sup.tick(_obs(1.0, pos=(0.0, 0.0, 1.2)), _fresh(1.0))
+    _tick(sup, _obs(0.0, mode=FlightMode.HOLD, armed=False), _fresh(0.0))
+    _tick(sup, _obs(1.0, pos=(0.0, 0.0, 1.2)), _fresh(1.0))
     assert r.phase is Phase.APPROACH
     r.fsm.phase = phase  # test set-up: put the FSM in the phase under test (its handler runs next)
     r.fsm.t_phase_s = 1.0
@@ -97,11 +103,11 @@ class TestSafetySupervisor:
         r, sup = _in_phase(mission, mpc, phase)
         if fault == "stale_camera" and phase is not Phase.APPROACH:
             obs, st = _inject(fault, sup, 2.0, monkeypatch, phase)
-            sup.tick(obs, st)
+            _tick(sup, obs, st)
             assert r.fsm.abort_kind is None  # the camera is wanted only while approaching
             return
         obs, st = _inject(fault, sup, 2.0, monkeypatch, phase)
-        first = sup.tick(obs, st)
+        first = _tick(sup, obs, st)
         assert r.fsm.abort_kind == "internal_error", r.fsm.abort_reason
         assert r.fsm.abort_reason is not None and r.fsm.abort_reason.startswith("internal error: ")
         assert not [c for c in first if isinstance(c, ev.VelocitySetpoint | ev.AttitudeThrustSetpoint)]
@@ -110,16 +116,16 @@ class TestSafetySupervisor:
         later: list[ev.Command] = []
         for k in range(1, 40):
             t = 4.0 + 0.1 * k
-            later += sup.tick(_obs(t, mode=FlightMode.HOLD), _fresh(t))
+            later += _tick(sup, _obs(t, mode=FlightMode.HOLD), _fresh(t))
         assert not [c for c in later if isinstance(c, ev.VelocitySetpoint | ev.AttitudeThrustSetpoint | ev.Arm)]
         assert ev.Land() in later  # after the hold, over free ground
-        sup.tick(_obs(9.0, mode=FlightMode.LAND, armed=False, pos=(0.0, 0.0, 0.07)), _fresh(7.0))
+        _tick(sup, _obs(9.0, mode=FlightMode.LAND, armed=False, pos=(0.0, 0.0, 0.07)), _fresh(7.0))
         assert r.phase is Phase.ABORTED and r.fsm.abort_kind == "internal_error"
 
     def test_that_a_fault_in_preflight_ends_the_mission_without_a_command(self, mission, mpc) -> None:  # type: ignore[no-untyped-def]
         r = MissionRunner(mission, mpc=mpc)
         sup = SafetySupervisor(r)
-        out = sup.tick(_obs(0.5, mode=FlightMode.HOLD, armed=False), replace(_fresh(0.5), position_t_s=-0.5))
+        out = _tick(sup, _obs(0.5, mode=FlightMode.HOLD, armed=False), replace(_fresh(0.5), position_t_s=-0.5))
         assert out == []
         assert r.phase is Phase.ABORTED and r.fsm.abort_kind == "internal_error"
 
@@ -131,20 +137,20 @@ class TestSafetySupervisor:
             msg = "broken core"
             raise RuntimeError(msg)
         monkeypatch.setattr(MissionRunner, "step", boom)
-        assert sup.tick(_obs(2.0), _fresh(2.0)) == [ev.Hold()]
-        assert sup.tick(_obs(3.0, mode=FlightMode.HOLD), _fresh(3.0)) == []
-        assert sup.tick(_obs(4.1, mode=FlightMode.HOLD), _fresh(4.1)) == [ev.Land()]
+        assert _tick(sup, _obs(2.0), _fresh(2.0)) == [ev.Hold()]
+        assert _tick(sup, _obs(3.0, mode=FlightMode.HOLD), _fresh(3.0)) == []
+        assert _tick(sup, _obs(4.1, mode=FlightMode.HOLD), _fresh(4.1)) == [ev.Land()]
         assert sup.fallback_done and "RuntimeError in phase approach: broken core" in (sup.fault or "")
 
     def test_that_no_landing_is_commanded_above_an_obstacle(self, mission, mpc) -> None:  # type: ignore[no-untyped-def]
         r, sup = _in_phase(mission, mpc, Phase.TRANSIT)
         crate = mission.obstacles[0].center_m
         pos = (crate[0], crate[1], 2.0)
-        out = sup.tick(replace(_obs(2.0, pos=pos), position_m=(math.nan, 0.0, 2.0)), _fresh(2.0))
+        out = _tick(sup, replace(_obs(2.0, pos=pos), position_m=(math.nan, 0.0, 2.0)), _fresh(2.0))
         assert ev.Hold() in out
         for k in range(1, 60):
             t = 2.0 + 0.1 * k
-            assert ev.Land() not in sup.tick(_obs(t, pos=pos, mode=FlightMode.HOLD), _fresh(t))
+            assert ev.Land() not in _tick(sup, _obs(t, pos=pos, mode=FlightMode.HOLD), _fresh(t))
 
 
 class TestYieldToThePilot:
@@ -152,44 +158,44 @@ class TestYieldToThePilot:
     @pytest.mark.parametrize("phase", [Phase.APPROACH, Phase.CONTACT, Phase.TRANSIT, Phase.LAND])
     def test_that_a_pilot_mode_ends_control_at_once(self, mission, mpc, phase: Phase, mode: FlightMode) -> None:  # type: ignore[no-untyped-def]
         r, sup = _in_phase(mission, mpc, phase)
-        out = sup.tick(_obs(2.0, mode=mode), _fresh(2.0))
+        out = _tick(sup, _obs(2.0, mode=mode), _fresh(2.0))
         assert out == []
         assert r.phase is Phase.ABORTED and r.fsm.abort_kind == "pilot_takeover"
         for k in range(1, 30):  # nothing afterwards: no LAND spam, no mode request, no re-arm
             t = 2.0 + 0.2 * k
-            assert sup.tick(_obs(t, mode=mode, armed=k % 2 == 0), _fresh(t)) == []
+            assert _tick(sup, _obs(t, mode=mode, armed=k % 2 == 0), _fresh(t)) == []
 
     def test_that_a_takeover_during_take_off_is_yielded_to(self, mission, mpc) -> None:  # type: ignore[no-untyped-def]
         r = MissionRunner(mission, mpc=mpc)
         sup = SafetySupervisor(r)
         r.preflight(PreflightReport(True, GOOD, 0, True), 0.0)
-        sup.tick(_obs(0.0, mode=FlightMode.HOLD, armed=False, pos=(0, 0, 0.07)), _fresh(0.0))
-        assert ev.SetMode(EXT) in sup.tick(_obs(0.6, mode=FlightMode.HOLD, armed=False, pos=(0, 0, 0.07)), _fresh(0.6))
-        assert ev.Arm() in sup.tick(_obs(0.8, armed=False, pos=(0, 0, 0.07)), _fresh(0.8))
-        sup.tick(_obs(1.0, pos=(0, 0, 0.3)), _fresh(1.0))
+        _tick(sup, _obs(0.0, mode=FlightMode.HOLD, armed=False, pos=(0, 0, 0.07)), _fresh(0.0))
+        assert ev.SetMode(EXT) in _tick(sup, _obs(0.6, mode=FlightMode.HOLD, armed=False, pos=(0, 0, 0.07)), _fresh(0.6))
+        assert ev.Arm() in _tick(sup, _obs(0.8, armed=False, pos=(0, 0, 0.07)), _fresh(0.8))
+        _tick(sup, _obs(1.0, pos=(0, 0, 0.3)), _fresh(1.0))
         assert r.phase is Phase.TAKEOFF
-        assert sup.tick(_obs(1.2, mode=FlightMode.POSITION, pos=(0, 0, 0.4)), _fresh(1.2)) == []
+        assert _tick(sup, _obs(1.2, mode=FlightMode.POSITION, pos=(0, 0, 0.4)), _fresh(1.2)) == []
         assert r.fsm.abort_kind == "pilot_takeover"
-        assert sup.tick(_obs(2.5, mode=FlightMode.POSITION, armed=False), _fresh(2.5)) == []  # no re-arm
+        assert _tick(sup, _obs(2.5, mode=FlightMode.POSITION, armed=False), _fresh(2.5)) == []  # no re-arm
 
     def test_that_a_disarm_during_take_off_is_never_re_armed(self, mission, mpc) -> None:  # type: ignore[no-untyped-def]
         r = MissionRunner(mission, mpc=mpc)
         sup = SafetySupervisor(r)
         r.preflight(PreflightReport(True, GOOD, 0, True), 0.0)
-        sup.tick(_obs(0.0, mode=FlightMode.HOLD, armed=False), _fresh(0.0))
-        sup.tick(_obs(0.6, mode=FlightMode.HOLD, armed=False), _fresh(0.6))
-        sup.tick(_obs(0.8, armed=False), _fresh(0.8))
-        sup.tick(_obs(1.0, pos=(0, 0, 0.3)), _fresh(1.0))
-        out = sup.tick(_obs(1.2, armed=False, pos=(0, 0, 0.1)), _fresh(1.2))
+        _tick(sup, _obs(0.0, mode=FlightMode.HOLD, armed=False), _fresh(0.0))
+        _tick(sup, _obs(0.6, mode=FlightMode.HOLD, armed=False), _fresh(0.6))
+        _tick(sup, _obs(0.8, armed=False), _fresh(0.8))
+        _tick(sup, _obs(1.0, pos=(0, 0, 0.3)), _fresh(1.0))
+        out = _tick(sup, _obs(1.2, armed=False, pos=(0, 0, 0.1)), _fresh(1.2))
         assert ev.Arm() not in out and r.done and r.fsm.abort_kind == "autopilot_failsafe"
 
     def test_that_commanded_modes_are_not_a_takeover(self, mission, mpc) -> None:  # type: ignore[no-untyped-def]
         r, sup = _in_phase(mission, mpc, Phase.APPROACH)
         r.handle(ev.TargetLost(2.0, "no detection"))  # an abort that lands: LAND is then ours
-        assert ev.Land() in sup.tick(_obs(2.1), _fresh(2.1))
-        sup.tick(_obs(2.2, mode=FlightMode.LAND), _fresh(2.2))
+        assert ev.Land() in _tick(sup, _obs(2.1), _fresh(2.1))
+        _tick(sup, _obs(2.2, mode=FlightMode.LAND), _fresh(2.2))
         assert r.phase is Phase.ABORT_LAND
-        sup.tick(_obs(2.4, mode=FlightMode.RETURN), _fresh(2.4))  # but the autopilot's RTL is not
+        _tick(sup, _obs(2.4, mode=FlightMode.RETURN), _fresh(2.4))  # but the autopilot's RTL is not
         assert r.phase is Phase.ABORTED and r.fsm.abort_reason == "target lost: no detection"
 
 

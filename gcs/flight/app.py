@@ -1,9 +1,11 @@
 """`aerograsp run`: asyncio wiring of link, camera and the mission core under one TaskGroup.
 
-The parts: `gcs.flight.flight.Flight` (one run's IO around the `MissionRunner`), `gcs.flight.lockstep`
-(the lockstep clock), `gcs.flight.executor` (runner commands -> vehicle), `gcs.flight.frame_feed`
-(the camera task over a `FrameSource`), `gcs.flight.embedded` (what the GCS needs from an embedded
-simulator, as protocols). This module runs them and writes the outputs.
+The parts: `gcs.flight.flight.Flight` (one run's IO around the planner and its one-way tick),
+`gcs.flight.lockstep` (the flight's clock), `gcs.flight.inputs` / `gcs.flight.outputs` (a tick's
+inputs and its observers), `gcs.flight.executor` (planner commands -> vehicle), `gcs.flight.startup`
+(preflight's queries), `gcs.flight.frame_feed` (the camera task over a `FrameSource`),
+`gcs.flight.embedded` (what the GCS needs from an embedded simulator, as protocols),
+`gcs.flight.summary` (the summary). This module runs them and writes the outputs.
 
 Wire contract
 -------------
@@ -16,15 +18,15 @@ Wire contract
   world frame is then the autopilot's local ENU frame.
 * Lockstep loop, per control tick of `1 / vehicle.control_rate_hz` vehicle seconds: grant the next tick
   (UG_SIM_LOCKSTEP), wait for its echo and for the camera frames it announces, feed frames and the
-  newest telemetry to `MissionRunner.step`, send the setpoint at once (so it applies from this tick),
-  and run discrete commands (arm, mode, gripper, land) as tasks with their own ack/retry.
+  newest telemetry to the planner, send the setpoint with the next grant (so it applies from this
+  tick), and run discrete commands (arm, mode, gripper, land) as tasks with their own ack/retry.
 * Ctrl-C (SIGINT): an OperatorAbort (the vehicle lands), the log is still written; a second Ctrl-C
-  stops at once. Exit codes: 0 success, 1 failed/aborted safely, 2 bad input, 3 link failure.
+  stops at once. Exit codes (`aerocommon.constants.ExitCode`): 0 success, 1 failed/aborted safely,
+  2 bad input, 3 link failure.
 """
 
 from __future__ import annotations
 
-import argparse
 import asyncio
 import contextlib
 import logging
@@ -36,25 +38,29 @@ from collections.abc import Callable, Coroutine
 from pathlib import Path
 from typing import Any
 
+from aerocommon.constants import ExitCode
+from gcs.autopilot import PX4, AutopilotProfile
 from gcs.flight.embedded import EmbeddedSimFactory
 from gcs.flight.flight import Flight, Progress
+from gcs.flight.options import RunOptions
 from gcs.flightlog.summary import make_summary, write_summary
 from gcs.mission.schema import Mission
 from gcs.planner import events as ev
+from gcs.planner.abort import AbortKind
 
 __all__ = ["fly", "run_mission"]
 
 log = logging.getLogger(__name__)
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_LINK = 0, 1, 2, 3
 
 
-def run_mission(mission: Mission, args: argparse.Namespace, embedded: EmbeddedSimFactory | None = None) -> int:
+def run_mission(mission: Mission, options: RunOptions, embedded: EmbeddedSimFactory | None = None, *,
+                profile: AutopilotProfile = PX4, view_solids: list[dict[str, Any]] | None = None) -> int:
     """Entry from the composition root (`gcs.composition.run_main`): returns the exit code."""
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
-        return asyncio.run(fly(mission, args, embedded))
+        return asyncio.run(fly(mission, options, embedded, profile=profile, view_solids=view_solids))
     except KeyboardInterrupt:
-        return EXIT_FAILED
+        return ExitCode.FAILED
 
 
 def _progress_printer(lockstep: bool) -> tuple[Progress, Callable[[], None]]:
@@ -88,24 +94,12 @@ async def _supervised(name: str, coro: Coroutine[Any, Any, None], flight: Flight
         flight.supervisor.report_dead_task(name, exc)
 
 
-async def fly(mission: Mission, args: argparse.Namespace, embedded: EmbeddedSimFactory | None = None) -> int:
-    """Fly the mission; write tlog, signals.csv, summary.json, plots; return the exit code.
+def _abort(flight: Flight, reason: str) -> None:
+    flight.supervisor.handle(ev.OperatorAbort(flight.runner.stats.mission_time_s, reason))
 
-    `embedded` builds the simulator when `args.connect` is None (from `gcs.composition`).
-    """
-    if args.connect is None and embedded is None:
-        print("aerograsp run: no embedded simulator to fly; give --connect URL", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    flight = Flight(mission, args, embedded)
-    view = None
-    if getattr(args, "view", None) is not None:  # the live view (gcs.view), same loop
-        from gcs.view.live import mark_operator_abort, start_view
 
-        if (view := await start_view(flight, args)) is None:
-            flight.signals.close()
-            return EXIT_BAD_INPUT
-    shutil.copy(args.mission, flight.log_dir / "mission.yaml")
-    loop = asyncio.get_running_loop()
+def _on_sigint(flight: Flight) -> Callable[[], None]:
+    """SIGINT: the first is an operator abort (the vehicle lands), a second cancels the run at once."""
     interrupts = 0
     main = asyncio.current_task()
 
@@ -113,57 +107,100 @@ async def fly(mission: Mission, args: argparse.Namespace, embedded: EmbeddedSimF
         nonlocal interrupts
         interrupts += 1
         if interrupts == 1:
-            flight.runner.handle(ev.OperatorAbort(flight.runner.stats.mission_time_s, "operator abort (Ctrl-C)"))
+            _abort(flight, "operator abort (Ctrl-C)")
         elif main is not None:
             main.cancel()
 
+    return on_sigint
+
+
+async def _run(flight: Flight, progress: Progress) -> bool:
+    """Open, preflight and fly under one TaskGroup (the camera feed beside the loop). False: no link."""
+    await flight.open()
+    link_ok = True
+    async with asyncio.TaskGroup() as tg:
+        feed = flight.camera.feed
+        cam = tg.create_task(_supervised("camera feed", feed.run(), flight)) if feed is not None else None
+        link_ok = await flight.preflight()
+        if link_ok:
+            try:
+                await flight.loop(progress)
+            except Exception as exc:  # outside the supervised tick (IO layer): still the safe action
+                log.exception("control loop failed")
+                await flight.emergency(f"{type(exc).__name__} in the control loop: {exc}")
+        if cam is not None:
+            cam.cancel()
+    return link_ok
+
+
+def _summary(flight: Flight, link_ok: bool) -> dict[str, Any]:
+    """The flight's summary; never raises (a summary that fails is an internal error of its own)."""
+    try:
+        summary = flight.summary()
+    except Exception as exc:
+        log.exception("summary failed")
+        r = flight.runner
+        summary = make_summary(r.stats, phases=r.fsm.phases(r.stats.mission_time_s), finished=False,
+                               aborted_reason=f"internal error while summarising: {exc}", log_dir=flight.log_dir,
+                               abort_kind=AbortKind.INTERNAL_ERROR)
+    if not link_ok:
+        summary["aborted_reason"] = "link failure: no heartbeat from the vehicle within 10 s"
+        summary["abort_kind"] = AbortKind.LINK_LOST
+    return summary
+
+
+async def fly(mission: Mission, options: RunOptions, embedded: EmbeddedSimFactory | None = None, *,
+              profile: AutopilotProfile = PX4, view_solids: list[dict[str, Any]] | None = None) -> int:
+    """Fly the mission; write tlog, signals.csv, summary.json, plots; return the exit code.
+
+    `embedded` builds the simulator when `options.connect` is None (from `gcs.composition`);
+    `view_solids` are the simulator world's solids for the live view's map (`--view`).
+    """
+    if options.connect is None and embedded is None:
+        print("aerograsp run: no embedded simulator to fly; give --connect URL", file=sys.stderr)
+        return ExitCode.BAD_INPUT
+    flight = Flight(mission, options, embedded, profile=profile)
+    view = None
+    if options.view is not None:  # the live view (gcs.view), same loop
+        from gcs.view.live import start_view
+
+        if (view := await start_view(flight, mission, options.view or None, view_solids)) is None:
+            flight.outputs.close()
+            return ExitCode.BAD_INPUT
+        flight.watch(view)
+    shutil.copy(options.mission, flight.log_dir / "mission.yaml")
+    loop = asyncio.get_running_loop()
     with contextlib.suppress(NotImplementedError, RuntimeError):
-        loop.add_signal_handler(signal.SIGINT, on_sigint)
+        loop.add_signal_handler(signal.SIGINT, _on_sigint(flight))
     progress, stop_progress = _progress_printer(flight.lockstep)
     link_ok = True
     try:
-        await flight.open()
-        async with asyncio.TaskGroup() as tg:
-            cam = tg.create_task(_supervised("camera feed", flight.feed.run(), flight)) \
-                if flight.feed is not None else None
-            link_ok = await flight.preflight()
-            if link_ok:
-                try:
-                    await flight.loop(progress)
-                except Exception as exc:  # outside the supervised tick (IO layer): still the safe action
-                    log.exception("control loop failed")
-                    await flight.emergency(f"{type(exc).__name__} in the control loop: {exc}")
-            if cam is not None:
-                cam.cancel()
+        link_ok = await _run(flight, progress)
     except asyncio.CancelledError:
-        flight.runner.handle(ev.OperatorAbort(flight.runner.stats.mission_time_s, "operator abort (second Ctrl-C)"))
+        _abort(flight, "operator abort (second Ctrl-C)")
     finally:
         stop_progress()
         with contextlib.suppress(NotImplementedError, RuntimeError):
             loop.remove_signal_handler(signal.SIGINT)
-        try:
-            summary = flight.summary()
-        except Exception as exc:
-            log.exception("summary failed")
-            summary = make_summary(flight.runner.stats, phases=flight.runner.fsm.phases(flight.runner.stats.mission_time_s),
-                                   finished=False, aborted_reason=f"internal error while summarising: {exc}",
-                                   log_dir=flight.log_dir, abort_kind="internal_error")
-        if not link_ok:
-            summary["aborted_reason"] = "link failure: no heartbeat from the vehicle within 10 s"
-            summary["abort_kind"] = "link_lost"
+        summary = _summary(flight, link_ok)
         await flight.close()
         if view is not None:
-            mark_operator_abort(summary)
             await view.aclose(summary)
         write_summary(flight.log_dir / "summary.json", summary)
-        if args.summary is not None:
-            write_summary(Path(args.summary), summary)
-    if not args.no_plots:
+        if options.summary is not None:
+            write_summary(Path(options.summary), summary)
+    return _finish(flight, options, summary, link_ok)
+
+
+def _finish(flight: Flight, options: RunOptions, summary: dict[str, Any], link_ok: bool) -> int:
+    """Plots, the one-line verdict, the exit code."""
+    if not options.no_plots:
         from gcs.flightlog.plots import draw_all
 
         draw_all(flight.log_dir)
-    print(f"{'mission succeeded' if summary['success'] else 'mission failed'}: "
-          f"{summary['aborted_reason'] or ''} log {flight.log_dir}", file=sys.stderr if not summary["success"] else sys.stdout)
+    ok = bool(summary["success"])
+    print(f"{'mission succeeded' if ok else 'mission failed'}: {summary['aborted_reason'] or ''} log {flight.log_dir}",
+          file=sys.stdout if ok else sys.stderr)
     if not link_ok or flight.exit_link:
-        return EXIT_LINK
-    return EXIT_OK if summary["success"] else EXIT_FAILED
+        return ExitCode.LINK
+    return ExitCode.OK if ok else ExitCode.FAILED

@@ -9,8 +9,9 @@
   clock are put on vehicle time through it (`FrameFeed`);
 * decides what preflight says: no camera is fine unless the mission has `camera.required: true`; a
   camera that was asked for (realsense, replay) but cannot open fails preflight, naming why;
-* feeds frames to the runner, writes `detections.csv` and, with `--record-camera`, `camera/`
-  (`gcs.perception.recording`), so `aerograsp replay LOG_DIR` can re-run perception on the flight.
+* hands the frames that arrived to the tick's inputs (`take_frames`), streams only while the planner
+  wants frames (`want`), and observes each tick's output: `detections.csv` and, with `--record-camera`,
+  `camera/` (`gcs.perception.recording`), so `aerograsp replay LOG_DIR` can re-run perception on the flight.
 """
 
 from __future__ import annotations
@@ -18,14 +19,17 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
-from collections.abc import Awaitable, Callable, Sequence
+from collections.abc import Awaitable, Callable
 from pathlib import Path
 from typing import Any
 
 from gcs.flight.embedded import EmbeddedSim
 from gcs.flight.frame_feed import FrameFeed
+from gcs.link import MavConnection
 from gcs.link.timesync import TimesyncClient, monotonic_ns
+from gcs.mission.schema import Mission
 from gcs.perception import (
+    CameraFrame,
     CameraRecorder,
     CameraSourceError,
     DetectionLog,
@@ -33,36 +37,45 @@ from gcs.perception import (
     make_frame_source,
     parse_camera,
 )
+from gcs.perception.sources import SimCameraSource
+from gcs.planner.tick import TickOutput
 
 __all__ = ["FlightCamera", "camera_spec"]
 
 log = logging.getLogger(__name__)
 
 
-def camera_spec(args: Any, mission: Any) -> str:
-    """The camera text in force: `--camera`, else the mission's `camera.source`, else `sim`."""
-    given = getattr(args, "camera", None)
+def camera_spec(given: str | None, mission: Mission) -> str:
+    """The camera text in force: `--camera` (`given`), else the mission's `camera.source`, else `sim`."""
     if given:
-        return str(given)
-    return str(getattr(mission.camera, "source", "sim") or "sim")
+        return given
+    return mission.camera.source or "sim"
 
 
 class FlightCamera:
-    """Source, feed, clock, recorder and detection log of one flight."""
+    """Source, feed, clock, recorder and detection log of one flight.
 
-    def __init__(self, mission: Any, args: Any, log_dir: Path) -> None:
+    Args:
+        mission: the mission (its `camera:` and whether it has a `sim:` world).
+        spec: `--camera` (None: the mission's `camera.source`).
+        log_dir: where `detections.csv` and the recording go.
+        record: `--record-camera`.
+    """
+
+    def __init__(self, mission: Mission, spec: str | None, log_dir: Path, *, record: bool = False) -> None:
         self.m = mission
-        self.spec = camera_spec(args, mission)
+        self.spec = camera_spec(spec, mission)
         self.cfg = parse_camera(self.spec)
-        self.required = bool(getattr(mission.camera, "required", False))
+        self.required = mission.camera.required
         self.log_dir = log_dir
-        self.record = bool(getattr(args, "record_camera", False))
+        self.record = record
         self.feed: FrameFeed | None = None
         self.timesync: TimesyncClient | None = None
         self.error: str | None = None  # why the camera that was asked for is not there
         self.recorder: CameraRecorder | None = None
         self.detections: DetectionLog | None = None
         self._sync_task: asyncio.Task[None] | None = None
+        self._frames_seen = 0
 
     @property
     def source_name(self) -> str:
@@ -83,10 +96,9 @@ class FlightCamera:
             return FrameSourceConfig(kind="sim", connect_timeout_s=1.0)
         return None
 
-    async def open(self, conn: Any, sim: EmbeddedSim | None, *, embedded: bool, lockstep: bool) -> None:
+    async def open(self, conn: MavConnection, sim: EmbeddedSim | None, *, embedded: bool, lockstep: bool) -> None:
         """Start TIMESYNC and build the source (an optional sim stream that does not answer is skipped)."""
-        companion = getattr(sim, "companion_ns", None) if sim is not None else None
-        self.timesync = TimesyncClient(conn, local_ns=companion if companion is not None else monotonic_ns,
+        self.timesync = TimesyncClient(conn, local_ns=sim.companion_ns if sim is not None else monotonic_ns,
                                        deferred=lockstep)
         if not lockstep:
             self._sync_task = asyncio.create_task(self.timesync.run(), name="timesync")
@@ -110,11 +122,17 @@ class FlightCamera:
         if self.record:
             self.recorder = CameraRecorder(self.log_dir / "camera")
 
+    # -------------------------------------------------------------------------- the clock's side
     def poll(self) -> None:
         """Lockstep: a TIMESYNC request when one is due on the companion's clock."""
         if self.timesync is not None and self._sync_task is None:
             with contextlib.suppress(Exception):
                 self.timesync.poll()
+
+    async def wait_frames(self, count: int, timeout_s: float) -> None:
+        """Lockstep: until the feed has read the `count` frames an echo announced (no camera: at once)."""
+        if self.feed is not None:
+            await self.feed.wait_for(count, timeout_s)
 
     @property
     def synced(self) -> bool:
@@ -161,24 +179,36 @@ class FlightCamera:
             return f"camera.required is true but the camera is {self.source_name!r}"
         return None
 
-    def on_frames(self, runner: Any, view: Any = None) -> None:
-        """Feed the frames that arrived to the runner (and the log, the recording, the live view)."""
+    # ---------------------------------------------------------------------------------- per tick
+    def take_frames(self) -> tuple[CameraFrame, ...]:
+        """The frames read since the last call, oldest first (recorded as they are taken)."""
         if self.feed is None:
-            return
-        for frame in self.feed.take():
-            if self.recorder is not None:
+            return ()
+        frames = tuple(self.feed.take())
+        if self.recorder is not None:
+            for frame in frames:
                 self.recorder.write(frame, self.feed.source_stamps.pop(frame.seq, frame.t_us))
-            records = runner.on_frame(frame)
-            if self.detections is not None:
-                p = runner.perception
-                self.detections.write(records, p.estimate_enu_m, p.confirmed)
-            if view is not None:
-                view.frame(frame, records)
+        return frames
 
-    def on_pose(self, runner: Any, t_s: float, pos: Sequence[float], q_wxyz: Sequence[float]) -> None:
-        """Note the pose the runner is about to feed perception (recording only)."""
-        if self.recorder is not None and not runner.fsm.terminal:
-            self.recorder.add_pose(t_s, pos, q_wxyz)
+    def frame_arrived(self) -> bool:
+        """Whether the feed read a frame (synced or not) since the last call."""
+        received = self.feed.received if self.feed is not None else 0
+        arrived, self._frames_seen = received != self._frames_seen, received
+        return arrived
+
+    def observe(self, out: TickOutput) -> None:
+        """The tick's perceived frames into `detections.csv`; the recording notes the pose perception got."""
+        if self.detections is not None:
+            for pf in out.frames:
+                self.detections.write(pf.records, pf.estimate_enu_m, pf.confirmed)
+        if self.recorder is not None and out.perceived is not None:
+            obs = out.perceived
+            self.recorder.add_pose(obs.t_s, obs.position_m, obs.q_wxyz)
+
+    async def want(self, frames: bool) -> None:
+        """Stream only while the planner wants frames (rendering costs the simulator its speed)."""
+        if self.feed is not None and frames != self.feed.source.streaming:
+            await (self.feed.source.start() if frames else self.feed.source.stop())
 
     def summary(self) -> dict[str, Any]:
         out: dict[str, Any] = {"camera_source": self.source_name}
@@ -188,9 +218,8 @@ class FlightCamera:
             out["timesync"] = self.timesync.estimator.summary()
         if self.feed is not None:
             out["camera_frames_unsynced"] = self.feed.unsynced
-            rejected = getattr(self.feed.source, "frames_rejected", None)  # stream client: bad wire frames
-            if rejected is not None:
-                out["camera_frames_rejected"] = int(rejected)
+            if isinstance(self.feed.source, SimCameraSource):  # the stream client: bad wire frames
+                out["camera_frames_rejected"] = self.feed.source.frames_rejected
         if self.recorder is not None:
             out["camera_frames_recorded"] = self.recorder.frames_written
         return out

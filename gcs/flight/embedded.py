@@ -3,20 +3,20 @@
 The GCS never imports the simulator. The composition root (`gcs.composition`) builds the bundled
 simulator next to the GCS and hands the app an `EmbeddedSimFactory`; the app starts what it makes
 (`EmbeddedSim`), connects to its MAVLink and camera stream like to any vehicle, and reads its
-`TruthSource` only to judge the run. Control never reads truth (DESIGN.md): `TruthJudge` fills
-the summary's simulator-truth figures and the log's payload columns, nothing else.
+`TruthSource` only to judge the run. Control never reads truth (DESIGN.md): `TruthJudge`, an
+observer of the ticks, gives the log its payload columns and the summary its simulator-truth
+figures, nothing else.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any, Protocol
+from typing import Protocol
 
+from aerocommon.types import Vec3
 from gcs.flightlog.summary import RunStats
 
 __all__ = ["EmbeddedSim", "EmbeddedSimFactory", "TruthJudge", "TruthSource"]
-
-Vec3 = tuple[float, float, float]
 
 
 class TruthSource(Protocol):
@@ -94,16 +94,16 @@ class TruthJudge:
         self._sim = sim
         self.contact_speed_m_s: float | None = None  # at the first touch of the payload (truth)
 
-    def on_row(self, row: dict[str, Any], force_mode: bool) -> None:
-        """Add the payload's truth position to a log row; note the speed at first touch."""
+    def observe(self, force_mode: bool) -> dict[str, float]:
+        """One tick: the payload's truth position as signal-table columns; notes the speed at first touch."""
         truth = self._sim.truth
         if truth is None or not truth.payload_enabled:
-            return
+            return {}
         px, py, pz = truth.payload_position_m()
-        row.update(payload_x_m=px, payload_y_m=py, payload_z_m=pz)
         # first touch in force mode: the payload, not the ground at home
         if self.contact_speed_m_s is None and force_mode and truth.touching_free_payload():
             self.contact_speed_m_s = truth.vertical_speed_m_s()
+        return {"payload_x_m": px, "payload_y_m": py, "payload_z_m": pz}
 
     def judge(self, st: RunStats, prior_m: Vec3, estimate_m: Vec3 | None) -> None:
         """Overwrite `st`'s truth figures (prior and estimate errors, final payload xy, contact speed,

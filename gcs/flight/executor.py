@@ -1,10 +1,12 @@
-"""Carry out the mission runner's commands on the vehicle: setpoints at once, the rest as tasks.
+"""Carry out the planner's commands on the vehicle: setpoints at once, the rest as tasks.
 
-Setpoints go out immediately (they apply from this tick). Discrete commands (arm, mode, gripper,
-land) run as tasks with the vehicle proxy's own ack/retry, so the control loop never blocks on
-them. What a refusal means is decided by the command's type: only a refused switch to external
-control (`SetMode(EXTERNAL)`) ends the mission; the runner retries the others (arming, landing)
-or they are harmless (a disarm before the land detector agrees).
+Every command goes through the `Vehicle` proxy (one setpoint path). Setpoints go out immediately
+(they apply from this tick). Discrete commands (arm, mode, gripper, land) run as tasks with the
+vehicle proxy's own ack/retry, so the control loop never blocks on them. What a refusal means is
+decided by the command's type: only a refused switch to external control (`SetMode(EXTERNAL)`)
+ends the mission; the planner retries the others (arming, landing) or they are harmless (a disarm
+before the land detector agrees). `execute` matches every member of the `Command` union; a new
+member without a case is a type error (`assert_never`).
 """
 
 from __future__ import annotations
@@ -13,16 +15,15 @@ import asyncio
 import contextlib
 import logging
 from collections.abc import Callable, Coroutine
-from typing import Any
+from typing import Any, assert_never
 
 from aerocommon import frames
 from gcs.autopilot import FlightMode
-from gcs.link import CommandError, LinkError, MavConnection
-from gcs.link.setpoints import attitude_thrust_msg, velocity_enu_msg
+from gcs.link import CommandError, LinkError
 from gcs.planner import events as ev
 from gcs.vehicle.proxy import Vehicle
 
-__all__ = ["CommandExecutor"]
+__all__ = ["CommandExecutor", "Rejected"]
 
 log = logging.getLogger(__name__)
 
@@ -36,9 +37,8 @@ def _name(c: ev.Command) -> str:
 class CommandExecutor:
     """Sends setpoints and spawns discrete commands; `on_rejected` hears a fatal refusal."""
 
-    def __init__(self, conn: MavConnection, vehicle: Vehicle, on_rejected: Rejected,
+    def __init__(self, vehicle: Vehicle, on_rejected: Rejected,
                  on_dead: Callable[[str, BaseException], None] | None = None) -> None:
-        self._conn = conn
         self._vehicle = vehicle
         self._on_rejected = on_rejected
         self._on_dead = on_dead  # hears a command task that died of an unexpected exception
@@ -70,15 +70,14 @@ class CommandExecutor:
 
     def execute(self, commands: list[ev.Command]) -> None:
         """Carry out one tick's commands, in order."""
-        conn, vehicle = self._conn, self._vehicle
-        t_ms = int(vehicle.state.t_s * 1000)
+        vehicle = self._vehicle
         for c in commands:
             match c:
                 case ev.VelocitySetpoint(velocity_m_s=v, yaw_rate_rad_s=r):
-                    conn.send(velocity_enu_msg(conn.mav, vehicle.target, t_ms, v, yaw_rate_rad_s=r))
+                    vehicle.send_velocity_setpoint(v, r)
                 case ev.AttitudeThrustSetpoint(yaw_rad=yaw, thrust_normalized=thr, roll_rad=roll, pitch_rad=pitch):
-                    q = frames.quat_from_euler(roll, pitch, yaw)
-                    conn.send(attitude_thrust_msg(conn.mav, vehicle.target, t_ms, q, min(max(thr, 0.0), 1.0)))
+                    w, x, y, z = (float(q) for q in frames.quat_from_euler(roll, pitch, yaw))
+                    vehicle.send_attitude_setpoint((w, x, y, z), min(max(thr, 0.0), 1.0))
                 case ev.Arm():
                     self._spawn(c, vehicle.arm())
                 case ev.Disarm():
@@ -95,8 +94,8 @@ class CommandExecutor:
                     self._spawn(c, vehicle.gripper("open"))
                 case ev.GripperTare():
                     self._spawn(c, vehicle.gripper("tare"))
-                case _:  # a new command type without a case here: loud, but no traceback in flight
-                    log.error("no executor for command %s", _name(c))
+                case _:
+                    assert_never(c)
 
     def cancel_all(self) -> None:
         """Stop every command still in flight (retries included): the GCS yields control."""

@@ -26,7 +26,7 @@ class FrameFeed:
 
     def __init__(self, source: FrameSource, clock: TimesyncEstimator | None = None) -> None:
         self.source = source
-        self.clock = clock if getattr(source, "time_base", "vehicle") == "companion" else None
+        self.clock = clock if source.time_base == "companion" else None
         self.received = 0  # frames read so far
         self.unsynced = 0  # companion-clock frames dropped before TIMESYNC was ready
         self.source_stamps: dict[int, int] = {}  # seq -> the source's own stamp [us] (recordings)

@@ -1,6 +1,12 @@
-"""The lockstep clock: vehicle time granted to a simulator that advances only as far as allowed.
+"""The flight's clock: vehicle time granted to a simulator in lockstep, or the wall clock paced.
 
-Protocol (DESIGN.md, `mavlink_dialect` UG_SIM_LOCKSTEP): the GCS sends a grant (time_usec > 0); the
+`FlightClock` is what the flight loop and preflight wait on: `tick(t)` advances to the next control
+tick (a lockstep grant, or a sleep of one period at `--speed`), `advance`/`while_advancing`/
+`wait_vehicle` let preflight's requests see vehicle time pass, and `sending()` brackets one tick's
+commands. It owns send batching at both ends: in lockstep `sending()` holds what the tick sends and
+`LockstepClock.grant` releases it together with the next grant, in one datagram.
+
+`LockstepClock` speaks the protocol. Protocol (DESIGN.md, `mavlink_dialect` UG_SIM_LOCKSTEP): the GCS sends a grant (time_usec > 0); the
 simulator steps up to it and echoes how far it got and how many camera frames it has sent so far;
 a grant of 0 hands the simulator back its own clock. A run on this clock is deterministic and
 faster than real time, since nothing waits on the wall clock: the clock puts the connection's
@@ -11,14 +17,21 @@ time-outs (COMMAND_ACK, PARAM_VALUE, our HEARTBEAT schedule) on the echoed vehic
 from __future__ import annotations
 
 import asyncio
-from typing import Any
+import contextlib
+from collections.abc import AsyncIterator, Awaitable, Callable
+from typing import Any, Protocol, TypeVar
 
-from gcs.link import MavConnection
+from gcs.link import LinkTimeout, MavConnection
 from gcs.link.timebase import SteppedTimebase
 
-__all__ = ["LockstepClock", "settle"]
+__all__ = ["FlightClock", "FrameWaiter", "LockstepClock", "settle"]
 
+T = TypeVar("T")
 _TARGET = (1, 1)  # the simulator's system / component
+_FRAME_WAIT_S = 30.0  # lockstep: longest wait for the frames an echo announced (a hang guard, never hit)
+_REQUEST_STEP_S = 0.02  # lockstep: vehicle time granted per step while a request awaits its answer
+_SETTLE_YIELDS = 6  # lockstep: loop turns after an echo, so tasks it woke (a retry, a HEARTBEAT) send first
+_SENT_YIELDS = 3  # loop turns after a tick's commands, so spawned command tasks send before the next grant
 
 
 async def settle(turns: int) -> None:
@@ -116,3 +129,110 @@ class LockstepClock:
             self._watchdog.cancel()
             self._watchdog = None
         self._send(0)
+
+
+class FrameWaiter(Protocol):
+    """The camera side the clock drives in lockstep (`gcs.flight.camera.FlightCamera` is one)."""
+
+    def poll(self) -> None:
+        """A TIMESYNC request when one is due (on vehicle time in lockstep: deterministic)."""
+        ...
+
+    async def wait_frames(self, count: int, timeout_s: float) -> None:
+        """Until the camera has read `count` frames (at most `timeout_s`)."""
+        ...
+
+
+class FlightClock:
+    """Vehicle time for one flight (see the module doc).
+
+    Args:
+        conn: the flight's connection (in lockstep a `LockstepClock` is put on it).
+        camera: polled and waited for on every lockstep grant.
+        vehicle_t_s: the vehicle's time now (its newest telemetry) [s].
+        lockstep: grant vehicle time to the simulator; else pace on the wall clock.
+        speed: wall-clock pacing: vehicle seconds per wall second.
+    """
+
+    def __init__(self, conn: MavConnection, camera: FrameWaiter, vehicle_t_s: Callable[[], float], *,
+                 lockstep: bool, speed: float = 1.0) -> None:
+        self._conn = conn
+        self._camera = camera
+        self._vehicle_t_s = vehicle_t_s
+        self._speed = speed
+        self.lockstep = LockstepClock(conn) if lockstep else None
+        self.link_lost = False  # lockstep: a grant was never echoed
+
+    def link_time(self) -> float:
+        """The link watchdog's clock [s]: echoed vehicle time in lockstep, the loop's wall clock otherwise."""
+        return self.lockstep.t_s if self.lockstep is not None else asyncio.get_running_loop().time()
+
+    async def tick(self, t_s: float, period_s: float) -> None:
+        """The next control tick: lockstep grants up to `t_s`; otherwise one period passes at the speed."""
+        if self.lockstep is not None:
+            await self.advance(t_s)
+        else:
+            await asyncio.sleep(period_s / self._speed)
+
+    async def advance(self, t_s: float) -> None:
+        """Lockstep: grant vehicle time up to t_s and wait for the echo and its camera frames."""
+        if self.lockstep is None:
+            msg = "advance() needs the lockstep clock"
+            raise RuntimeError(msg)
+        self._camera.poll()  # TIMESYNC on vehicle time in lockstep (deterministic)
+        if not await self.lockstep.grant(t_s):
+            self.link_lost = True
+            return
+        await self._camera.wait_frames(self.lockstep.echo_frames, _FRAME_WAIT_S)
+        # Telemetry queued with the echo is dispatched; what it woke (an answer's waiter, a vehicle-time
+        # time-out and its retry, our HEARTBEAT) runs now, a fixed number of turns, never by wall time.
+        await settle(_SETTLE_YIELDS)
+
+    async def while_advancing(self, request: Awaitable[T]) -> T:
+        """Await a request; in lockstep grant time in fixed steps meanwhile (its time-outs and retries
+        count vehicle time; a simulator with link faults handles uplink messages only as time passes).
+
+        The answer is taken only after a grant's echo, never as soon as it happens to arrive: the
+        number of grants before it is used is then the same on any machine (determinism).
+        """
+        if self.lockstep is None:
+            return await request
+        task = asyncio.ensure_future(request)
+        await settle(_SETTLE_YIELDS)  # let it send
+        t = self.lockstep.t_s
+        while True:
+            t += _REQUEST_STEP_S
+            await self.advance(t)
+            if task.done():
+                return task.result()
+            if self.link_lost:
+                task.cancel()
+                with contextlib.suppress(BaseException):
+                    await task
+                msg = "link lost (no lockstep echo) while waiting for an answer"
+                raise LinkTimeout(msg)
+
+    async def wait_vehicle(self, ready: Callable[[], bool], timeout_s: float) -> None:
+        """Let telemetry arrive (vehicle time in lockstep, wall time otherwise) until `ready()`."""
+        t0 = self._vehicle_t_s()
+        for k in range(int(timeout_s / 0.05)):
+            if ready():
+                return
+            if self.lockstep is not None:
+                await self.advance(t0 + 0.05 * (k + 1))
+            else:
+                await asyncio.sleep(0.05)
+
+    @contextlib.asynccontextmanager
+    async def sending(self) -> AsyncIterator[None]:
+        """One tick's commands: in lockstep held until the next grant (one datagram with it); afterwards
+        the loop turns that let the command tasks they spawned send before that grant (determinism)."""
+        if self.lockstep is not None:
+            self._conn.hold_sends()
+        yield
+        await settle(_SENT_YIELDS)
+
+    def release(self) -> None:
+        """Lockstep: hand the simulator back its own clock (before disconnecting)."""
+        if self.lockstep is not None:
+            self.lockstep.release()

@@ -1,50 +1,63 @@
-"""The summary JSON of one flight (DESIGN.md's contract), from the runner's statistics, the link's
-counters and the vehicle's last state; figures from simulator truth come from `TruthJudge`."""
+"""The summary JSON of one flight (DESIGN.md's contract): a pure function of values.
+
+`flight_summary` takes the run's statistics (with the simulator truth already judged into them,
+`TruthJudge.judge`), how the mission ended, the link's counters (`LinkFacts`) and the vehicle's last
+state (`EndOfFlight`), and the camera's own summary keys; it reads no object of the flight.
+"""
 
 from __future__ import annotations
 
-import time
-from typing import TYPE_CHECKING, Any
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
-from gcs.flightlog.summary import make_summary
-from gcs.planner.fsm import Phase
+from gcs.flightlog.summary import RunStats, make_summary
+from gcs.planner.abort import AbortKind
 
-if TYPE_CHECKING:
-    from gcs.flight.flight import Flight
-
-__all__ = ["flight_summary"]
+__all__ = ["EndOfFlight", "LinkFacts", "flight_summary"]
 
 
-def flight_summary(f: Flight) -> dict[str, Any]:
-    """The summary of `f` now (wall time up to this call)."""
-    st = f.runner.stats
-    st.wall_time_s = time.monotonic() - f.wall_start
-    st.messages_dropped = int(f.conn_if_open.stats.dropped) if f.conn_if_open is not None else 0
-    if f.judge is not None:
-        est = f.runner.estimate_at_contact_m if f.runner.perception.confirmed else None
-        f.judge.judge(st, f.m.payload.position_m, est)
-    truth = f.judge is not None and f.sim is not None and f.sim.truth is not None
-    out = make_summary(st, phases=f.runner.fsm.phases(st.mission_time_s),
-                       finished=f.runner.phase is Phase.DONE, aborted_reason=f.runner.fsm.abort_reason,
-                       log_dir=f.log_dir, abort_kind=f.runner.fsm.abort_kind,
-                       metrics_source="simulator_truth" if truth else "vehicle_estimate")
-    state = f.vehicle_if_open.state if f.vehicle_if_open is not None else None
+@dataclass(frozen=True, slots=True)
+class LinkFacts:
+    """The link's counters at the end: frames dropped, frames of the vehicle that never arrived (its
+    sequence-number gaps) and their share (None: the vehicle was never identified)."""
+
+    messages_dropped: int
+    messages_lost: int | None
+    downlink_loss_fraction: float | None
+
+
+@dataclass(frozen=True, slots=True)
+class EndOfFlight:
+    """The vehicle as last seen, and what its state tracker absorbed or rejected over the flight."""
+
+    mode: str
+    armed: bool
+    estimator_resets: int  # the estimator's position resets the mission frame absorbed (ODOMETRY.reset_counter)
+    telemetry_rejected: int  # implausible values dropped
+    telemetry_last_rejection: str | None
+
+
+def flight_summary(stats: RunStats, phases: list[dict[str, Any]], *, finished: bool, abort_reason: str | None,
+                   abort_kind: AbortKind | None, wall_time_s: float, log_dir: Path, metrics_source: str,
+                   link: LinkFacts | None, end: EndOfFlight | None, camera: Mapping[str, Any]) -> dict[str, Any]:
+    """The summary: the contract's keys (`make_summary`), then the flight's own (vehicle, link, camera)."""
+    st = dataclasses.replace(stats, wall_time_s=wall_time_s,
+                             messages_dropped=link.messages_dropped if link is not None else 0)
+    out = make_summary(st, phases=phases, finished=finished, aborted_reason=abort_reason, log_dir=log_dir,
+                       abort_kind=abort_kind, metrics_source=metrics_source)
     # After a link loss the vehicle's state at the end is unknown (its failsafe acts unseen): null,
     # never the stale last-seen mode; that one is `last_seen_mode`.
-    known = state is not None and f.runner.fsm.abort_kind != "link_lost"
-    out["final_mode"] = state.mode.value if known and state is not None else None
-    out["armed_at_end"] = bool(state.armed) if known and state is not None else None
-    out["last_seen_mode"] = state.mode.value if state is not None else None
-    tracker = f.vehicle_if_open.tracker if f.vehicle_if_open is not None else None  # implausible values dropped
-    # frames the vehicle sent that never arrived (its sequence-number gaps), and their share
-    seq = f.conn_if_open.sequence if f.conn_if_open is not None else None
-    target = f.vehicle_if_open.target.system_id if f.vehicle_if_open is not None else None
-    out["messages_lost"] = seq.lost.get(target, 0) if seq is not None and target is not None else None
-    out["downlink_loss_fraction"] = (round(seq.loss_fraction(target), 4)
-                                     if seq is not None and target is not None else None)
-    # the estimator's position resets the mission frame absorbed (ODOMETRY.reset_counter)
-    out["estimator_resets"] = tracker.estimator_resets if tracker is not None else 0
-    out["telemetry_rejected"] = sum(tracker.rejected.values()) if tracker is not None else 0
-    out["telemetry_last_rejection"] = tracker.last_rejection if tracker is not None else None
-    out.update(f.camera.summary())
+    known = end if abort_kind is not AbortKind.LINK_LOST else None
+    out["final_mode"] = known.mode if known is not None else None
+    out["armed_at_end"] = known.armed if known is not None else None
+    out["last_seen_mode"] = end.mode if end is not None else None
+    out["messages_lost"] = link.messages_lost if link is not None else None
+    out["downlink_loss_fraction"] = link.downlink_loss_fraction if link is not None else None
+    out["estimator_resets"] = end.estimator_resets if end is not None else 0
+    out["telemetry_rejected"] = end.telemetry_rejected if end is not None else 0
+    out["telemetry_last_rejection"] = end.telemetry_last_rejection if end is not None else None
+    out.update(camera)
     return out

@@ -7,6 +7,7 @@ With a key the GCS signs everything it sends and drops frames whose signature is
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 from mavlink_dialect.codec import SigningKeyError, load_signing_key
@@ -14,10 +15,10 @@ from mavlink_dialect.codec import SigningKeyError, load_signing_key
 __all__ = ["SigningKeyError", "link_signing_options"]
 
 
-def link_signing_options(args: Any) -> dict[str, Any]:
-    """Keyword arguments for `MavConnection(...)`/`open(...)` from parsed CLI arguments."""
-    path = getattr(args, "signing_key", None)
-    require = bool(getattr(args, "require_signing", False))
+def link_signing_options(key_path: Path | None, require: bool) -> dict[str, Any]:
+    """Keyword arguments for `MavConnection(...)`/`open(...)`: the key file (`--signing-key`) and whether
+    unsigned frames are refused (`--require-signing`)."""
+    path = key_path
     if path is None:
         if require:
             msg = "--require-signing needs --signing-key FILE"

@@ -1,16 +1,21 @@
 """Planner events (what happened) and commands (what the IO layer must do).
 
 Events drive the FSM (`fsm.py`); every event carries the vehicle time `t_s` at which the runner
-observed it. Commands are what `MissionRunner.step` returns; the asyncio layer (`gcs/flight/app.py`)
-executes them through the vehicle proxy and reports refusals back as `CommandRejected` events.
+observed it. Commands are what `MissionRunner.step` returns (the `Command` union); the flight's executor
+(`gcs/flight/executor.py`) carries them out through the vehicle proxy, and a refused switch to
+external control comes back as a `CommandRejected` event. Abort events carry their `AbortKind`
+where the type alone does not say it (`TargetLost`, `LimitExceeded`).
 All positions and velocities are world ENU, yaw ENU from +x counter-clockwise, SI units.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TypeAlias
 
+from aerocommon.types import Vec3
 from gcs.autopilot import FlightMode
+from gcs.planner.abort import AbortKind
 
 __all__ = [
     # events
@@ -18,6 +23,7 @@ __all__ = [
     "FunnelEntered", "FunnelLeft", "ContactDetected", "ForceSteady", "Jammed", "GraspConfirmed",
     "GraspRetry", "GraspFailed", "AtDropoff", "Released", "AtHome", "Landed", "LinkLost",
     "CommandRejected", "FailsafeEngaged", "PilotTakeover", "InternalError", "PhaseTimeout", "OperatorAbort",
+    "LimitExceeded",
     # commands
     "Command", "Arm", "Disarm", "SetMode", "VelocitySetpoint", "AttitudeThrustSetpoint", "GripperClose",
     "GripperOpen", "GripperTare", "Land", "Hold",
@@ -50,14 +56,16 @@ class TakeoffReached(Event):
 class TargetLocked(Event):
     """c_lock went to 1: the camera confirmed the payload."""
 
-    position_m: tuple[float, float, float]
+    position_m: Vec3
 
 
 @dataclass(frozen=True, slots=True)
 class TargetLost(Event):
-    """No usable detection for longer than the mission's timeout (or never seen at all)."""
+    """The camera lost the payload (`TARGET_LOST`: seen, then no detection for longer than the mission's
+    timeout) or does not find it (`PAYLOAD_ABSENT`: never seen, or not where it was seen last)."""
 
     reason: str
+    kind: AbortKind = AbortKind.TARGET_LOST
 
 
 @dataclass(frozen=True, slots=True)
@@ -177,13 +185,14 @@ class PhaseTimeout(Event):
 
 @dataclass(frozen=True, slots=True)
 class LimitExceeded(Event):
-    """A measured value broke a limit of the airframe or a sensor (abort to land).
+    """A measured value broke a limit of the airframe, a sensor or the geometry (abort to land).
 
-    kind: the summary's abort_kind (payload_too_heavy, thrust_saturated, load_cell_fault);
+    kind: the summary's abort_kind (e.g. PAYLOAD_TOO_HEAVY, GRASP_FAILED for a load-cell fault,
+    PAYLOAD_UNREACHABLE, INTERNAL_ERROR for thrust saturation outside the grasp);
     reason: names the phase, the measured value and the limit.
     """
 
-    kind: str
+    kind: AbortKind
     reason: str
 
 
@@ -195,38 +204,35 @@ class OperatorAbort(Event):
 
 
 # ------------------------------------------------------------------------------------------- commands
+# Each command is its own frozen dataclass and `Command` is their union (no base class), so a
+# `match` over a command can be checked exhaustive (`typing.assert_never`, gcs/flight/executor.py).
 
 
 @dataclass(frozen=True, slots=True)
-class Command:
-    """Base of every command to the IO layer."""
-
-
-@dataclass(frozen=True, slots=True)
-class Arm(Command):
+class Arm:
     pass
 
 
 @dataclass(frozen=True, slots=True)
-class Disarm(Command):
+class Disarm:
     pass
 
 
 @dataclass(frozen=True, slots=True)
-class SetMode(Command):
+class SetMode:
     mode: FlightMode  # EXTERNAL, HOLD, LAND; the vehicle proxy's profile encodes it
 
 
 @dataclass(frozen=True, slots=True)
-class VelocitySetpoint(Command):
+class VelocitySetpoint:
     """Trajectory mode (zeta = 0): world ENU velocity and yaw rate."""
 
-    velocity_m_s: tuple[float, float, float]
+    velocity_m_s: Vec3
     yaw_rate_rad_s: float
 
 
 @dataclass(frozen=True, slots=True)
-class AttitudeThrustSetpoint(Command):
+class AttitudeThrustSetpoint:
     """Force mode (zeta = 1) or `control.low_level: paper`: attitude (FLU roll/pitch from the xy
     cascade, yaw_rad) and a collective thrust u_T."""
 
@@ -238,25 +244,29 @@ class AttitudeThrustSetpoint(Command):
 
 
 @dataclass(frozen=True, slots=True)
-class GripperClose(Command):
+class GripperClose:
     pass
 
 
 @dataclass(frozen=True, slots=True)
-class GripperOpen(Command):
+class GripperOpen:
     pass
 
 
 @dataclass(frozen=True, slots=True)
-class GripperTare(Command):
+class GripperTare:
     """Zero the load cell (UG_GRIPPER_ACTION_TARE), sent in hover before the final descent."""
 
 
 @dataclass(frozen=True, slots=True)
-class Land(Command):
+class Land:
     pass
 
 
 @dataclass(frozen=True, slots=True)
-class Hold(Command):
+class Hold:
     pass
+
+
+Command: TypeAlias = (Arm | Disarm | SetMode | VelocitySetpoint | AttitudeThrustSetpoint | GripperClose | GripperOpen
+           | GripperTare | Land | Hold)

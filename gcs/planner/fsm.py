@@ -27,6 +27,7 @@ from enum import Enum
 
 from gcs.mission.errors import MissionStateError
 from gcs.planner import events as ev
+from gcs.planner.abort import AbortKind
 
 __all__ = ["TRANSITIONS", "MissionFsm", "Phase", "Transition", "abort_kind", "abort_reason"]
 
@@ -99,28 +100,27 @@ _REASON_EVENTS = (ev.PreflightFailed, ev.LinkLost, ev.CommandRejected, ev.Failsa
                   ev.OperatorAbort, ev.TargetLost, ev.GraspFailed, ev.PilotTakeover, ev.InternalError, ev.LimitExceeded)
 
 
-def abort_kind(event: ev.Event) -> str:
-    """The summary's `abort_kind` (DESIGN.md summary contract) for the first abort event."""
+def abort_kind(event: ev.Event) -> AbortKind:
+    """The summary's `abort_kind` (DESIGN.md summary contract) for the first abort event: from the
+    event's type, or the kind its producer named (`TargetLost`, `LimitExceeded`)."""
     match event:
         case ev.PreflightFailed():
-            return "preflight"
+            return AbortKind.PREFLIGHT
         case ev.LinkLost():
-            return "link_lost"
+            return AbortKind.LINK_LOST
         case ev.PilotTakeover():
-            return "pilot_takeover"
+            return AbortKind.PILOT_TAKEOVER
         case ev.FailsafeEngaged() | ev.CommandRejected():  # the autopilot took or refused control
-            return "autopilot_failsafe"
+            return AbortKind.AUTOPILOT_FAILSAFE
         case ev.PhaseTimeout():
-            return "timeout"
+            return AbortKind.TIMEOUT
         case ev.OperatorAbort():
-            return "operator"
-        case ev.TargetLost(reason=r):
-            return "payload_absent" if "not seen" in r else "target_lost"
-        case ev.GraspFailed():
-            return "grasp_failed"
-        case ev.LimitExceeded(kind=k):
+            return AbortKind.OPERATOR
+        case ev.TargetLost(kind=k) | ev.LimitExceeded(kind=k):
             return k
-    return "internal_error"
+        case ev.GraspFailed():
+            return AbortKind.GRASP_FAILED
+    return AbortKind.INTERNAL_ERROR
 
 
 def abort_reason(event: ev.Event) -> str:
@@ -169,7 +169,7 @@ class MissionFsm:
         self.t_phase_s = t_start_s
         self.transitions: list[Transition] = []
         self.abort_reason: str | None = None
-        self.abort_kind: str | None = None  # DESIGN.md summary contract, set with abort_reason
+        self.abort_kind: AbortKind | None = None  # DESIGN.md summary contract, set with abort_reason
 
     @property
     def terminal(self) -> bool:

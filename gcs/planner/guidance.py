@@ -28,16 +28,16 @@ from typing import Any
 
 import numpy as np
 
+from aerocommon.types import Vec3
 from gcs.flightlog.summary import RunStats
 from gcs.mission.schema import Mission
 from gcs.mpc import Ellipse, TrajectoryMpc, distance_to_ellipse
 from gcs.perception import PerceptionPipeline
 from gcs.planner import events as ev
 from gcs.planner.observation import Observation
+from gcs.planner.tick import MpcPrediction
 
 __all__ = ["Guidance", "LegProgress", "hold_velocity"]
-
-Vec3 = tuple[float, float, float]
 
 
 @dataclass(slots=True)
@@ -75,10 +75,20 @@ class Guidance:
         self.yaw_ref: float | None = None  # camera-pointing yaw on the approach (kept when near the payload)
         self.yaw_hold = mission.home.yaw_rad  # fixed yaw of transit, return and force mode
         self.mpc_row: dict[str, Any] = {}  # the latest solve, for the signal table
+        self._prediction: MpcPrediction | None = None  # a solve's predicted states not taken yet
         self._next_solve_t = -math.inf
         self._u = np.zeros(4)
         self._payload_xy: tuple[float, float] | None = None  # confirmed payload the MPC is sent to, if any
         self._near_cache: tuple[tuple[float, float], list[Ellipse]] | None = None
+
+    def take_prediction(self) -> MpcPrediction | None:
+        """The predicted states of the newest solve since the last call (None: no solve since)."""
+        out, self._prediction = self._prediction, None
+        return out
+
+    def forget_mpc_row(self) -> None:
+        """Force mode: the solve before it is stale for the signal table once trajectory mode resumes."""
+        self.mpc_row = {}
 
     def start_leg(self, leg: int = 0) -> None:
         self.legs = LegProgress(leg=leg)
@@ -194,6 +204,7 @@ class Guidance:
             x0 = [*obs.position_m, obs.yaw_rad, c * vx + s * vy, -s * vx + c * vy, vz, obs.yaw_rate_rad_s]
             params = self.mpc.params_for_goal(x0, goal, yaw_ref, p_vis, c_lock, z_safe, self.mpc_obstacles())
             res = self.mpc.solve(x0, params, obs.t_s)
+            self._prediction = MpcPrediction(res.t_s, res.X)
             self._u = np.asarray(res.u, dtype=float) if res.ok else np.zeros(4)
             stats.mpc_solve_s.append(res.solve_time_s)
             self.mpc_row = {"mpc_cost": res.cost, "mpc_solve_ms": res.solve_time_s * 1e3,

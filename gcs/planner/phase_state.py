@@ -1,11 +1,14 @@
-"""The runner's per-phase timers and counters, grouped by who owns them and when they reset.
+"""The planner's state, grouped by who owns it and when it resets (each a small mutable dataclass).
 
 Vehicle times [s]; `-inf` means "never", None "not yet in this phase".
-  reset on every phase entry   LiftTimers, ReleaseTimers, LandTimers
+  reset on every phase entry   PhaseTimers (LiftTimers, ReleaseTimers, LandTimers), by the runner
   reset on a new flight leg    LegProgress (in `guidance.py`; entry to approach/transit/return,
                                not when a FunnelLeft sends descend back to approach)
-  reset on a grasp retry       GraspAttempt
-  mission-long                 CommandPacing, Supervision
+  reset on leaving the funnel  DescentState's look hover (`leave`), by the descend/contact handlers
+  reset on a grasp retry       GraspAttempt (`retry`), by the lift handler
+  mission-long                 ControlMode, CommandPacing, Supervision
+The runner owns the objects and hands them to the phase handlers in a context
+(`gcs.planner.context`); a handler changes their fields, never replaces them.
 """
 
 from __future__ import annotations
@@ -13,12 +16,23 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from aerocommon.types import Vec3
 from gcs.autopilot import FlightMode
-from gcs.force import PayloadWeigher
+from gcs.force import ForceCommand, PayloadWeigher
 
-__all__ = ["CommandPacing", "GraspAttempt", "LandTimers", "LiftTimers", "ReleaseTimers", "Supervision"]
+__all__ = ["CommandPacing", "ControlMode", "DescentState", "GraspAttempt", "LandTimers", "LiftTimers", "LookPoint",
+           "PhaseTimers", "ReleaseTimers", "Supervision"]
 
 _NEVER = -math.inf
+
+
+@dataclass(slots=True)
+class ControlMode:
+    """The paper's mode switch zeta (0: trajectory mode, MPC; 1: force mode) and the newest force
+    command (for the signal table)."""
+
+    zeta: int = 0
+    force_cmd: ForceCommand | None = None
 
 
 @dataclass(slots=True)
@@ -45,13 +59,43 @@ class Supervision:
 
 
 @dataclass(slots=True)
-class GraspAttempt:
-    """One grasp attempt: the height at contact and whether the contact force has settled."""
+class LookPoint:
+    """Where the look hover takes its fresh camera fix, and when the vehicle got there (NaN: not yet)."""
 
+    x_m: float
+    y_m: float
+    arrived_t_s: float = math.nan
+
+
+@dataclass(slots=True)
+class DescentState:
+    """The hover before the final descent: the tare hover's start, the look point and the fix it gave."""
+
+    hover_t_s: float | None = None  # start of the tare hover before the final descent
+    look: LookPoint | None = None  # hover point for a fresh camera fix (None: no look, or it is done)
+    look_fix: Vec3 | None = None  # the payload as the look saw it
+    estimate_at_contact_m: Vec3 | None = None  # the camera estimate force mode started on (summary)
+
+    def leave(self) -> None:
+        """Out of the funnel: the next descent hovers again, with a fresh look."""
+        self.hover_t_s, self.look, self.look_fix = None, None, None
+
+
+@dataclass(slots=True)
+class GraspAttempt:
+    """One grasp attempt (`number` from 1): the height at contact and whether the contact force has settled."""
+
+    number: int = 1
     z_contact_m: float = math.nan
     settled: bool = False  # |f - f_ref| came within 10 %: from now on the force counts in the stats
     unloaded_since: float | None = None  # contact: the load cell under the contact threshold since
     descent_ref: tuple[float, float] | None = None  # force-mode approach: (t, z) of the last 3 cm of progress
+
+    def retry(self) -> None:
+        """The next attempt: its number up, everything else as new."""
+        fresh = GraspAttempt(number=self.number + 1)
+        self.number, self.z_contact_m, self.settled = fresh.number, fresh.z_contact_m, fresh.settled
+        self.unloaded_since, self.descent_ref = fresh.unloaded_since, fresh.descent_ref
 
 
 @dataclass(slots=True)
@@ -76,3 +120,15 @@ class LandTimers:
     """Land: on the ground (land detector) and still since."""
 
     still_since: float | None = None
+
+
+@dataclass(slots=True)
+class PhaseTimers:
+    """The timers that every phase entry resets (`reset`, by the runner)."""
+
+    lift: LiftTimers = field(default_factory=LiftTimers)
+    release: ReleaseTimers = field(default_factory=ReleaseTimers)
+    landing: LandTimers = field(default_factory=LandTimers)
+
+    def reset(self) -> None:
+        self.lift, self.release, self.landing = LiftTimers(), ReleaseTimers(), LandTimers()

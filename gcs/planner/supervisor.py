@@ -2,7 +2,10 @@
 
 Theory of operation
 -------------------
-`SafetySupervisor.tick(obs, stamps)` stands between the IO layer and `MissionRunner.step`:
+`SafetySupervisor.tick(inputs)` stands between the IO layer and the runner: it feeds the tick's
+camera frames to perception (`MissionRunner.perceive`; a failure there is a fault like a dead task),
+then runs the tick under the rules below and returns the whole `TickOutput` (commands, the signal
+row, the perceived frames, wants_frames, ...: `gcs.planner.tick`).
 1. `InputCheck` judges the inputs: every value finite, and every stream younger than its age limit
    on vehicle time (position, attitude, load cell once it has reported, camera while the mission
    wants frames). Vehicle time is the newest stamp of any stream, so a frozen LOCAL_POSITION_NED
@@ -25,16 +28,18 @@ import math
 from dataclasses import dataclass
 
 from gcs.autopilot import FlightMode
+from gcs.perception import CameraFrame
 from gcs.planner import events as ev
 from gcs.planner.fsm import Phase
 from gcs.planner.observation import Observation
-from gcs.planner.runner import MissionRunner
+from gcs.planner.runner import MissionRunner, StepRecord
+from gcs.planner.tick import PerceivedFrame, StreamStamps, TickInputs, TickOutput
 
 __all__ = ["InputCheck", "SafetySupervisor", "StreamLimits", "StreamStamps"]
 
 log = logging.getLogger(__name__)
 
-# phases in which the camera must deliver (the feed renders only then, see gcs.flight.flight)
+# phases in which the camera must deliver (it streams then: `MissionRunner.wants_frames`)
 _CAMERA_PHASES = (Phase.APPROACH,)
 
 
@@ -51,16 +56,6 @@ class StreamLimits:
     attitude_s: float = 0.5
     force_s: float = 0.5
     camera_s: float = 1.5
-
-
-@dataclass(frozen=True, slots=True)
-class StreamStamps:
-    """Vehicle time of the newest sample of each stream [s] (NaN: none yet)."""
-
-    position_t_s: float = math.nan
-    attitude_t_s: float = math.nan
-    force_t_s: float = math.nan
-    camera_t_s: float = math.nan  # newest camera frame (NaN: no camera or none yet)
 
 
 class InputCheck:
@@ -119,6 +114,7 @@ class SafetySupervisor:
         self._dead: list[str] = []
         self._hold_sent = self._land_sent = False
         self._nonfinite_since: float | None = None
+        self._step_record: StepRecord | None = None  # what the runner's step of this tick produced
 
     def report_dead_task(self, name: str, exc: BaseException) -> None:
         """A background task (camera feed, a command) ended with an exception: a fault at the next tick."""
@@ -130,8 +126,39 @@ class SafetySupervisor:
             log.error("safety supervisor: %s (phase %s, t=%.2f s)", reason, self.runner.phase.value, t_s)
             self.runner.fail(t_s, reason)
 
-    def tick(self, obs: Observation, stamps: StreamStamps) -> list[ev.Command]:
-        """One control tick: the runner's commands, or the safe action on a fault."""
+    @property
+    def done(self) -> bool:
+        return self.runner.done
+
+    def handle(self, event: ev.Event) -> None:
+        """An event only the IO layer sees (LinkLost, CommandRejected, OperatorAbort): to the runner."""
+        self.runner.handle(event)
+
+    def tick(self, inputs: TickInputs) -> TickOutput:
+        """One control tick: perception on the frames, then the runner's tick or the safe action on a fault."""
+        self._step_record = None
+        frames = self._perceive(inputs.frames)
+        commands = self._commands(inputs.obs, inputs.stamps)
+        r, rec = self.runner, self._step_record
+        return TickOutput(commands, r.phase, r.zeta, r.done, r.fsm.abort_kind, r.fsm.abort_reason, r.wants_frames,
+                          row=rec.row if rec is not None else None, frames=frames,
+                          mpc=rec.mpc if rec is not None else None, perceived=rec.perceived if rec is not None else None)
+
+    def _perceive(self, frames: tuple[CameraFrame, ...]) -> tuple[PerceivedFrame, ...]:
+        out: list[PerceivedFrame] = []
+        try:
+            for frame in frames:
+                out.append(self.runner.perceive(frame))
+        except Exception as exc:  # perception failing is an internal error like any other
+            self.report_dead_task("perception", exc)
+        return tuple(out)
+
+    def _step(self, obs: Observation) -> list[ev.Command]:
+        out = self.runner.step(obs)
+        self._step_record = self.runner.last_step
+        return out
+
+    def _commands(self, obs: Observation, stamps: StreamStamps) -> list[ev.Command]:
         if self.fallback_since is not None:
             return self._ours(self._fallback(obs))
         phase = self.runner.phase
@@ -151,14 +178,14 @@ class SafetySupervisor:
             return self._ours([ev.Hold()])
         self._nonfinite_since = None
         try:
-            return self.runner.step(obs)
+            return self._step(obs)
         except Exception as exc:  # the one place that catches everything: a fault becomes the safe action
             log.exception("mission runner failed in phase %s", phase.value)
             text = f"{type(exc).__name__} in phase {phase.value}: {exc}"
             if self.fault is None:
                 self._raise_fault(obs.t_s, text)
                 try:
-                    return self.runner.step(obs)  # the abort handler's first commands
+                    return self._step(obs)  # the abort handler's first commands
                 except Exception:
                     log.exception("mission runner failed again while aborting")
             return self._fallback_start(obs)

@@ -294,7 +294,7 @@ def main(args: Any) -> int:
     from gcs.link.signing_options import SigningKeyError, link_signing_options
 
     try:
-        options = link_signing_options(args)
+        options = link_signing_options(args.signing_key, args.require_signing)
     except SigningKeyError as exc:
         print(f"identify: {exc}", file=sys.stderr)
         return 2

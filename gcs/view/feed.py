@@ -22,6 +22,11 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+
+from gcs.perception import DetectionRecord
+
 __all__ = ["SAMPLE_KEYS", "STATE_KEYS", "FrameRecord", "ViewCursor", "ViewFeed", "json_safe"]
 
 # One decimated sample: what the map's path and the plots need.
@@ -59,7 +64,7 @@ class FrameRecord:
 
     t_s: float
     seq: int
-    rgb: Any  # HxWx3 uint8 (numpy); not copied on the hot path
+    rgb: NDArray[np.uint8]  # HxWx3; not copied on the hot path
     detections: tuple[Mapping[str, Any], ...]
 
 
@@ -91,7 +96,7 @@ class ViewFeed:
     events: list[dict[str, Any]] = field(init=False, default_factory=list)
     latest: Mapping[str, Any] | None = field(init=False, default=None)
     frame: FrameRecord | None = field(init=False, default=None)
-    mpc: tuple[float, Any] | None = field(init=False, default=None)
+    mpc: tuple[float, NDArray[np.float64]] | None = field(init=False, default=None)
     preflight: dict[str, Any] | None = field(init=False, default=None)
     done: bool = field(init=False, default=False)
     rows_seen: int = field(init=False, default=0)
@@ -129,13 +134,14 @@ class ViewFeed:
             g = row.get
             self.samples.append((self._seq, *[g(k) for k in SAMPLE_KEYS]))
 
-    def push_mpc(self, t_s: float, predicted_xyz: Any) -> None:
-        """The newest MPC prediction (array-like N+1 x >= 3, ENU); kept by reference."""
+    def push_mpc(self, t_s: float, predicted_xyz: NDArray[np.float64]) -> None:
+        """The newest MPC prediction (N+1 x >= 3, ENU); kept by reference."""
         self.mpc = (t_s, predicted_xyz)
 
-    def push_frame(self, t_s: float, seq: int, rgb: Any, detections: Sequence[Any] = ()) -> None:
-        """The newest camera frame and its detection records (objects with as_row() or mappings)."""
-        dets = tuple(d.as_row() if hasattr(d, "as_row") else d for d in detections)
+    def push_frame(self, t_s: float, seq: int, rgb: NDArray[np.uint8],
+                   detections: Sequence[DetectionRecord | Mapping[str, Any]] = ()) -> None:
+        """The newest camera frame and its detection records (records or their rows as mappings)."""
+        dets = tuple(d.as_row() if isinstance(d, DetectionRecord) else d for d in detections)
         self.frame = FrameRecord(t_s, seq, rgb, dets)
 
     def set_preflight(self, result: Mapping[str, Any]) -> None:

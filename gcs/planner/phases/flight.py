@@ -1,43 +1,42 @@
 """Phase handlers of free flight: preflight, takeoff, approach, transit, return, land, abort_land.
 
-Each handler is `tick_<phase>(runner, obs, out)`: it appends this tick's commands to `out` and fires
-events through `runner.fire`. Guidance geometry lives in `guidance.py`, the grasp in `grasp_phases.py`.
+Each handler is `tick_<phase>(ctx, obs, out)` with a `FlightContext` (`gcs.planner.context`): it
+appends this tick's commands to `out` and fires events through `ctx.fire`. Guidance geometry lives
+in `guidance.py`, the grasp in `descend.py` and `grasp.py` of this package.
 """
 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
+from aerocommon.constants import STANDARD_GRAVITY_M_S2
 from gcs.autopilot import FlightMode
 from gcs.mpc import FUNNEL_OFF_Z_SAFE_M
 from gcs.planner import events as ev
+from gcs.planner.abort import AbortKind
+from gcs.planner.context import FlightContext
 from gcs.planner.fsm import Phase
 from gcs.planner.guidance import hold_velocity
 from gcs.planner.observation import Observation
 
-if TYPE_CHECKING:
-    from gcs.planner.runner import MissionRunner
-
 __all__ = ["tick_abort_land", "tick_approach", "tick_land", "tick_preflight", "tick_return", "tick_takeoff",
            "tick_transit"]
 
-_G0 = 9.80665
 _HOLD_BEFORE_LAND_S = 2.0  # internal error: hover this long in the autopilot's HOLD before landing
 _DESCEND_RADIUS_M = 0.5  # approach -> descend inside this xy distance of the confirmed payload
 EXTERNAL = FlightMode.EXTERNAL
 
 
-def tick_preflight(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> None:
+def tick_preflight(ctx: FlightContext, obs: Observation, out: list[ev.Command]) -> None:
     """Nothing to command: the IO layer's `preflight(report)` moves the mission on (or its timeout ends it)."""
 
 
-def tick_takeoff(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> None:
+def tick_takeoff(ctx: FlightContext, obs: Observation, out: list[ev.Command]) -> None:
     """Stream zero velocity, request external control, arm, climb to the take-off altitude."""
-    home = r.m.home.position_m
-    z_goal = home[2] + r.m.flight.takeoff_altitude_m
-    t_in = obs.t_s - r.fsm.t_phase_s
-    pace = r.pacing
+    home = ctx.mission.home.position_m
+    z_goal = home[2] + ctx.mission.flight.takeoff_altitude_m
+    t_in = obs.t_s - ctx.fsm.t_phase_s
+    pace = ctx.pacing
     if obs.mode != EXTERNAL or not obs.armed:
         out.append(ev.VelocitySetpoint((0.0, 0.0, 0.0), 0.0))
         if obs.mode != EXTERNAL and t_in >= 0.5 and obs.t_s - pace.mode_t >= 1.0:
@@ -49,51 +48,51 @@ def tick_takeoff(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
         return
     out.append(hold_velocity(obs, home[:2], z_goal, vmax=0.3))
     if obs.position_m[2] >= z_goal - 0.1:
-        r.fire(ev.TakeoffReached(obs.t_s, obs.position_m[2]))
+        ctx.fire(ev.TakeoffReached(obs.t_s, obs.position_m[2]))
 
 
-def tick_approach(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> None:
+def tick_approach(ctx: FlightContext, obs: Observation, out: list[ev.Command]) -> None:
     """MPC towards the via points, then the payload; on the final leg watch for the funnel and the target."""
-    g = r.guidance
-    goal, final = g.approach_goal(obs, r.perception)
-    target, confirmed = g.target(r.perception)
-    c_lock = float(r.perception.c_lock)
-    z_safe = r.m.home.position_m[2] + r.m.flight.safety_altitude_m if final else FUNNEL_OFF_Z_SAFE_M
+    g, m = ctx.guidance, ctx.mission
+    goal, final = g.approach_goal(obs, ctx.perception)
+    target, confirmed = g.target(ctx.perception)
+    c_lock = float(ctx.perception.c_lock)
+    z_safe = m.home.position_m[2] + m.flight.safety_altitude_m if final else FUNNEL_OFF_Z_SAFE_M
     yaw_ref = g.camera_yaw(obs, target)
-    cmd = g.velocity(obs, goal, target, c_lock, z_safe, yaw_ref, r.stats)
+    cmd = g.velocity(obs, goal, target, c_lock, z_safe, yaw_ref, ctx.stats)
     t = obs.t_s
     legs = g.legs
     if final and confirmed and (blocked := g.descent_blocked(target)) is not None:  # issue 11: say so at once
-        r.fire(ev.LimitExceeded(t, "payload_unreachable", blocked))
+        ctx.fire(ev.LimitExceeded(t, AbortKind.PAYLOAD_UNREACHABLE, blocked))
         return
-    if r.phase is Phase.APPROACH and final:
+    if ctx.fsm.phase is Phase.APPROACH and final:
         d_xy = math.dist(obs.position_m[:2], target[:2])
         if confirmed:
             legs.near_since = None
             legs.lost_since = None if c_lock else (legs.lost_since if legs.lost_since is not None else t)
-            if legs.lost_since is not None and t - legs.lost_since > r.m.timeouts.target_lost_s:
-                r.fire(ev.TargetLost(t, f"no detection for {r.m.timeouts.target_lost_s:g} s"))
+            if legs.lost_since is not None and t - legs.lost_since > m.timeouts.target_lost_s:
+                ctx.fire(ev.TargetLost(t, f"no detection for {m.timeouts.target_lost_s:g} s"))
                 return
             if d_xy < _DESCEND_RADIUS_M:
-                r.fire(ev.FunnelEntered(t))
+                ctx.fire(ev.FunnelEntered(t))
         elif legs.standoff is not None and math.dist(obs.position_m[:2], legs.standoff) < 0.5:
             legs.near_since = legs.near_since if legs.near_since is not None else t
-            if t - legs.near_since > r.m.timeouts.search_s:
-                r.fire(ev.TargetLost(t, f"payload not seen within {r.m.timeouts.search_s:g} s of "
-                                        f"looking at its estimated position"))
+            if t - legs.near_since > m.timeouts.search_s:
+                ctx.fire(ev.TargetLost(t, f"payload not seen within {m.timeouts.search_s:g} s of "
+                                          f"looking at its estimated position", AbortKind.PAYLOAD_ABSENT))
                 return
     out.append(cmd)
 
 
-def tick_transit(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> None:
+def tick_transit(ctx: FlightContext, obs: Observation, out: list[ev.Command]) -> None:
     """MPC to the drop-off (c_lock = 0), then straight down until the ground carries the payload."""
-    m = r.m
+    m = ctx.mission
     d = m.dropoff
     z_rel = d.ground_z_m + m.flight.release_height_m + m.payload.size_m[1] + m.vehicle.gripper_offset_m
-    goal, final = r.guidance.leg_goal(obs, m.route.transit_via_m, (*d.center_m, z_rel))
+    goal, final = ctx.guidance.leg_goal(obs, m.route.transit_via_m, (*d.center_m, z_rel))
     p_vis = (d.center_m[0], d.center_m[1], d.ground_z_m)
     z_safe = d.ground_z_m + m.flight.safety_altitude_m if final else FUNNEL_OFF_Z_SAFE_M
-    cmd = r.guidance.velocity(obs, goal, p_vis, 0.0, z_safe, r.guidance.yaw_hold, r.stats)
+    cmd = ctx.guidance.velocity(obs, goal, p_vis, 0.0, z_safe, ctx.guidance.yaw_hold, ctx.stats)
     if final:
         near = math.dist(obs.position_m[:2], d.center_m) < 0.5
         if near and obs.position_m[2] < z_rel + 0.4:  # the final metres straight down, gently
@@ -102,62 +101,62 @@ def tick_transit(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> N
             if obs.position_m[2] < z_rel + 0.05:  # set it down: creep until the ground carries it
                 vz = -0.06
             cmd = ev.VelocitySetpoint((cmd.velocity_m_s[0], cmd.velocity_m_s[1], vz), 0.0)
-        weight_n = (r.stats.payload_mass_kg or m.payload.mass_kg) * _G0
+        weight_n = (ctx.stats.payload_mass_kg or m.payload.mass_kg) * STANDARD_GRAVITY_M_S2
         on_ground = math.isfinite(obs.force_n) and obs.force_n > -0.5 * weight_n
         low = obs.position_m[2] < z_rel - 0.15  # never hunt for the ground below this
         if math.dist(obs.position_m[:2], d.center_m) < m.flight.arrive_radius_m \
                 and obs.position_m[2] < z_rel + 0.05 and (on_ground or low):
-            r.fire(ev.AtDropoff(obs.t_s))
+            ctx.fire(ev.AtDropoff(obs.t_s))
             cmd = ev.VelocitySetpoint((0.0, 0.0, 0.0), 0.0)
     out.append(cmd)
 
 
-def tick_return(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> None:
+def tick_return(ctx: FlightContext, obs: Observation, out: list[ev.Command]) -> None:
     """MPC back to home at cruise altitude."""
-    home = r.m.home.position_m
-    goal, final = r.guidance.leg_goal(obs, r.m.route.return_via_m, (home[0], home[1], r.guidance.cruise_z_m))
-    out.append(r.guidance.velocity(obs, goal, (home[0], home[1], home[2]), 0.0, FUNNEL_OFF_Z_SAFE_M,
-                                   r.guidance.yaw_hold, r.stats))
-    if final and math.dist(obs.position_m[:2], home[:2]) < r.m.flight.arrive_radius_m * 2 \
+    g, m = ctx.guidance, ctx.mission
+    home = m.home.position_m
+    goal, final = g.leg_goal(obs, m.route.return_via_m, (home[0], home[1], g.cruise_z_m))
+    out.append(g.velocity(obs, goal, (home[0], home[1], home[2]), 0.0, FUNNEL_OFF_Z_SAFE_M, g.yaw_hold, ctx.stats))
+    if final and math.dist(obs.position_m[:2], home[:2]) < m.flight.arrive_radius_m * 2 \
             and math.hypot(*obs.velocity_m_s[:2]) < 0.2:
-        r.fire(ev.AtHome(obs.t_s))
+        ctx.fire(ev.AtHome(obs.t_s))
 
 
-def tick_land(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> None:
+def tick_land(ctx: FlightContext, obs: Observation, out: list[ev.Command]) -> None:
     """Slow vertical descent on the gripper, then the autopilot's LAND and a disarm once still."""
-    f = r.m.flight
-    home = r.m.home.position_m
-    pace = r.pacing
-    gap = r.membrane_gap(obs, home[2])
+    f = ctx.mission.flight
+    home = ctx.mission.home.position_m
+    pace, stats = ctx.pacing, ctx.stats
+    gap = ctx.site.membrane_gap(obs, home[2])
     vz = -f.land_descent_m_s if gap > f.land_slow_height_m else -f.touchdown_speed_m_s
-    if r.stats.landing_speed_m_s is None and gap < 0.01:
-        r.stats.landing_speed_m_s = abs(obs.velocity_m_s[2])
+    if stats.landing_speed_m_s is None and gap < 0.01:
+        stats.landing_speed_m_s = abs(obs.velocity_m_s[2])
     if not obs.armed:
-        r.fire(ev.Landed(obs.t_s, r.stats.landing_speed_m_s or 0.0))
+        ctx.fire(ev.Landed(obs.t_s, stats.landing_speed_m_s or 0.0))
         return
     out.append(hold_velocity(obs, home[:2], home[2], vmax=0.2, vz=vz))
     # on the gripper: hand over to the autopilot's LAND, whose land detector idles the motors and disarms
     # (PX4: COM_DISARM_LAND) much sooner than an external velocity loop pushing into the ground
-    if r.stats.landing_speed_m_s is not None and obs.t_s - pace.land_t > 2.0 and obs.mode != FlightMode.LAND:
+    if stats.landing_speed_m_s is not None and obs.t_s - pace.land_t > 2.0 and obs.mode != FlightMode.LAND:
         pace.land_t = obs.t_s
         out.append(ev.Land())
-    lt = r.landing
+    lt = ctx.timers.landing
     lt.still_since = (lt.still_since if lt.still_since is not None else obs.t_s) if obs.landed else None
     if lt.still_since is not None and obs.t_s - lt.still_since > 3.0 and obs.t_s - pace.disarm_t > 1.0:
         pace.disarm_t = obs.t_s
         out.append(ev.Disarm())
 
 
-def tick_abort_land(r: MissionRunner, obs: Observation, out: list[ev.Command]) -> None:
+def tick_abort_land(ctx: FlightContext, obs: Observation, out: list[ev.Command]) -> None:
     """The autopilot's LAND until disarmed. After an internal error: the autopilot's HOLD first
     (`_HOLD_BEFORE_LAND_S`), then LAND only where no obstacle is under the hull (else stay in HOLD)."""
-    pace = r.pacing
+    pace = ctx.pacing
     if not obs.armed:
-        r.fire(ev.Landed(obs.t_s, abs(obs.velocity_m_s[2])))
+        ctx.fire(ev.Landed(obs.t_s, abs(obs.velocity_m_s[2])))
         return
-    if r.fsm.abort_kind == "internal_error":
-        since = obs.t_s - r.fsm.t_phase_s
-        if since < _HOLD_BEFORE_LAND_S or not r.landing_allowed(obs):
+    if ctx.fsm.abort_kind is AbortKind.INTERNAL_ERROR:
+        since = obs.t_s - ctx.fsm.t_phase_s
+        if since < _HOLD_BEFORE_LAND_S or not ctx.site.landing_allowed(obs):
             if obs.mode != FlightMode.HOLD and obs.t_s - pace.mode_t > 2.0:
                 pace.mode_t = obs.t_s
                 out.append(ev.Hold())

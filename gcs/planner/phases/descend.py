@@ -1,0 +1,165 @@
+"""The descend handler (paper Fig. 3, Remark 2): from the funnel top down to contact.
+
+  trajectory mode (zeta = 0)  the approach's MPC inside the funnel, descent speed capped; pushed more
+                              than `_LEAVE_RADIUS_M` from the payload: back to the approach.
+  the hover                   once the membrane is `grasp.engage_height_m` above the payload top and
+                              inside the funnel radius: hover on the GCS's low level, first at the look
+                              point for a fresh camera fix (`look_hover.py`), then over the payload,
+                              taring the load cell; centred (or after `_CENTRE_WAIT_S`): zeta = 1.
+  force mode (zeta = 1)       the force controller descends at its approach speed until contact; a
+                              membrane well below the payload top (a miss) or a stalled descent (the
+                              hull on the payload's edge) climbs back to the approach.
+`tick_descend(ctx, obs, out)` takes a `GraspContext`, as every grasp handler.
+"""
+
+from __future__ import annotations
+
+import math
+
+from aerocommon.types import Vec3
+from gcs.planner import events as ev
+from gcs.planner.abort import AbortKind
+from gcs.planner.context import GraspContext
+from gcs.planner.estimate_filter import xy_low_passed
+from gcs.planner.observation import GRIPPER_OPEN, Observation
+from gcs.planner.phase_state import GraspAttempt, LookPoint
+from gcs.planner.phases.flight import tick_approach
+from gcs.planner.phases.force_mode import contact_stats, force_step
+from gcs.planner.phases.look_hover import look_point, looked, saw_payload
+
+__all__ = ["descent_stalled", "tick_descend"]
+
+_LEAVE_RADIUS_M = 1.0  # descend -> approach when pushed this far (xy) from the payload
+_CENTRED_M = 0.02  # final descent starts with the body this close (xy) to the camera's payload estimate
+_CENTRE_WAIT_S = 10.0  # ... or after this long in the hover (gusts), whichever first
+# membrane this far below the expected contact height (the payload top) on the low-passed estimate
+# without a contact force: it missed the payload. >= 3 sigma of the estimate's altitude error (PX4
+# EKF2 RTK/vision: 2 cm noise (+) 3 cm bias -> 3 x 3.6 cm); a 1-2 cm margin misreads the bias as a miss
+_MISS_MARGIN_M = 0.12
+# force mode's approach: under 3 cm of descent in 1.5 s (0.1 m/s asked) and no contact force = the hull
+# rests on the payload's edge (`px4` seed 6: 8 s stuck, then it slipped off and hit at 0.57 m/s, 32 N)
+_DESCENT_STALL_S = 1.5
+_STALL_DZ_M = 0.03
+
+
+def tick_descend(ctx: GraspContext, obs: Observation, out: list[ev.Command]) -> None:
+    target, _ = ctx.guidance.target(ctx.perception)
+    if ctx.descent.look_fix is not None:  # the look's fix: later ones, taken on the way over, are cut by the image edge
+        target = ctx.descent.look_fix
+    top = ctx.mission.payload.position_m[2]
+    ctx.controllers.estimate_lp.update(obs)
+    if ctx.mode.zeta == 0 and not _trajectory_mode(ctx, obs, out, target, top):
+        return
+    _force_mode(ctx, obs, out, top)
+
+
+def _trajectory_mode(ctx: GraspContext, obs: Observation, out: list[ev.Command], target: Vec3, top: float) -> bool:
+    """zeta = 0: the MPC down the funnel, then the hover. Returns whether force mode starts this tick."""
+    m, lc = ctx.mission, ctx.controllers.load_cell
+    d_xy = math.dist(obs.position_m[:2], target[:2])
+    if d_xy > _LEAVE_RADIUS_M:
+        # the next descent hovers again: a fresh tare and a fresh look (a tare that finished out
+        # here would otherwise let it go down on the old fix; seen in 1.5 m/s gusts)
+        ctx.descent.leave()
+        lc.request()
+        ctx.fire(ev.FunnelLeft(obs.t_s))
+        tick_approach(ctx, obs, out)
+        return False
+    gap = ctx.site.membrane_gap(obs, top)
+    soft = obs.gripper_state == GRIPPER_OPEN  # a retry waits for the membrane to fluidize again
+    in_hover = ctx.descent.hover_t_s is not None
+    funnel_radius = ctx.guidance.mpc.config.grasp.funnel_radius_m
+    if not (in_hover or (gap < m.grasp.engage_height_m and d_xy < funnel_radius and soft)):
+        tick_approach(ctx, obs, out)
+        if out and isinstance(out[-1], ev.VelocitySetpoint):  # cap the descent speed
+            v = out[-1].velocity_m_s
+            cap = 0.3 if gap > 0.3 else 0.15
+            out[-1] = ev.VelocitySetpoint((v[0], v[1], max(v[2], -cap)), out[-1].yaw_rate_rad_s)
+        return False
+    if (not lc.done or in_hover) and not _hover(ctx, obs, out, target, top):
+        return False
+    _engage(ctx, obs, target)
+    return True
+
+
+def _hover(ctx: GraspContext, obs: Observation, out: list[ev.Command], target: Vec3, top: float) -> bool:
+    """Hover on the GCS's own low level (SMC hold + xy cascade, learning the wind): first behind the
+    payload for a fresh camera fix, then over it; TARE and learn the free-air baseline. Returns whether
+    the hover is over (centred, tared) and the final descent may start."""
+    m, d, c, g = ctx.mission, ctx.descent, ctx.controllers, ctx.guidance
+    lc, lp, fc, ll = c.load_cell, c.estimate_lp, c.fc, c.low_level
+    if d.hover_t_s is None:
+        d.hover_t_s = obs.t_s
+        lc.start(obs.t_s)
+        look = look_point(m.camera, ctx.site.clearance_at, target, obs.yaw_rad)
+        if look is not None:
+            x, y, g.yaw_hold = look
+            d.look, d.look_fix = LookPoint(x, y), None
+    if d.look is not None and looked(d, obs, lp, g.yaw_hold, ctx.perception.tracker.last_accept_t_s):
+        if not saw_payload(d, ctx.perception.tracker.last_accept_t_s):
+            # a camera that has seen it sees nothing where the payload should be: it moved
+            # (tipped and rolled, pushed); never grasp the floor on the old fix
+            ctx.fire(ev.TargetLost(obs.t_s, "payload not seen from the look point before the final descent "
+                                            "(moved or gone)", AbortKind.PAYLOAD_ABSENT))
+            return False
+        d.look, d.look_fix = None, target
+        d.hover_t_s = obs.t_s  # the centring wait starts now
+    ll.hold_xy = (target[0], target[1]) if d.look is None else (d.look.x_m, d.look.y_m)
+    step = lc.update(obs.t_s, obs.force_n if c.take_force_sample(obs) else None)
+    if step.send_tare:
+        out.append(ev.GripperTare())
+    z_hover = top + m.vehicle.gripper_offset_m + m.grasp.engage_height_m - 0.02
+    hold = fc.hold(obs.t_s, z_hover, lp.z_m, lp.vz_m_s)
+    out.append(ll.force_setpoint(xy_low_passed(obs, lp), fc, hold.thrust_n, g.yaw_hold))
+    centred = (math.dist(lp.position_m[:2], target[:2]) < _CENTRED_M
+               and math.hypot(*lp.velocity_xy_m_s) < 0.05)
+    waited = d.hover_t_s is not None and obs.t_s - d.hover_t_s > _CENTRE_WAIT_S
+    if d.look is not None or not (step.done and (centred or waited)):
+        return False
+    d.hover_t_s = None
+    return True
+
+
+def _engage(ctx: GraspContext, obs: Observation, target: Vec3) -> None:
+    """zeta = 1 where the camera saw the payload: the force controller takes over the descent."""
+    fc, lc = ctx.controllers.fc, ctx.controllers.load_cell
+    ctx.mode.zeta = 1
+    ctx.grasp.descent_ref = None
+    ctx.guidance.yaw_hold = obs.yaw_rad
+    ctx.descent.estimate_at_contact_m = target
+    fc.reset(obs.t_s)
+    fc.contact.threshold_n = lc.threshold_n
+    ctx.controllers.low_level.hold_xy = (target[0], target[1])  # contact where the camera saw the payload
+
+
+def _force_mode(ctx: GraspContext, obs: Observation, out: list[ev.Command], top: float) -> None:
+    """zeta = 1 until contact; a miss or a stall climbs back to the approach (and re-tares)."""
+    c, grasp = ctx.controllers, ctx.grasp
+    lp = c.estimate_lp
+    lp_gap = lp.position_m[2] - ctx.mission.vehicle.gripper_offset_m - top
+    missed = lp_gap < -_MISS_MARGIN_M  # no contact force well below where contact was due: beside it
+    if c.fc.contact.contact_t_s is None and (missed or descent_stalled(grasp, obs.t_s, lp.z_m)):
+        # the membrane is beside the payload, not on it, or the hull rests on its edge (no force, no
+        # descent): climb back and approach again (re-tare)
+        grasp.descent_ref = None
+        c.load_cell.request()
+        ctx.descent.look_fix = None
+        ctx.fire(ev.FunnelLeft(obs.t_s))
+        tick_approach(ctx, obs, out)
+        return
+    cmd = force_step(ctx, obs, out)
+    contact_stats(ctx, obs, settle=False)
+    if cmd.contact:
+        grasp.z_contact_m = obs.position_m[2]
+        ctx.stats.contact_speed_m_s = abs(obs.velocity_m_s[2])
+        ctx.fire(ev.ContactDetected(obs.t_s, obs.force_n, abs(obs.velocity_m_s[2])))
+
+
+def descent_stalled(grasp: GraspAttempt, t_s: float, z_m: float) -> bool:
+    """Force mode's approach to contact (0.1 m/s down) made under `_STALL_DZ_M` of progress in
+    `_DESCENT_STALL_S` without a contact force: something other than the membrane carries the vehicle."""
+    ref = grasp.descent_ref
+    if ref is None or z_m < ref[1] - _STALL_DZ_M or not math.isfinite(ref[1]):
+        grasp.descent_ref = (t_s, z_m)
+        return False
+    return t_s - ref[0] >= _DESCENT_STALL_S
