@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from gcs.cli import main as cli_main
 from gcs.composition import load_with_sim, sim_config, validate_main
 from gcs.mission import MissionFileError, load_mission, parse_mission
-from gcs.planner.geometry import ClearanceMeter, ellipse_distance, reachable
+from gcs.mission.geometry import ClearanceMeter, ellipse_distance, reachable
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "missions"

@@ -18,6 +18,7 @@ from gcs.autopilot import FlightMode
 from gcs.mission import load_mission
 from gcs.mpc import TrajectoryMpc
 from gcs.planner import events as ev
+from gcs.planner.abort import AbortKind
 from gcs.planner.build import mpc_config
 from gcs.planner.fsm import Phase
 from gcs.planner.observation import Observation, PreflightReport
@@ -204,7 +205,7 @@ class TestSummaryKinds:
         from gcs.flightlog.summary import RunStats, make_summary
 
         s = make_summary(RunStats(), phases=[], finished=False, aborted_reason="pilot takeover: POSITION",
-                         log_dir=None, abort_kind="pilot_takeover")
+                         log_dir=None, abort_kind=AbortKind.PILOT_TAKEOVER)
         assert s["abort_kind"] == "pilot_takeover" and s["metrics_source"] == "vehicle_estimate"
         assert s["collisions"] is None  # a real vehicle cannot know it: null, never 0
         truth = RunStats(collisions=2)

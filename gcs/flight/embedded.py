@@ -14,7 +14,7 @@ import math
 from typing import Protocol
 
 from aerocommon.types import Vec3
-from gcs.flightlog.summary import RunStats
+from gcs.planner.stats import RunStats
 
 __all__ = ["EmbeddedSim", "EmbeddedSimFactory", "TruthJudge", "TruthSource"]
 

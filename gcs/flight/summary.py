@@ -13,8 +13,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from gcs.flightlog.summary import RunStats, make_summary
+from gcs.flightlog.summary import make_summary
 from gcs.planner.abort import AbortKind
+from gcs.planner.stats import RunStats
 
 __all__ = ["EndOfFlight", "LinkFacts", "flight_summary"]
 

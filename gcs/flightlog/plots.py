@@ -19,6 +19,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Circle, Ellipse
 
+from aerocommon.constants import ExitCode
 from gcs.flightlog.signals import read_signals
 
 __all__ = ["PLOT_FILES", "draw_all", "main"]
@@ -178,7 +179,7 @@ def main(args: argparse.Namespace) -> int:
         files = draw_all(Path(args.log_dir))
     except FileNotFoundError as exc:
         print(f"aerograsp plot: {exc}", file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     for f in files:
         print(f)
-    return 0
+    return ExitCode.OK

@@ -1,21 +1,21 @@
 """The run summary (`summary.json`), exactly the keys of DESIGN.md's contract, in that order.
 
 `RunStats` is filled by the mission runner while it flies (sans-IO: it only sees ticks) and by the
-app at the end (simulator truth, link counters, wall time); `make_summary` turns it into the JSON
-object. Values that a run cannot know (e.g. the payload's true position on a real vehicle) are null.
+truth judge at the end (simulator only); the flight's summary (`gcs.flight.summary`) adds the wall
+time and the link's counters; `make_summary` turns it into the JSON object. Values that a run cannot know (e.g. the payload's true position on a real vehicle) are null.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from gcs.planner.abort import ABORT_KINDS
+from gcs.planner.abort import ABORT_KINDS, AbortKind
+from gcs.planner.stats import RunStats
 
 __all__ = ["ABORT_KINDS", "METRICS_SOURCES", "SUMMARY_KEYS", "RunStats", "make_summary", "percentiles_ms", "write_summary"]
 
@@ -27,32 +27,6 @@ SUMMARY_KEYS: tuple[str, ...] = (
     "first_detection_t_s", "mpc_solve_ms", "messages_dropped", "log_dir", "metrics_source",
 )
 METRICS_SOURCES = ("simulator_truth", "vehicle_estimate")
-
-
-@dataclass
-class RunStats:
-    """Everything the summary needs, collected during and after the run."""
-
-    grasped: bool = False
-    released_xy_m: tuple[float, float] | None = None
-    payload_final_xy_m: tuple[float, float] | None = None  # truth (simulator) if known
-    dropoff_xy_m: tuple[float, float] = (0.0, 0.0)
-    dropoff_radius_m: float = 0.5
-    min_clearance_m: float = math.inf  # vehicle hull to obstacle surface
-    collisions: int | None = None  # known only from simulator truth: null on a real vehicle, never 0
-    contact_forces_n: list[float] = field(default_factory=list)  # over the settled force-control window
-    contact_force_peak_n: float | None = None  # max over the whole contact (incl. the first transient)
-    nominal_force_n: float = 2.0
-    contact_speed_m_s: float | None = None
-    landing_speed_m_s: float | None = None
-    payload_mass_kg: float | None = None
-    payload_prior_error_m: float | None = None
-    payload_estimate_error_m: float | None = None
-    first_detection_t_s: float | None = None
-    mpc_solve_s: list[float] = field(default_factory=list)
-    messages_dropped: int = 0
-    mission_time_s: float = 0.0
-    wall_time_s: float = 0.0
 
 
 def _r(v: float | None, nd: int = 4) -> float | None:
@@ -72,7 +46,7 @@ def percentiles_ms(samples_s: list[float]) -> dict[str, float | None]:
 
 def make_summary(stats: RunStats, *, phases: list[dict[str, Any]], finished: bool,
                  aborted_reason: str | None, log_dir: Path | str | None,
-                 include_wall_time: bool = True, abort_kind: str | None = None,
+                 include_wall_time: bool = True, abort_kind: AbortKind | None = None,
                  metrics_source: str = "vehicle_estimate") -> dict[str, Any]:
     """Build the summary object (DESIGN.md contract). `finished` = the FSM reached `done`.
 
@@ -84,7 +58,7 @@ def make_summary(stats: RunStats, *, phases: list[dict[str, Any]], finished: boo
         msg = f"metrics_source {metrics_source!r} is not one of {METRICS_SOURCES}"
         raise ValueError(msg)
     if aborted_reason is not None and abort_kind is None:
-        abort_kind = "internal_error"  # an abort nobody classified is ours
+        abort_kind = AbortKind.INTERNAL_ERROR  # an abort nobody classified is ours
     final = stats.payload_final_xy_m or stats.released_xy_m
     error = None
     if final is not None and stats.released_xy_m is not None:

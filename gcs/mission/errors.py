@@ -34,7 +34,7 @@ class MissionFileError(MissionError, ValueError):
         value: the offending value (``None`` when the field is missing).
     """
 
-    def __init__(self, file: Path | str, path: str, rule: str, value: Any = None,
+    def __init__(self, file: Path | str, path: str, rule: str, value: object = None,
                  *, show_value: bool = True) -> None:
         self.file = str(file)
         self.path = path

@@ -8,7 +8,6 @@ this module only turns its `YamlInputError` into the GCS's `MissionFileError` (f
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 from aerocommon import safe_yaml as _neutral
 from aerocommon.safe_yaml import (
@@ -32,7 +31,7 @@ def as_mission_error(exc: YamlInputError) -> MissionFileError:
     return MissionFileError(exc.file, exc.path, exc.rule, exc.value, show_value=exc.show_value)
 
 
-def load_yaml_text(text: str, file: Path | str = "<string>") -> Any:
+def load_yaml_text(text: str, file: Path | str = "<string>") -> object:
     """Parse YAML text under the limits of `aerocommon.safe_yaml`."""
     try:
         return _neutral.load_yaml_text(text, file)
@@ -40,7 +39,7 @@ def load_yaml_text(text: str, file: Path | str = "<string>") -> Any:
         raise as_mission_error(exc) from None
 
 
-def load_yaml_file(path: Path | str) -> Any:
+def load_yaml_file(path: Path | str) -> object:
     """Read a mission file under the size, encoding and YAML limits; return the parsed data."""
     try:
         return _neutral.load_yaml_file(path)
@@ -48,7 +47,7 @@ def load_yaml_file(path: Path | str) -> Any:
         raise as_mission_error(exc) from None
 
 
-def check_values(data: Any, file: Path | str = "<string>") -> None:
+def check_values(data: object, file: Path | str = "<string>") -> None:
     """Refuse non-finite or out-of-range numbers and huge strings anywhere in `data`, by JSON path."""
     try:
         _neutral.check_values(data, file)

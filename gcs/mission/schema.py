@@ -1,17 +1,20 @@
 """The mission file: one typed loader (pydantic v2) for `missions/*.yaml`.
 
 Rules, in the order the loader applies them:
-  1. The file is YAML whose top level is a mapping with `version:`; `version` is checked first,
-     before any other field, so a future format is refused with a clear message.
+  0. The hostile-input limits (`safe_yaml.py`: size, encoding, depth, aliases, duplicate keys,
+     non-finite or huge values), refused by path before any rule below.
+  1. The top level is a mapping with `version:`; `version` is checked before any other field, so a
+     future format is refused with a clear message.
   2. Every model forbids unknown keys and is frozen; every field documents its unit and default.
   3. Errors name the file, the JSON path of the field, the rule and the bad value, e.g.
      ``missions/x.yaml: $.obstacles[3].semi_axes_m[0]: must be > 0 (got -1.0)``.
-  4. Geometry: home, the payload estimate and the drop-off centre must not lie inside an obstacle
-     inflated by the body radius, and the payload and drop-off must be reachable from home in the plane.
+  4. Geometry (`geometry.py`): home, the payload estimate and the drop-off centre must not lie inside an
+     obstacle inflated by the body radius, and the payload and drop-off must be reachable from home in
+     the plane.
 
 Frames: world ENU, metres, yaw in rad from +x counter-clockwise (DESIGN.md). The controller sections
 (`mpc`, `force`, `camera`, `blob`, `tracker`) are the other units' config models, composed here (see
-`_components.py`). The simulator's `sim:` section stays a raw mapping here: the composition root
+`components.py`). The simulator's `sim:` section stays a raw mapping here: the composition root
 (`gcs.composition.sim_config`) validates it with the simulator's own model, errors located at `$.sim...`.
 """
 
@@ -22,6 +25,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from aerocommon.types import Vec2, Vec3
 from gcs.control import XyCascadeConfig
 from gcs.mission.components import (
     BlobConfig,
@@ -30,10 +34,10 @@ from gcs.mission.components import (
     TrackerConfig,
 )
 from gcs.mission.errors import MissionFileError, from_validation_error
+from gcs.mission.geometry import inside_any, reachable
 from gcs.mission.link_config import Link
 from gcs.mission.safe_yaml import check_values, load_yaml_file
 from gcs.perception.config import MissionCameraConfig
-from gcs.planner.geometry import inside_any, reachable
 
 __all__ = [
     "SUPPORTED_VERSION",
@@ -56,8 +60,6 @@ __all__ = [
 SUPPORTED_VERSION = 1
 
 Pos = Annotated[float, Field(gt=0.0)]
-Vec2 = tuple[float, float]
-Vec3 = tuple[float, float, float]
 
 
 class _Model(BaseModel):
@@ -244,7 +246,7 @@ class Mission(_Model):
 
 # ---------------------------------------------------------------------------------------------- loading
 
-def parse_mission(data: Any, file: Path | str = "<string>") -> Mission:
+def parse_mission(data: object, file: Path | str = "<string>") -> Mission:
     """Validate already-parsed YAML data (a mapping) into a `Mission`.
 
     Raises:

@@ -16,9 +16,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
-from gcs.flightlog.summary import RunStats
 from gcs.force import ForceController, ThrustMapConfig
 from gcs.force.tare import LoadCellTare
+from gcs.mission.geometry import ClearanceMeter
 from gcs.mission.schema import Mission
 from gcs.perception import PerceptionPipeline
 from gcs.planner import events as ev
@@ -26,11 +26,11 @@ from gcs.planner.abort import AbortKind
 from gcs.planner.build import force_config
 from gcs.planner.estimate_filter import EstimateLowPass
 from gcs.planner.fsm import Phase
-from gcs.planner.geometry import ClearanceMeter
 from gcs.planner.guidance import Guidance
 from gcs.planner.low_level import LowLevel
 from gcs.planner.observation import Observation
 from gcs.planner.phase_state import CommandPacing, ControlMode, DescentState, GraspAttempt, PhaseTimers
+from gcs.planner.stats import RunStats
 
 __all__ = ["Controllers", "FlightContext", "GraspContext", "PhaseView", "Site"]
 

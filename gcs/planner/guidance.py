@@ -29,12 +29,12 @@ from typing import Any
 import numpy as np
 
 from aerocommon.types import Vec3
-from gcs.flightlog.summary import RunStats
 from gcs.mission.schema import Mission
 from gcs.mpc import Ellipse, TrajectoryMpc, distance_to_ellipse
 from gcs.perception import PerceptionPipeline
 from gcs.planner import events as ev
 from gcs.planner.observation import Observation
+from gcs.planner.stats import RunStats
 from gcs.planner.tick import MpcPrediction
 
 __all__ = ["Guidance", "LegProgress", "hold_velocity"]

@@ -34,7 +34,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from gcs.autopilot import PX4, AutopilotProfile, FlightMode, ParamKey
-from gcs.flightlog.summary import RunStats
 from gcs.force import ForceController
 from gcs.mission.schema import Mission
 from gcs.mpc import TrajectoryMpc
@@ -50,6 +49,7 @@ from gcs.planner.phases import descend, grasp
 from gcs.planner.phases import flight as fp
 from gcs.planner.phases.low_level_tick import low_level_tick
 from gcs.planner.signal_row import signal_row
+from gcs.planner.stats import RunStats
 from gcs.planner.tick import MpcPrediction, PerceivedFrame
 from gcs.planner.watch import watch
 

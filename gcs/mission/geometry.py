@@ -1,5 +1,8 @@
 """Plane geometry of the mission's obstacle ellipses (paper eq. (28)) and a reachability check.
 
+The mission file's checks (`schema.py`: nothing inside an obstacle, payload and drop-off reachable)
+and the planner's hull clearance (`gcs.planner.context.Site`) both use it.
+
 Obstacles are axis-aligned ellipses in the world xy-plane (ENU), given by centre and semi-axes
 (the paper's o_sx, o_sy are full axes: o_sx = 2 a). A point is inside when
 (dx/a)^2 + (dy/b)^2 < 1, eq. (28). Inflating by the body radius r_B adds r_B to each semi-axis
@@ -13,7 +16,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-__all__ = ["ellipse_distance", "ellipse_level", "inside_any", "reachable"]
+__all__ = ["ClearanceMeter", "Ellipse", "ellipse_distance", "ellipse_level", "inside_any", "reachable"]
 
 Ellipse = tuple[tuple[float, float], tuple[float, float]]  # ((cx, cy), (a, b))
 
