@@ -1,2 +1,3 @@
-"""One run's IO: the asyncio app, the flight loop, the lockstep clock, the camera feed, the executor,
-preflight, the summary and the embedded simulator's protocols."""
+"""One run's IO: the asyncio app, the flight loop, its clock (lockstep or paced), a tick's inputs and
+observers, the camera, the executor, preflight (its checks and its queries), the summary, the run's
+options and the embedded simulator's protocols."""

@@ -1,7 +1,8 @@
 """Why a flight ended early: the one list of abort kinds (DESIGN.md's summary contract).
 
-Producers (the planner's FSM and phases, the flight's link watchdog and supervisor, preflight) name
-an `AbortKind`; the summary writes its value. A `StrEnum`, so a kind compares and serialises as the
+The FSM classifies the first abort event by its type, or by the kind its producer named (a phase's
+`TargetLost` or `LimitExceeded`); the app names `LINK_LOST` for a link that never came up; the
+summary writes the value. A `StrEnum`, so a kind compares and serialises as the
 contract's string.
 """
 

@@ -1,4 +1,4 @@
-"""The estimate as force mode and the descent's decisions use it (gcs/planner/phases/grasp.py).
+"""The estimate as force mode and the descent's decisions use it (gcs/planner/phases/descend.py, force_mode.py).
 
 PX4's estimate is noisy per sample (`sim.realism` px4: EKF2 ~2 cm white noise): decisions near the
 payload and the force controller fly on these filtered values, never on one raw sample.

@@ -7,12 +7,13 @@ Rule 1: the table `TRANSITIONS` below is the whole behaviour. A (phase, event ty
         nothing is silently ignored.
 Rule 2: the nominal chain is preflight -> takeoff -> approach -> descend -> contact -> close -> lift
         -> transit -> release -> return -> land -> done. Only `lift` branches: GraspRetry goes back to
-        approach (the runner reopens the membrane first), GraspFailed aborts.
+        approach (the lift handler reopens the membrane first), GraspFailed aborts.
 Rule 3: every airborne phase accepts the abort events. LinkLost ends in `aborted` at once (nothing
         can be commanded; the autopilot's own offboard-loss failsafe flies), and so do PilotTakeover
         and FailsafeEngaged (the GCS yields: someone else flies now, DESIGN.md); every other abort
         goes to `abort_land`, where the runner commands a landing (InternalError: hold first), and
-        ends in `aborted` once landed. `abort_kind` classifies the first abort (summary contract).
+        ends in `aborted` once landed. `abort_kind` (an `AbortKind`, the summary contract's) classifies
+        the first abort: by the event's type, or the kind its producer named (`abort_kind()`).
 Rule 4: `done` and `aborted` are terminal: they accept nothing. The first abort's reason is kept.
 Rule 5: every transition is recorded with its vehicle time; `phases()` turns that record into the
         summary's `phases` list.

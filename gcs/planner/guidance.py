@@ -9,7 +9,8 @@ On the approach's last leg the end is the payload: p_vis is the camera estimate 
 camera's optical axis meets the estimate (directly above it the payload is out of view); once
 confirmed the goal is above the payload, where the funnel (24)-(27) shapes the descent.
 `Guidance.velocity` re-solves the MPC at `vehicle.mpc_rate_hz` and holds u in between; u is in the
-yaw frame and goes out as a world ENU velocity. `hold_velocity` is the simple P-law used near the
+yaw frame and goes out as a world ENU velocity. Each solve's predicted states wait for the tick's
+output (`take_prediction`, shown by the live view); its figures for the signal table are `mpc_row`. `hold_velocity` is the simple P-law used near the
 ground (take-off, lift, drop-off, landing).
 
 Tight spaces (issue 11): the obstacle cost vanishes `mpc.repulsion.margin_m` outside each ellipse

@@ -1,7 +1,7 @@
 """What the mission runner is fed: one `Observation` per tick and a `PreflightReport` once.
 
-Both are plain values built by the IO layer from telemetry (vehicle proxy) and the link; the runner
-never sees MAVLink. World ENU, body FLU, vehicle time.
+Both are plain values built by the IO layer from telemetry (the vehicle proxy's state,
+`gcs.flight.inputs`) and the preflight queries (`gcs.flight.startup`); the runner never sees MAVLink. World ENU, body FLU, vehicle time.
 """
 
 from __future__ import annotations

@@ -33,6 +33,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from aerocommon.types import Vec3
 from gcs.autopilot import PX4, AutopilotProfile, FlightMode, ParamKey
 from gcs.force import ForceController
 from gcs.mission.schema import Mission
@@ -111,8 +112,7 @@ class MissionRunner:
                                 descent=self.descent, grasp=GraspAttempt())
         self.obs: Observation | None = None  # the newest observation stepped
         self.last_step: StepRecord | None = None
-        self.last_detection_m: tuple[float, float, float] | None = None
-        self.events: list[ev.Event] = []
+        self.last_detection_m: Vec3 | None = None  # the newest accepted detection (signal table)
 
     # ------------------------------------------------------------------------------------ inputs
     @property
@@ -230,9 +230,8 @@ class MissionRunner:
                 sv.in_control = True
 
     def fire(self, event: ev.Event) -> None:
-        """Record `event`, apply it to the FSM and run the entry actions of a new phase."""
+        """Apply `event` to the FSM (which records the transition) and run the entry actions of a new phase."""
         before = self.fsm.phase
-        self.events.append(event)
         self.fsm.handle(event)
         if self.fsm.phase is not before:
             self._enter(self.fsm.phase, event)
