@@ -167,7 +167,7 @@ async def fly(mission: Mission, options: RunOptions, embedded: EmbeddedSimFactor
         if (view := await start_view(flight, mission, options.view or None, view_solids)) is None:
             flight.outputs.close()
             return ExitCode.BAD_INPUT
-        flight.watch(view)
+        flight.attach_view(view)
     shutil.copy(options.mission, flight.log_dir / "mission.yaml")
     loop = asyncio.get_running_loop()
     with contextlib.suppress(NotImplementedError, RuntimeError):

@@ -109,7 +109,7 @@ class Flight:
             raise RuntimeError(msg)
         return self._clock
 
-    def watch(self, view: TickView) -> None:
+    def attach_view(self, view: TickView) -> None:
         """Let a live view observe the ticks (and the preflight report)."""
         self.outputs.view = view
 
