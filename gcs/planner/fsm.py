@@ -7,12 +7,13 @@ Rule 1: the table `TRANSITIONS` below is the whole behaviour. A (phase, event ty
         nothing is silently ignored.
 Rule 2: the nominal chain is preflight -> takeoff -> approach -> descend -> contact -> close -> lift
         -> transit -> release -> return -> land -> done. Only `lift` branches: GraspRetry goes back to
-        approach (the runner reopens the membrane first), GraspFailed aborts.
+        approach (the lift handler reopens the membrane first), GraspFailed aborts.
 Rule 3: every airborne phase accepts the abort events. LinkLost ends in `aborted` at once (nothing
         can be commanded; the autopilot's own offboard-loss failsafe flies), and so do PilotTakeover
         and FailsafeEngaged (the GCS yields: someone else flies now, DESIGN.md); every other abort
         goes to `abort_land`, where the runner commands a landing (InternalError: hold first), and
-        ends in `aborted` once landed. `abort_kind` classifies the first abort (summary contract).
+        ends in `aborted` once landed. `abort_kind` (an `AbortKind`, the summary contract's) classifies
+        the first abort: by the event's type, or the kind its producer named (`abort_kind()`).
 Rule 4: `done` and `aborted` are terminal: they accept nothing. The first abort's reason is kept.
 Rule 5: every transition is recorded with its vehicle time; `phases()` turns that record into the
         summary's `phases` list.
@@ -27,6 +28,7 @@ from enum import Enum
 
 from gcs.mission.errors import MissionStateError
 from gcs.planner import events as ev
+from gcs.planner.abort import AbortKind
 
 __all__ = ["TRANSITIONS", "MissionFsm", "Phase", "Transition", "abort_kind", "abort_reason"]
 
@@ -99,28 +101,27 @@ _REASON_EVENTS = (ev.PreflightFailed, ev.LinkLost, ev.CommandRejected, ev.Failsa
                   ev.OperatorAbort, ev.TargetLost, ev.GraspFailed, ev.PilotTakeover, ev.InternalError, ev.LimitExceeded)
 
 
-def abort_kind(event: ev.Event) -> str:
-    """The summary's `abort_kind` (DESIGN.md summary contract) for the first abort event."""
+def abort_kind(event: ev.Event) -> AbortKind:
+    """The summary's `abort_kind` (DESIGN.md summary contract) for the first abort event: from the
+    event's type, or the kind its producer named (`TargetLost`, `LimitExceeded`)."""
     match event:
         case ev.PreflightFailed():
-            return "preflight"
+            return AbortKind.PREFLIGHT
         case ev.LinkLost():
-            return "link_lost"
+            return AbortKind.LINK_LOST
         case ev.PilotTakeover():
-            return "pilot_takeover"
+            return AbortKind.PILOT_TAKEOVER
         case ev.FailsafeEngaged() | ev.CommandRejected():  # the autopilot took or refused control
-            return "autopilot_failsafe"
+            return AbortKind.AUTOPILOT_FAILSAFE
         case ev.PhaseTimeout():
-            return "timeout"
+            return AbortKind.TIMEOUT
         case ev.OperatorAbort():
-            return "operator"
-        case ev.TargetLost(reason=r):
-            return "payload_absent" if "not seen" in r else "target_lost"
-        case ev.GraspFailed():
-            return "grasp_failed"
-        case ev.LimitExceeded(kind=k):
+            return AbortKind.OPERATOR
+        case ev.TargetLost(kind=k) | ev.LimitExceeded(kind=k):
             return k
-    return "internal_error"
+        case ev.GraspFailed():
+            return AbortKind.GRASP_FAILED
+    return AbortKind.INTERNAL_ERROR
 
 
 def abort_reason(event: ev.Event) -> str:
@@ -169,7 +170,7 @@ class MissionFsm:
         self.t_phase_s = t_start_s
         self.transitions: list[Transition] = []
         self.abort_reason: str | None = None
-        self.abort_kind: str | None = None  # DESIGN.md summary contract, set with abort_reason
+        self.abort_kind: AbortKind | None = None  # DESIGN.md summary contract, set with abort_reason
 
     @property
     def terminal(self) -> bool:
