@@ -6,8 +6,9 @@ imported only when the subcommand runs, so `aerograsp --help` stays fast and a p
 says so instead of breaking the others. `run`, `validate` and `sim` go through `gcs.composition`,
 which validates a mission's `sim:` section with the simulator's model and wires the embedded simulator.
 
-Exit codes (DESIGN.md): 0 mission succeeded; 1 mission failed or aborted safely;
-2 bad input (usage, mission file); 3 link failure.
+Exit codes (DESIGN.md, `aerocommon.constants.ExitCode`): 0 mission succeeded; 1 mission failed or
+aborted safely; 2 bad input (usage, mission file); 3 link failure. Each handler turns the parsed
+Namespace into its typed options (`RunOptions`, `IdentifyOptions`, `ViewOptions`, ...) once.
 """
 
 from __future__ import annotations
@@ -18,26 +19,30 @@ import re
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Protocol
 
+from aerocommon.constants import CAMERA_SPEC_HELP, CAMERA_SPEC_PATTERN, ExitCode
 from gcs import __version__
 
-EXIT_OK = 0
-EXIT_FAILED = 1
-EXIT_BAD_INPUT = 2
-EXIT_LINK = 3
-
-# subcommand -> (module, function). The function takes the parsed Namespace, returns an exit code.
+# subcommand -> (module, function). The function takes the parsed Namespace, builds its typed options
+# from it and returns an exit code (an `aerocommon.constants.ExitCode`).
 HANDLERS: dict[str, tuple[str, str]] = {
     "run": ("gcs.composition", "run_main"),
     "sim": ("gcs.composition", "sim_main"),
     "validate": ("gcs.composition", "validate_main"),
     "scenario": ("scenarios.cli", "main"),
-    "identify": ("gcs.sysid.identify", "main"),
+    "identify": ("gcs.sysid.command", "main"),
     "plot": ("gcs.flightlog.plots", "main"),
     "replay": ("gcs.perception.replay", "main"),
     "view": ("gcs.view.replay", "main"),
     "campaign": ("gcs.campaign.commands", "campaign_main"),
 }
+
+
+class Subparsers(Protocol):
+    """What the parser builders use of `ArgumentParser.add_subparsers()`."""
+
+    def add_parser(self, name: str, *, help: str) -> argparse.ArgumentParser: ...
 
 
 def _positive_float(text: str) -> float:
@@ -53,8 +58,8 @@ def _positive_float(text: str) -> float:
 
 
 def _camera_spec(text: str) -> str:
-    if re.fullmatch(r"sim|none|realsense(:[A-Za-z0-9_-]+)?|replay:.+", text) is None:
-        msg = f"must be sim, none, realsense[:SERIAL] or replay:DIR (got {text!r})"
+    if re.fullmatch(CAMERA_SPEC_PATTERN, text) is None:  # fullmatch: no trailing newline either
+        msg = f"must be {CAMERA_SPEC_HELP} (got {text!r})"
         raise argparse.ArgumentTypeError(msg)
     return text
 
@@ -74,15 +79,7 @@ def _add_signing_options(p: argparse.ArgumentParser) -> None:
                    help="refuse unsigned MAVLink traffic (needs --signing-key)")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="aerograsp",
-        description="Autonomous aerial pick-and-place with a universal jamming gripper "
-                    "(MPC + sliding-mode force control over MAVLink).",
-    )
-    parser.add_argument("--version", action="version", version=f"aerograsp {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-
+def _add_run(sub: Subparsers) -> None:
     run = sub.add_parser("run", help="fly a mission (embedded simulator unless --connect)")
     run.add_argument("mission", type=Path, metavar="MISSION.yaml")
     run.add_argument("--connect", metavar="URL",
@@ -95,12 +92,16 @@ def build_parser() -> argparse.ArgumentParser:
     _add_signing_options(run)
     run.add_argument("--target-system", type=int, metavar="N",
                      help="fly MAVLink system N (default: the first HEARTBEAT with an autopilot type)")
+    run.add_argument("--autopilot", metavar="NAME",
+                     help="autopilot profile, e.g. px4 (default: the mission's vehicle.autopilot)")
     run.add_argument("--camera", type=_camera_spec, metavar="SOURCE",
-                     help="sim | none | realsense[:SERIAL] | replay:DIR (default: the mission's camera.source, sim)")
+                     help=f"{CAMERA_SPEC_HELP} (default: the mission's camera.source, sim)")
     run.add_argument("--record-camera", action="store_true", help="record the frames the run used into LOG_DIR/camera/")
     run.add_argument("--view", nargs="?", const="", metavar="HOST:PORT",
                      help="serve the live view (default 127.0.0.1:8765); prints the URL and the control token")
 
+
+def _add_sim(sub: Subparsers) -> None:
     sim = sub.add_parser("sim", help="run the bundled HIL simulator standalone")
     sim.add_argument("mission", type=Path, nargs="?", metavar="MISSION.yaml")
     sim.add_argument("--listen", metavar="URL", action="append",
@@ -110,6 +111,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     _add_signing_options(sim)
 
+
+def _add_tools(sub: Subparsers) -> None:
+    """The commands besides flying and simulating: checks, the paper's scenarios, identification, logs."""
     val = sub.add_parser("validate", help="check a mission file and print a summary")
     val.add_argument("mission", type=Path, metavar="MISSION.yaml")
 
@@ -136,6 +140,19 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("replay", help="re-run perception on a flight recorded with --record-camera")
     rep.add_argument("log_dir", type=Path, metavar="LOG_DIR")
 
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="aerograsp",
+        description="Autonomous aerial pick-and-place with a universal jamming gripper "
+                    "(MPC + sliding-mode force control over MAVLink).",
+    )
+    parser.add_argument("--version", action="version", version=f"aerograsp {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    _add_run(sub)
+    _add_sim(sub)
+    _add_tools(sub)
+
     from gcs.campaign.args import add_arguments as add_campaign_arguments  # argparse only: cheap
 
     add_campaign_arguments(sub.add_parser("campaign", help="many flights of a mission with varied fields "
@@ -159,12 +176,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     handler = _resolve(args.command)
     if handler is None:
         print(f"aerograsp {args.command}: not built yet in this version", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return ExitCode.BAD_INPUT
     try:
-        return int(handler(args))
+        return handler(args)
     except KeyboardInterrupt:
         print(f"aerograsp {args.command}: interrupted", file=sys.stderr)
-        return EXIT_FAILED
+        return ExitCode.FAILED
 
 
 if __name__ == "__main__":

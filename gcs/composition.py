@@ -9,6 +9,8 @@ It puts the GCS and the bundled simulator together, and nothing else does (tests
   (`gcs.flight.embedded.EmbeddedSim`, `TruthSource`), so `gcs.flight.app` flies it without importing it.
 * The `aerograsp validate | run | sim` handlers: the GCS's command logic (`gcs.flight.commands`,
   `gcs.flight.app`) and the simulator's (`hil_sim.server.cli`) with the sim-specific parts plugged in.
+  `run_main` turns the parsed command line into `gcs.flight.options.RunOptions` once and resolves the
+  autopilot profile (`--autopilot`, else the mission's `vehicle.autopilot`) with `gcs.autopilot.profile_named`.
 """
 
 from __future__ import annotations
@@ -19,8 +21,11 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
+from aerocommon.constants import ExitCode
+from aerocommon.types import Vec3
 from gcs.flight import commands
 from gcs.flight.embedded import EmbeddedSim, EmbeddedSimFactory, TruthSource
+from gcs.flight.options import RunOptions
 from gcs.mission.errors import MissionFileError, from_validation_error
 from gcs.mission.schema import Mission, load_mission
 from hil_sim.config.sim import SimConfig
@@ -29,10 +34,9 @@ from hil_sim.server.signing import SimSigning, signing_from_args
 
 __all__ = [
     "EmbeddedSimulator", "SimulationTruth", "embedded_factory", "load_with_sim", "run_main", "sim_config", "sim_facts",
-    "sim_main", "validate_main",
+    "sim_main", "sim_signing", "validate_main",
 ]
 
-Vec3 = tuple[float, float, float]
 _START_TOLERANCE_M = 0.05
 
 
@@ -144,8 +148,8 @@ class EmbeddedSimulator:
 def embedded_factory(config: SimConfig, signing: SimSigning | None = None) -> EmbeddedSimFactory:
     """`gcs.flight.embedded.EmbeddedSimFactory` for one world: what `gcs.flight.app.fly` starts without --connect.
 
-    `signing`: the simulator's MAV_SIGN_CFG-like policy (`hil_sim.server.signing.signing_from_args` of the
-    `run` arguments, so with --signing-key the embedded flight is signed end to end).
+    `signing`: the simulator's MAV_SIGN_CFG-like policy (the run's merged signing options, so with
+    --signing-key or the mission's `link:` the embedded flight is signed end to end).
     """
 
     def build(*, send_to: str, lockstep: bool, speed: float, seed: int) -> EmbeddedSim:
@@ -158,37 +162,54 @@ def embedded_factory(config: SimConfig, signing: SimSigning | None = None) -> Em
 
 def validate_main(args: argparse.Namespace) -> int:
     """`aerograsp validate MISSION.yaml` (the mission and its `sim:` section)."""
-    return commands.validate_main(args, lambda m, path: sim_facts(sim_config(m, path)))
+    return commands.validate_main(Path(args.mission), lambda m, path: sim_facts(sim_config(m, path)))
 
 
-def _fly(mission: Mission, sim: SimConfig | None, args: argparse.Namespace) -> int:
+def sim_signing(options: RunOptions) -> SimSigning:
+    """The embedded simulator's signing policy from the run's merged options (`SigningKeyError` for a bad key)."""
+    # becomes hil_sim.server.signing.signing_from_options(key, require) once that lands
+    return signing_from_args(argparse.Namespace(signing_key=options.signing_key,
+                                                require_signing=options.require_signing))
+
+
+def _fly(mission: Mission, sim: SimConfig | None, options: RunOptions) -> int:
+    from gcs.autopilot import profile_named
     from gcs.flight.app import run_mission  # heavy imports only when flying
 
-    # args.signing_key/require_signing already merged with the mission's link: and checked (commands.run_main)
-    embedded = (embedded_factory(sim, signing_from_args(args))
-                if sim is not None and getattr(args, "connect", None) is None else None)
-    if embedded is not None and getattr(args, "view", None) is not None:  # the live view's map (display only)
+    given, name = ("--autopilot", options.autopilot) if options.autopilot is not None else (
+        f"{options.mission}: $.vehicle.autopilot", mission.vehicle.autopilot)
+    try:
+        profile = profile_named(name)
+    except ValueError as exc:
+        print(f"aerograsp run: {given}: {exc}", file=sys.stderr)
+        return ExitCode.BAD_INPUT
+    # options.signing_key/require_signing are already merged with the mission's link: and checked
+    embedded = embedded_factory(sim, sim_signing(options)) if sim is not None and options.embedded else None
+    solids = None
+    if embedded is not None and options.view is not None:  # the live view's map (display only)
         from gcs.view.scene import solids_from_sim_section
 
-        args.view_solids = solids_from_sim_section(mission.sim)
-    return run_mission(mission, args, embedded=embedded)
+        solids = solids_from_sim_section(mission.sim)
+    return run_mission(mission, options, embedded=embedded, profile=profile, view_solids=solids)
 
 
 def run_main(args: argparse.Namespace) -> int:
-    """`aerograsp run MISSION.yaml [...]`: the embedded simulator unless --connect."""
-    return commands.run_main(args, sim_config, _fly)
+    """`aerograsp run MISSION.yaml [...]`: the embedded simulator unless --connect.
+
+    The parsed command line becomes `RunOptions` here, once; everything below takes the typed options.
+    """
+    return commands.run_main(RunOptions.from_namespace(args), sim_config, _fly)
 
 
 def sim_main(args: argparse.Namespace) -> int:
     """`aerograsp sim [MISSION.yaml]`: the simulator standalone on the world `aerograsp run` would build."""
     from hil_sim.server.cli import main
 
-    path = getattr(args, "mission", None)
-    if path is None:
+    if args.mission is None:
         return main(args)
     try:
-        _, cfg = load_with_sim(path)
+        _, cfg = load_with_sim(args.mission)
     except MissionFileError as exc:
         print(f"aerograsp sim: {exc}", file=sys.stderr)
-        return commands.EXIT_BAD_INPUT
+        return ExitCode.BAD_INPUT
     return main(args, config=cfg if cfg is not None else SimConfig())

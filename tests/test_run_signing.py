@@ -4,7 +4,6 @@ and the embedded simulator gets the same key, so an embedded flight is signed en
 
 from __future__ import annotations
 
-import argparse
 import asyncio
 import json
 import os
@@ -17,12 +16,12 @@ import pytest
 import yaml
 
 from gcs import cli
-from gcs.composition import embedded_factory, sim_config
+from gcs.composition import embedded_factory, sim_config, sim_signing
+from gcs.flight.options import RunOptions
 from gcs.link.connection import MavConnection
 from gcs.mission.errors import MissionFileError
 from gcs.mission.link_config import apply_signing, check_link
 from gcs.mission.schema import load_mission
-from hil_sim.server.signing import signing_from_args
 from mavlink_dialect.codec import SigningKeyError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -66,9 +65,10 @@ def test_that_a_mission_key_file_resolves_next_to_the_mission(tmp_path: Path, mo
     path = _mission(tmp_path, require_signing=True, signing_key_file="keys/v.key")
     monkeypatch.chdir("/")
     m = load_mission(path)
-    args = argparse.Namespace(signing_key=None, require_signing=False)
-    apply_signing(args, m.link, path)
-    assert args.signing_key == tmp_path / "keys" / "v.key" and args.require_signing
+    given = RunOptions(path)
+    merged = apply_signing(given, m.link, path)
+    assert merged.signing_key == tmp_path / "keys" / "v.key" and merged.require_signing
+    assert (given.signing_key, given.require_signing) == (None, False)  # a new copy; the given options stay
 
 
 @pytest.mark.parametrize(("setup", "reason"), [
@@ -91,11 +91,10 @@ def test_that_required_signing_without_a_key_is_refused_and_the_cli_key_wins(tmp
     assert "no key" in capsys.readouterr().err and not (tmp_path / "log").exists()
     m = load_mission(path)
     cli_key = _key(tmp_path / "cli.key")
-    args = argparse.Namespace(signing_key=cli_key, require_signing=False)
-    apply_signing(args, m.link, path)
-    assert (args.signing_key, args.require_signing) == (cli_key, True)
+    merged = apply_signing(RunOptions(path, signing_key=cli_key), m.link, path)
+    assert (merged.signing_key, merged.require_signing) == (cli_key, True)
     with pytest.raises(SigningKeyError):
-        apply_signing(argparse.Namespace(signing_key=None, require_signing=True), load_mission(SHORT).link, SHORT)
+        apply_signing(RunOptions(SHORT, require_signing=True), load_mission(SHORT).link, SHORT)
 
 
 def test_that_an_unknown_link_key_is_refused(tmp_path: Path) -> None:
@@ -107,13 +106,12 @@ async def test_that_the_embedded_simulator_gets_the_run_key(tmp_path: Path) -> N
     """What `run MISSION --signing-key K` builds: the sim signs, and refuses what the GCS would not sign."""
     key = _key(tmp_path / "k")
     m = load_mission(SHORT)
-    args = argparse.Namespace(signing_key=key, require_signing=False)
-    apply_signing(args, m.link, SHORT)
+    options = apply_signing(RunOptions(SHORT, signing_key=key), m.link, SHORT)
     cfg = sim_config(m, SHORT)
     assert cfg is not None
     signed = await MavConnection.open("udpin:127.0.0.1:0", signing_key=KEY, require_signed=True)
     unsigned = await MavConnection.open("udpin:127.0.0.1:0")
-    sims = [embedded_factory(cfg, signing_from_args(args))(send_to=f"udpout:127.0.0.1:{c.transport.local_address[1]}",
+    sims = [embedded_factory(cfg, sim_signing(options))(send_to=f"udpout:127.0.0.1:{c.transport.local_address[1]}",
                                                            lockstep=False, speed=1.0, seed=1)
             for c in (signed, unsigned)]
     try:

@@ -1,4 +1,4 @@
-"""`aerograsp validate` and `aerograsp run` handlers (the CLI parses; these return exit codes).
+"""`aerograsp validate` and `aerograsp run` handlers on typed options (the root parses; these return exit codes).
 
 The `sim:` section is the simulator's business: the composition root (`gcs.composition`) passes
 the hook that validates it (`resolve_sim`, raising `MissionFileError` at `$.sim...`) and, for
@@ -7,7 +7,6 @@ the hook that validates it (`resolve_sim`, raising `MissionFileError` at `$.sim.
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import math
 import sys
@@ -16,14 +15,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TypeVar
 
+from aerocommon.constants import ExitCode
+from gcs.flight.options import RunOptions
 from gcs.mission.errors import MissionFileError
 from gcs.mission.link_config import apply_signing, check_link
 from gcs.mission.schema import Mission, load_mission
 from mavlink_dialect.codec import SigningKeyError
 
 __all__ = ["SimFacts", "describe", "run_main", "validate_main"]
-
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_LINK = 0, 1, 2, 3
 
 S = TypeVar("S")
 
@@ -76,33 +75,34 @@ def _load(verb: str, path: Path, resolve_sim: Callable[[Mission, Path], S | None
         return None
 
 
-def validate_main(args: argparse.Namespace, resolve_sim: Callable[[Mission, Path], SimFacts | None]) -> int:
-    """`aerograsp validate MISSION.yaml`: 0 and a summary when valid, 2 and the error otherwise."""
-    loaded = _load("validate", args.mission, resolve_sim)
+def validate_main(mission_file: Path, resolve_sim: Callable[[Mission, Path], SimFacts | None]) -> ExitCode:
+    """`aerograsp validate MISSION.yaml`: OK and a summary when valid, BAD_INPUT and the error otherwise."""
+    loaded = _load("validate", mission_file, resolve_sim)
     if loaded is None:
-        return EXIT_BAD_INPUT
+        return ExitCode.BAD_INPUT
     mission, facts = loaded
-    print(describe(mission, args.mission, facts))
-    return EXIT_OK
+    print(describe(mission, mission_file, facts))
+    return ExitCode.OK
 
 
-def run_main(args: argparse.Namespace, resolve_sim: Callable[[Mission, Path], S | None],
-             fly: Callable[[Mission, S | None, argparse.Namespace], int]) -> int:
+def run_main(options: RunOptions, resolve_sim: Callable[[Mission, Path], S | None],
+             fly: Callable[[Mission, S | None, RunOptions], int]) -> int:
     """`aerograsp run MISSION.yaml [...]`: fly the mission; exit codes per DESIGN.md.
 
-    `resolve_sim` validates the `sim:` section (None without one); `fly` gets its result.
+    `resolve_sim` validates the `sim:` section (None without one); `fly` gets its result and the
+    options with the mission's `link:` section merged in (`apply_signing`).
     """
-    loaded = _load("run", args.mission, resolve_sim)
+    loaded = _load("run", options.mission, resolve_sim)
     if loaded is None:
-        return EXIT_BAD_INPUT
+        return ExitCode.BAD_INPUT
     mission, sim = loaded
-    if getattr(args, "connect", None) is None and sim is None:
-        print(f"aerograsp run: {args.mission}: $.sim: the mission has no sim: section; give --connect URL "
+    if options.embedded and sim is None:
+        print(f"aerograsp run: {options.mission}: $.sim: the mission has no sim: section; give --connect URL "
               "to fly a real vehicle", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return ExitCode.BAD_INPUT
     try:  # before anything is opened: the key both the GCS link and the embedded simulator use
-        apply_signing(args, mission.link, args.mission)
+        options = apply_signing(options, mission.link, options.mission)
     except SigningKeyError as exc:
         print(f"aerograsp run: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    return fly(mission, sim, args)
+        return ExitCode.BAD_INPUT
+    return fly(mission, sim, options)

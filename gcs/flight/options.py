@@ -2,7 +2,7 @@
 
 `RunOptions.from_namespace` is the only place that reads the parsed command line; everything below
 takes the typed object (no `argparse.Namespace`, no `getattr(args, ...)`). A mission's `link:` section
-merges into it once (`gcs.mission.link_config`), with `dataclasses.replace`.
+merges into it once (`gcs.mission.link_config.apply_signing`, through `replace`).
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ class RunOptions:
     camera: str | None = None           # sim | none | realsense[:SERIAL] | replay:DIR (default: the mission's)
     record_camera: bool = False
     view: str | None = None             # None: no live view; "": 127.0.0.1:8765; else HOST:PORT
+    autopilot: str | None = None        # a gcs.autopilot.PROFILES name (default: the mission's vehicle.autopilot)
 
     @property
     def embedded(self) -> bool:
@@ -46,4 +47,5 @@ class RunOptions:
         return cls(**{f.name: values[f.name] for f in dataclasses.fields(cls) if f.name in values})
 
     def replace(self, **changes: object) -> RunOptions:
+        """A copy with `changes` (field names); the options themselves never change."""
         return dataclasses.replace(self, **changes)  # type: ignore[arg-type]

@@ -6,21 +6,23 @@ relative key path is resolved against the mission file's folder. `check_link` (c
 `validate` and `run` alike, `gcs.flight.commands`; not by `load_mission`, so a flight log's copy of
 the mission still reads without the key) reads the key file as the link will: it
 must exist, hold 32 raw bytes or 64 hex characters and be private (no group/other access), see
-docs/signing.md. The command line wins over the file for the key; signing is required when either
-asks for it.
+docs/signing.md. `apply_signing` merges the section into the run's typed options (a new copy): the
+command line wins over the file for the key; signing is required when either asks for it.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol, Self, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from gcs.mission.errors import MissionFileError
 from mavlink_dialect.codec import SigningKeyError, load_signing_key
 
-__all__ = ["Link", "apply_signing", "check_link", "key_path"]
+__all__ = ["Link", "SigningOptions", "apply_signing", "check_link", "key_path"]
+
+OptionsT = TypeVar("OptionsT", bound="SigningOptions")
 
 
 class Link(BaseModel):
@@ -66,24 +68,34 @@ def check_link(link: Link, mission_file: Path | str) -> None:
         raise MissionFileError(mission_file, "$.link.signing_key_file", str(exc), link.signing_key_file) from None
 
 
-def apply_signing(args: Any, link: Link, mission_file: Path | str) -> None:
-    """Merge the mission's `link:` into the parsed `run` arguments and check the key now.
+class SigningOptions(Protocol):
+    """What `apply_signing` reads and replaces: `gcs.flight.options.RunOptions` (this file sits below it)."""
 
-    Sets ``args.signing_key`` (``--signing-key`` wins over ``link.signing_key_file``) and
-    ``args.require_signing`` (either asks), which the GCS link and the embedded simulator both read,
-    then loads the key, so a bad or unsafe key file stops `run` before any port is opened.
+    @property
+    def signing_key(self) -> Path | None: ...
+
+    @property
+    def require_signing(self) -> bool: ...
+
+    def replace(self, *, signing_key: Path | None, require_signing: bool) -> Self: ...
+
+
+def apply_signing(options: OptionsT, link: Link, mission_file: Path | str) -> OptionsT:
+    """The run's options with the mission's `link:` merged in, the key checked now.
+
+    ``signing_key``: ``--signing-key`` wins over ``link.signing_key_file``; ``require_signing``: either
+    asks. The GCS link and the embedded simulator both read the result; the key is loaded here, so a
+    bad or unsafe key file stops `run` before any port is opened.
 
     Raises:
         SigningKeyError: signing required without a key, or the key file unusable.
     """
-    require = bool(getattr(args, "require_signing", False)) or link.require_signing
-    key = getattr(args, "signing_key", None)
-    if key is None:
-        key = key_path(link, mission_file)
+    require = options.require_signing or link.require_signing
+    key = options.signing_key if options.signing_key is not None else key_path(link, mission_file)
     if require and key is None:
         msg = ("signed MAVLink traffic is required (--require-signing or $.link.require_signing) but there is no "
                "key: give --signing-key FILE or link.signing_key_file")
         raise SigningKeyError(msg)
-    args.signing_key, args.require_signing = key, require
     if key is not None:
         load_signing_key(key)
+    return options.replace(signing_key=key, require_signing=require)
