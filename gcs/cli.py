@@ -127,6 +127,7 @@ def _add_tools(sub: Subparsers) -> None:
     ident.add_argument("--connect", metavar="URL", required=True)
     ident.add_argument("--output", type=Path, metavar="FILE.yaml", help="write a mission-usable YAML snippet")
     ident.add_argument("--axes", default="x,y,z,yaw", help="comma-separated axes (default x,y,z,yaw)")
+    ident.add_argument("--autopilot", default="px4", metavar="NAME", help="autopilot profile (default px4)")
     _add_signing_options(ident)
 
     view = sub.add_parser("view", help="replay a finished flight on the live-view page")

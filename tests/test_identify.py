@@ -1,24 +1,23 @@
-"""System identification (7): the tangent method on step responses, and the sans-IO experiment."""
+"""System identification (7): the tangent method on step responses, the sans-IO experiment, the command."""
 
 from __future__ import annotations
 
-import argparse
+import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
+from aerocommon.constants import ExitCode
+from gcs import cli
 from gcs.mpc import ModelGains, MpcConfig
 from gcs.mpc.ocp import euler_step
-from gcs.sysid.identify import (
-    AXES,
-    IdentificationError,
-    StepExperiment,
-    fit_step_response,
-    format_table,
-    main,
-    to_yaml_snippet,
-)
+from gcs.sysid.command import IdentifyOptions, format_table, to_yaml_snippet
+from gcs.sysid.experiment import StepExperiment
+from gcs.sysid.fit import AXES, IdentificationError, fit_records, fit_step_response
+from gcs.sysid.fly import body_velocity
+from gcs.vehicle.state import VehicleState
 
 
 def first_order(t: np.ndarray, k: float, tau: float, t_step: float, amp: float, dead: float = 0.0) -> np.ndarray:
@@ -58,6 +57,15 @@ class TestFit:
         t = np.arange(0.0, 4.0, 0.05)
         with pytest.raises(IdentificationError, match="did not move"):
             fit_step_response(t, np.where(t > 1, 1.0, 0.0), np.zeros_like(t), "y")
+
+    def test_that_records_fit_like_the_arrays_they_hold(self) -> None:
+        t = np.arange(0.0, 6.0, 0.01)
+        u = np.where(t >= 1.0, 0.5, 0.0)
+        y = first_order(t, 0.8, 0.3, 1.0, 0.5)
+        records = [(float(a), float(b), float(c)) for a, b, c in zip(t, u, y, strict=True)]
+        assert fit_records("x", records) == fit_step_response(t, u, y, "x")
+        with pytest.raises(IdentificationError, match="identify z: no samples"):
+            fit_records("z", [])
 
 
 class TestExperiment:
@@ -100,8 +108,34 @@ class TestOutput:
         assert model.tau_s[0] == 0.51  # not identified: Table 1
         assert "z" in format_table([fit])
 
-    def test_that_bad_axes_are_a_usage_error(self) -> None:
-        assert main(argparse.Namespace(connect="udpin:127.0.0.1:0", output=None, axes="x,roll")) == 2
+
+class TestCommand:
+    def test_that_bad_axes_are_a_usage_error(self, capsys: pytest.CaptureFixture[str]) -> None:
+        assert cli.main(["identify", "--connect", "udpin:127.0.0.1:0", "--axes", "x,roll"]) == ExitCode.BAD_INPUT
+        assert "--axes must be a non-empty subset of x,y,z,yaw (got roll)" in capsys.readouterr().err
+
+    def test_that_an_unknown_autopilot_is_a_usage_error(self, capsys: pytest.CaptureFixture[str]) -> None:
+        assert cli.main(["identify", "--connect", "udpin:127.0.0.1:0", "--autopilot", "nope"]) == ExitCode.BAD_INPUT
+        assert "'nope'" in capsys.readouterr().err
+
+    def test_that_a_bad_key_is_a_usage_error_before_any_socket(self, tmp_path: Path,
+                                                               capsys: pytest.CaptureFixture[str]) -> None:
+        rc = cli.main(["identify", "--connect", "udpin:127.0.0.1:0", "--signing-key", str(tmp_path / "none.key")])
+        assert rc == ExitCode.BAD_INPUT and "cannot read" in capsys.readouterr().err
+
+    def test_that_the_options_are_the_parsed_command_line(self, tmp_path: Path) -> None:
+        ns = cli.build_parser().parse_args(["identify", "--connect", "udpin:0.0.0.0:14540", "--axes", " z, yaw ",
+                                            "--output", str(tmp_path / "m.yaml"), "--require-signing"])
+        assert IdentifyOptions.from_namespace(ns) == IdentifyOptions(
+            "udpin:0.0.0.0:14540", ("z", "yaw"), tmp_path / "m.yaml", None, True, "px4")
+
+
+class TestBodyVelocity:
+    def test_that_enu_velocity_turns_into_the_heading_frame(self) -> None:
+        # facing north (yaw +90 deg), flying north-west and up, turning left
+        state = VehicleState(yaw_rad=math.pi / 2, velocity_enu_m_s=np.array([-0.5, 1.0, 0.2]),
+                             body_rates_flu_rad_s=np.array([0.0, 0.0, 0.3]))
+        assert body_velocity(state) == pytest.approx((1.0, 0.5, 0.2, 0.3))
 
 
 def _free_udp_port() -> int:
@@ -116,7 +150,7 @@ def _free_udp_port() -> int:
 class TestAgainstTheSimulator:
     async def test_that_identify_recovers_the_simulated_vehicle_close_to_table_1(self) -> None:
         # Real UDP on 127.0.0.1, the bundled pybullet simulator in real time (its MAVLink face as PX4).
-        from gcs.sysid.identify import identify_vehicle
+        from gcs.sysid.fly import identify_vehicle
         from hil_sim.config.realism import RealismConfig
         from hil_sim.config.sim import SimConfig
         from hil_sim.server.server import SimServer

@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from typing import Any
 
 import aiohttp
 import numpy as np
 import pytest
 
+from aerocommon.constants import ExitCode
+from gcs import cli
 from gcs.view.feed import SAMPLE_KEYS, ViewFeed
+from gcs.view.replay import ViewOptions, view
 from gcs.view.server import DEFAULT_PORT, ViewError, ViewServer, parse_listen
 
 
@@ -137,3 +141,16 @@ async def test_that_a_busy_port_is_a_clear_error_and_the_banner_says_where_it_li
         assert "reachable from other machines" in ViewServer(ViewFeed(), "0.0.0.0", 1).banner()
     finally:
         await srv.aclose()
+
+
+def test_that_view_options_are_the_parsed_command_line(tmp_path: Path) -> None:
+    ns = cli.build_parser().parse_args(["view", str(tmp_path), "--speed", "4", "--listen", ":9001"])
+    assert ViewOptions.from_namespace(ns) == ViewOptions(tmp_path, 4.0, ":9001")
+    assert ViewOptions.from_namespace(cli.build_parser().parse_args(["view", str(tmp_path)])).speed == 1.0
+
+
+def test_that_viewing_what_is_not_a_flight_log_is_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["view", str(tmp_path)]) == ExitCode.BAD_INPUT
+    assert f"{tmp_path / 'mission.yaml'}: not found" in capsys.readouterr().err
+    assert view(ViewOptions(tmp_path, speed=0.0)) == ExitCode.BAD_INPUT  # checked before the log is read
+    assert "--speed must be > 0" in capsys.readouterr().err

@@ -1,7 +1,8 @@
 """Live view: watch a flight (and stop it) in the browser; replay a finished one on the same page.
 
-`feed` is the sans-IO store the flight pushes into, `scene` the map's static layer, `server` the
-aiohttp server (page, WebSocket feed, operator control), `replay` the `aerograsp view LOG_DIR` command.
+`feed` is the sans-IO store a flight (or a replay) pushes into, `scene` the map's static layer,
+`server` the aiohttp server (page, WebSocket feed, operator control), `live` the flight's side of
+the view, `replay` the `aerograsp view LOG_DIR` command (typed `ViewOptions`).
 """
 
 from gcs.view.feed import ViewFeed

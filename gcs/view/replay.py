@@ -3,7 +3,8 @@
 Reads what `aerograsp run` leaves in the log directory: `mission.yaml` (the map: obstacles, prior,
 drop-off; the simulator's solids from its `sim:` section), `signals.csv` (the path and the plots,
 paced at X times vehicle time) and `summary.json` (the abort reason and the outcome, if present).
-The page is read-only (no control). Ctrl-C ends it.
+The page is read-only (no control). Ctrl-C ends it. `main(args)` builds `ViewOptions` from the parsed
+command line once; `view(options)` serves.
 """
 
 from __future__ import annotations
@@ -16,17 +17,17 @@ import math
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from aerocommon.constants import ExitCode
 from gcs.view.feed import ViewFeed
 from gcs.view.scene import scene_from_mission, solids_from_sim_section
 
-__all__ = ["ReplayData", "load_log", "main", "replay_rows"]
-
-EXIT_OK, EXIT_BAD_INPUT = 0, 2
+__all__ = ["ReplayData", "ViewOptions", "load_log", "main", "replay_rows", "view"]
 
 
 class ReplayData:
@@ -84,41 +85,59 @@ async def replay_rows(feed: ViewFeed, data: ReplayData, speed: float,
     feed.finish(data.summary)
 
 
-def main(args: argparse.Namespace) -> int:
-    """Entry of `aerograsp view`: returns the exit code."""
+@dataclass(frozen=True)
+class ViewOptions:
+    """The typed `view` command line."""
+
+    log_dir: Path
+    speed: float = 1.0  # X times vehicle time, > 0
+    listen: str | None = None  # HOST:PORT (default 127.0.0.1:8765)
+
+    @classmethod
+    def from_namespace(cls, ns: argparse.Namespace) -> ViewOptions:
+        return cls(log_dir=Path(ns.log_dir), speed=float(ns.speed), listen=ns.listen)
+
+
+def main(args: argparse.Namespace) -> ExitCode:
+    """The `aerograsp view` handler (`gcs.cli.HANDLERS`): typed options, then `view`."""
+    return view(ViewOptions.from_namespace(args))
+
+
+def view(options: ViewOptions) -> ExitCode:
+    """Serve the replay of `options.log_dir` until Ctrl-C; the exit code."""
     from gcs.view.server import ViewError, ViewServer, parse_listen
 
-    speed = float(getattr(args, "speed", None) or 1.0)
+    speed = options.speed
     if not (math.isfinite(speed) and speed > 0):
         print(f"aerograsp view: --speed must be > 0 (got {speed})", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return ExitCode.BAD_INPUT
     try:
-        data = load_log(Path(args.log_dir))
-        host, port = parse_listen(getattr(args, "listen", None))
+        data = load_log(options.log_dir)
+        host, port = parse_listen(options.listen)
     except (ValueError, ViewError) as exc:
         print(f"aerograsp view: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return ExitCode.BAD_INPUT
 
-    async def serve() -> int:
+    async def serve() -> ExitCode:
         feed = ViewFeed(scene=data.scene)
         server = ViewServer(feed, host, port)
         try:
             await server.start()
         except ViewError as exc:
             print(f"aerograsp view: {exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
+            return ExitCode.BAD_INPUT
         print(server.banner(), flush=True)
-        print(f"replaying {args.log_dir} at {speed:g}x ({data.rows[-1]['t_s'] - data.rows[0]['t_s']:.1f} s of flight); "
-              "Ctrl-C to stop", flush=True)
+        print(f"replaying {options.log_dir} at {speed:g}x ({data.rows[-1]['t_s'] - data.rows[0]['t_s']:.1f} s of "
+              "flight); Ctrl-C to stop", flush=True)
         try:
             await replay_rows(feed, data, speed)
             print("replay finished; the page stays up until Ctrl-C", flush=True)
             await asyncio.Event().wait()
         finally:
             await server.aclose(flush_s=0.0)
-        return EXIT_OK
+        return ExitCode.OK
 
     try:
         return asyncio.run(serve())
     except KeyboardInterrupt:
-        return EXIT_OK
+        return ExitCode.OK

@@ -10,7 +10,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from gcs.mission.schema import Mission
 
 __all__ = ["scene_from_mission", "solids_from_sim_section"]
 
@@ -45,12 +48,12 @@ def _bounds(points: Iterable[tuple[float, float]], margin_m: float = 1.5) -> lis
     return [min(xs) - margin_m, min(ys) - margin_m, max(xs) + margin_m, max(ys) + margin_m]
 
 
-def scene_from_mission(mission: Any, solids: list[dict[str, Any]] | None = None, *,
+def scene_from_mission(mission: Mission, solids: list[dict[str, Any]] | None = None, *,
                        live: bool = True, control: bool = False) -> dict[str, Any]:
     """The `scene` message: obstacles, solids, payload prior, drop-off, home, route, funnel.
 
     Args:
-        mission: a validated `gcs.mission.schema.Mission`.
+        mission: the validated mission.
         solids: the simulator's solids (see solids_from_sim_section) or None.
         live: a flight (True) or a replay (False).
         control: the server accepts operator commands (with the token).
@@ -61,12 +64,11 @@ def scene_from_mission(mission: Any, solids: list[dict[str, Any]] | None = None,
     home = list(m.home.position_m)
     p = m.payload
     drop = {"x": m.dropoff.center_m[0], "y": m.dropoff.center_m[1], "r": m.dropoff.radius_m}
-    try:
-        funnel_r = float(m.mpc.grasp.funnel_radius_m)
-    except AttributeError:
-        funnel_r = math.nan
+    funnel_r = float(m.mpc.grasp.funnel_radius_m)
     pts = [(home[0], home[1]), (p.position_m[0], p.position_m[1]), (drop["x"], drop["y"])]
-    pts += [(o["x"] - o["a"], o["y"] - o["b"]) for o in obstacles] + [(o["x"] + o["a"], o["y"] + o["b"]) for o in obstacles]
+    for o in m.obstacles:  # each ellipse's bounding box
+        (cx, cy), (a, b) = o.center_m, o.semi_axes_m
+        pts += [(cx - a, cy - b), (cx + a, cy + b)]
     route = m.route
     return {
         "type": "scene", "mission": m.name, "description": m.description, "live": live, "control": control,

@@ -1,0 +1,108 @@
+"""`aerograsp identify --connect URL [--axes x,y,z,yaw] [--output FILE.yaml] [--autopilot NAME]`.
+
+`main(args)` builds `IdentifyOptions` from the parsed command line once; `identify(options)` flies the
+steps (`gcs.sysid.fly`), prints Table 1's columns (`format_table`) and the mission-usable YAML snippet
+(`to_yaml_snippet`, to stdout or `--output`). Exit codes (`aerocommon.constants.ExitCode`): OK identified;
+FAILED a response could not be fitted; BAD_INPUT bad usage, key file or autopilot; LINK link failure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from aerocommon.constants import ExitCode
+from gcs.sysid.fit import AXES, AxisFit, IdentificationError
+
+__all__ = ["IdentifyOptions", "format_table", "identify", "main", "to_yaml_snippet"]
+
+
+@dataclass(frozen=True)
+class IdentifyOptions:
+    """The typed `identify` command line."""
+
+    connect: str
+    axes: tuple[str, ...] = AXES  # a non-empty subset of AXES, in the order flown
+    output: Path | None = None  # write the YAML snippet here instead of stdout
+    signing_key: Path | None = None
+    require_signing: bool = False
+    autopilot: str = "px4"  # a gcs.autopilot.PROFILES name
+
+    @classmethod
+    def from_namespace(cls, ns: argparse.Namespace) -> IdentifyOptions:
+        """The parsed `identify` subcommand (`ValueError` naming the rule for bad --axes)."""
+        axes = tuple(a.strip() for a in str(ns.axes or ",".join(AXES)).split(",") if a.strip())
+        bad = [a for a in axes if a not in AXES]
+        if bad or not axes:
+            msg = f"--axes must be a non-empty subset of {','.join(AXES)} (got {','.join(bad)})"
+            raise ValueError(msg)
+        return cls(connect=str(ns.connect), axes=axes, output=ns.output, signing_key=ns.signing_key,
+                   require_signing=bool(ns.require_signing), autopilot=str(ns.autopilot))
+
+
+def format_table(fits: Sequence[AxisFit]) -> str:
+    """Table-1-style text: direction, k_i, tau_i, plus dead time and residual."""
+    lines = ["direction  k_i    tau_i (s)  dead time (s)  rms residual", "-" * 56]
+    lines += [f"{f.axis:<10} {f.k:5.2f}  {f.tau_s:9.3f}  {f.dead_time_s:13.3f}  {f.rms_residual:12.4f}" for f in fits]
+    return "\n".join(lines)
+
+
+def to_yaml_snippet(fits: Sequence[AxisFit]) -> str:
+    """A mission-usable YAML snippet (``mpc.model``); axes not identified keep Table 1's values."""
+    from gcs.mpc.config import ModelGains
+
+    base = ModelGains()
+    k, tau = list(base.k), list(base.tau_s)
+    for f in fits:
+        i = AXES.index(f.axis)
+        k[i], tau[i] = round(f.k, 4), round(f.tau_s, 4)
+    axes = ", ".join(f.axis for f in fits)
+    return (f"# identified by aerograsp identify, eq. (7); axes: {axes}\n"
+            f"mpc:\n  model:\n    k: [{', '.join(map(str, k))}]\n    tau_s: [{', '.join(map(str, tau))}]\n")
+
+
+def identify(options: IdentifyOptions) -> ExitCode:
+    """Fly, fit, print; the exit code."""
+    from gcs.autopilot import profile_named
+    from gcs.link import LinkError
+    from gcs.sysid.fly import identify_vehicle  # the IO edge, only when flying
+    from mavlink_dialect.codec import SigningKeyError
+
+    try:
+        profile = profile_named(options.autopilot)
+    except ValueError as exc:
+        print(f"identify: --autopilot: {exc}", file=sys.stderr)
+        return ExitCode.BAD_INPUT
+    try:
+        fits = asyncio.run(identify_vehicle(options.connect, options.axes, signing_key=options.signing_key,
+                                            require_signing=options.require_signing, profile=profile))
+    except SigningKeyError as exc:
+        print(f"identify: {exc}", file=sys.stderr)
+        return ExitCode.BAD_INPUT
+    except IdentificationError as exc:
+        print(f"identify: {exc}", file=sys.stderr)
+        return ExitCode.FAILED
+    except (LinkError, OSError) as exc:
+        print(f"identify: link failure on {options.connect}: {exc}", file=sys.stderr)
+        return ExitCode.LINK
+    print(format_table(fits))
+    snippet = to_yaml_snippet(fits)
+    if options.output is not None:
+        options.output.write_text(snippet)
+    else:
+        print(snippet, end="")
+    return ExitCode.OK
+
+
+def main(args: argparse.Namespace) -> ExitCode:
+    """The `aerograsp identify` handler (`gcs.cli.HANDLERS`): typed options, then `identify`."""
+    try:
+        options = IdentifyOptions.from_namespace(args)
+    except ValueError as exc:
+        print(f"identify: {exc}", file=sys.stderr)
+        return ExitCode.BAD_INPUT
+    return identify(options)
