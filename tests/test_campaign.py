@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from gcs.campaign.args import add_arguments
+from gcs.campaign.args import CampaignOptions, add_arguments
 from gcs.campaign.commands import campaign_main, plan_tasks
 from gcs.campaign.report import parameter_axis, wilson_interval, write_report
 from gcs.campaign.runner import RunResult
@@ -168,3 +168,22 @@ def test_a_bad_vary_path_is_exit_2_before_anything_flies(tmp_path: Path, capsys:
     err = capsys.readouterr().err
     assert code == 2 and "$.sim.load_cell.noise_std_n: must be >= 0" in err and "run seed" in err
     assert not out.exists()
+
+
+def test_the_campaign_options_are_the_parsed_command_line(tmp_path: Path) -> None:
+    ns = _args(str(MISSION), "--runs", "4", "--out", str(tmp_path), "--vary", "a.b=1", "--vary", "c=uniform:0:1",
+               "--seed", "9", "--workers", "2", "--engine", "ray", "--address", "auto", "--resume", "--keep-logs",
+               "--run-timeout", "60")
+    assert CampaignOptions.from_namespace(ns) == CampaignOptions(
+        MISSION, 4, tmp_path, ("a.b=1", "c=uniform:0:1"), 9, 2, "ray", "auto", True, True, 60.0)
+    defaults = CampaignOptions.from_namespace(_args(str(MISSION), "--runs", "1", "--out", str(tmp_path)))
+    assert defaults == CampaignOptions(MISSION, 1, tmp_path)
+
+
+def test_a_disk_draw_keeps_the_fields_own_z_and_stays_within_its_radius() -> None:
+    spec = parse_vary("sim.payload.position_m=disk:0.5@payload.position_m")
+    effective = {"payload": {"position_m": [1, 2, 7]}, "sim": {"payload": {"position_m": [0.0, 0.0, 0]}}}
+    for seed in range(20):
+        x, y, z = sample_run([spec], effective, seed)["sim.payload.position_m"]
+        assert math.hypot(x - 1, y - 2) <= 0.5 and z == 0 and isinstance(z, int)
+    assert sample_run([spec], effective, 3) == sample_run([spec], effective, 3)  # a function of the seed alone

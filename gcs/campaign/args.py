@@ -1,11 +1,36 @@
-"""The `aerograsp campaign` options (argparse only, so building the CLI parser stays cheap)."""
+"""The `aerograsp campaign` options: the argparse arguments (cheap to build with the CLI parser) and
+`CampaignOptions`, the typed command line the campaign code takes, built once from the Namespace."""
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["add_arguments"]
+__all__ = ["CampaignOptions", "add_arguments"]
+
+
+@dataclass(frozen=True)
+class CampaignOptions:
+    """`aerograsp campaign MISSION.yaml --runs N --out DIR [...]` (see `add_arguments` for each)."""
+
+    mission: Path
+    runs: int
+    out: Path
+    vary: tuple[str, ...] = ()
+    seed: int = 0  # run i flies with seed S + i
+    workers: int | None = None  # None: the core count (with --address: the cluster's CPUs)
+    engine: str = "local"  # local | ray
+    address: str | None = None  # a Ray cluster to join
+    resume: bool = False
+    keep_logs: bool = False
+    run_timeout_s: float = 3600.0
+
+    @classmethod
+    def from_namespace(cls, ns: argparse.Namespace) -> CampaignOptions:
+        return cls(mission=Path(ns.mission), runs=int(ns.runs), out=Path(ns.out), vary=tuple(ns.vary),
+                   seed=int(ns.seed), workers=ns.workers, engine=str(ns.engine), address=ns.address,
+                   resume=bool(ns.resume), keep_logs=bool(ns.keep_logs), run_timeout_s=float(ns.run_timeout))
 
 
 def _positive_int(text: str) -> int:

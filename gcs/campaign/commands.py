@@ -1,8 +1,10 @@
 """`aerograsp campaign`: check the specs, draw the runs, fly them on an engine, store, report.
 
-Exit codes: 0 every requested run finished (whatever the flights' outcomes: those are the data);
-1 the campaign was interrupted (SIGINT/SIGTERM; finished runs are kept, `--resume` continues);
-2 bad input (mission file, a `--vary` spec, an --out directory holding a different campaign, no Ray).
+`campaign_main(args)` builds `CampaignOptions` from the parsed command line once; `run_campaign(options)`
+does the work. Exit codes (`aerocommon.constants.ExitCode`): OK every requested run finished (whatever
+the flights' outcomes: those are the data); FAILED the campaign was interrupted (SIGINT/SIGTERM;
+finished runs are kept, `--resume` continues); BAD_INPUT (mission file, a `--vary` spec, an --out
+directory holding a different campaign, no Ray).
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
+from aerocommon.constants import ExitCode
+from gcs.campaign.args import CampaignOptions
 from gcs.campaign.engines import RayUnavailable, default_workers, run_local, run_ray
 from gcs.campaign.progress import CampaignProgress
 from gcs.campaign.report import wilson_interval, write_report
@@ -35,9 +39,7 @@ from gcs.campaign.spec import (
 from gcs.campaign.store import CampaignStore
 from gcs.mission.errors import MissionFileError
 
-__all__ = ["campaign_main", "plan_tasks"]
-
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+__all__ = ["campaign_main", "plan_tasks", "run_campaign"]
 
 
 class _Stop(Exception):
@@ -77,15 +79,15 @@ def plan_tasks(data: dict[str, Any], effective: dict[str, Any], specs: list[Vary
     return tasks
 
 
-def _meta(args: argparse.Namespace, specs: list[VarySpec], effective: dict[str, Any]) -> dict[str, Any]:
-    text = Path(args.mission).read_bytes()
+def _meta(options: CampaignOptions, specs: list[VarySpec], effective: dict[str, Any]) -> dict[str, Any]:
+    text = options.mission.read_bytes()
     centres: dict[str, Any] = {}
     for s in specs:
         if s.dist.kind == "disk":
             centres[s.name] = get_path(effective, s.dist.around or s.path)
     sim = effective.get("sim") or {}
-    return {"mission_file": str(args.mission), "mission_sha256": hashlib.sha256(text).hexdigest(),
-            "mission_name": effective.get("name"), "specs": [s.text for s in specs], "seed": args.seed,
+    return {"mission_file": str(options.mission), "mission_sha256": hashlib.sha256(text).hexdigest(),
+            "mission_name": effective.get("name"), "specs": [s.text for s in specs], "seed": options.seed,
             "centres": centres, "true_mass_kg": (sim.get("payload") or {}).get("mass_kg")}
 
 
@@ -105,62 +107,67 @@ def _composition_sim_checker() -> SimChecker:
     return sim_config
 
 
-def campaign_main(args: argparse.Namespace, sim_checker: SimChecker | None = None) -> int:
+def campaign_main(args: argparse.Namespace, sim_checker: SimChecker | None = None) -> ExitCode:
     """Fly a Monte-Carlo campaign of one mission; results in DIR/campaign.sqlite and DIR/report.md."""
+    return run_campaign(CampaignOptions.from_namespace(args), sim_checker)
+
+
+def run_campaign(options: CampaignOptions, sim_checker: SimChecker | None = None) -> ExitCode:
+    """`campaign_main` on typed options; `sim_checker` defaults to the composition root's `sim_config`."""
     prog = "aerograsp campaign"
     check = sim_checker or _composition_sim_checker()
     try:
-        specs = [parse_vary(t) for t in args.vary]
-        data, effective = check_specs(Path(args.mission), specs, check)
+        specs = [parse_vary(t) for t in options.vary]
+        data, effective = check_specs(options.mission, specs, check)
     except (VaryError, MissionFileError) as exc:
         print(f"{prog}: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return ExitCode.BAD_INPUT
     if effective.get("sim") is None:
-        print(f"{prog}: {args.mission}: $.sim: a campaign flies the bundled simulator; the mission has no sim: "
+        print(f"{prog}: {options.mission}: $.sim: a campaign flies the bundled simulator; the mission has no sim: "
               "section", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    if args.engine == "local" and args.address:
+        return ExitCode.BAD_INPUT
+    if options.engine == "local" and options.address:
         print(f"{prog}: --address needs --engine ray", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    if args.engine == "ray":
+        return ExitCode.BAD_INPUT
+    if options.engine == "ray":
         try:
             import ray  # noqa: F401
         except ModuleNotFoundError:
             print(f"{prog}: --engine ray needs Ray: pip install 'aerograsp[cluster]'", file=sys.stderr)
-            return EXIT_BAD_INPUT
-    out: Path = args.out
+            return ExitCode.BAD_INPUT
+    out = options.out
     try:  # every run drawn and checked before the directory is touched
-        planned = plan_tasks(data, effective, specs, args.seed, args.runs, out, set(), args.keep_logs,
-                             args.run_timeout, check, str(args.mission))
+        planned = plan_tasks(data, effective, specs, options.seed, options.runs, out, set(), options.keep_logs,
+                             options.run_timeout_s, check, str(options.mission))
     except VaryError as exc:
         print(f"{prog}: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    meta = _meta(args, specs, effective)
+        return ExitCode.BAD_INPUT
+    meta = _meta(options, specs, effective)
     store = CampaignStore(out / "campaign.sqlite")
     try:
         old, finished = store.meta(), store.finished_seeds()
-        if finished and not args.resume:
+        if finished and not options.resume:
             print(f"{prog}: {out} already holds a campaign with {len(finished)} finished run(s); give --resume "
                   "to continue it or another --out", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        if args.resume and (why := _same_campaign(old, meta)):
+            return ExitCode.BAD_INPUT
+        if options.resume and (why := _same_campaign(old, meta)):
             print(f"{prog}: cannot --resume {out}: {why}", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        meta.update(runs=max(args.runs, int(old.get("runs", 0))), engine=args.engine)
+            return ExitCode.BAD_INPUT
+        meta.update(runs=max(options.runs, int(old.get("runs", 0))), engine=options.engine)
         store.set_meta(meta)
         tasks = [t for t in planned if t.seed not in finished]
         if finished:
             print(f"{prog}: resuming {out}: {len(planned) - len(tasks)} run(s) already finished, {len(tasks)} to fly",
                   file=sys.stderr)
-        return _fly(args, store, tasks, meta, out)
+        return _fly(options, store, tasks, meta, out)
     finally:
         store.close()
 
 
-def _fly(args: argparse.Namespace, store: CampaignStore, tasks: list[RunTask], meta: dict[str, Any],
-         out: Path) -> int:
+def _fly(options: CampaignOptions, store: CampaignStore, tasks: list[RunTask], meta: dict[str, Any],
+         out: Path) -> ExitCode:
     stored = store.runs()
-    workers = args.workers or default_workers()
+    workers = options.workers or default_workers()
     slots = min(workers, default_workers())  # a core-hour is a core's hour: 4 slots on 2 cores are 2 cores
     flown: list[RunResult] = []
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
@@ -173,15 +180,15 @@ def _fly(args: argparse.Namespace, store: CampaignStore, tasks: list[RunTask], m
             bar.advance(r.success)
 
         try:
-            if args.engine == "ray":
-                slots = run_ray(tasks, args.workers, args.address, on_result)
+            if options.engine == "ray":
+                slots = run_ray(tasks, options.workers, options.address, on_result)
             else:
                 run_local(tasks, workers, on_result)
         except (KeyboardInterrupt, _Stop):
             interrupted = True
         except RayUnavailable as exc:
             print(f"aerograsp campaign: {exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
+            return ExitCode.BAD_INPUT
         finally:
             signal.signal(signal.SIGTERM, previous)
     elapsed_s = time.monotonic() - t0
@@ -200,5 +207,5 @@ def _fly(args: argparse.Namespace, store: CampaignStore, tasks: list[RunTask], m
     if interrupted:
         print(f"aerograsp campaign: interrupted; {n} finished run(s) kept in {store.path}; continue with --resume",
               file=sys.stderr)
-        return EXIT_FAILED
-    return EXIT_OK
+        return ExitCode.FAILED
+    return ExitCode.OK

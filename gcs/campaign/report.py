@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from gcs.campaign.runner import refly_command
+from gcs.campaign.spec import JsonValue
 from gcs.campaign.store import StoredRun
 
 __all__ = ["METRICS", "mass_error_kg", "parameter_axis", "wilson_interval", "write_report"]
@@ -58,15 +59,19 @@ def _metric(run: StoredRun, key: str, true_mass_kg: float) -> float | None:
     return float(v) if isinstance(v, int | float) and math.isfinite(v) else None
 
 
-def parameter_axis(value: Any, centre: Any) -> float | str:
+def parameter_axis(value: JsonValue, centre: JsonValue) -> float | str:
     """The x-coordinate a parameter value is plotted at: a number, a disk offset's length, or a label."""
     if isinstance(value, bool):
         return str(value)
     if isinstance(value, int | float):
         return float(value)
     if isinstance(value, list) and isinstance(centre, list) and len(value) >= 2:
-        return math.dist(value[:2], centre[:2])
+        return math.dist(_numbers(value[:2]), _numbers(centre[:2]))
     return str(value)
+
+
+def _numbers(values: list[JsonValue]) -> list[float]:
+    return [float(v) for v in values if isinstance(v, int | float)]
 
 
 def _failure_group(run: StoredRun) -> str:
@@ -104,7 +109,7 @@ def _plot_success(runs: list[StoredRun], out: Path) -> None:
     plt.close(fig)
 
 
-def _plot_parameter(runs: list[StoredRun], name: str, centre: Any, true_mass: float, out: Path) -> None:
+def _plot_parameter(runs: list[StoredRun], name: str, centre: JsonValue, true_mass: float, out: Path) -> None:
     import matplotlib.pyplot as plt
 
     xs = [parameter_axis(r["params"].get(name), centre) for r in runs]
@@ -159,9 +164,23 @@ def write_report(out_dir: Path, runs: list[StoredRun], meta: dict[str, Any], foo
               f"**{k}/{n} = {100 * k / n if n else 0:.1f} %** succeeded; 95 % Wilson interval "
               f"**{100 * lo:.1f} % - {100 * hi:.1f} %**.", "", "![success](report/success.png)", ""]
     _plot_success(runs, fig_dir / "success.png")
+    lines += _failures_section(runs)
+    lines += _metrics_section(runs, true_mass)
+    varied = [s.partition("=")[0].strip() for s in specs]
+    if varied and runs:
+        lines += _parameters_section(runs, varied, meta.get("centres", {}), true_mass, fig_dir)
+    lines += _runs_section(runs)
+    if footer:
+        lines += [footer, ""]
+    path = out_dir / "report.md"
+    path.write_text("\n".join(lines), encoding="utf-8")
+    return path
 
+
+def _failures_section(runs: list[StoredRun]) -> list[str]:
+    """Failed runs grouped by abort_kind, each with the command that re-flies it alone."""
     failed = [r for r in runs if not r["success"]]
-    lines += ["## Failures by abort_kind", ""]
+    lines = ["## Failures by abort_kind", ""]
     if not failed:
         lines += ["None.", ""]
     groups: dict[str, list[StoredRun]] = defaultdict(list)
@@ -175,8 +194,11 @@ def write_report(out_dir: Path, runs: list[StoredRun], meta: dict[str, Any], foo
             reason = (r["aborted_reason"] or "").replace("|", "/").replace("\n", " ")[:160]
             lines.append(f"| {r['seed']} | {r['exit_code']} | {reason} | `{refly_command(r['run_dir'], r['seed'])}` |")
         lines.append("")
+    return lines
 
-    lines += ["## Summary metrics", "", "| metric | min | median | max | runs |", "|---|---|---|---|---|"]
+
+def _metrics_section(runs: list[StoredRun], true_mass: float) -> list[str]:
+    lines = ["## Summary metrics", "", "| metric | min | median | max | runs |", "|---|---|---|---|---|"]
     for label, key in METRICS:
         vals = sorted(v for v in (_metric(r, key, true_mass) for r in runs) if v is not None)
         if vals:
@@ -184,28 +206,31 @@ def write_report(out_dir: Path, runs: list[StoredRun], meta: dict[str, Any], foo
         else:
             lines.append(f"| {label} | n/a | n/a | n/a | 0 |")
     lines.append("")
-    centres: dict[str, Any] = meta.get("centres", {})
-    varied = [s.partition("=")[0].strip() for s in specs]
-    if varied and runs:
-        lines += ["## Metrics against each varied parameter", ""]
-        for i, name in enumerate(varied):
-            values = {repr(r["params"].get(name)) for r in runs}
-            if len(values) == 1:  # a const spec: nothing to plot against
-                lines += [f"### `{name}`", "", f"The same in every run: {values.pop()}.", ""]
-                continue
-            png = f"param_{i}_{name.replace('.', '_').replace('[', '_').replace(']', '')}.png"
-            _plot_parameter(runs, name, centres.get(name), true_mass, fig_dir / png)
-            lines += [f"### `{name}`", "", f"![{name}](report/{png})", ""]
-    lines += ["## Runs", "", "| seed | success | abort_kind | final error [m] | clearance [m] | F mean [N] | "
-              "mission [s] | wall [s] |", "|---|---|---|---|---|---|---|---|"]
+    return lines
+
+
+def _parameters_section(runs: list[StoredRun], varied: list[str], centres: dict[str, JsonValue], true_mass: float,
+                        fig_dir: Path) -> list[str]:
+    """One plot of the metrics per varied parameter (a const spec says its value instead)."""
+    lines = ["## Metrics against each varied parameter", ""]
+    for i, name in enumerate(varied):
+        values = {repr(r["params"].get(name)) for r in runs}
+        if len(values) == 1:  # a const spec: nothing to plot against
+            lines += [f"### `{name}`", "", f"The same in every run: {values.pop()}.", ""]
+            continue
+        png = f"param_{i}_{name.replace('.', '_').replace('[', '_').replace(']', '')}.png"
+        _plot_parameter(runs, name, centres.get(name), true_mass, fig_dir / png)
+        lines += [f"### `{name}`", "", f"![{name}](report/{png})", ""]
+    return lines
+
+
+def _runs_section(runs: list[StoredRun]) -> list[str]:
+    lines = ["## Runs", "", "| seed | success | abort_kind | final error [m] | clearance [m] | F mean [N] | "
+             "mission [s] | wall [s] |", "|---|---|---|---|---|---|---|---|"]
     for r in runs:
         s = r["summary"] or {}
         lines.append(f"| {r['seed']} | {'yes' if r['success'] else 'no'} | {r['abort_kind'] or ''} | "
                      f"{_fmt(s.get('payload_final_error_m'))} | {_fmt(s.get('min_obstacle_clearance_m'))} | "
                      f"{_fmt(s.get('contact_force_mean_n'))} | {_fmt(s.get('mission_time_s'), 1)} | {r['wall_s']:.1f} |")
     lines.append("")
-    if footer:
-        lines += [footer, ""]
-    path = out_dir / "report.md"
-    path.write_text("\n".join(lines), encoding="utf-8")
-    return path
+    return lines

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from gcs.campaign.spec import VarySpec, get_path
+from gcs.campaign.spec import JsonValue, VaryError, VarySpec, get_path, point
 
 __all__ = ["DIGITS", "draw", "field_rng", "run_seed", "sample_run"]
 
@@ -34,19 +34,25 @@ def _round(x: float) -> float:
     return round(float(x), DIGITS)
 
 
-def draw(spec: VarySpec, base: Any, rng: np.random.Generator) -> Any:
+def draw(spec: VarySpec, base: JsonValue, rng: np.random.Generator) -> JsonValue:
     """One value for ``spec``; ``base`` is the point a disk is centred on (ignored otherwise)."""
     d = spec.dist
     if d.kind == "uniform":
-        return _round(rng.uniform(d.args[0], d.args[1]))
+        lo, hi = d.numbers()
+        return _round(rng.uniform(lo, hi))
     if d.kind == "normal":
-        return _round(rng.normal(d.args[0], d.args[1]))
+        mean, std = d.numbers()
+        return _round(rng.normal(mean, std))
     if d.kind == "choice":
         return d.args[int(rng.integers(len(d.args)))]
     if d.kind == "disk":  # uniform over the disk's area: r = R sqrt(u)
-        r = d.args[0] * math.sqrt(rng.uniform())
+        (radius,) = d.numbers()
+        r = radius * math.sqrt(rng.uniform())
         phi = rng.uniform(0.0, 2.0 * math.pi)
-        return [_round(base[0] + r * math.cos(phi)), _round(base[1] + r * math.sin(phi)), *base[2:]]
+        if not isinstance(base, list):
+            raise VaryError(f"--vary {spec.text}: disk needs a point (got {base!r})")
+        x, y = point(base[:2], spec.name)
+        return [_round(x + r * math.cos(phi)), _round(y + r * math.sin(phi)), *base[2:]]
     return d.args[0]
 
 
@@ -57,6 +63,8 @@ def sample_run(specs: list[VarySpec], effective: dict[str, Any], seed: int) -> d
         base = get_path(effective, spec.path)
         if spec.dist.kind == "disk" and spec.dist.around is not None:
             centre = get_path(effective, spec.dist.around)
+            if not (isinstance(centre, list) and isinstance(base, list)):
+                raise VaryError(f"--vary {spec.text}: disk centre and field must be points (got {centre!r}, {base!r})")
             base = [centre[0], centre[1], *base[2:]]
         out[spec.name] = draw(spec, base, field_rng(seed, spec.name))
     return out

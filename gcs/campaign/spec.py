@@ -26,7 +26,7 @@ import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, TypeAlias
 
 import yaml
 from pydantic import BaseModel
@@ -36,6 +36,7 @@ from gcs.mission.schema import Mission, parse_mission
 
 __all__ = [
     "Distribution",
+    "JsonValue",
     "PathPart",
     "VaryError",
     "VarySpec",
@@ -48,6 +49,8 @@ __all__ = [
 ]
 
 PathPart = str | int
+# A value in a mission tree (YAML read as JSON types): what a field path names and a distribution draws.
+JsonValue: TypeAlias = "None | bool | int | float | str | list[JsonValue] | dict[str, JsonValue]"
 # The composition root's `sim_config(mission, file)`: the `sim:` section validated by the simulator's own
 # model (the GCS side cannot import it); raises MissionFileError naming `$.sim...`.
 SimChecker = Callable[[Mission, str], BaseModel | None]
@@ -65,8 +68,12 @@ class Distribution:
     """What to draw for one field. ``args`` depend on ``kind`` (see the module docstring)."""
 
     kind: Kind
-    args: tuple[Any, ...]
+    args: tuple[JsonValue, ...]  # floats for uniform, normal and disk (parse_vary makes them so)
     around: tuple[PathPart, ...] | None = None  # disk only: centre on this other field's xy
+
+    def numbers(self) -> tuple[float, ...]:
+        """The float parameters of uniform (LO, HI), normal (MEAN, STD) and disk (R)."""
+        return tuple(float(a) for a in self.args if isinstance(a, int | float))
 
 
 @dataclass(frozen=True)
@@ -156,16 +163,31 @@ def parse_vary(text: str) -> VarySpec:
 # ------------------------------------------------------------------------------------- paths in a tree
 
 
-def get_path(tree: Any, path: tuple[PathPart, ...]) -> Any:
+def get_path(tree: JsonValue, path: tuple[PathPart, ...]) -> JsonValue:
+    """The value at ``path`` (`KeyError`/`IndexError` when absent, `TypeError` when the tree has no such level)."""
     node = tree
     for p in path:
-        node = node[p]
+        if isinstance(node, dict) and isinstance(p, str):
+            node = node[p]
+        elif isinstance(node, list) and isinstance(p, int):
+            node = node[p]
+        else:
+            msg = f"{format_path(path)}: {type(node).__name__} has no {'item' if isinstance(p, int) else 'field'} {p!r}"
+            raise TypeError(msg)
     return node
 
 
-def _lookup(effective: dict[str, Any], path: tuple[PathPart, ...], file: str, spec: str) -> Any:
+def point(value: JsonValue, what: str) -> list[float]:
+    """A 2-D or 3-D point of the tree as floats (`VaryError` naming `what` otherwise)."""
+    if isinstance(value, list) and len(value) in (2, 3) and all(isinstance(v, int | float) for v in value):
+        return [float(v) for v in value if isinstance(v, int | float)]
+    msg = f"{what} is not a 2-D or 3-D point (got {value!r})"
+    raise VaryError(msg)
+
+
+def _lookup(effective: dict[str, Any], path: tuple[PathPart, ...], file: str, spec: str) -> JsonValue:
     """The field's effective value; a `VaryError` naming file, field and the valid keys when absent."""
-    node: Any = effective
+    node: JsonValue = effective
     for depth, p in enumerate(path):
         here = format_path(path[:depth]) or "the top level"
         if isinstance(p, int):
@@ -174,6 +196,7 @@ def _lookup(effective: dict[str, Any], path: tuple[PathPart, ...], file: str, sp
             if p >= len(node):
                 raise VaryError(f"{file}: --vary {spec}: {format_path(path[:depth + 1])}: index out of range "
                                 f"({here} has {len(node)} items)")
+            node = node[p]
         else:
             if node is None:
                 raise VaryError(f"{file}: --vary {spec}: {here} is absent from the mission (no {here}: section)")
@@ -184,7 +207,7 @@ def _lookup(effective: dict[str, Any], path: tuple[PathPart, ...], file: str, sp
                 hint = f"did you mean {close[0]!r}? " if close else ""
                 raise VaryError(f"{file}: --vary {spec}: {format_path(path[:depth + 1])}: unknown field ({hint}"
                                 f"fields of {here}: {', '.join(sorted(node))})")
-        node = node[p]
+            node = node[p]
     return node
 
 
@@ -217,7 +240,7 @@ def apply_overrides(data: dict[str, Any], values: dict[str, Any], effective: dic
     return out
 
 
-def _extremes(spec: VarySpec, base: Any) -> list[Any]:
+def _extremes(spec: VarySpec, base: JsonValue) -> list[JsonValue]:
     """Values that bound what the distribution can draw (for the loader's range checks)."""
     d = spec.dist
     if d.kind == "uniform":
@@ -226,8 +249,9 @@ def _extremes(spec: VarySpec, base: Any) -> list[Any]:
         return [d.args[0]]
     if d.kind in ("choice", "const"):
         return list(d.args)
-    r = d.args[0]
-    return [[base[0] + dx, base[1] + dy, *base[2:]] for dx, dy in ((r, 0.0), (-r, 0.0), (0.0, r), (0.0, -r))]
+    (r,) = d.numbers()
+    x, y, *rest = point(base, spec.name)
+    return [[x + dx, y + dy, *rest] for dx, dy in ((r, 0.0), (-r, 0.0), (0.0, r), (0.0, -r))]
 
 
 def check_specs(mission_file: Path, specs: list[VarySpec],
