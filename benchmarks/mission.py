@@ -82,12 +82,12 @@ def fly(mission: Any, world: Any, opts: argparse.Namespace) -> tuple[int, dict[s
 
     from gcs import composition
     from gcs.flight import app
+    from gcs.flight.options import RunOptions
 
     with tempfile.TemporaryDirectory() as tmp:
-        args = argparse.Namespace(mission=opts.mission, connect=None, speed=None, lockstep=True,
-                                  log_dir=Path(tmp) / "log", summary=None, seed=opts.seed, no_plots=True)
+        options = RunOptions(opts.mission, lockstep=True, log_dir=Path(tmp) / "log", seed=opts.seed, no_plots=True)
         t0 = time.perf_counter()
-        rc = asyncio.run(app.fly(mission, args, composition.embedded_factory(world)))
+        rc = asyncio.run(app.fly(mission, options, composition.embedded_factory(world)))
         wall = time.perf_counter() - t0
         summary = json.loads((Path(tmp) / "log" / "summary.json").read_text())
     return rc, summary, wall

@@ -2,8 +2,8 @@
 
 Everything is world ENU in metres. The obstacles are the mission's ellipses exactly as the MPC sees
 them (before the body-radius inflation, which is drawn as a dashed outline); the simulator's solids
-(boxes, cylinders) are shown only when the composition root passes them (a simulated flight, or
-the replay of one), never used for anything but drawing.
+(boxes, cylinders) are shown only when the caller passes them (the composition root for a simulated
+flight, `gcs.view.replay` for the replay of one), never used for anything but drawing.
 """
 
 from __future__ import annotations
