@@ -125,6 +125,11 @@ class EmbeddedSimulator:
                                  signing=signing)
         self._truth = SimulationTruth(self._server)
 
+    @property
+    def server(self) -> SimServer:
+        """The simulator itself (its signing counters and autopilot, for tests)."""
+        return self._server
+
     async def start(self) -> None:
         await self._server.start()
 

@@ -25,9 +25,10 @@ class TestCli:
 
     @pytest.mark.parametrize("command", ["run", "sim", "validate", "scenario", "identify", "plot"])
     def test_that_every_design_subcommand_is_registered(self, command: str) -> None:
-        parser = cli.build_parser()
-        sub = next(a for a in parser._actions if a.dest == "command")
-        assert command in sub.choices
+        assert command in cli.HANDLERS
+        with pytest.raises(SystemExit) as exc:  # argparse: 0 for a known subcommand's help, 2 otherwise
+            cli.build_parser().parse_args([command, "--help"])
+        assert exc.value.code == 0
 
     def test_that_usage_errors_exit_2(self) -> None:
         with pytest.raises(SystemExit) as exc:

@@ -16,7 +16,7 @@ import pytest
 import yaml
 
 from gcs import cli
-from gcs.composition import embedded_factory, sim_config, sim_signing
+from gcs.composition import EmbeddedSimulator, sim_config, sim_signing
 from gcs.flight.options import RunOptions
 from gcs.link.connection import MavConnection
 from gcs.mission.errors import MissionFileError
@@ -111,8 +111,8 @@ async def test_that_the_embedded_simulator_gets_the_run_key(tmp_path: Path) -> N
     assert cfg is not None
     signed = await MavConnection.open("udpin:127.0.0.1:0", signing_key=KEY, require_signed=True)
     unsigned = await MavConnection.open("udpin:127.0.0.1:0")
-    sims = [embedded_factory(cfg, sim_signing(options))(send_to=f"udpout:127.0.0.1:{c.transport.local_address[1]}",
-                                                           lockstep=False, speed=1.0, seed=1)
+    sims = [EmbeddedSimulator(cfg, send_to=f"udpout:127.0.0.1:{c.transport.local_address[1]}", lockstep=False,
+                              speed=1.0, seed=1, signing=sim_signing(options))  # what embedded_factory builds
             for c in (signed, unsigned)]
     try:
         for c in (signed, unsigned):
@@ -122,7 +122,7 @@ async def test_that_the_embedded_simulator_gets_the_run_key(tmp_path: Path) -> N
         hb = await signed.wait_for("HEARTBEAT", None, 5.0)  # accepted only because the sim signs
         assert hb.get_srcSystem() == 1 and signed.codec.stats.unsigned_rejected == 0
         unsigned.send(unsigned.mav.command_long_encode(1, 1, 400, 0, 1, 21196, 0, 0, 0, 0, 0))  # force-arm
-        server = sims[1]._server  # type: ignore[attr-defined]
+        server = sims[1].server
         async with asyncio.timeout(5.0):
             while server.signing.rejected_unsigned == 0:
                 unsigned.send(unsigned.mav.command_long_encode(1, 1, 400, 0, 1, 21196, 0, 0, 0, 0, 0))

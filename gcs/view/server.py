@@ -149,9 +149,8 @@ class ViewServer:
             self._runner = None
             msg = f"--view: cannot listen on {self.host}:{self._port}: {exc.strerror or exc}"
             raise ViewError(msg) from exc
-        server = getattr(site, "_server", None)
-        if self._port == 0 and server is not None and server.sockets:
-            self._port = int(server.sockets[0].getsockname()[1])
+        if self._port == 0 and self._runner.addresses:  # an ephemeral port: the one the OS chose
+            self._port = int(self._runner.addresses[0][1])
 
     def banner(self) -> str:
         """The start-up lines for the console: URL, token, and where it listens."""
