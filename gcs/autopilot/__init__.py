@@ -17,24 +17,8 @@ runner emits `SetMode(FlightMode.EXTERNAL)` and reads `PreflightReport.params` (
 autopilot's parameter names, as read) through `profile.param_name(ParamKey...)`.
 """
 
-from collections.abc import Mapping
-from types import MappingProxyType
-
 from gcs.autopilot.modes import FlightMode
 from gcs.autopilot.profile import AutopilotProfile, DecodedMode, ParamKey, SetpointRules
 from gcs.autopilot.px4 import PX4, Px4Profile
 
-__all__ = ["PROFILES", "PX4", "AutopilotProfile", "DecodedMode", "FlightMode", "ParamKey", "Px4Profile",
-           "SetpointRules", "profile_named"]
-
-# SHIM (outer, until engineer link's registry lands): the profiles a mission or `run --autopilot` can name
-PROFILES: Mapping[str, AutopilotProfile] = MappingProxyType({"px4": PX4})
-
-
-def profile_named(name: str) -> AutopilotProfile:
-    """The profile called `name`; `ValueError` naming the known ones otherwise."""
-    try:
-        return PROFILES[name]
-    except KeyError:
-        msg = f"unknown autopilot {name!r}: one of {', '.join(sorted(PROFILES))}"
-        raise ValueError(msg) from None
+__all__ = ["PX4", "AutopilotProfile", "DecodedMode", "FlightMode", "ParamKey", "Px4Profile", "SetpointRules"]

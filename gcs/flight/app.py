@@ -27,7 +27,6 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
-import dataclasses
 import logging
 import shutil
 import signal
@@ -37,10 +36,8 @@ from collections.abc import Callable, Coroutine
 from pathlib import Path
 from typing import Any
 
-from gcs.autopilot import PX4, AutopilotProfile
 from gcs.flight.embedded import EmbeddedSimFactory
 from gcs.flight.flight import Flight, Progress
-from gcs.flight.options import RunOptions
 from gcs.flightlog.summary import make_summary, write_summary
 from gcs.mission.schema import Mission
 from gcs.planner import events as ev
@@ -51,12 +48,11 @@ log = logging.getLogger(__name__)
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_LINK = 0, 1, 2, 3
 
 
-def run_mission(mission: Mission, options: RunOptions, embedded: EmbeddedSimFactory | None = None, *,
-                profile: AutopilotProfile = PX4, view_solids: list[dict[str, Any]] | None = None) -> int:
+def run_mission(mission: Mission, args: argparse.Namespace, embedded: EmbeddedSimFactory | None = None) -> int:
     """Entry from the composition root (`gcs.composition.run_main`): returns the exit code."""
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
-        return asyncio.run(fly(mission, options, embedded, profile=profile, view_solids=view_solids))
+        return asyncio.run(fly(mission, args, embedded))
     except KeyboardInterrupt:
         return EXIT_FAILED
 
@@ -92,14 +88,11 @@ async def _supervised(name: str, coro: Coroutine[Any, Any, None], flight: Flight
         flight.supervisor.report_dead_task(name, exc)
 
 
-async def fly(mission: Mission, options: RunOptions, embedded: EmbeddedSimFactory | None = None, *,
-              profile: AutopilotProfile = PX4, view_solids: list[dict[str, Any]] | None = None) -> int:
+async def fly(mission: Mission, args: argparse.Namespace, embedded: EmbeddedSimFactory | None = None) -> int:
     """Fly the mission; write tlog, signals.csv, summary.json, plots; return the exit code.
 
     `embedded` builds the simulator when `args.connect` is None (from `gcs.composition`).
     """
-    # SHIM (outer, until engineer core's typed Flight lands): the old Namespace below; profile unused (PX4 only)
-    args = argparse.Namespace(**dataclasses.asdict(options), view_solids=view_solids)
     if args.connect is None and embedded is None:
         print("aerograsp run: no embedded simulator to fly; give --connect URL", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -160,7 +160,7 @@ class Flight:
                 msg = "no embedded simulator to fly (give --connect URL, or run through gcs.composition)"
                 raise ValueError(msg)
             # the embedded simulator got the same key (gcs.composition): signed end to end
-            self._conn = conn = await MavConnection.open("udpin:127.0.0.1:0", tlog=tlog, **link_signing_options(self.args.signing_key, self.args.require_signing))
+            self._conn = conn = await MavConnection.open("udpin:127.0.0.1:0", tlog=tlog, **link_signing_options(self.args))
             transport = conn.transport
             if not isinstance(transport, UdpTransport):  # pragma: no cover - udpin: always is
                 msg = f"udpin: gave a {type(transport).__name__}"
@@ -171,7 +171,7 @@ class Flight:
             self.judge = TruthJudge(self.sim)
             await self.sim.start()
         else:
-            self._conn = conn = await MavConnection.open(self.args.connect, tlog=tlog, **link_signing_options(self.args.signing_key, self.args.require_signing))
+            self._conn = conn = await MavConnection.open(self.args.connect, tlog=tlog, **link_signing_options(self.args))
         conn.start()
         if self.lockstep:
             self.clock = LockstepClock(conn)

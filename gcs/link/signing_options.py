@@ -7,7 +7,6 @@ With a key the GCS signs everything it sends and drops frames whose signature is
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 from mavlink_dialect.codec import SigningKeyError, load_signing_key
@@ -15,11 +14,13 @@ from mavlink_dialect.codec import SigningKeyError, load_signing_key
 __all__ = ["SigningKeyError", "link_signing_options"]
 
 
-def link_signing_options(key_path: Path | None, require: bool) -> dict[str, Any]:
-    """Keyword arguments for `MavConnection(...)`/`open(...)` from the signing key file and policy."""
-    if key_path is None:
+def link_signing_options(args: Any) -> dict[str, Any]:
+    """Keyword arguments for `MavConnection(...)`/`open(...)` from parsed CLI arguments."""
+    path = getattr(args, "signing_key", None)
+    require = bool(getattr(args, "require_signing", False))
+    if path is None:
         if require:
             msg = "--require-signing needs --signing-key FILE"
             raise SigningKeyError(msg)
         return {}
-    return {"signing_key": load_signing_key(key_path), "require_signed": require}
+    return {"signing_key": load_signing_key(path), "require_signed": require}

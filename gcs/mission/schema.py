@@ -178,8 +178,6 @@ class Vehicle(_Model):
     offboard_loss_timeout_s: Pos = Field(1.0, description="Required COM_OF_LOSS_T upper bound [s]; 1.0.")
     control_rate_hz: Pos = Field(100.0, description="Planner/setpoint tick in vehicle time [Hz]; 100 (paper).")
     mpc_rate_hz: Pos = Field(20.0, description="MPC re-solve rate [Hz]; 20 (u held in between).")
-    # SHIM (outer, until engineer link's validated field lands)
-    autopilot: str = Field("px4", min_length=1, description="Autopilot profile (gcs.autopilot.PROFILES); px4.")
 
 
 class Control(_Model):
