@@ -33,7 +33,7 @@ HANDLERS: dict[str, tuple[str, str]] = {
     "scenario": ("scenarios.cli", "main"),
     "identify": ("gcs.sysid.command", "main"),
     "plot": ("gcs.flightlog.plots", "main"),
-    "replay": ("gcs.perception.replay", "main"),
+    "replay": ("gcs.flight.perception_replay", "main"),
     "view": ("gcs.view.replay", "main"),
     "campaign": ("gcs.campaign.commands", "campaign_main"),
 }

@@ -12,6 +12,7 @@ import ast
 from pathlib import Path
 
 import pytest
+from import_graph import imported_modules, project_modules, within
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -63,3 +64,55 @@ def test_composition_root_says_so() -> None:
     for rel in COMPOSITION_ROOT:
         doc = ast.get_docstring(ast.parse((ROOT / rel).read_text(encoding="utf-8"))) or ""
         assert "composition root" in doc, f"{rel}'s docstring must say it is the composition root"
+
+
+# ------------------------------------------------------------------ inside gcs (issue 21, DESIGN.md's tree)
+# Which other gcs sub-packages each one may import (the rest of gcs is forbidden); aerocommon and
+# mavlink_dialect are always allowed. The apps on top (cli, composition, campaign) are unrestricted.
+GCS_ALLOWED: dict[str, set[str]] = {
+    "gcs.autopilot": set(),
+    "gcs.link": set(),
+    "gcs.mpc": set(),
+    "gcs.force": set(),
+    "gcs.control": set(),
+    "gcs.perception": set(),
+    "gcs.vehicle": {"gcs.link", "gcs.autopilot"},
+    "gcs.mission": {"gcs.autopilot", "gcs.control", "gcs.force", "gcs.mpc", "gcs.perception"},  # component configs
+    "gcs.planner": {"gcs.mission", "gcs.autopilot", "gcs.control", "gcs.force", "gcs.mpc", "gcs.perception"},
+    "gcs.flightlog": {"gcs.mission", "gcs.planner"},
+    "gcs.view": {"gcs.flightlog", "gcs.link", "gcs.mission", "gcs.perception", "gcs.planner"},
+    "gcs.sysid": {"gcs.autopilot", "gcs.link", "gcs.mpc", "gcs.vehicle"},
+    "gcs.flight": {"gcs.autopilot", "gcs.flightlog", "gcs.link", "gcs.mission", "gcs.mpc", "gcs.perception",
+                   "gcs.planner", "gcs.vehicle", "gcs.view"},
+}
+# Sans-IO: no event loop, sockets or threads (the camera sources are perception's IO edge).
+SANS_IO = ("gcs.autopilot", "gcs.mpc", "gcs.force", "gcs.control", "gcs.mission", "gcs.planner")
+SANS_IO_EDGES = {"gcs.perception.sources", "gcs.perception.realsense"}
+IO_MODULES = ("asyncio", "socket", "threading", "selectors", "serial")
+
+
+def _gcs_package(module: str) -> str:
+    return ".".join(module.split(".")[:2])
+
+
+@pytest.mark.parametrize("package", sorted(GCS_ALLOWED))
+def test_gcs_packages_import_only_what_is_below_them(package: str) -> None:
+    allowed = GCS_ALLOWED[package] | {package}
+    wrong = sorted(f"{name} imports {target}" for name, path in project_modules(packages=(package,)).items()
+                   for target in imported_modules(path)
+                   if target.split(".")[0] == "gcs" and target != "gcs" and _gcs_package(target) not in allowed)
+    assert wrong == []
+
+
+@pytest.mark.parametrize("package", [*SANS_IO, "gcs.perception"])
+def test_the_core_is_sans_io(package: str) -> None:
+    wrong = sorted(f"{name} imports {target}" for name, path in project_modules(packages=(package,)).items()
+                   if name not in SANS_IO_EDGES for target in imported_modules(path)
+                   if any(within(target, io) for io in IO_MODULES))
+    assert wrong == []
+
+
+def test_every_gcs_package_has_a_rule() -> None:
+    packages = {p.name for p in (ROOT / "gcs").iterdir() if (p / "__init__.py").exists()}
+    apps = {"campaign"}  # applications on top, like the composition root
+    assert {f"gcs.{p}" for p in packages - apps} == set(GCS_ALLOWED)

@@ -14,10 +14,10 @@ from collections.abc import Iterator
 import pytest
 
 from aerocommon.constants import EARTH_RADIUS_M
+from aerocommon.geo import map_projection_reproject as reproject
 from hil_sim.config.realism import RealismConfig
 from hil_sim.config.sim import PayloadConfig, SimConfig, VehicleParams
 from hil_sim.px4.autopilot import Autopilot, AutopilotConfig
-from hil_sim.px4.geo import reproject
 from hil_sim.px4.vehicle import px4_simulation
 from mavlink_dialect import jamming_gripper as mav
 

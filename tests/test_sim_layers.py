@@ -1,4 +1,4 @@
-"""hil_sim's inner layers: config <- physics <- px4 <- server, and no import circle among its modules.
+"""hil_sim's inner layers: config <- physics <- px4 <- server (no circle anywhere: tests/test_import_cycles.py).
 
 Each layer imports only the layers to its left (plus aerocommon, mavlink_dialect and third-party
 packages). Every import counts: module-level, function-level, under ``TYPE_CHECKING``, and the string
@@ -8,11 +8,11 @@ must not import the autopilot: the last tests fly a Simulation on a controller o
 
 from __future__ import annotations
 
-import ast
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import pytest
+from import_graph import imported_modules, module_name
 
 from aerocommon.types import Vec3
 from hil_sim.config.sim import PayloadConfig, SimConfig
@@ -24,36 +24,8 @@ LAYERS = ("config", "physics", "px4", "server")  # each may import those before 
 OUTSIDE_OK = {"aerocommon", "mavlink_dialect"}  # the neutral packages below hil_sim
 
 
-def _module_name(path: Path, root: Path = ROOT) -> str:
-    parts = list(path.relative_to(root).with_suffix("").parts)
-    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
-
-
-def imported_modules(path: Path, root: Path = ROOT) -> Iterator[str]:
-    """Every module ``path`` imports, at any depth of its syntax tree, importlib strings included."""
-    tree = ast.parse(path.read_text(), filename=str(path))
-    package = _module_name(path, root).split(".")
-    if path.name != "__init__.py":
-        package = package[:-1]
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            yield from (alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                anchor = package[: len(package) - (node.level - 1)]
-                base = ".".join([*anchor, *([node.module] if node.module else [])])
-            yield base
-            yield from (f"{base}.{alias.name}" for alias in node.names)  # `from pkg import module`
-        elif isinstance(node, ast.Call) and _is_dynamic_import(node.func) and node.args:
-            arg = node.args[0]
-            if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
-                yield arg.value
-
-
-def _is_dynamic_import(func: ast.expr) -> bool:
-    name = func.attr if isinstance(func, ast.Attribute) else func.id if isinstance(func, ast.Name) else ""
-    return name in ("import_module", "__import__")
+def _module_name(path: Path) -> str:
+    return module_name(path)
 
 
 def _layer(module: str) -> str | None:
@@ -89,56 +61,6 @@ def test_that_a_layer_imports_only_the_layers_before_it(layer: str) -> None:
     assert not wrong, "\n".join(wrong)
 
 
-def test_that_no_import_circle_exists_inside_hil_sim() -> None:
-    names = {_module_name(f): f for f in _hil_modules()}
-    graph: dict[str, set[str]] = {}
-    for name, f in names.items():
-        deps = set()
-        for target in imported_modules(f):
-            while target and target not in names:  # `from pkg import name`: the module is pkg
-                target = target.rpartition(".")[0]
-            if target and target != name:
-                deps.add(target)
-        graph[name] = deps
-    circles = _strongly_connected(graph)
-    assert not circles, circles
-
-
-def _strongly_connected(graph: dict[str, set[str]]) -> list[list[str]]:
-    """Tarjan's SCCs with more than one module."""
-    index: dict[str, int] = {}
-    low: dict[str, int] = {}
-    stack: list[str] = []
-    on: set[str] = set()
-    out: list[list[str]] = []
-
-    def visit(v: str) -> None:
-        index[v] = low[v] = len(index)
-        stack.append(v)
-        on.add(v)
-        for w in graph[v]:
-            if w not in index:
-                visit(w)
-                low[v] = min(low[v], low[w])
-            elif w in on:
-                low[v] = min(low[v], index[w])
-        if low[v] == index[v]:
-            comp = []
-            while True:
-                w = stack.pop()
-                on.discard(w)
-                comp.append(w)
-                if w == v:
-                    break
-            if len(comp) > 1:
-                out.append(sorted(comp))
-
-    for v in graph:
-        if v not in index:
-            visit(v)
-    return out
-
-
 def test_that_the_walk_sees_function_level_type_checking_and_importlib_imports(tmp_path: Path) -> None:
     pkg = tmp_path / "hil_sim" / "physics"
     pkg.mkdir(parents=True)
@@ -153,10 +75,6 @@ def test_that_the_walk_sees_function_level_type_checking_and_importlib_imports(t
     seen = set(imported_modules(f, root=tmp_path))
     assert {"hil_sim.px4.commander", "hil_sim.server", "hil_sim.server.clock", "hil_sim.px4.streams",
             "gcs.flight"} <= seen
-
-
-def test_that_a_circle_is_found() -> None:
-    assert _strongly_connected({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 
 
 # ------------------------------------------------------------------ the physics steps what it is given

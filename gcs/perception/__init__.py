@@ -10,7 +10,7 @@ Typical use (sans-IO core; the frame source is the IO edge)::
 
 Cameras (the IO edge): `FrameSource` (`frame_source`) is the protocol; `make_frame_source(parse_camera(text))`
 (`sources`) builds the simulator stream, a replay or a RealSense (`realsense`). `recording` writes and reads
-`--record-camera` recordings and `detections.csv`; `replay` is `aerograsp replay`.
+`--record-camera` recordings and `detections.csv` (`aerograsp replay` re-runs them: `gcs.flight.perception_replay`).
 """
 
 from aerocommon.camera.wire import CameraFrame, FrameDecodeError, Intrinsics, decode_frame, encode_frame

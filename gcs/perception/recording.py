@@ -10,7 +10,7 @@
     poses.csv         every telemetry pose perception was fed: t_s, x, y, z, qw, qx, qy, qz
 
 Floats are written with `repr`, so a replay feeds perception the same numbers in the same order and
-reproduces the flight's detections exactly (`gcs.perception.replay`). PNG is lossless: JPEG would
+reproduces the flight's detections exactly (`gcs.flight.perception_replay`, `aerograsp replay`). PNG is lossless: JPEG would
 shift the colour threshold's edge pixels and a replay would no longer be identical.
 
 `DetectionLog` writes `LOG_DIR/detections.csv` on every run with a camera: the pipeline's records

@@ -5,7 +5,7 @@ The default rates are PX4's ``configure_streams_to_default()`` for ``MAVLINK_MOD
 SET_MESSAGE_INTERVAL changes a rate (0 = default, < 0 = stop); REQUEST_MESSAGE builds any message
 below once. Every builder converts world ENU / body FLU to PX4's NED / FRD (``aerocommon.frames`` and
 :mod:`hil_sim.px4.snapshot`'s fast views) and stamps vehicle time. Latitude and longitude are PX4's map
-projection (:func:`hil_sim.px4.geo.reproject`) of the local position around the estimator origin, whose
+projection (:func:`aerocommon.geo.map_projection_reproject`, the one the GCS projects with) of the local position around the estimator origin, whose
 own position is the projection of the boot point around the configured world origin.
 
 :class:`StreamBuilder` reads the parts it is given (:class:`TelemetrySources`) and queues on an
@@ -19,13 +19,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from aerocommon.frames import enu_to_ned
+from aerocommon.geo import map_projection_reproject as reproject
 from aerocommon.px4 import Px4Mode
 from aerocommon.types import Vec3
 from hil_sim.physics.gripper import classify_beta
 from hil_sim.px4.autopilot_config import AutopilotConfig
 from hil_sim.px4.commander import Commander
 from hil_sim.px4.failsafe import Failsafes
-from hil_sim.px4.geo import reproject
 from hil_sim.px4.gripper_commands import GripperCommands
 from hil_sim.px4.outbox import Outbox
 from hil_sim.px4.realism_layer import AutopilotRealism
