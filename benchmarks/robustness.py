@@ -7,7 +7,12 @@ by its summary and signal table. Printed per mode: success rate, contact force m
 clearance, altitude error after the lift (mean |z - z_hold| over the release hold, payload hanging),
 mission and wall time, and the abort kinds.
 
-    .venv/bin/python benchmarks/robustness.py [--seeds 20] [--jobs 2] [--modes px4_velocity paper]
+Beside them (issue 25, `--measured`, default on): the capacity check on `px4` from thrust measured in
+flight (a 0.45 kg payload carried, a 0.9 kg one refused, a 2.3 kg vehicle whose file says 1.84 kg
+carrying 0.2 kg), and the force loop against a gripper whose shrink, beta time constant and stiffness
+are off by -25 % / +25 % (the controller on its nominal model and its own beta estimate).
+
+    .venv/bin/python benchmarks/robustness.py [--seeds 20] [--jobs 2] [--modes px4_velocity paper] [--no-measured]
 """
 
 from __future__ import annotations
@@ -32,6 +37,10 @@ from rich.table import Table
 
 ROOT = Path(__file__).resolve().parents[1]
 GARAGE = ROOT / "missions" / "parking_garage.yaml"
+SHORT = ROOT / "tests" / "data" / "missions" / "e2e_short.yaml"
+# (name, payload kg, true vehicle kg, expected): the px4 preset's propulsion (36 N, rotor curve 0.35)
+CAPACITY_CASES = (("0.45 kg payload", 0.45, 1.84, "delivered"), ("0.9 kg payload", 0.9, 1.84, "refused"),
+                  ("2.3 kg vehicle, file 1.84", 0.2, 2.3, "delivered"))
 
 
 def variant(seed: int, mode: str) -> dict[str, Any]:
@@ -79,6 +88,68 @@ def fly(seed: int, mode: str, work: Path) -> dict[str, Any]:
     return s
 
 
+def fly_capacity(case: tuple[str, float, float, str], work: Path) -> dict[str, Any]:
+    name, payload_kg, vehicle_kg, _ = case
+    m: dict[str, Any] = yaml.safe_load(SHORT.read_text())
+    m["name"] = "cap_" + "".join(c if c.isalnum() else "_" for c in name)
+    m["payload"]["mass_kg"] = m["sim"]["payload"]["mass_kg"] = payload_kg
+    m["vehicle"] = {"mass_kg": 1.84, "rotor_curve_factor": 0.35}
+    m["sim"]["vehicle"]["mass_kg"] = vehicle_kg
+    path = work / f"{m['name']}.yaml"
+    path.write_text(yaml.safe_dump(m, sort_keys=False))
+    log, summary = work / f"{m['name']}-log", work / f"{m['name']}.json"
+    proc = subprocess.run([sys.executable, "-m", "gcs", "run", str(path), "--log-dir", str(log), "--summary",
+                           str(summary), "--seed", "1", "--no-plots"], capture_output=True, text=True, cwd=ROOT,
+                          timeout=1800, check=False)
+    s: dict[str, Any] = json.loads(summary.read_text()) if summary.is_file() else {}
+    s["exit_code"], s["case"] = proc.returncode, case
+    return s
+
+
+def _bounds(s: dict[str, Any], key: str, lo: str, hi: str) -> str:
+    if s.get(key) is None:
+        return "-"
+    return f"{s[key]:.3f} [{s[lo]:.3f}, {s[hi]:.3f}]"
+
+
+def measured_tables(jobs: int) -> list[Table]:
+    """Issue 25's rows: capacity from the measured thrust, and the force loop on a mismatched gripper."""
+    from hil_sim.physics.gripper import UgParams  # noqa: PLC0415 (only this part needs the simulator)
+    from scenarios.force import run_force_scenario, scenario_summary  # noqa: PLC0415
+
+    with tempfile.TemporaryDirectory(prefix="capacity-") as tmp, ThreadPoolExecutor(jobs) as pool:
+        runs = list(pool.map(lambda c: fly_capacity(c, Path(tmp)), CAPACITY_CASES))
+    cap = Table(title="capacity on px4 from thrust measured in flight (e2e_short, seed 1)")
+    for col in ("case", "expected", "outcome", "vehicle mass [kg]", "F_max [N]", "capacity lo [kg]", "mass warning"):
+        cap.add_column(col)
+    for r in runs:
+        name, _, _, expected = r["case"]
+        outcome = "delivered" if r.get("delivered") else f"refused ({r.get('abort_kind')})"
+        warn = next((n for n in r.get("thrust_notes", []) if n.startswith("vehicle.mass_kg")), "-")
+        cap.add_row(name, expected, outcome, _bounds(r, "vehicle_mass_kg", "vehicle_mass_lo_kg", "vehicle_mass_hi_kg"),
+                    _bounds(r, "max_thrust_n", "max_thrust_lo_n", "max_thrust_hi_n"),
+                    f"{r['payload_capacity_lo_kg']:.3f}" if r.get("payload_capacity_lo_kg") is not None else "-", warn)
+    base = UgParams()
+    grip = Table(title="force loop on a gripper off by +-25 % (controller nominal, own beta estimate T 4.3 s)")
+    for col in ("plant", "settle after contact [s]", "F rms err [N]", "F min in jam [N]", "F max [N]", "CLOSED at [s]"):
+        grip.add_column(col)
+    for f in (1.0, 0.75, 1.25):
+        for what in (("x_a_u_m",), ("time_constant_s",), ("a1", "a3")) if f != 1.0 else ((),):
+            upd = {k: getattr(base, k) * f for k in what}
+            run = run_force_scenario(seed=1, duration_s=32.0, ug=base.model_copy(update=upd), beta_model_tau_s=4.3)
+            sm = scenario_summary(run)
+            settle = sm["settle_time_s"] - run.contact_time_s if sm["settle_time_s"] is not None and \
+                run.contact_time_s is not None else None
+            grip.add_row("exact" if not what else f"{'/'.join(what)} x {f:g}", _fmt(settle),
+                         _fmt(sm["force_rms_error_n"]), _fmt(sm["force_min_during_jam_n"]), _fmt(sm["force_max_n"]),
+                         _fmt(run.closed_time_s))
+    return [cap, grip]
+
+
+def _fmt(v: float | None) -> str:
+    return f"{v:.3f}" if v is not None else "-"
+
+
 def _mean(vals: list[float | None]) -> str:
     v = [x for x in vals if x is not None]
     return f"{statistics.fmean(v):.3f}" if v else "-"
@@ -101,6 +172,8 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--modes", nargs="+", default=["px4_velocity", "paper"])
     ap.add_argument("--json", type=Path, help="also write every run's summary here")
+    ap.add_argument("--measured", action=argparse.BooleanOptionalAction, default=True,
+                    help="also print issue 25's rows (capacity from measured thrust, mismatched gripper)")
     args = ap.parse_args()
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     with tempfile.TemporaryDirectory(prefix="robustness-") as tmp, ThreadPoolExecutor(args.jobs) as pool:
@@ -122,7 +195,11 @@ def main() -> None:
                       str(sum(int(r.get("collisions") or 0) for r in rs)), _mean([r.get("alt_err_m") for r in ok]),
                       _mean([r.get("mission_time_s") for r in ok]), _mean([r.get("wall_time_s") for r in rs]),
                       ", ".join(f"{k} {v}" for k, v in aborts.items()) or "-")
-    Console(width=200).print(table)
+    console = Console(width=200)
+    console.print(table)
+    if args.measured:
+        for t in measured_tables(args.jobs):
+            console.print(t)
     for r in runs:
         if not r.get("success"):
             print(f"seed {r['seed']} {r['mode']}: exit {r['exit_code']}: {r.get('aborted_reason')}")

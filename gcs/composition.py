@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pydantic import ValidationError
 
@@ -29,8 +30,10 @@ from gcs.flight.options import RunOptions
 from gcs.mission.errors import MissionFileError, from_validation_error
 from gcs.mission.schema import Mission, load_mission
 from hil_sim.config.sim import SimConfig
-from hil_sim.server.server import SimServer
 from hil_sim.server.signing import SimSigning, signing_from_options
+
+if TYPE_CHECKING:  # the server pulls in pybullet (the `sim` extra); `run --connect` must not need it
+    from hil_sim.server.server import SimServer
 
 __all__ = [
     "EmbeddedSimulator", "SimulationTruth", "embedded_factory", "load_with_sim", "run_main", "sim_config", "sim_facts",
@@ -121,6 +124,8 @@ class EmbeddedSimulator:
 
     def __init__(self, config: SimConfig, *, send_to: str, lockstep: bool, speed: float, seed: int,
                  signing: SimSigning | None = None) -> None:
+        from hil_sim.server.server import SimServer  # only when the embedded simulator flies
+
         self._server = SimServer(config, listen=[send_to], lockstep=lockstep, speed=speed, camera_port=0, seed=seed,
                                  signing=signing)
         self._truth = SimulationTruth(self._server)
@@ -216,3 +221,10 @@ def sim_main(args: argparse.Namespace) -> int:
         print(f"aerograsp sim: {exc}", file=sys.stderr)
         return ExitCode.BAD_INPUT
     return main(args, config=cfg if cfg is not None else SimConfig())
+
+
+def schema_main(args: argparse.Namespace) -> int:
+    """`aerograsp schema [--out FILE]`: the mission JSON Schema, its `sim:` section from the simulator's model."""
+    from gcs.mission.json_schema import main
+
+    return main(args, SimConfig.model_json_schema())

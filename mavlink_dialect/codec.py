@@ -11,9 +11,15 @@ it when a key is set, and returns the frame's bytes. The caller moves the bytes.
 Malformed input never raises out of ``feed``: a frame with a bad CRC, an unknown id, a
 bad signature or garbage bytes is counted in ``stats`` and dropped, and the parser resyncs
 on the next magic byte. With ``require_signed`` unsigned MAVLink 2 frames and all MAVLink 1
-frames are rejected (counted in ``stats.unsigned_rejected``). pymavlink's signing rejects a
-timestamp that does not increase per (link id, system, component) stream, so a replayed
-frame is rejected too (counted as ``bad_signature``).
+frames are rejected (counted in ``stats.unsigned_rejected``), except PX4's whitelist
+(RADIO_STATUS, ADSB_VEHICLE, COLLISION). Signatures are checked by
+``mavlink_dialect.signing.VerifyingMAVLink``: the HMAC first, then the spec's replay window (a
+stream's timestamp must increase; a new stream may be at most a minute old), so a forged frame
+changes no state and a replayed frame is rejected (both counted as ``bad_signature``).
+
+A frame that fails (bad CRC, bad signature) may be a truncated frame that swallowed the head of the
+next one: the parser resumes one byte after the failed frame's start, so a genuine frame behind a
+damaged one is still found.
 
 Signing keys are 32 bytes (MAVLink 2 signing); ``load_signing_key`` reads one from a file
 that holds either the 32 raw bytes or 64 hexadecimal characters.
@@ -31,15 +37,18 @@ from pathlib import Path
 from mavlink_dialect import fast_encode
 from mavlink_dialect import jamming_gripper as dialect
 from mavlink_dialect.fast_decode import BAD_FRAME, NOT_HANDLED, take_frame
+from mavlink_dialect.signing import UNSIGNED_WHITELIST, VerifyingMAVLink, key_from_passphrase
 
 fast_encode.install()  # the same frames as pymavlink's _pack, cheaper (issue 16)
 
-__all__ = ["CodecStats", "MavCodec", "MAVLinkMessage", "load_signing_key", "SigningKeyError", "dialect"]
+__all__ = ["CodecStats", "MavCodec", "MAVLinkMessage", "key_from_passphrase", "load_signing_key",
+           "SigningKeyError", "dialect"]
 
 MAVLinkMessage = dialect.MAVLink_message
 
 # Seconds from the UNIX epoch to the MAVLink signing epoch (2015-01-01 00:00:00 UTC).
 _SIGNING_EPOCH_S = 1420070400
+_MAGICS = (dialect.PROTOCOL_MARKER_V1, dialect.PROTOCOL_MARKER_V2)
 
 
 class SigningKeyError(ValueError):
@@ -130,20 +139,32 @@ class MavCodec:
         if require_signed and signing_key is None:
             msg = "require_signed needs a signing_key"
             raise ValueError(msg)
-        self.mav = dialect.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
+        self.mav = VerifyingMAVLink(None, srcSystem=system_id, srcComponent=component_id)
         self.mav.robust_parsing = True
         self.stats = CodecStats()
         self._require_signed = require_signed
         self._signing_clock = signing_clock
+        self.mav.signing.link_id = link_id
         if signing_key is not None:
-            if len(signing_key) != 32:
-                msg = f"signing key must be 32 bytes (got {len(signing_key)})"
-                raise SigningKeyError(msg)
-            self.mav.signing.secret_key = signing_key
-            self.mav.signing.link_id = link_id
-            self.mav.signing.sign_outgoing = True
-            self.mav.signing.allow_unsigned_callback = self._allow_unsigned
-            self._resync_signing_timestamp()
+            self.set_signing(signing_key, require_signed=require_signed)
+
+    def set_signing(self, key: bytes | None, *, require_signed: bool = False) -> None:
+        """Sign (and verify) with ``key`` from now on; None turns signing off (``aerograsp signing setup``)."""
+        signing = self.mav.signing
+        if key is None:
+            if require_signed:
+                msg = "require_signed needs a signing_key"
+                raise ValueError(msg)
+            signing.secret_key, signing.sign_outgoing, signing.allow_unsigned_callback = None, False, None
+            self._require_signed = False
+            return
+        if len(key) != 32:
+            msg = f"signing key must be 32 bytes (got {len(key)})"
+            raise SigningKeyError(msg)
+        signing.secret_key, signing.sign_outgoing = key, True
+        signing.allow_unsigned_callback = self._allow_unsigned
+        self._require_signed = require_signed
+        self._resync_signing_timestamp()
 
     @property
     def system_id(self) -> int:
@@ -157,8 +178,8 @@ class MavCodec:
     def signing(self) -> bool:
         return self.mav.signing.sign_outgoing
 
-    def _allow_unsigned(self, _mav: object, _msg_id: int) -> bool:
-        return not self._require_signed
+    def _allow_unsigned(self, _mav: object, msg_id: int) -> bool:
+        return not self._require_signed or msg_id in UNSIGNED_WHITELIST
 
     def _resync_signing_timestamp(self) -> None:
         # Signing timestamps are in 10 us units since 2015; they must never go backwards.
@@ -177,50 +198,74 @@ class MavCodec:
         self.stats.tx_bytes += len(buf)
         return bytes(buf)
 
-    def feed(self, data: bytes) -> list[MAVLinkMessage]:
+    def feed(self, data: bytes, *, whole_frames: bool = False) -> list[MAVLinkMessage]:
         """Parse received bytes; return every complete, valid message (possibly none).
 
         Never raises on malformed input: bad frames are counted in ``stats`` and dropped.
-        A partial frame stays buffered until the rest arrives.
+        A partial frame stays buffered until the rest arrives, unless ``whole_frames`` (a UDP
+        datagram holds whole frames only): then a partial frame at the end is damage, dropped, and
+        what follows its first byte is searched for frames before the next datagram comes.
         """
         self.stats.rx_bytes += len(data)
         out: list[MAVLinkMessage] = []
         mav = self.mav
         mav.buf.extend(data)
-        signing = mav.signing
         while True:
-            fast = take_frame(mav)  # an unsigned MAVLink 2 frame, without pymavlink's per-byte layers
-            if fast is BAD_FRAME:
-                self.stats.bad_frames += 1
-                continue
-            if fast is not NOT_HANDLED:
-                self.stats.rx_messages += 1
-                out.append(fast)
-                continue
-            bad_sig = signing.badsig_count
-            rejected = signing.reject_count
-            try:
-                msg = mav.parse_char(b"")
-            except Exception:  # noqa: BLE001 - robust parsing should absorb all; be safe anyway
-                self.stats.bad_frames += 1
-                mav.buf = bytearray(mav.buf[mav.buf_index + 1 :])
-                mav.buf_index = 0
-                mav.expected_length = dialect.HEADER_LEN_V1 + 2
-                continue
-            if msg is None:
-                break
-            if signing.badsig_count != bad_sig:
-                # Wrong key or replayed timestamp. pymavlink even lets such a frame through
-                # as "unsigned" when unsigned frames are allowed: never acceptable here.
-                self.stats.bad_signature += 1
-                continue
-            if signing.reject_count != rejected:
-                self.stats.unsigned_rejected += 1
-                continue
-            if msg.get_type() == "BAD_DATA" or isinstance(msg, dialect.MAVLink_unknown):
-                # An unknown id cannot be CRC-checked (no crc_extra): treat it as garbage.
-                self.stats.bad_frames += 1
-                continue
+            while self._take_one(out):
+                pass
+            if not whole_frames or mav.buf_len() == 0:
+                return out
+            self.stats.bad_frames += 1  # a frame cut short (or a false magic byte) at the datagram's end
+            self._resync(mav.buf, mav.buf_index)
+
+    def _take_one(self, out: list[MAVLinkMessage]) -> bool:
+        """Parse at most one frame at the head of the buffer into ``out``; False when more bytes are needed."""
+        mav = self.mav
+        signing = mav.signing
+        buf, start = mav.buf, mav.buf_index  # parse_char may free the buffer: keep it for a resync
+        fast = take_frame(mav)  # an unsigned MAVLink 2 frame, without pymavlink's per-byte layers
+        if fast is BAD_FRAME:
+            self.stats.bad_frames += 1
+            self._resync(buf, start)
+            return True
+        if fast is not NOT_HANDLED:
+            self.stats.rx_messages += 1
+            out.append(fast)
+            return True
+        if len(buf) - start >= 3 and buf[start] == dialect.PROTOCOL_MARKER_V2 and buf[start + 2] & ~1:
+            # unknown incompat flags: not a frame (pymavlink would wait for its whole length first)
+            self.stats.bad_frames += 1
+            self._resync(buf, start)
+            return True
+        bad_sig, rejected = signing.badsig_count, signing.reject_count
+        try:
+            msg = mav.parse_char(b"")
+        except Exception:  # noqa: BLE001 - robust parsing should absorb all; be safe anyway
+            self.stats.bad_frames += 1
+            self._resync(buf, start)
+            return True
+        if msg is None:
+            return False
+        if signing.badsig_count != bad_sig:
+            # Wrong key or replayed timestamp. pymavlink even lets such a frame through
+            # as "unsigned" when unsigned frames are allowed: never acceptable here.
+            self.stats.bad_signature += 1
+            self._resync(buf, start)
+        elif signing.reject_count != rejected:
+            self.stats.unsigned_rejected += 1
+        elif msg.get_type() == "BAD_DATA" or isinstance(msg, dialect.MAVLink_unknown):
+            # An unknown id cannot be CRC-checked (no crc_extra): treat it as garbage.
+            self.stats.bad_frames += 1
+            if buf[start] in _MAGICS:  # a failed frame, not a run of garbage before a magic byte
+                self._resync(buf, start)
+        else:
             self.stats.rx_messages += 1
             out.append(msg)
-        return out
+        return True
+
+    def _resync(self, buf: bytearray, start: int) -> None:
+        """Resume parsing one byte after a failed frame's start (it may have swallowed a genuine frame)."""
+        mav = self.mav
+        mav.buf = bytearray(buf[start + 1 :])  # feed appends nothing while parsing: this is all that is left
+        mav.buf_index = 0
+        mav.expected_length = dialect.HEADER_LEN_V1 + 2

@@ -382,6 +382,22 @@ enums["UG_GRIPPER_ACTION"][3] = EnumEntry("UG_GRIPPER_ACTION_TARE", """Zero the 
 UG_GRIPPER_ACTION_ENUM_END = 4
 enums["UG_GRIPPER_ACTION"][4] = EnumEntry("UG_GRIPPER_ACTION_ENUM_END", """""")
 
+# UG_GRIPPER_FLAGS
+enums["UG_GRIPPER_FLAGS"] = Enum()
+enums["UG_GRIPPER_FLAGS"].bitmask = True
+UG_GRIPPER_FLAGS_LOAD_CELL_FAULT = 1
+enums["UG_GRIPPER_FLAGS"][1] = EnumEntry("UG_GRIPPER_FLAGS_LOAD_CELL_FAULT", """The load cell gives no valid reading (HX711 not ready, saturated, or unplugged): force is NaN.""")
+UG_GRIPPER_FLAGS_CONTROLLER_LOST = 2
+enums["UG_GRIPPER_FLAGS"][2] = EnumEntry("UG_GRIPPER_FLAGS_CONTROLLER_LOST", """The gripper node hears nothing valid from its microcontroller: force, beta and payload_mass are NaN, state is the last one known and commands are refused.""")
+UG_GRIPPER_FLAGS_ACTUATOR_FAULT = 4
+enums["UG_GRIPPER_FLAGS"][4] = EnumEntry("UG_GRIPPER_FLAGS_ACTUATOR_FAULT", """Pump or valve did not reach the commanded state (vacuum not building, or not venting) in time.""")
+UG_GRIPPER_FLAGS_BUSY = 8
+enums["UG_GRIPPER_FLAGS"][8] = EnumEntry("UG_GRIPPER_FLAGS_BUSY", """An action is in progress (jamming, venting or taring).""")
+UG_GRIPPER_FLAGS_SIMULATED = 16
+enums["UG_GRIPPER_FLAGS"][16] = EnumEntry("UG_GRIPPER_FLAGS_SIMULATED", """The readings come from a model (virtual backend or bundled simulator), not from hardware.""")
+UG_GRIPPER_FLAGS_ENUM_END = 17
+enums["UG_GRIPPER_FLAGS"][17] = EnumEntry("UG_GRIPPER_FLAGS_ENUM_END", """""")
+
 # HL_FAILURE_FLAG
 enums["HL_FAILURE_FLAG"] = Enum()
 enums["HL_FAILURE_FLAG"].bitmask = True
@@ -6557,28 +6573,29 @@ MAVLINK_MSG_ID_HEARTBEAT = 0
 
 class MAVLink_ug_gripper_status_message(MAVLink_message):
     """
-    Jamming-gripper status, sent by the autopilot (or the gripper) at
-    100 Hz.
+    Jamming-gripper status, sent at 100 Hz by the gripper component
+    (see docs/mavlink_dialect.md; the bundled simulator's old topology
+    sends it from the autopilot).
     """
 
     id = MAVLINK_MSG_ID_UG_GRIPPER_STATUS
     msgname = "UG_GRIPPER_STATUS"
-    fieldnames = ["time_usec", "force", "beta", "payload_mass", "state", "payload_attached", "last_action"]
-    ordered_fieldnames = ["time_usec", "force", "beta", "payload_mass", "state", "payload_attached", "last_action"]
-    fieldtypes = ["uint64_t", "float", "float", "float", "uint8_t", "uint8_t", "uint8_t"]
-    fielddisplays_by_name: Dict[str, str] = {}
-    fieldenums_by_name: Dict[str, str] = {"state": "UG_GRIPPER_STATE", "last_action": "UG_GRIPPER_ACTION"}
+    fieldnames = ["time_usec", "force", "beta", "payload_mass", "state", "payload_attached", "last_action", "flags"]
+    ordered_fieldnames = ["time_usec", "force", "beta", "payload_mass", "state", "payload_attached", "last_action", "flags"]
+    fieldtypes = ["uint64_t", "float", "float", "float", "uint8_t", "uint8_t", "uint8_t", "uint8_t"]
+    fielddisplays_by_name: Dict[str, str] = {"flags": "bitmask"}
+    fieldenums_by_name: Dict[str, str] = {"state": "UG_GRIPPER_STATE", "last_action": "UG_GRIPPER_ACTION", "flags": "UG_GRIPPER_FLAGS"}
     fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "force": "N", "payload_mass": "kg"}
-    native_format = bytearray(b"<QfffBBB")
-    orders = [0, 1, 2, 3, 4, 5, 6]
-    lengths = [1, 1, 1, 1, 1, 1, 1]
-    array_lengths = [0, 0, 0, 0, 0, 0, 0]
+    native_format = bytearray(b"<QfffBBBB")
+    orders = [0, 1, 2, 3, 4, 5, 6, 7]
+    lengths = [1, 1, 1, 1, 1, 1, 1, 1]
+    array_lengths = [0, 0, 0, 0, 0, 0, 0, 0]
     crc_extra = 186
-    unpacker = struct.Struct("<QfffBBB")
+    unpacker = struct.Struct("<QfffBBBB")
     instance_field = None
     instance_offset = -1
 
-    def __init__(self, time_usec: int, force: float, beta: float, payload_mass: float, state: int, payload_attached: int, last_action: int):
+    def __init__(self, time_usec: int, force: float, beta: float, payload_mass: float, state: int, payload_attached: int, last_action: int, flags: int = 0):
         MAVLink_message.__init__(self, MAVLink_ug_gripper_status_message.id, MAVLink_ug_gripper_status_message.msgname)
         self._fieldnames = MAVLink_ug_gripper_status_message.fieldnames
         self._instance_field = MAVLink_ug_gripper_status_message.instance_field
@@ -6590,9 +6607,10 @@ class MAVLink_ug_gripper_status_message(MAVLink_message):
         self.state = state
         self.payload_attached = payload_attached
         self.last_action = last_action
+        self.flags = flags
 
     def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
-        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.force, self.beta, self.payload_mass, self.state, self.payload_attached, self.last_action), force_mavlink1=force_mavlink1)
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.force, self.beta, self.payload_mass, self.state, self.payload_attached, self.last_action, self.flags), force_mavlink1=force_mavlink1)
 
 
 # Define name on the class for backwards compatibility (it is now msgname).
@@ -6602,8 +6620,10 @@ setattr(MAVLink_ug_gripper_status_message, "name", mavlink_msg_deprecated_name_p
 
 class MAVLink_ug_gripper_command_message(MAVLink_message):
     """
-    Command the jamming gripper. The gripper answers through
-    UG_GRIPPER_STATUS.last_action.
+    Command the jamming gripper. The gripper answers with COMMAND_ACK
+    (command = 53201, this message's id: IN_PROGRESS, then ACCEPTED or
+    FAILED; DENIED or UNSUPPORTED at once when it cannot act) and
+    through UG_GRIPPER_STATUS.last_action.
     """
 
     id = MAVLINK_MSG_ID_UG_GRIPPER_COMMAND
@@ -17371,10 +17391,11 @@ class MAVLink(object):
         m._header = MAVLink_header(msgId, incompat_flags, compat_flags, mlen, seq, srcSystem, srcComponent)
         return m
 
-    def ug_gripper_status_encode(self, time_usec: int, force: float, beta: float, payload_mass: float, state: int, payload_attached: int, last_action: int) -> MAVLink_ug_gripper_status_message:
+    def ug_gripper_status_encode(self, time_usec: int, force: float, beta: float, payload_mass: float, state: int, payload_attached: int, last_action: int, flags: int = 0) -> MAVLink_ug_gripper_status_message:
         """
-        Jamming-gripper status, sent by the autopilot (or the gripper) at 100
-        Hz.
+        Jamming-gripper status, sent at 100 Hz by the gripper component (see
+        docs/mavlink_dialect.md; the bundled simulator's old topology
+        sends it from the autopilot).
 
         time_usec                 : Timestamp (time since system boot). [us] (type:uint64_t)
         force                     : Load-cell force between membrane and airframe, compression positive, tare applied. [N] (type:float)
@@ -17383,14 +17404,16 @@ class MAVLink(object):
         state                     : Membrane state per eq. (3). (type:uint8_t, values:UG_GRIPPER_STATE)
         payload_attached          : 1 when a payload is held, 0 otherwise. (type:uint8_t)
         last_action               : The last action commanded (0 before any). (type:uint8_t, values:UG_GRIPPER_ACTION)
+        flags                     : Hardware health and activity (UG_GRIPPER_FLAGS); 0 = healthy and idle. Senders without it (MAVLink 2 extension) read as 0. (type:uint8_t, values:UG_GRIPPER_FLAGS)
 
         """
-        return MAVLink_ug_gripper_status_message(time_usec, force, beta, payload_mass, state, payload_attached, last_action)
+        return MAVLink_ug_gripper_status_message(time_usec, force, beta, payload_mass, state, payload_attached, last_action, flags)
 
-    def ug_gripper_status_send(self, time_usec: int, force: float, beta: float, payload_mass: float, state: int, payload_attached: int, last_action: int, force_mavlink1: bool = False) -> None:
+    def ug_gripper_status_send(self, time_usec: int, force: float, beta: float, payload_mass: float, state: int, payload_attached: int, last_action: int, flags: int = 0, force_mavlink1: bool = False) -> None:
         """
-        Jamming-gripper status, sent by the autopilot (or the gripper) at 100
-        Hz.
+        Jamming-gripper status, sent at 100 Hz by the gripper component (see
+        docs/mavlink_dialect.md; the bundled simulator's old topology
+        sends it from the autopilot).
 
         time_usec                 : Timestamp (time since system boot). [us] (type:uint64_t)
         force                     : Load-cell force between membrane and airframe, compression positive, tare applied. [N] (type:float)
@@ -17399,14 +17422,17 @@ class MAVLink(object):
         state                     : Membrane state per eq. (3). (type:uint8_t, values:UG_GRIPPER_STATE)
         payload_attached          : 1 when a payload is held, 0 otherwise. (type:uint8_t)
         last_action               : The last action commanded (0 before any). (type:uint8_t, values:UG_GRIPPER_ACTION)
+        flags                     : Hardware health and activity (UG_GRIPPER_FLAGS); 0 = healthy and idle. Senders without it (MAVLink 2 extension) read as 0. (type:uint8_t, values:UG_GRIPPER_FLAGS)
 
         """
-        self.send(self.ug_gripper_status_encode(time_usec, force, beta, payload_mass, state, payload_attached, last_action), force_mavlink1=force_mavlink1)
+        self.send(self.ug_gripper_status_encode(time_usec, force, beta, payload_mass, state, payload_attached, last_action, flags), force_mavlink1=force_mavlink1)
 
     def ug_gripper_command_encode(self, target_system: int, target_component: int, action: int) -> MAVLink_ug_gripper_command_message:
         """
-        Command the jamming gripper. The gripper answers through
-        UG_GRIPPER_STATUS.last_action.
+        Command the jamming gripper. The gripper answers with COMMAND_ACK
+        (command = 53201, this message's id: IN_PROGRESS, then
+        ACCEPTED or FAILED; DENIED or UNSUPPORTED at once when it
+        cannot act) and through UG_GRIPPER_STATUS.last_action.
 
         target_system             : System ID (type:uint8_t)
         target_component          : Component ID (type:uint8_t)
@@ -17417,8 +17443,10 @@ class MAVLink(object):
 
     def ug_gripper_command_send(self, target_system: int, target_component: int, action: int, force_mavlink1: bool = False) -> None:
         """
-        Command the jamming gripper. The gripper answers through
-        UG_GRIPPER_STATUS.last_action.
+        Command the jamming gripper. The gripper answers with COMMAND_ACK
+        (command = 53201, this message's id: IN_PROGRESS, then
+        ACCEPTED or FAILED; DENIED or UNSUPPORTED at once when it
+        cannot act) and through UG_GRIPPER_STATUS.last_action.
 
         target_system             : System ID (type:uint8_t)
         target_component          : Component ID (type:uint8_t)

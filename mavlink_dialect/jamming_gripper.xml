@@ -45,10 +45,28 @@
         <description>Zero the load cell at the present reading.</description>
       </entry>
     </enum>
+    <enum name="UG_GRIPPER_FLAGS" bitmask="true">
+      <description>Health of the gripper's hardware, reported in UG_GRIPPER_STATUS.flags. Any fault makes the readings it affects NaN: a dead sensor never reads as a plausible value.</description>
+      <entry value="1" name="UG_GRIPPER_FLAGS_LOAD_CELL_FAULT">
+        <description>The load cell gives no valid reading (HX711 not ready, saturated, or unplugged): force is NaN.</description>
+      </entry>
+      <entry value="2" name="UG_GRIPPER_FLAGS_CONTROLLER_LOST">
+        <description>The gripper node hears nothing valid from its microcontroller: force, beta and payload_mass are NaN, state is the last one known and commands are refused.</description>
+      </entry>
+      <entry value="4" name="UG_GRIPPER_FLAGS_ACTUATOR_FAULT">
+        <description>Pump or valve did not reach the commanded state (vacuum not building, or not venting) in time.</description>
+      </entry>
+      <entry value="8" name="UG_GRIPPER_FLAGS_BUSY">
+        <description>An action is in progress (jamming, venting or taring).</description>
+      </entry>
+      <entry value="16" name="UG_GRIPPER_FLAGS_SIMULATED">
+        <description>The readings come from a model (virtual backend or bundled simulator), not from hardware.</description>
+      </entry>
+    </enum>
   </enums>
   <messages>
     <message id="53200" name="UG_GRIPPER_STATUS">
-      <description>Jamming-gripper status, sent by the autopilot (or the gripper) at 100 Hz.</description>
+      <description>Jamming-gripper status, sent at 100 Hz by the gripper component (see docs/mavlink_dialect.md; the bundled simulator's old topology sends it from the autopilot).</description>
       <field type="uint64_t" name="time_usec" units="us">Timestamp (time since system boot).</field>
       <field type="float" name="force" units="N">Load-cell force between membrane and airframe, compression positive, tare applied.</field>
       <field type="float" name="beta">Normalised free volume of the membrane, 0 (jammed) .. 1 (fluidized).</field>
@@ -56,9 +74,11 @@
       <field type="uint8_t" name="state" enum="UG_GRIPPER_STATE">Membrane state per eq. (3).</field>
       <field type="uint8_t" name="payload_attached">1 when a payload is held, 0 otherwise.</field>
       <field type="uint8_t" name="last_action" enum="UG_GRIPPER_ACTION">The last action commanded (0 before any).</field>
+      <extensions/>
+      <field type="uint8_t" name="flags" enum="UG_GRIPPER_FLAGS" display="bitmask">Hardware health and activity (UG_GRIPPER_FLAGS); 0 = healthy and idle. Senders without it (MAVLink 2 extension) read as 0.</field>
     </message>
     <message id="53201" name="UG_GRIPPER_COMMAND">
-      <description>Command the jamming gripper. The gripper answers through UG_GRIPPER_STATUS.last_action.</description>
+      <description>Command the jamming gripper. The gripper answers with COMMAND_ACK (command = 53201, this message's id: IN_PROGRESS, then ACCEPTED or FAILED; DENIED or UNSUPPORTED at once when it cannot act) and through UG_GRIPPER_STATUS.last_action.</description>
       <field type="uint8_t" name="target_system">System ID</field>
       <field type="uint8_t" name="target_component">Component ID</field>
       <field type="uint8_t" name="action" enum="UG_GRIPPER_ACTION">What to do.</field>

@@ -92,8 +92,14 @@ class ScenarioRun:
 def run_force_scenario(config: ForceControlConfig | None = None, *, duration_s: float = 25.0,
                        seed: int = 0, ug: UgParams | None = None, noise_n: float = 0.02,
                        thrust_lag_s: float = 0.03, latency_samples: int = 0,
-                       physics_dt_s: float = 0.001, control_dt_s: float = 0.01) -> ScenarioRun:
-    """Closed loop of Fig. 6; returns the 100 Hz time series and the event times."""
+                       physics_dt_s: float = 0.001, control_dt_s: float = 0.01,
+                       beta_model_tau_s: float | None = None) -> ScenarioRun:
+    """Closed loop of Fig. 6; returns the 100 Hz time series and the event times.
+
+    `beta_model_tau_s`: the controller sees the gripper's own beta estimate, eq. (2) with this time
+    constant run from the close command (a real gripper's controller does not know the filler's T);
+    None: the plant's true beta.
+    """
     cfg = config if config is not None else ForceControlConfig()
     n_sub = round(control_dt_s / physics_dt_s)
     if abs(n_sub * physics_dt_s - control_dt_s) > 1e-12 or n_sub < 1:
@@ -105,10 +111,15 @@ def run_force_scenario(config: ForceControlConfig | None = None, *, duration_s: 
     ctl = ForceController(cfg)
     ctl.reset(0.0)
     run = ScenarioRun()
+    beta_est = 1.0
     for k in range(round(duration_s / control_dt_s) + 1):
         t = k * control_dt_s
         f_m = plant.load_cell_n()
-        cmd = ctl.step(t, f_m, plant.z_m, plant.vz_m_s, beta=gripper.beta, gripper_state=int(gripper.state))
+        if beta_model_tau_s is not None and k > 0:
+            target = 0.0 if run.close_time_s is not None else 1.0
+            beta_est = target + (beta_est - target) * math.exp(-control_dt_s / beta_model_tau_s)
+        beta = gripper.beta if beta_model_tau_s is None else beta_est
+        cmd = ctl.step(t, f_m, plant.z_m, plant.vz_m_s, beta=beta, gripper_state=int(gripper.state))
         if cmd.close_gripper and run.close_time_s is None:
             run.close_time_s = t
             gripper.command(True)

@@ -34,6 +34,8 @@ FAKE_PARAMS: Mapping[ParamKey, str] = MappingProxyType({
     ParamKey.DATALINK_LOSS_ACTION: "FK_GCS_ACT",
     ParamKey.RC_LOSS_ACTION: "FK_RADIO_ACT",
     ParamKey.HOVER_THRUST: "FK_HOVER",
+    ParamKey.THRUST_MODEL_FACTOR: "FK_THR_CURVE",
+    ParamKey.THRUST_MAX: "FK_THR_MAX",
 })
 A = FailsafeAction
 _ACTIONS = {10: A.DISABLED, 11: A.HOLD, 12: A.LAND, 13: A.RETURN, 14: A.DISARM,

@@ -76,7 +76,8 @@ class TestPx4Profile:
             PX4.parse_mode("warp")
 
     def test_that_preflight_parameters_have_px4_names(self) -> None:
-        assert [PX4.param_name(k) for k in PX4.preflight_params] == ["COM_OF_LOSS_T", "MPC_THR_HOVER"]
+        assert [PX4.param_name(k) for k in PX4.preflight_params] == ["COM_OF_LOSS_T", "MPC_THR_HOVER", "THR_MDL_FAC",
+                                                                  "MPC_THR_MAX"]
         assert set(PX4.params) == set(ParamKey)  # PX4 names every neutral key
         assert PX4.param_name(ParamKey.OFFBOARD_LOSS_ACTION) == "COM_OBL_RC_ACT"
 

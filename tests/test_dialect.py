@@ -39,7 +39,8 @@ int main(void) {
     mavlink_message_t msg;
     uint8_t buf[MAVLINK_MAX_PACKET_LEN];
     mavlink_msg_ug_gripper_status_pack(1, 1, &msg, 4200000ULL, -1.5f, 0.25f, 0.2f,
-                                       UG_GRIPPER_STATE_CLOSED, 1, UG_GRIPPER_ACTION_CLOSE);
+                                       UG_GRIPPER_STATE_CLOSED, 1, UG_GRIPPER_ACTION_CLOSE,
+                                       UG_GRIPPER_FLAGS_LOAD_CELL_FAULT);
     uint16_t n = mavlink_msg_to_send_buffer(buf, &msg);
     fwrite(buf, 1, n, stdout);
     return 0;
@@ -71,3 +72,4 @@ class TestDialectForC:
         assert msg.get_type() == "UG_GRIPPER_STATUS"
         assert (msg.time_usec, msg.force, msg.beta, msg.state, msg.payload_attached, msg.last_action) == (
             4200000, -1.5, 0.25, jamming_gripper.UG_GRIPPER_STATE_CLOSED, 1, jamming_gripper.UG_GRIPPER_ACTION_CLOSE)
+        assert msg.flags == jamming_gripper.UG_GRIPPER_FLAGS_LOAD_CELL_FAULT  # the extension field

@@ -20,32 +20,45 @@ ROOT = Path(__file__).resolve().parents[1]
 COMPOSITION_ROOT = {"gcs/cli.py", "gcs/composition.py"}
 
 FORBIDDEN: dict[str, set[str]] = {
-    "aerocommon": {"gcs", "hil_sim", "scenarios", "benchmarks"},
-    "mavlink_dialect": {"gcs", "hil_sim", "aerocommon", "scenarios", "benchmarks"},
-    "hil_sim": {"gcs", "scenarios", "benchmarks"},
-    "gcs": {"hil_sim", "scenarios", "benchmarks"},
+    "aerocommon": {"gcs", "hil_sim", "scenarios", "benchmarks", "gripper_node"},
+    "mavlink_dialect": {"gcs", "hil_sim", "aerocommon", "scenarios", "benchmarks", "gripper_node"},
+    "hil_sim": {"gcs", "scenarios", "benchmarks", "gripper_node"},
+    "gcs": {"hil_sim", "scenarios", "benchmarks", "gripper_node"},
+    # the vehicle-side node: beside any autopilot, it may use the simulator's sans-IO UG model only
+    "gripper_node": {"gcs", "hil_sim", "scenarios", "benchmarks"},
 }
+# (package, imported module) pairs allowed although the top-level package is forbidden.
+ALLOWED_MODULES = {("gripper_node", "hil_sim.physics.gripper")}
 
 
-def imported_packages(path: Path) -> set[tuple[int, str]]:
-    """(line, top-level package) for every absolute import in a file."""
+def _imports_with_lines(path: Path) -> set[tuple[int, str]]:
+    """(line, module) for every absolute import in a file."""
     tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
     out: set[tuple[int, str]] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            out.update((node.lineno, a.name.split(".")[0]) for a in node.names)
+            out.update((node.lineno, a.name) for a in node.names)
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            out.add((node.lineno, node.module.split(".")[0]))
+            out.add((node.lineno, node.module))
     return out
+
+
+def imported_packages(path: Path) -> set[tuple[int, str]]:
+    """(line, top-level package) for every absolute import in a file."""
+    return {(line, module.split(".")[0]) for line, module in _imports_with_lines(path)}
 
 
 def crossings(package: str) -> list[str]:
     found = []
     for path in sorted((ROOT / package).rglob("*.py")):
         rel = path.relative_to(ROOT).as_posix()
-        for line, top in imported_packages(path):
-            if top in FORBIDDEN[package] and not (top == "hil_sim" and rel in COMPOSITION_ROOT):
-                found.append(f"{rel}:{line} imports {top}")
+        for line, module in _imports_with_lines(path):
+            top = module.split(".")[0]
+            if top not in FORBIDDEN[package] or (package, module) in ALLOWED_MODULES:
+                continue
+            if top in ("hil_sim", "gripper_node") and rel in COMPOSITION_ROOT:
+                continue
+            found.append(f"{rel}:{line} imports {module}")
     return sorted(found)
 
 

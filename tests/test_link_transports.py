@@ -68,7 +68,7 @@ class TestTransports:
             hb = await gcs.wait_heartbeat(timeout_s=5)
             assert (hb.get_srcSystem(), hb.get_srcComponent(), hb.autopilot) == (1, 1, dialect.MAV_AUTOPILOT_PX4)
             gcs_hb = await sim.wait_heartbeat(timeout_s=5)
-            assert (gcs_hb.get_srcSystem(), gcs_hb.get_srcComponent(), gcs_hb.type) == (255, 190, dialect.MAV_TYPE_GCS)
+            assert (gcs_hb.get_srcSystem(), gcs_hb.get_srcComponent(), gcs_hb.type) == (245, 190, dialect.MAV_TYPE_GCS)  # MAVSDK's ids, not QGC's 255
 
             cmd_wait = asyncio.create_task(sim.wait_for("UG_GRIPPER_COMMAND", timeout_s=5))
             await asyncio.sleep(0)

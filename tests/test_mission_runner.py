@@ -65,6 +65,8 @@ class TestMissionRunner:
         (PreflightReport(True, {"COM_OF_LOSS_T": 5.0, "MPC_THR_HOVER": 0.5}, 0, True), "COM_OF_LOSS_T = 5 s"),
         (PreflightReport(True, {"MPC_THR_HOVER": 0.5}, 0, True), "cannot read COM_OF_LOSS_T"),
         (PreflightReport(True, GOOD, 2, True), "gripper must report OPEN"),
+        (PreflightReport(True, GOOD, -1, True, gripper="gripper (component 158)"),
+         "gripper (component 158) is silent (no UG_GRIPPER_STATUS): take-off refused"),
         (PreflightReport(True, GOOD, 0, False), "camera stream delivered no frame"),
         (PreflightReport(False, GOOD, 0, True), "no heartbeat"),
     ])
@@ -129,9 +131,13 @@ class TestMissionRunner:
         px, py, _ = mission.payload.position_m
         assert 1.0 <= math.dist((sx, sy), (px, py)) <= 4.0
         t = 2.0
-        while r.phase is Phase.APPROACH and t < 40.0:
+        limit = mission.timeouts.search_s + mission.timeouts.search_budget_s
+        while r.phase is Phase.APPROACH and t < limit + 10.0:
             r.step(_obs(t, mode=EXT, armed=True, pos=(sx, sy, 1.2)))
             t += 0.5
+        # issue 25: then a search of the disc the uncertainty leaves open (this vehicle never moves to its
+        # next stand-off, so the budget ends it), and an abort that says what was searched
         assert r.phase is Phase.ABORT_LAND
-        assert f"not seen within {mission.timeouts.search_s:g} s" in r.fsm.abort_reason
-        assert t - 2.0 == pytest.approx(mission.timeouts.search_s, abs=1.0)
+        assert "payload not seen: searched a 0.50 m disc" in r.fsm.abort_reason
+        assert "ended by the budget" in r.fsm.abort_reason
+        assert t - 2.0 == pytest.approx(limit, abs=1.5)

@@ -23,10 +23,11 @@ import yaml
 from pymavlink import mavutil
 
 from aerocommon.px4 import Px4Mode
+from gcs.link.identity import GROUND_STATION
 
 ROOT = Path(__file__).resolve().parents[1]
 MISSION = ROOT / "tests" / "data" / "missions" / "realtime_short.yaml"
-GCS_SYSID = 255
+GCS_SYSID = GROUND_STATION.system_id  # aerograsp is not QGroundControl (255)
 
 pytestmark = pytest.mark.slow
 
@@ -183,7 +184,8 @@ class TestRealTime:
             rc, s, err = _finish(proc, summary)
             hb = pilot.heartbeat_after(3.0)
         assert rc == 1, err[-3000:]
-        assert s["abort_kind"] == "pilot_takeover" and s["aborted_reason"].startswith("pilot takeover")
+        # the "pilot" here is a second MAVLink client's DO_SET_MODE: issue 23 reports it from that evidence
+        assert s["abort_kind"] == "ground_station_takeover" and s["aborted_reason"].startswith("ground station takeover")
         assert hb is not None and hb.custom_mode == Px4Mode.POSCTL.custom_mode  # the GCS never switched back
         msgs = _tlog(log_dir / "flight.tlog")
         t_mode = next(m._timestamp for m in msgs if m.get_type() == "HEARTBEAT" and m.get_srcSystem() == 1

@@ -16,6 +16,7 @@ from pymavlink import mavutil
 
 from gcs.cli import build_parser
 from gcs.composition import run_main
+from gcs.link.identity import GROUND_STATION
 from gcs.mpc import TrajectoryMpc
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,7 +52,7 @@ def test_that_an_mpc_exception_in_flight_holds_then_lands_and_exits_1(tmp_path: 
     log = mavutil.mavlink_connection(str(log_dir / "flight.tlog"), dialect="common")
     out = []
     while (m := log.recv_match()) is not None:
-        if m.get_srcSystem() == 255 and m.get_type() in ("COMMAND_LONG", "SET_POSITION_TARGET_LOCAL_NED"):
+        if m.get_srcSystem() == GROUND_STATION.system_id and m.get_type() in ("COMMAND_LONG", "SET_POSITION_TARGET_LOCAL_NED"):
             out.append(m)
     cmds = [m for m in out if m.get_type() == "COMMAND_LONG"]
     i_hold = next(i for i, m in enumerate(out) if m.get_type() == "COMMAND_LONG"
@@ -86,7 +87,7 @@ def test_that_a_failure_in_the_io_layer_still_holds_then_lands(tmp_path: Path, m
     log = mavutil.mavlink_connection(str(log_dir / "flight.tlog"), dialect="common")
     cmds = []
     while (m := log.recv_match(type="COMMAND_LONG")) is not None:
-        if m.get_srcSystem() == 255:
+        if m.get_srcSystem() == GROUND_STATION.system_id:
             cmds.append(m)
     hold = [i for i, m in enumerate(cmds) if m.command == mavutil.mavlink.MAV_CMD_DO_SET_MODE and m.param3 == 3]
     assert hold, "no HOLD (AUTO.LOITER) requested"

@@ -109,19 +109,20 @@ class TestSafetySupervisor:
             return
         obs, st = _inject(fault, sup, 2.0, monkeypatch, phase)
         first = _tick(sup, obs, st)
-        assert r.fsm.abort_kind == "internal_error", r.fsm.abort_reason
-        assert r.fsm.abort_reason is not None and r.fsm.abort_reason.startswith("internal error: ")
+        kind = "gripper_lost" if fault == "stale_load_cell" else "internal_error"  # the gripper's own silence
+        assert r.fsm.abort_kind == kind, r.fsm.abort_reason
+        assert r.fsm.abort_reason is not None and r.fsm.abort_reason.startswith(kind.replace("_", " ") + ": ")
         assert not [c for c in first if isinstance(c, ev.VelocitySetpoint | ev.AttitudeThrustSetpoint)]
-        assert ev.Hold() in first
+        assert ev.Hold() in first or (kind == "gripper_lost" and ev.Land() in first)  # a healthy vehicle lands
         monkeypatch.undo()
         later: list[ev.Command] = []
         for k in range(1, 40):
             t = 4.0 + 0.1 * k
             later += _tick(sup, _obs(t, mode=FlightMode.HOLD), _fresh(t))
         assert not [c for c in later if isinstance(c, ev.VelocitySetpoint | ev.AttitudeThrustSetpoint | ev.Arm)]
-        assert ev.Land() in later  # after the hold, over free ground
+        assert ev.Land() in first + later  # after the hold, over free ground
         _tick(sup, _obs(9.0, mode=FlightMode.LAND, armed=False, pos=(0.0, 0.0, 0.07)), _fresh(7.0))
-        assert r.phase is Phase.ABORTED and r.fsm.abort_kind == "internal_error"
+        assert r.phase is Phase.ABORTED and r.fsm.abort_kind == kind
 
     def test_that_a_fault_in_preflight_ends_the_mission_without_a_command(self, mission, mpc) -> None:  # type: ignore[no-untyped-def]
         r = MissionRunner(mission, mpc=mpc)

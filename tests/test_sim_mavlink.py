@@ -26,6 +26,7 @@ from hil_sim.px4.gripper_commands import RESULT_CANCELLED
 from hil_sim.server.server import SimServer
 from mavlink_dialect import jamming_gripper as mav
 from mavlink_dialect.codec import MavCodec
+from mavlink_dialect.gripper_contract import COMPONENT_ID as GRIPPER
 
 NAN = float("nan")
 HOLD = Px4Mode.AUTO_LOITER.custom_mode
@@ -130,8 +131,9 @@ class Peer:
         return out
 
     def last(self, kind: str, msgs: list[Any] | None = None) -> Any:
+        """The newest ``kind`` from the autopilot (a HEARTBEAT may come from the gripper component too)."""
         for m in reversed(self.log if msgs is None else msgs):
-            if m.get_type() == kind:
+            if m.get_type() == kind and (kind != "HEARTBEAT" or m.get_srcComponent() == 1):
                 return m
         return None
 
@@ -170,6 +172,12 @@ class TestIdentityAndStreams:
     async def test_that_heartbeat_and_default_streams_look_like_px4_onboard(self) -> None:
         async with lockstep_sim() as (_srv, p):
             msgs = await run(p.step, 2.0)
+        # the autopilot is component 1; the gripper its own component (HEARTBEAT + UG_GRIPPER_STATUS)
+        grip = [m for m in msgs if m.get_srcComponent() == GRIPPER]
+        assert {m.get_type() for m in grip} == {"HEARTBEAT", "UG_GRIPPER_STATUS"}
+        assert sum(m.get_type() == "UG_GRIPPER_STATUS" for m in grip) == pytest.approx(200, rel=0.1)
+        assert grip[0].get_type() != "HEARTBEAT" or grip[0].type == mav.MAV_TYPE_GRIPPER
+        msgs = [m for m in msgs if m.get_srcComponent() != GRIPPER]
         hb = [m for m in msgs if m.get_type() == "HEARTBEAT"]
         assert all(m.get_srcSystem() == 1 and m.get_srcComponent() == 1 for m in msgs)
         assert hb and hb[-1].autopilot == mav.MAV_AUTOPILOT_PX4 and hb[-1].type == mav.MAV_TYPE_HEXAROTOR
@@ -180,7 +188,7 @@ class TestIdentityAndStreams:
             counts[m.get_type()] = counts.get(m.get_type(), 0) + 1
         # Two vehicle seconds at PX4's onboard rates (+-10 %).
         for kind, hz in [("ATTITUDE", 100), ("ATTITUDE_QUATERNION", 50), ("LOCAL_POSITION_NED", 30),
-                         ("GLOBAL_POSITION_INT", 50), ("UG_GRIPPER_STATUS", 100), ("EXTENDED_SYS_STATE", 5),
+                         ("GLOBAL_POSITION_INT", 50), ("EXTENDED_SYS_STATE", 5),
                          ("SYS_STATUS", 5), ("HEARTBEAT", 1)]:
             assert counts.get(kind, 0) == pytest.approx(2 * hz, rel=0.1, abs=1), kind
         for kind in ("HOME_POSITION", "BATTERY_STATUS", "SYSTEM_TIME", "ALTITUDE"):
@@ -198,9 +206,10 @@ class TestIdentityAndStreams:
             ack = await run(p.command, mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_ATTITUDE, 100_000)
             assert ack.result == mav.MAV_RESULT_ACCEPTED
             ack = await run(p.command, mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_UG_GRIPPER_STATUS, -1)
+            assert ack.result == mav.MAV_RESULT_UNSUPPORTED  # a stock PX4 knows no gripper dialect
             msgs = await run(p.step, 1.0)
             assert sum(m.get_type() == "ATTITUDE" for m in msgs) == pytest.approx(10, abs=1)
-            assert not any(m.get_type() == "UG_GRIPPER_STATUS" for m in msgs)
+            assert all(m.get_srcComponent() == GRIPPER for m in msgs if m.get_type() == "UG_GRIPPER_STATUS")
             ack = await run(p.command, mav.MAV_CMD_REQUEST_MESSAGE, mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
             assert ack.result == mav.MAV_RESULT_ACCEPTED
             ver = p.last("AUTOPILOT_VERSION") or await run(p.wait_for, lambda m: m.get_type() == "AUTOPILOT_VERSION", 1.0)
@@ -299,7 +308,7 @@ class TestFailsafe:
             end = srv.sim.truth()
         t_leave, _, z_leave = next(s for s in seen if s[1] is not Px4Mode.OFFBOARD)
         assert 1.0 - 0.1 <= t_leave - t_stop <= 1.0 + 0.5  # COM_OF_LOSS_T = 1 s (+ 0.5 s allowed)
-        modes = [m.custom_mode for m in msgs if m.get_type() == "HEARTBEAT"]
+        modes = [m.custom_mode for m in msgs if m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1]
         assert modes[-1] == expect
         assert any("offboard" in m.text.lower() for m in msgs if m.get_type() == "STATUSTEXT")
         if expect != LAND:  # brakes from the 1 m/s climb and holds (Position with centred sticks too)
@@ -366,9 +375,14 @@ class TestGripper:
             assert RESULT_CANCELLED in acks[-3:]
             ack = await run(p.command, grab, 1, 7)
             assert ack.result == mav.MAV_RESULT_DENIED
-            p.send(p.mav.ug_gripper_command_encode(1, 1, mav.UG_GRIPPER_ACTION_OPEN))
+            p.send(p.mav.ug_gripper_command_encode(1, 1, mav.UG_GRIPPER_ACTION_OPEN))  # PX4 knows no dialect
+            msgs = await run(p.step, 0.2)
+            assert p.last("UG_GRIPPER_STATUS", msgs).last_action == mav.UG_GRIPPER_ACTION_CLOSE
+            p.send(p.mav.ug_gripper_command_encode(1, GRIPPER, mav.UG_GRIPPER_ACTION_OPEN))  # the gripper does
             msgs = await run(p.step, 0.2)
             assert p.last("UG_GRIPPER_STATUS", msgs).last_action == mav.UG_GRIPPER_ACTION_OPEN
+            ack = next(m for m in msgs if m.get_type() == "COMMAND_ACK" and m.get_srcComponent() == GRIPPER)
+            assert (ack.command, ack.result) == (mav.MAVLINK_MSG_ID_UG_GRIPPER_COMMAND, mav.MAV_RESULT_IN_PROGRESS)
             assert not srv.sim.gripper.close_commanded
 
 
@@ -662,7 +676,11 @@ class TestAttitudeThrustAndCommandInt:
             await run(takeoff_offboard, p, 2.0)
             await run(p.step, 1.0, lambda q: q.velocity_body(0, 0, 0))  # settle
             p.send(p.mav.param_request_read_encode(1, 1, b"MPC_THR_HOVER", -1))
-            hover = (await run(p.wait_for, lambda m: m.get_type() == "PARAM_VALUE")).param_value
+            param = (await run(p.wait_for, lambda m: m.get_type() == "PARAM_VALUE")).param_value
+            hte = srv.autopilot.realism.hte
+            # The parameter stays the file's (PX4 keeps its hover-thrust estimate on uORB); the estimate flies.
+            hover = hte.hover_thrust if hte is not None else param
+            assert param == pytest.approx(float(srv.sim.config.flight_stack.hover_thrust or param))
             q_ned = [float(c) for c in quat_enu_flu_to_ned_frd(quat_from_yaw(srv.autopilot.snapshot.yaw_enu_rad))]
 
             def att(thrust: float) -> Callable[[Peer], None]:

@@ -21,9 +21,11 @@ class Flight:
     """Arms in OFFBOARD (a position setpoint 2 m up streamed at 20 Hz) and records modes and texts."""
 
     def __init__(self, pilot: dict[str, Any] | None = None, params: dict[str, float] | None = None,
-                 battery_s: float = 1200.0) -> None:
-        realism = RealismConfig.model_validate({"preset": "px4", "pilot": pilot or {}})
-        self.sim = px4_simulation(SimConfig(realism=realism, payload={"enabled": False}), egl=False)  # type: ignore[arg-type]
+                 battery_s: float = 1200.0, preset: str = "px4", seed: int = 0, world: dict[str, Any] | None = None
+                 ) -> None:
+        realism = RealismConfig.model_validate({"preset": preset, "pilot": pilot or {}})
+        cfg = SimConfig.model_validate({"realism": realism, "payload": {"enabled": False}, "world": world or {}})
+        self.sim = px4_simulation(cfg, seed, egl=False)
         self.ap = Autopilot(self.sim, AutopilotConfig(params=params or {}, battery_capacity_s=battery_s))
         self.texts: list[str] = []
         self.modes: list[tuple[float, Px4Mode]] = []

@@ -23,8 +23,11 @@ def _cfg(preset: str, **realism: object) -> SimConfig:
 
 
 def _counts(msgs: list) -> dict[str, int]:
+    """Messages of the autopilot (component 1) by type; the gripper component's are apart."""
     out: dict[str, int] = {}
     for m in msgs:
+        if m.get_srcComponent() != 1:
+            continue
         out[m.get_type()] = out.get(m.get_type(), 0) + 1
     return out
 
@@ -58,8 +61,9 @@ class TestFrames:
             msgs = await run(p.step, 6.0)
         xs = np.array([(m.x, m.y, m.z) for m in msgs if m.get_type() == "LOCAL_POSITION_NED"][30:])
         assert len(xs) > 120
-        # Over 5 s the bias (tau 60 s) barely moves: the spread is the white noise, the mean the bias.
-        assert np.std(xs, axis=0) == pytest.approx([0.02] * 3, rel=0.3)
+        # Over 5 s the sensor's slow error (tau 60 s) barely moves; its white noise reaches the wire through
+        # the fusion (a filter, not a noise source on the output): a spread above 0 and below the sensor's.
+        assert np.all(np.std(xs, axis=0) > 0.0005) and np.all(np.std(xs, axis=0) < 0.02)
         assert np.all(np.abs(np.mean(xs, axis=0)) < 4 * 0.03)
 
     async def test_that_ideal_keeps_the_world_frame_on_the_wire(self) -> None:
@@ -97,9 +101,12 @@ class TestRates:
         capacity = cfg.realism.link.capacity_b_s
         assert capacity is not None
         async with lockstep_sim(cfg) as (srv, p):
-            ack = await run(p.command, mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_ATTITUDE, 5_000)
+            # The command crosses the 57600-baud wire in vehicle time: step while it does.
+            p.send(p.mav.command_long_encode(1, 1, mav.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
+                                             mav.MAVLINK_MSG_ID_ATTITUDE, 5_000, 0, 0, 0, 0, 0))
+            first = await run(p.step, 1.5)  # rate_mult settles
+            ack = p.last("COMMAND_ACK", first)
             assert ack.result == mav.MAV_RESULT_ACCEPTED  # 200 Hz asked: PX4 accepts, then rate-limits
-            await run(p.step, 1.5)  # rate_mult settles
             msgs = await run(p.step, 5.0)
             mult = srv.links[0].limiter.rate_mult  # type: ignore[union-attr]
         sent = sum(len(m.get_msgbuf()) for m in msgs)

@@ -56,13 +56,36 @@ class TestPresets:
 
 
 class TestEstimator:
-    def test_that_white_noise_has_the_configured_std(self) -> None:
+    def test_that_velocity_noise_has_the_configured_std_and_position_noise_is_filtered(self) -> None:
         est = EstimatorModel(EstimatorRealism(pos_noise_std_m=0.02, vel_noise_std_m_s=0.05), seed=3)
         xs = np.array([est.update(_snap(i * 0.01)).position_m for i in range(5000)])
-        vs = np.array([est.update(_snap(50 + i * 0.01)).velocity_m_s for i in range(5000)])
-        assert np.std(xs - (1.0, 2.0, 0.0), axis=0) == pytest.approx([0.02] * 3, rel=0.1)
-        assert np.std(vs, axis=0) == pytest.approx([0.05] * 3, rel=0.1)
-        assert np.abs(np.mean(xs - (1.0, 2.0, 0.0), axis=0)).max() < 0.003  # no bias configured
+        vs = np.array([est.update(_snap(50 + i * 0.01)).velocity_m_s for i in range(20000)])  # tau 0.25 s
+        pos_std = np.std(xs - (1.0, 2.0, 0.0), axis=0)
+        assert (pos_std > 0.001).all() and (pos_std < 0.02).all()  # a 10 Hz fix's noise through the fusion
+        assert np.std(vs, axis=0) == pytest.approx([0.05] * 3, rel=0.15)
+        assert np.abs(np.mean(xs - (1.0, 2.0, 0.0), axis=0)).max() < 0.01  # no bias configured
+
+    def test_that_a_velocity_error_integrates_into_the_position_error(self) -> None:
+        """Accelerometer bias only, fusion nearly off: e_p(t) - e_p(0) = integral of e_v."""
+        cfg = EstimatorRealism(vel_bias_std_m_s=0.5, correction_bandwidth_rad_s=0.01, bias_tau_s=30.0)
+        est = EstimatorModel(cfg, seed=2)
+        dt = 0.004
+        out = [est.update(_snap(i * dt)) for i in range(5000)]  # 20 s at the control rate
+        ep = np.array([o.position_m[0] - 1.0 for o in out])
+        ev = np.array([o.velocity_m_s[0] for o in out])
+        integral = np.concatenate([[0.0], np.cumsum(ev[1:] * dt)])
+        assert abs(ep[-1] - ep[0]) > 1e-3  # it really drifted
+        assert ep[-1] - ep[0] == pytest.approx(integral[-1], rel=0.05)
+
+    def test_that_the_position_error_follows_the_aiding_sensor(self) -> None:
+        cfg = EstimatorRealism(pos_bias_std_m=0.05, bias_tau_s=2.0, correction_bandwidth_rad_s=2.0)
+        est = EstimatorModel(cfg, seed=1)
+        out = [est.update(_snap(i * 0.01)) for i in range(30000)]
+        ep = np.array([o.position_m[0] - 1.0 for o in out])
+        ev = np.array([o.velocity_m_s[0] for o in out])
+        assert np.std(ep) == pytest.approx(0.05, rel=0.3)
+        slope = np.diff(ep) / 0.01  # the velocity error is the position error's rate plus the fusion's pull
+        assert np.corrcoef(slope, ev[1:])[0, 1] > 0.5
 
     def test_that_the_estimate_lags_truth_by_the_configured_delay(self) -> None:
         est = EstimatorModel(EstimatorRealism(delay_s=0.03))
@@ -71,7 +94,7 @@ class TestEstimator:
         assert np.mean(lag) == pytest.approx(0.03, abs=0.002)
 
     def test_that_the_bias_drifts_with_the_configured_std_and_resets_jump(self) -> None:
-        cfg = EstimatorRealism(pos_bias_std_m=0.05, bias_tau_s=2.0, resets=(EstimatorReset(t_s=290.0, jump_m=(0.5, 0.0, 0.0)),))
+        cfg = EstimatorRealism(pos_bias_std_m=0.05, bias_tau_s=2.0, correction_bandwidth_rad_s=3.0, resets=(EstimatorReset(t_s=290.0, jump_m=(0.5, 0.0, 0.0)),))
         est = EstimatorModel(cfg, seed=1)
         xs = np.array([est.update(_snap(i * 0.05)).position_m[0] - 1.0 for i in range(6000)])
         assert np.std(xs[:5800]) == pytest.approx(0.05, rel=0.25)
@@ -110,7 +133,7 @@ class TestPropulsion:
         else:
             assert acc == pytest.approx(linear, abs=0.15)
 
-    def test_that_the_hover_estimate_converges_in_flight_and_feeds_mpc_thr_hover(self) -> None:
+    def test_that_the_hover_estimate_converges_in_flight_and_mpc_thr_hover_stays(self) -> None:
         realism = RealismConfig.model_validate({"preset": "px4", "propulsion": {"mpc_thr_hover_init": 0.5}})
         cfg = SimConfig(realism=realism, payload={"enabled": False})  # type: ignore[arg-type]
         pr = cfg.realism.propulsion
@@ -127,7 +150,8 @@ class TestPropulsion:
                 ap.tick()
             assert ap.realism.hte is not None
             assert ap.realism.hte.hover_thrust == pytest.approx(truth, abs=0.01)
-            assert ap.commander.params["MPC_THR_HOVER"] == pytest.approx(truth, abs=0.01)
+            assert sim.flight.hover_thrust == ap.realism.hte.hover_thrust  # the flight stack flies on it
+            assert ap.commander.params["MPC_THR_HOVER"] == 0.5  # PX4 keeps the estimate on uORB
             assert abs(truth - 0.5) > 0.05  # it really had to move
 
     def test_that_the_hover_estimate_moves_after_a_payload_pickup(self) -> None:

@@ -34,6 +34,8 @@ class ParamKey(enum.StrEnum):
     DATALINK_LOSS_ACTION = "datalink_loss_action"  # what it does when the GCS link is lost
     RC_LOSS_ACTION = "rc_loss_action"  # what it does when the RC link is lost
     HOVER_THRUST = "hover_thrust"  # normalised collective thrust that hovers the empty vehicle, (0, 1)
+    THRUST_MODEL_FACTOR = "thrust_model_factor"  # the mixer's thrust curve f: thrust ~ (1-f) u + f u^2, [0, 1]
+    THRUST_MAX = "thrust_max"  # highest normalised collective thrust the autopilot gives, (0, 1]
 
 
 @dataclass(frozen=True, slots=True)

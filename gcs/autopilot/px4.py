@@ -35,6 +35,8 @@ _PARAMS: Mapping[ParamKey, str] = MappingProxyType({
     ParamKey.DATALINK_LOSS_ACTION: "NAV_DLL_ACT",
     ParamKey.RC_LOSS_ACTION: "NAV_RCL_ACT",
     ParamKey.HOVER_THRUST: "MPC_THR_HOVER",
+    ParamKey.THRUST_MODEL_FACTOR: "THR_MDL_FAC",
+    ParamKey.THRUST_MAX: "MPC_THR_MAX",
 })
 
 A = FailsafeAction
@@ -53,7 +55,8 @@ class Px4Profile:
 
     name: str = "PX4"
     params: Mapping[ParamKey, str] = field(default_factory=lambda: _PARAMS)
-    preflight_params: tuple[ParamKey, ...] = (ParamKey.OFFBOARD_LOSS_TIMEOUT, ParamKey.HOVER_THRUST)
+    preflight_params: tuple[ParamKey, ...] = (ParamKey.OFFBOARD_LOSS_TIMEOUT, ParamKey.HOVER_THRUST,
+                                              ParamKey.THRUST_MODEL_FACTOR, ParamKey.THRUST_MAX)
     # PX4 docs: stream at > 2 Hz before switching; the admission test is "a setpoint within COM_OF_LOSS_T"
     setpoints: SetpointRules = SetpointRules(min_rate_hz=2.0, stream_before_external_s=1.0)
 

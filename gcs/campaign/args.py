@@ -54,7 +54,7 @@ def _seed(text: str) -> int:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("mission", type=Path, metavar="MISSION.yaml")
+    p.add_argument("mission", type=Path, metavar="MISSION.yaml", help="the mission to fly many times (needs sim:)")
     p.add_argument("--runs", type=_positive_int, required=True, metavar="N", help="number of flights")
     p.add_argument("--vary", action="append", default=[], metavar="SPEC",
                    help="PATH=DIST, e.g. sim.wind.gust_std_m_s=uniform:0:1, sim.payload.position_m=disk:0.5, "

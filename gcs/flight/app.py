@@ -44,6 +44,8 @@ from gcs.flight.embedded import EmbeddedSimFactory
 from gcs.flight.flight import Flight, Progress
 from gcs.flight.options import RunOptions
 from gcs.flightlog.summary import make_summary, write_summary
+from gcs.link.errors import LinkError
+from gcs.link.identity import IdentityError, identity_from_args
 from gcs.mission.schema import Mission
 from gcs.planner import events as ev
 from gcs.planner.abort import AbortKind
@@ -133,7 +135,7 @@ async def _run(flight: Flight, progress: Progress) -> bool:
     return link_ok
 
 
-def _summary(flight: Flight, link_ok: bool) -> dict[str, Any]:
+def _summary(flight: Flight, link_ok: bool, link_error: str | None = None) -> dict[str, Any]:
     """The flight's summary; never raises (a summary that fails is an internal error of its own)."""
     try:
         summary = flight.summary()
@@ -144,8 +146,9 @@ def _summary(flight: Flight, link_ok: bool) -> dict[str, Any]:
                                aborted_reason=f"internal error while summarising: {exc}", log_dir=flight.log_dir,
                                abort_kind=AbortKind.INTERNAL_ERROR)
     if not link_ok:
-        summary["aborted_reason"] = "link failure: no heartbeat from the vehicle within 10 s"
+        summary["aborted_reason"] = link_error or "link failure: no heartbeat from the vehicle within 10 s"
         summary["abort_kind"] = AbortKind.LINK_LOST
+        flight.events.log.write("abort", abort_kind=AbortKind.LINK_LOST, reason=summary["aborted_reason"])
     return summary
 
 
@@ -158,6 +161,11 @@ async def fly(mission: Mission, options: RunOptions, embedded: EmbeddedSimFactor
     """
     if options.connect is None and embedded is None:
         print("aerograsp run: no embedded simulator to fly; give --connect URL", file=sys.stderr)
+        return ExitCode.BAD_INPUT
+    try:
+        identity_from_args(options.system_id, options.component_id, onboard=options.onboard)
+    except IdentityError as exc:
+        print(f"aerograsp run: {exc}", file=sys.stderr)
         return ExitCode.BAD_INPUT
     flight = Flight(mission, options, embedded, profile=profile)
     view = None
@@ -173,16 +181,18 @@ async def fly(mission: Mission, options: RunOptions, embedded: EmbeddedSimFactor
     with contextlib.suppress(NotImplementedError, RuntimeError):
         loop.add_signal_handler(signal.SIGINT, _on_sigint(flight))
     progress, stop_progress = _progress_printer(flight.lockstep)
-    link_ok = True
+    link_ok, link_error = True, None
     try:
         link_ok = await _run(flight, progress)
     except asyncio.CancelledError:
         _abort(flight, "operator abort (second Ctrl-C)")
+    except (LinkError, OSError) as exc:  # the link cannot open (or its device is gone): exit 3, a complete log
+        link_ok, link_error = False, f"link failure: {exc}"
     finally:
         stop_progress()
         with contextlib.suppress(NotImplementedError, RuntimeError):
             loop.remove_signal_handler(signal.SIGINT)
-        summary = _summary(flight, link_ok)
+        summary = _summary(flight, link_ok, link_error)
         await flight.close()
         if view is not None:
             await view.aclose(summary)
@@ -194,7 +204,7 @@ async def fly(mission: Mission, options: RunOptions, embedded: EmbeddedSimFactor
 
 def _finish(flight: Flight, options: RunOptions, summary: dict[str, Any], link_ok: bool) -> int:
     """Plots, the one-line verdict, the exit code."""
-    if not options.no_plots:
+    if not options.no_plots and flight.connection is not None:  # a link that never opened: nothing to plot
         from gcs.flightlog.plots import draw_all
 
         draw_all(flight.log_dir)

@@ -40,9 +40,13 @@ from gcs.perception import (
 from gcs.perception.sources import SimCameraSource
 from gcs.planner.tick import TickOutput
 
-__all__ = ["FlightCamera", "camera_spec"]
+__all__ = ["MAX_CLOCK_ERROR_S", "FlightCamera", "camera_spec"]
 
 log = logging.getLogger(__name__)
+
+# largest TIMESYNC error bound a companion-clock camera is flown with [s]: the look hover drifts below
+# 0.1 m/s and turns below 0.2 rad/s, so 0.15 s is < 1.5 cm and < 0.03 rad of pose error (docs/deviations.md)
+MAX_CLOCK_ERROR_S = 0.15
 
 
 def camera_spec(given: str | None, mission: Mission) -> str:
@@ -177,6 +181,24 @@ class FlightCamera:
             return f"camera {self.spec}: {self.error}"
         if self.feed is None and self.required:
             return f"camera.required is true but the camera is {self.source_name!r}"
+        return self.clock_refusal()
+
+    def clock_refusal(self) -> str | None:
+        """Frames on the companion's clock need TIMESYNC: say what the clock is known to, never "no frame"."""
+        feed, sync = self.feed, self.timesync
+        if feed is None or feed.clock is None or sync is None or feed.received == 0:
+            return None
+        est = sync.estimator
+        limit_s = MAX_CLOCK_ERROR_S
+        if not est.ready:
+            return (f"camera {self.spec}: {feed.received} frames arrived on the companion's clock but TIMESYNC has "
+                    f"{est.samples} of {est.min_samples} usable answers ({sync.sent} requests sent, {est.rejected} "
+                    f"answers dropped with a round trip over {est.max_rtt_s:g} s): the frames cannot be put on "
+                    "vehicle time; check the link to the autopilot or run the GCS on the companion computer")
+        if est.error_bound_s > limit_s:
+            return (f"TIMESYNC round trip {est.rtt_min_s * 1e3:.0f} ms: the camera clock is known to "
+                    f"+-{est.error_bound_s * 1e3:.0f} ms, limit {limit_s * 1e3:.0f} ms; "
+                    "run the GCS on the companion computer")
         return None
 
     # ---------------------------------------------------------------------------------- per tick

@@ -96,6 +96,14 @@ def run_main(options: RunOptions, resolve_sim: Callable[[Mission, Path], S | Non
     if loaded is None:
         return ExitCode.BAD_INPUT
     mission, sim = loaded
+    if options.model is not None:  # an identified model for the MPC (issue 25)
+        from gcs.mission.model_file import apply_model_file  # noqa: PLC0415
+
+        try:
+            mission = apply_model_file(mission, options.model)
+        except MissionFileError as exc:
+            print(f"aerograsp run: --model: {exc}", file=sys.stderr)
+            return ExitCode.BAD_INPUT
     if options.embedded and sim is None:
         print(f"aerograsp run: {options.mission}: $.sim: the mission has no sim: section; give --connect URL "
               "to fly a real vehicle", file=sys.stderr)

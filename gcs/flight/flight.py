@@ -16,6 +16,7 @@ the wire contract.
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import datetime as dt
 import logging
@@ -24,9 +25,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from gcs.autopilot import PX4, AutopilotProfile
+from gcs.autopilot import PX4, AutopilotProfile, ParamKey
 from gcs.flight.camera import FlightCamera
 from gcs.flight.embedded import EmbeddedSim, EmbeddedSimFactory, TruthJudge
+from gcs.flight.event_log import FlightEvents
 from gcs.flight.executor import CommandExecutor
 from gcs.flight.inputs import TickFeed, observation
 from gcs.flight.lockstep import FlightClock
@@ -37,12 +39,14 @@ from gcs.flight.startup import VehiclePreflight
 from gcs.flight.summary import EndOfFlight, LinkFacts, flight_summary
 from gcs.flightlog.signals import SignalWriter
 from gcs.link import LinkEvent, LinkLost, MavConnection, UdpTransport
+from gcs.link.identity import identity_from_args
 from gcs.link.signing_options import link_signing_options
 from gcs.link.watchdog import LinkWatchdog
 from gcs.mission.schema import Mission
 from gcs.mpc import TrajectoryMpc
 from gcs.planner import events as ev
 from gcs.planner.build import mpc_config
+from gcs.planner.capacity import thrust_summary
 from gcs.planner.fsm import Phase
 from gcs.planner.runner import MissionRunner
 from gcs.planner.supervisor import InputCheck, SafetySupervisor
@@ -80,12 +84,14 @@ class Flight:
         self._clock: FlightClock | None = None
         self.camera = FlightCamera(mission, options.camera, self.log_dir, record=options.record_camera)
         self.outputs = FlightOutputs(SignalWriter(self.log_dir / "signals.csv"), self.camera)
+        self.events = FlightEvents(self.log_dir, self._link_time)  # events.jsonl: phases, commands, modes, texts
         self.exit_link = False
         self.wall_start = time.monotonic()
         cfg = mpc_config(mission)
         if self.lockstep:  # deterministic: no wall-clock cap inside the solver
             cfg = type(cfg).model_validate({**cfg.model_dump(), "solver": {**cfg.solver.model_dump(), "max_time_s": 5.0}})
         self.runner = MissionRunner(mission, mpc=TrajectoryMpc(cfg), profile=profile)
+        self.runner.supervision.attribute = self.events.attribute  # who took the vehicle, from the wire
         self.supervisor = SafetySupervisor(self.runner, InputCheck(camera=mission.sim is not None or embedded is not None))
         self.facts = VehicleFacts()  # what preflight reads from telemetry
         self._operator_hold = self._hold_sent = False  # HOLD from the live view: the autopilot holds
@@ -117,6 +123,8 @@ class Flight:
     async def open(self) -> None:
         tlog = self.log_dir / "flight.tlog"
         signing = link_signing_options(self.options.signing_key, self.options.require_signing)
+        o = self.options
+        signing |= identity_from_args(o.system_id, o.component_id, onboard=o.onboard).link_options()  # type: ignore[typeddict-item]
         if self.embedded:
             if self._sim_factory is None:
                 msg = "no embedded simulator to fly (give --connect URL, or run through gcs.composition)"
@@ -138,6 +146,7 @@ class Flight:
             msg = "no --connect URL"
             raise ValueError(msg)
         conn.start()
+        await self.events.attach(conn, forward=self.options.forward)
         self._clock = FlightClock(conn, self.camera, lambda: self.vehicle.state.t_s, lockstep=self.lockstep,
                                   speed=self.speed)
         conn.add_event_listener(self._on_link_event)
@@ -170,6 +179,10 @@ class Flight:
         self._operator_hold = True
         return "hold: the GCS stopped its setpoints; the autopilot holds position"
 
+    def _link_time(self) -> float:
+        """The events' clock: the link watchdog's (vehicle time in lockstep, the loop's clock otherwise)."""
+        return self._clock.link_time() if self._clock is not None else asyncio.get_running_loop().time()
+
     async def close(self) -> None:
         if self._executor is not None:
             await self._executor.aclose()
@@ -177,6 +190,7 @@ class Flight:
         if self._vehicle is not None:
             with contextlib.suppress(Exception):
                 await self._vehicle.aclose()
+        await self.events.aclose(self.runner.fsm.abort_kind, self.runner.fsm.abort_reason)
         if self._conn is not None:
             if self._clock is not None:
                 with contextlib.suppress(Exception):
@@ -192,8 +206,16 @@ class Flight:
         outcome = await VehiclePreflight(self.vehicle, self.clock, self.camera, self.m, self.profile, self.facts,
                                          self.log_dir, embedded=self.embedded,
                                          target_system=self.options.target_system).run()
+        if outcome is not None:  # issue 25: a slow link's round trip (the MPC predicts over it), the estimate's error
+            sync, g = self.camera.timesync, self.runner.guidance
+            if sync is not None and sync.estimator.ready and sync.estimator.rtt_min_s > 0.05:
+                g.loop_delay_s = sync.estimator.rtt_min_s
+            g.estimate_accuracy_m = self.facts.pos_horiz_accuracy_m or self.facts.gps_h_acc_m or 0.0
         if outcome is None:
             return False
+        target = self.vehicle.target
+        self.events.vehicle_known((target.system_id, target.component_id),
+                                  outcome.report.params.get(self.profile.param_name(ParamKey.OFFBOARD_LOSS_TIMEOUT)))
         if (refusal := self.camera.refusal()) is not None:
             self.supervisor.handle(ev.PreflightFailed(outcome.t_s, refusal))
         elif outcome.problems:
@@ -223,6 +245,7 @@ class Flight:
                 self.exit_link = True
                 self.supervisor.handle(ev.LinkLost(t_s, max(watchdog.silent_s, watchdog.limit_s)))
             out = self.supervisor.tick(feed.read())  # the runner's tick, or the safe action on a fault
+            self.events.phase(out.phase.value)
             if out.yielded and executor is not None:
                 executor.cancel_all()  # yield at once: no retried mode request or arm still in flight
             commands = out.commands
@@ -266,11 +289,13 @@ class Flight:
             est = r.descent.estimate_at_contact_m if r.perception.confirmed else None
             judge.judge(r.stats, self.m.payload.position_m, est)
         truth = judge is not None and self.sim is not None and self.sim.truth is not None
-        return flight_summary(r.stats, r.fsm.phases(r.stats.mission_time_s), finished=r.phase is Phase.DONE,
-                              abort_reason=r.fsm.abort_reason, abort_kind=r.fsm.abort_kind,
-                              wall_time_s=time.monotonic() - self.wall_start, log_dir=self.log_dir,
-                              metrics_source="simulator_truth" if truth else "vehicle_estimate",
-                              link=self._link_facts(), end=self._end_of_flight(), camera=self.camera.summary())
+        out = flight_summary(r.stats, r.fsm.phases(r.stats.mission_time_s), finished=r.phase is Phase.DONE,
+                             abort_reason=r.fsm.abort_reason, abort_kind=r.fsm.abort_kind,
+                             wall_time_s=time.monotonic() - self.wall_start, log_dir=self.log_dir,
+                             metrics_source="simulator_truth" if truth else "vehicle_estimate",
+                             link=self._link_facts(), end=self._end_of_flight(), camera=self.camera.summary())
+        out.update(thrust_summary(r.controllers, self.m))  # the vehicle as measured in flight (issue 25)
+        return out
 
     def _link_facts(self) -> LinkFacts | None:
         conn = self._conn

@@ -30,7 +30,8 @@ def observation(state: VehicleState) -> Observation:
         q_wxyz=(float(q[0]), float(q[1]), float(q[2]), float(q[3])), yaw_rad=state.yaw_rad,
         yaw_rate_rad_s=float(state.body_rates_flu_rad_s[2]), armed=state.armed, mode=state.mode, landed=landed,
         force_n=g.force_n, force_t_s=g.t_s, beta=g.beta, gripper_state=int(g.state),
-        payload_attached=g.payload_attached, payload_mass_kg=g.payload_mass_kg)
+        payload_attached=g.payload_attached, payload_mass_kg=g.payload_mass_kg,
+        thrust_setpoint=state.thrust_setpoint if state.t_s - state.thrust_setpoint_t_s < 0.5 else math.nan)
 
 
 def stream_stamps(state: VehicleState, camera_t_s: float = math.nan) -> StreamStamps:

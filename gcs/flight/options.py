@@ -30,10 +30,15 @@ class RunOptions:
     signing_key: Path | None = None     # MAVLink 2 signing key file
     require_signing: bool = False       # refuse unsigned traffic
     target_system: int | None = None    # fly this MAVLink system (default: the first autopilot heard)
+    system_id: int | None = None        # our MAVLink ids (default 245/190, gcs.link.identity; onboard 191)
+    component_id: int | None = None
+    onboard: bool = False               # speak as the vehicle's companion computer
+    forward: str | None = None          # relay the vehicle link to a second ground station (gcs.link.forward)
     camera: str | None = None           # sim | none | realsense[:SERIAL] | replay:DIR (default: the mission's)
     record_camera: bool = False
     view: str | None = None             # None: no live view; "": 127.0.0.1:8765; else HOST:PORT
     autopilot: str | None = None        # a gcs.autopilot.PROFILES name (default: the mission's vehicle.autopilot)
+    model: Path | None = None           # an identified MPC model file (`aerograsp identify --output`; issue 25)
 
     @property
     def embedded(self) -> bool:

@@ -32,7 +32,7 @@ __all__ = ["FACT_TYPES", "VEHICLE_PARAM_KEYS", "Anchor", "VehicleFacts", "anchor
 
 # read besides the profile's `preflight_params` (which the mission runner checks itself)
 VEHICLE_PARAM_KEYS = (ParamKey.OFFBOARD_LOSS_ACTION, ParamKey.DATALINK_LOSS_ACTION, ParamKey.RC_LOSS_ACTION)
-FACT_TYPES = ("SYS_STATUS", "BATTERY_STATUS", "RC_CHANNELS", "ESTIMATOR_STATUS")
+FACT_TYPES = ("SYS_STATUS", "BATTERY_STATUS", "RC_CHANNELS", "ESTIMATOR_STATUS", "GPS_RAW_INT")
 MIN_BATTERY_PCT = 30.0  # refuse below: a grasp mission needs hover time for retries and the return
 _ESTIMATOR_NEEDED = (dialect.ESTIMATOR_ATTITUDE | dialect.ESTIMATOR_VELOCITY_HORIZ | dialect.ESTIMATOR_VELOCITY_VERT
                      | dialect.ESTIMATOR_POS_HORIZ_REL | dialect.ESTIMATOR_POS_VERT_ABS)
@@ -51,6 +51,8 @@ class VehicleFacts:
     estimator_flags: int | None = None
     rc_channels: int | None = None  # RC_CHANNELS.chancount (0: no receiver)
     rc_rssi: int | None = None
+    pos_horiz_accuracy_m: float | None = None  # ESTIMATOR_STATUS: the estimate's 1-sigma horizontal error [m]
+    gps_h_acc_m: float | None = None  # GPS_RAW_INT.h_acc: the receiver's horizontal accuracy [m]
     types: set[str] = field(default_factory=set)
 
     def handle(self, msg: MAVLinkMessage) -> None:
@@ -70,6 +72,10 @@ class VehicleFacts:
                 self.rc_channels, self.rc_rssi = int(msg.chancount), int(msg.rssi)
             case dialect.MAVLink_estimator_status_message():
                 self.estimator_flags = int(msg.flags)
+                acc = float(msg.pos_horiz_accuracy)
+                self.pos_horiz_accuracy_m = acc if math.isfinite(acc) and acc > 0.0 else None
+            case dialect.MAVLink_gps_raw_int_message() if int(getattr(msg, "h_acc", 0) or 0) > 0:
+                self.gps_h_acc_m = int(msg.h_acc) * 1e-3
 
     @property
     def rc_present(self) -> bool | None:
@@ -83,18 +89,21 @@ class VehicleFacts:
 
     def as_dict(self) -> dict[str, Any]:
         return {"battery_pct": self.battery_pct, "battery_v": self.battery_v, "rc_present": self.rc_present,
-                "estimator_flags": self.estimator_flags, "sensors_present": self.sensors_present,
+                "estimator_flags": self.estimator_flags, "pos_horiz_accuracy_m": self.pos_horiz_accuracy_m,
+                "gps_h_acc_m": self.gps_h_acc_m, "sensors_present": self.sensors_present,
                 "sensors_health": self.sensors_health, "messages": sorted(self.types)}
 
 
 def check_vehicle(facts: VehicleFacts, params: dict[str, float], profile: AutopilotProfile, *,
-                  datalink_action_required: bool = True) -> tuple[list[str], list[str]]:
+                  datalink_action_required: bool = True,
+                  obstacle_margin_m: float | None = None) -> tuple[list[str], list[str]]:
     """(problems that refuse the flight, lines to print and log).
 
     The failsafe parameters are judged by what `profile` says they do (`FailsafeAction`), and printed
     with the autopilot's own names and values. `datalink_action_required`: a disabled data-link-loss
     action refuses (a vehicle over `--connect`); the embedded simulator, whose parameters the mission
-    cannot set, only gets a warning line.
+    cannot set, only gets a warning line. `obstacle_margin_m`: the clearance the mission keeps beyond
+    the hull (None: no obstacles); an estimate whose 95 % horizontal error exceeds it refuses.
     """
     problems: list[str] = []
     lines: list[str] = []
@@ -105,6 +114,7 @@ def check_vehicle(facts: VehicleFacts, params: dict[str, float], profile: Autopi
     failsafes.offboard(rc)
     failsafes.rc_loss()
     _check_estimator(facts, problems, lines)
+    _check_accuracy(facts, obstacle_margin_m, problems, lines)
     if facts.battery_pct is None:
         lines.append("battery: unknown")
     else:
@@ -193,6 +203,21 @@ def _check_estimator(facts: VehicleFacts, problems: list[str], lines: list[str])
             problems.append("estimator not healthy: SYS_STATUS reports the gyro or accelerometer unhealthy")
     else:
         problems.append("no estimator health: neither ESTIMATOR_STATUS nor SYS_STATUS arrived")
+
+
+def _check_accuracy(facts: VehicleFacts, margin_m: float | None, problems: list[str], lines: list[str]) -> None:
+    """The estimate must be good enough for the margins the mission keeps from its obstacles (issue 25)."""
+    acc, src = facts.pos_horiz_accuracy_m, "ESTIMATOR_STATUS pos_horiz_accuracy"
+    if acc is None:
+        acc, src = facts.gps_h_acc_m, "GPS_RAW_INT h_acc"
+    if acc is None:
+        lines.append("estimate accuracy: unknown (no ESTIMATOR_STATUS accuracy, no GPS h_acc)")
+        return
+    lines.append(f"estimate accuracy: {acc:.2f} m horizontal, 1 sigma ({src})")
+    if margin_m is not None and 2.0 * acc > margin_m:
+        problems.append(f"the estimate's horizontal accuracy {acc:.2f} m ({src}, 1 sigma; 95 %: {2.0 * acc:.2f} m) "
+                        f"exceeds the mission's obstacle margin {margin_m:.2f} m (mpc.repulsion.margin_m): the hull "
+                        "could touch an obstacle on this estimate; fly with RTK or vision, or widen the margin")
 
 
 @dataclass(frozen=True, slots=True)

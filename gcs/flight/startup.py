@@ -84,7 +84,8 @@ class VehiclePreflight:
         problems = await self._check_vehicle(params)
         state = vehicle.state
         report = PreflightReport(link_ok=state.heartbeats > 0, params=params, gripper_state=int(state.gripper.state)
-                                 if math.isfinite(state.gripper.t_s) else -1, camera_ok=camera_ok)
+                                 if math.isfinite(state.gripper.t_s) else -1, camera_ok=camera_ok,
+                                 gripper=vehicle.tracker.gripper_watch.describe())
         return PreflightOutcome(report, problems, state.t_s)
 
     async def _check_vehicle(self, params: dict[str, float]) -> list[str]:
@@ -98,7 +99,8 @@ class VehiclePreflight:
         await clock.wait_vehicle(lambda: "SYS_STATUS" in facts.types or "ESTIMATOR_STATUS" in facts.types, 2.0)
         if self.m.frame.origin != "home":  # geodetic: the autopilot's origin is needed
             await clock.wait_vehicle(lambda: vehicle.state.gps_origin is not None, 3.0)
-        problems, lines = check_vehicle(facts, params, self.profile, datalink_action_required=not self.embedded)
+        problems, lines = check_vehicle(facts, params, self.profile, datalink_action_required=not self.embedded,
+                                        obstacle_margin_m=self.m.mpc.repulsion.margin_m if self.m.obstacles else None)
         anchor = anchor_offset(self.m, await self._local_mean(), vehicle.state.gps_origin)
         if anchor.line:
             lines.append(anchor.line)

@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import argparse
+import csv
 import sys
 from pathlib import Path
 
@@ -173,12 +174,42 @@ def draw_all(log_dir: Path) -> list[Path]:
     return files
 
 
+# the columns the four figures draw; a signals.csv without them is not an aerograsp flight log
+_PLOTTED = ("t_s", "phase", "x_m", "y_m", "z_m", "yaw_rad", "ref_x_m", "ref_y_m", "ref_z_m", "f_m_n", "f_ref_n",
+            "beta", "zeta")
+
+
+def log_problem(log_dir: Path) -> str | None:
+    """Why `log_dir` cannot be plotted (missing, empty, foreign, no samples), or None when it can."""
+    if not log_dir.is_dir():
+        return f"{log_dir}: no such directory"
+    sig_path = log_dir / "signals.csv"
+    if not sig_path.is_file():
+        found = "it is empty" if not any(log_dir.iterdir()) else "it has no signals.csv"
+        return f"{log_dir}: not a flight log ({found}; `aerograsp run --log-dir DIR` writes one)"
+    with sig_path.open(encoding="utf-8", errors="replace", newline="") as fh:
+        header = next(csv.reader(fh), [])
+        has_row = any(line.strip() for line in fh)
+    missing = [c for c in _PLOTTED if c not in header]
+    if missing:
+        return f"{sig_path}: not an aerograsp signal table (no column {', '.join(missing)})"
+    if not has_row:
+        return f"{sig_path}: no samples (the flight ended before the first planner tick)"
+    return None
+
+
 def main(args: argparse.Namespace) -> int:
-    """`aerograsp plot LOG_DIR`: 0 when drawn, 2 when LOG_DIR is not a flight log."""
-    try:
-        files = draw_all(Path(args.log_dir))
-    except FileNotFoundError as exc:
-        print(f"aerograsp plot: {exc}", file=sys.stderr)
+    """`aerograsp plot LOG_DIR`: 0 when drawn; 2 when LOG_DIR is missing, empty, foreign or unreadable."""
+    log_dir = Path(args.log_dir)
+    problem = log_problem(log_dir)
+    files: list[Path] = []
+    if problem is None:
+        try:
+            files = draw_all(log_dir)
+        except ValueError as exc:  # a damaged table, or a mission copy that no longer loads (MissionFileError)
+            problem = f"{log_dir}: cannot read the log ({exc})"
+    if problem is not None:
+        print(f"aerograsp plot: {problem}", file=sys.stderr)
         return ExitCode.BAD_INPUT
     for f in files:
         print(f)

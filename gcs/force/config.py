@@ -14,10 +14,11 @@ __all__ = ["ForceControlConfig", "ThrustMapConfig"]
 class ThrustMapConfig(BaseModel):
     """u_T [N] -> the autopilot's normalised thrust (SET_ATTITUDE_TARGET) for a level vehicle.
 
-    Thrust is taken as linear in the normalised command: hover_thrust (`gcs.autopilot.ParamKey.HOVER_THRUST`,
-    PX4 MPC_THR_HOVER) of the
-    empty vehicle of ``empty_mass_kg`` gives m g0; with ``max_thrust_n`` set, u_T / max_thrust_n is
-    used instead (both describe the propulsion, not the payload).
+    The delivered thrust is F_max x `gcs.force.thrust_model.ThrustCurve(thr_mdl_fac, rotor_curve_factor)`
+    of the command (linear when the rotors' curve is what PX4's THR_MDL_FAC says). F_max is
+    ``max_thrust_n`` when known (thrust stand, or the two-hover fit), else the hover point: the hover
+    thrust (measured in flight, or `gcs.autopilot.ParamKey.HOVER_THRUST`, PX4 MPC_THR_HOVER) of the
+    vehicle of ``empty_mass_kg`` gives m g0 (both describe the propulsion, not the payload).
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -25,6 +26,9 @@ class ThrustMapConfig(BaseModel):
     empty_mass_kg: float = Field(1.84, gt=0, description="vehicle mass without payload [kg], default 1.84")
     hover_thrust: float = Field(0.5, gt=0, lt=1, description="normalised hover thrust of the empty vehicle [-], default 0.5")
     max_thrust_n: float | None = Field(None, gt=0, description="total thrust at command 1.0 [N]; default None (use hover_thrust)")
+    thr_mdl_fac: float = Field(0.0, ge=0, le=1, description="PX4 THR_MDL_FAC read from the vehicle [-], default 0 (PX4's)")
+    rotor_curve_factor: float | None = Field(None, ge=0, le=1, description="the rotors' true curve k [-] (thrust stand); "
+                                             "default None: THR_MDL_FAC is right (thrust linear in the command)")
     min_thrust: float = Field(0.05, ge=0, lt=1, description="lowest normalised command sent [-], default 0.05")
     max_thrust: float = Field(0.95, gt=0, le=1, description="highest normalised command sent [-], default 0.95")
 

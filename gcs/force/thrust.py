@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 from aerocommon.constants import STANDARD_GRAVITY_M_S2
 from gcs.force.config import ThrustMapConfig
+from gcs.force.thrust_model import ThrustCurve
 
 __all__ = ["MassFeedForward", "NormalisedThrust", "ThrustMapping"]
 
@@ -18,41 +19,50 @@ class NormalisedThrust:
 
 
 class ThrustMapping:
-    """Linear map u_T [N] <-> normalised thrust for a level vehicle (hover-thrust model).
+    """Map u_T [N] <-> normalised thrust for a level vehicle over the thrust curve (`ThrustCurve`).
 
-    The hover thrust is the autopilot's `ParamKey.HOVER_THRUST` (PX4: MPC_THR_HOVER), read at preflight.
-
-    Newtons per unit command: max_thrust_n if configured, else m_empty g0 / hover_thrust. The scale
-    describes the propulsion, so it does not change with the payload (the payload enters u_T).
+    F_max: max_thrust_n if configured, else m_empty g0 / curve(hover_thrust). It describes the
+    propulsion, so it does not change with the payload (the payload enters u_T). With PX4's
+    THR_MDL_FAC right (the default) the map is linear: `newton_per_unit` N per unit command.
     """
 
     def __init__(self, config: ThrustMapConfig | None = None, g0_m_s2: float = STANDARD_GRAVITY_M_S2) -> None:
         self.config = config if config is not None else ThrustMapConfig()
         c = self.config
+        self.curve = ThrustCurve(c.thr_mdl_fac, c.rotor_curve_factor)
         self.newton_per_unit = (c.max_thrust_n if c.max_thrust_n is not None
-                                else c.empty_mass_kg * g0_m_s2 / c.hover_thrust)
+                                else c.empty_mass_kg * g0_m_s2 / self.curve.fraction(c.hover_thrust))
 
     @property
     def thrust_min_n(self) -> float:
-        return self.config.min_thrust * self.newton_per_unit
+        return self.to_newton(self.config.min_thrust)
 
     @property
     def thrust_max_n(self) -> float:
-        return self.config.max_thrust * self.newton_per_unit
+        return self.to_newton(self.config.max_thrust)
 
     def normalise(self, thrust_n: float) -> NormalisedThrust:
         if not math.isfinite(thrust_n):
             msg = f"ThrustMapping.normalise: thrust_n must be finite (got {thrust_n!r})"
             raise ValueError(msg)
-        u = thrust_n / self.newton_per_unit
+        u = self.curve.setpoint(thrust_n / self.newton_per_unit) if thrust_n > 0.0 else 0.0
         if u > self.config.max_thrust:
             return NormalisedThrust(self.config.max_thrust, +1)
         if u < self.config.min_thrust:
             return NormalisedThrust(self.config.min_thrust, -1)
         return NormalisedThrust(u, 0)
 
+    def reanchor(self, thrust: float, weight_n: float) -> None:
+        """A hover measured in flight: `thrust` (normalised) held `weight_n` (what the feed-forward will ask
+        for it), so F_max = weight / curve(thrust); the saved hover-thrust parameter is no longer used."""
+        frac = self.curve.fraction(thrust)
+        if not (math.isfinite(weight_n) and weight_n > 0.0 and frac > 1e-3):
+            msg = f"ThrustMapping.reanchor: need weight > 0 and a thrust that lifts (got {weight_n!r}, {thrust!r})"
+            raise ValueError(msg)
+        self.newton_per_unit = weight_n / frac
+
     def to_newton(self, thrust: float) -> float:
-        return thrust * self.newton_per_unit
+        return self.curve.fraction(thrust) * self.newton_per_unit
 
 
 class MassFeedForward:

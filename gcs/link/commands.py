@@ -1,7 +1,8 @@
 """COMMAND_LONG with COMMAND_ACK, time-out, retries and IN_PROGRESS, as MAVSDK does.
 
 Each attempt sends the COMMAND_LONG (``confirmation`` = attempt number, 0 first) and
-waits ``timeout_s`` for a COMMAND_ACK for that command from the target. An
+waits ``timeout_s`` for a COMMAND_ACK for that command from the target, addressed to our system
+and component (PX4 fills both with the sender's ids; an ack with 0 there is taken as ours). An
 ``IN_PROGRESS`` ack stops the re-sending and waits up to ``in_progress_timeout_s`` for
 the final ack (each further IN_PROGRESS restarts that wait). ACCEPTED returns the ack;
 any other result raises :class:`CommandRejected` with the MAV_RESULT name; no ack after
@@ -57,12 +58,14 @@ async def send_command_long(
         msg = f"COMMAND_LONG takes at most 7 params (got {len(params)})"
         raise ValueError(msg)
     p = [float(v) for v in params] + [NAN] * (7 - len(params))
-    own_system = conn.codec.system_id
+    own_system, own_component = conn.codec.system_id, conn.codec.component_id
 
     def is_ack(m: CommandAck) -> bool:
+        # Addressed to us by system *and* component: another GCS with our system id (QGroundControl
+        # beside us, or a second aerograsp) gets its own acks. 0 = not filled (a MAVLink 1 ack).
         return (m.command == command and m.get_srcSystem() == target_system
                 and (target_component == 0 or m.get_srcComponent() == target_component)
-                and m.target_system in (0, own_system))
+                and m.target_system in (0, own_system) and m.target_component in (0, own_component))
 
     # One queue for the whole exchange: acks that arrive back to back (IN_PROGRESS then
     # ACCEPTED in one read) are all kept, which one-shot waiters could miss.

@@ -12,7 +12,7 @@ synchronously in the reader task (or in the transport's IO callback, see ``_read
 What we send goes through the :class:`~gcs.link.outbox.Outbox` (encode, write or hold, log).
 
 One timer task sends our HEARTBEAT (1 Hz by default, as a GCS: MAV_TYPE_GCS,
-MAV_AUTOPILOT_INVALID, system 255 / component 190) and drives the sans-IO
+MAV_AUTOPILOT_INVALID, system 245 / component 190: gcs.link.identity) and drives the sans-IO
 :class:`~gcs.link.heartbeat.HeartbeatMonitor` that turns the peer's heartbeats into
 ``PeerConnected`` / ``LinkLost`` / ``LinkRecovered`` events.
 
@@ -34,11 +34,13 @@ from typing import Unpack
 
 from aerocommon.transport.transport import Transport
 from aerocommon.transport.transports import open_transport
+from aerocommon.transport.udp import UdpTransport
 from aerocommon.transport.url import LinkUrl
 from gcs.link.dispatch import Dispatcher, Listener, Predicate
 from gcs.link.errors import LinkClosed, LinkTimeout
 from gcs.link.events import LinkEvent
 from gcs.link.heartbeat import HeartbeatMonitor, HeartbeatSchedule
+from gcs.link.identity import GROUND_STATION
 from gcs.link.outbox import Outbox
 from gcs.link.sequence import SequenceGaps
 from gcs.link.signing_options import SigningOptions
@@ -75,7 +77,7 @@ class MavConnection:
 
     Args:
         transport: an open transport (see :func:`gcs.link.open_transport`).
-        system_id, component_id: our ids (GCS 255/190; an onboard computer uses 191).
+        system_id, component_id: our ids (default 245/190, not QGroundControl's 255/190; gcs.link.identity).
         signing_key: 32-byte MAVLink 2 signing key: sign what we send, verify what we get.
         require_signed: drop unsigned incoming frames (needs ``signing_key``).
         signing_link_id: link id in our signatures.
@@ -97,8 +99,8 @@ class MavConnection:
         self,
         transport: Transport,
         *,
-        system_id: int = 255,
-        component_id: int = 190,
+        system_id: int = GROUND_STATION.system_id,
+        component_id: int = GROUND_STATION.component_id,
         signing_key: bytes | None = None,
         require_signed: bool = False,
         signing_link_id: int = 0,
@@ -118,6 +120,8 @@ class MavConnection:
                               require_signed=require_signed, link_id=signing_link_id,
                               signing_clock=signing_clock)
         self.mav = self.codec.mav  # message builders: conn.mav.heartbeat_encode(...)
+        # a datagram holds whole frames: a frame cut short is dropped at once, not completed by the next one
+        self._whole_frames = isinstance(transport, UdpTransport)
         self.tlog = TlogWriter(tlog) if isinstance(tlog, (str, Path)) else tlog
         self._own_tlog = isinstance(tlog, (str, Path))
         self._mav_type = mav_type
@@ -129,7 +133,7 @@ class MavConnection:
         self.peer_component_id = peer_component_id
         self._clock = clock
         self._timebase: SteppedTimebase | None = None
-        self._out = Outbox(self.codec, transport, self.tlog)
+        self._out = self.outbox = Outbox(self.codec, transport, self.tlog)
         self.sequence = SequenceGaps()  # frames lost on the way, per sender (sequence-number gaps)
         self._rx = Dispatcher()
         self._wake = asyncio.Event()
@@ -223,10 +227,9 @@ class MavConnection:
 
     # -- sending ------------------------------------------------------------------------
     def send(self, msg: MAVLinkMessage) -> bytes:
-        """Encode (seq, signature) and send ``msg``; return the frame. Never blocks.
+        """Encode (seq, signature) and send ``msg``; return the frame. Never blocks. Raises LinkClosed once closed.
 
-        Raises:
-            LinkClosed: the connection is closed.
+        ``outbox.observers`` (callables of the message) see every message sent (the event log, the takeover watch).
         """
         if self._closed:
             msg_text = f"cannot send {msg.get_type()}: connection closed"
@@ -326,7 +329,7 @@ class MavConnection:
     # -- internals ----------------------------------------------------------------------
     def feed(self, data: bytes) -> list[MAVLinkMessage]:
         """Decode ``data`` and dispatch the messages, as the reader does (for tests/replay)."""
-        msgs = self.codec.feed(data)
+        msgs = self.codec.feed(data, whole_frames=self._whole_frames)
         stamp = time.time()
         tlog = self.tlog
         if tlog is not None and msgs:  # logged before any is handled (a handler may fail), flushed once
@@ -356,8 +359,9 @@ class MavConnection:
         if self.peer_system_id is not None:
             if src != self.peer_system_id:
                 return False
-        elif src == self.codec.system_id:
-            return False
+        elif src == self.codec.system_id and (msg.get_srcComponent() == self.codec.component_id
+                                               or getattr(msg, "autopilot", None) == dialect.MAV_AUTOPILOT_INVALID):
+            return False  # ourselves; onboard (the vehicle's system) only its autopilot is the peer
         return self.peer_component_id is None or msg.get_srcComponent() == self.peer_component_id
 
     def _dispatch(self, msg: MAVLinkMessage) -> None:

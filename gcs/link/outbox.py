@@ -8,6 +8,8 @@ commands and time grant) go out together on `release`, packed into writes of who
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from aerocommon.transport.packing import pack_frames
 from aerocommon.transport.transport import Transport
 from gcs.link.tlog import TlogWriter
@@ -24,6 +26,7 @@ class Outbox:
         self.transport = transport
         self.tlog = tlog
         self._held: list[bytes] | None = None  # frames kept since hold()
+        self.observers: list[Callable[[MAVLinkMessage], object]] = []  # see each message sent (must not raise)
 
     @property
     def holding(self) -> bool:
@@ -38,6 +41,8 @@ class Outbox:
             self.transport.send(frame)
         if self.tlog is not None:
             self.tlog.write(frame)
+        for observe in self.observers:
+            observe(msg)
         return frame
 
     def hold(self) -> None:

@@ -4,9 +4,13 @@ The GCS (on the companion computer) sends TIMESYNC(tc1=0, ts1=its clock [ns]); P
 simulator, `hil_sim.px4.timesync`) answers TIMESYNC(tc1=its clock [ns], ts1 echoed). Each answer gives one
 sample: the vehicle read `tc1` somewhere inside the round trip [ts1, t_recv] of the companion's clock,
 so `tc1` at the midpoint is off by at most half the round-trip time (RTT). `TimesyncEstimator`
-(sans-IO) fits vehicle = companion * (1 + drift) + offset over a window of samples, weighting each
-by 1/RTT^2 and dropping round trips longer than `max_rtt_s`; its `error_bound_s` is half the best
-RTT in the window plus the largest residual of the fit (the vehicle-time error of a mapped stamp).
+(sans-IO) fits vehicle = companion * (1 + drift) + offset over a window of samples. A slow link (a
+radio, 120 ms each way) gives only long round trips: they are kept, not dropped, each with its bound
+(RTT / 2); as NTP's clock filter does, the fit uses the samples whose RTT is near the window's
+smallest (a queued or retried message has a longer one), weighted by 1/RTT^2. Only round trips
+longer than `max_rtt_s` (seconds: a stale answer) are dropped. `error_bound_s` is half the smallest
+RTT plus the largest residual of the fit (the vehicle-time error of a mapped stamp); whether that
+is good enough is the user's decision (`gcs.flight.camera` compares it with the mission's limit).
 
 `TimesyncClient` is the asyncio side: it sends requests over a `MavConnection` (every `period_s` of
 wall time in real time, or from `poll()` on vehicle time in lockstep, where answers are also taken
@@ -54,15 +58,24 @@ class TimesyncEstimator:
 
     Args:
         window: samples the fit uses (the newest).
-        max_rtt_s: round trips longer than this are dropped (a queued or retried message).
+        max_rtt_s: round trips longer than this are dropped (a stale answer, useless even as a bound).
         min_samples: samples needed before `ready`.
+        near_min_rtt: the fit keeps samples with RTT <= near_min_rtt x the window's smallest RTT
+            (+ 2 ms for clock granularity): the min-RTT filter.
     """
 
-    def __init__(self, window: int = 64, max_rtt_s: float = 0.1, min_samples: int = 4) -> None:
+    def __init__(self, window: int = 64, max_rtt_s: float = 2.0, min_samples: int = 4,
+                 near_min_rtt: float = 1.5) -> None:
         if window < 2 or min_samples < 2 or min_samples > window:
             msg = f"timesync: need 2 <= min_samples <= window (got {min_samples}, {window})"
             raise ValueError(msg)
+        if not near_min_rtt >= 1.0:
+            msg = f"timesync: near_min_rtt must be >= 1 (got {near_min_rtt})"
+            raise ValueError(msg)
         self.max_rtt_s = max_rtt_s
+        self.near_min_rtt = near_min_rtt
+        self.rtt_min_s = math.inf  # smallest round trip in the window [s]
+        self.used = 0  # samples the last fit kept (the rest: RTT far above the smallest)
         self.min_samples = min_samples
         self._samples: deque[TimesyncSample] = deque(maxlen=window)
         self._local0_ns: int | None = None
@@ -87,7 +100,10 @@ class TimesyncEstimator:
         return True
 
     def _fit(self) -> None:
-        s = self._samples
+        self.rtt_min_s = min(a.rtt_s for a in self._samples)
+        cut_s = self.near_min_rtt * self.rtt_min_s + 0.002
+        s = [a for a in self._samples if a.rtt_s <= cut_s]
+        self.used = len(s)
         x = np.array([a.local_s for a in s])
         y = np.array([a.offset_s for a in s])
         w = 1.0 / np.maximum(np.array([a.rtt_s for a in s]), 1e-6) ** 2
@@ -99,7 +115,7 @@ class TimesyncEstimator:
         else:
             self.drift, self.offset_s = 0.0, float(np.average(y, weights=w))
         residual = np.abs(y - (self.offset_s + self.drift * x))
-        self.error_bound_s = 0.5 * min(a.rtt_s for a in s) + float(residual.max())
+        self.error_bound_s = 0.5 * self.rtt_min_s + float(residual.max())
 
     # -- outputs --------------------------------------------------------------------------------
     @property
@@ -130,7 +146,8 @@ class TimesyncEstimator:
     def summary(self) -> dict[str, float | int]:
         """Figures for the flight summary."""
         return {"offset_s": self.offset_s, "drift_ppm": self.drift * 1e6, "error_bound_s": self.error_bound_s,
-                "samples": len(self._samples), "rejected": self.rejected}
+                "rtt_min_s": self.rtt_min_s, "samples": len(self._samples), "used": self.used,
+                "rejected": self.rejected}
 
 
 class TimesyncClient:

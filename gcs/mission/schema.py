@@ -162,6 +162,8 @@ class Timeouts(_Model):
     approach_s: Pos = Field(180.0, description="Take-off to contact [s]; 180.")
     target_lost_s: Pos = Field(8.0, description="No detection after a lock, while approaching [s]; 8.")
     search_s: Pos = Field(20.0, description="Hover at the estimate without any detection [s]; 20.")
+    search_budget_s: float = Field(60.0, ge=0.0, description="Then search the disc the uncertainty and the "
+                                   "estimate's error leave open for at most this long [s]; 0: abort at once; 60.")
     contact_s: Pos = Field(30.0, description="Contact to CLOSE, and CLOSE to jammed (each) [s]; 30.")
     transit_s: Pos = Field(180.0, description="Lift to release and release to home [s]; 180.")
     land_s: Pos = Field(40.0, description="Land command to disarm [s]; 40.")
@@ -181,6 +183,11 @@ class Vehicle(_Model):
     offboard_loss_timeout_s: Pos = Field(1.0, description="Required COM_OF_LOSS_T upper bound [s]; 1.0.")
     control_rate_hz: Pos = Field(100.0, description="Planner/setpoint tick in vehicle time [Hz]; 100 (paper).")
     mpc_rate_hz: Pos = Field(20.0, description="MPC re-solve rate [Hz]; 20 (u held in between).")
+    max_thrust_n: Pos | None = Field(None, description="Total thrust at full command [N] from a thrust stand; "
+                                     "default none: fitted in flight from the empty and loaded hover.")
+    rotor_curve_factor: float | None = Field(None, ge=0.0, le=1.0, description="The rotors' true thrust curve k "
+                                             "(thrust ~ (1-k) u + k u^2, thrust stand); default none: THR_MDL_FAC "
+                                             "is right.")
     autopilot: str = Field("px4", description="Autopilot family (`gcs.autopilot.PROFILES`: its modes, parameter "
                            "names, failsafe codes); `run --autopilot` overrides it; px4.")
 

@@ -5,7 +5,8 @@ Cache directory: env ``AEROGRASP_CACHE_DIR`` (default ``~/.cache/aerograsp``), s
 cost function, so any change to the formulation (weights, model, camera, code) lands in a new
 folder and is rebuilt; an unchanged one loads its shared object in well under a second.
 A file lock serialises concurrent builds of the same problem (tests, benchmark, CLI).
-alpaqa drives CMake + Ninja (the PyPI ``cmake`` and ``ninja`` packages) and the system C compiler.
+alpaqa drives CMake + Ninja (the PyPI ``cmake`` and ``ninja`` packages) and the system C compiler;
+a failed build without one is `gcs.mpc.toolchain.CompilerMissingError`, naming what to install.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .ocp import Ocp
+from .toolchain import MpcBuildError, find_c_compiler, require_c_compiler
 
 __all__ = ["CompiledProblem", "MpcBuildError", "cache_dir", "load_or_compile"]
 
@@ -44,10 +46,6 @@ class CompiledProblem(Protocol):
     def variable_bounds(self) -> VariableBounds: ...
 
     def eval_objective(self, x: NDArray[np.float64]) -> float: ...
-
-
-class MpcBuildError(RuntimeError):
-    """The OCP could not be generated, compiled or loaded."""
 
 
 def cache_dir() -> Path:
@@ -114,6 +112,8 @@ def load_or_compile(ocp: Ocp) -> CompiledProblem:
                 )
                 problem: CompiledProblem = alpaqa.load_casadi_problem(str(so))
     except Exception as exc:  # foreign errors (CMake, compiler, loader) become ours, once
+        if find_c_compiler() is None:  # the usual cause on a fresh machine: say what to install
+            require_c_compiler()
         msg = f"MPC build: compiling {ocp.name} failed ({exc}); see {log_path}"
         raise MpcBuildError(msg) from exc
     problem.variable_bounds.lower = ocp.lower

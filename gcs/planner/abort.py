@@ -16,6 +16,7 @@ __all__ = ["ABORT_KINDS", "AbortKind"]
 class AbortKind(StrEnum):
     PILOT_TAKEOVER = "pilot_takeover"          # the pilot switched to a mode the GCS did not command
     AUTOPILOT_FAILSAFE = "autopilot_failsafe"  # the autopilot's own failsafe took the vehicle
+    GROUND_STATION_TAKEOVER = "ground_station_takeover"  # another GCS commanded a mode (docs/operating.md: evidence)
     LINK_LOST = "link_lost"                    # the vehicle fell silent for longer than the link time-out
     INTERNAL_ERROR = "internal_error"          # ours: an exception, bad telemetry, a dead task
     PAYLOAD_ABSENT = "payload_absent"          # the camera never saw the payload
@@ -26,6 +27,7 @@ class AbortKind(StrEnum):
     TIMEOUT = "timeout"                        # a phase ran out of time
     OPERATOR = "operator"                      # the operator pressed ABORT/LAND (live view, Ctrl-C)
     PREFLIGHT = "preflight"                    # preflight refused to fly
+    GRIPPER_LOST = "gripper_lost"              # the gripper component fell silent in flight (its own watch)
 
 
 ABORT_KINDS: tuple[str, ...] = tuple(k.value for k in AbortKind)

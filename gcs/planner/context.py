@@ -18,6 +18,7 @@ from typing import Protocol
 
 from gcs.force import ForceController, ThrustMapConfig
 from gcs.force.tare import LoadCellTare
+from gcs.force.thrust_probe import ThrustProbe
 from gcs.mission.geometry import ClearanceMeter
 from gcs.mission.schema import Mission
 from gcs.perception import PerceptionPipeline
@@ -92,11 +93,19 @@ class Controllers:
         self.load_cell = LoadCellTare(m.control.tare_hover_s, m.control.max_plausible_force_n,
                                       m.force.contact_threshold_n, m.force.force_filter_tau_s)
         self._last_force_t = -math.inf  # vehicle time of the last load-cell sample consumed
+        self.thrust_probe: ThrustProbe | None = None  # the thrust measured in flight (issue 25)
+        self.thrust_notes: list[str] = []  # what the thrust side said (missing parameters, the fit)
 
-    def start_force(self, hover_thrust: float) -> None:
-        """Build the force controller on the autopilot's hover thrust (at preflight)."""
-        self.force = ForceController(self.force_cfg, ThrustMapConfig(empty_mass_kg=self.empty_mass_kg,
-                                                                     hover_thrust=hover_thrust))
+    def start_force(self, hover_thrust: float, probe: ThrustProbe | None = None, notes: list[str] | None = None,
+                    max_thrust_n: float | None = None) -> None:
+        """Build the force controller on the autopilot's hover thrust (at preflight), over the thrust curve
+        the vehicle reported (`probe`: THR_MDL_FAC; issue 25), and keep the probe for the capacity check."""
+        self.thrust_probe, self.thrust_notes = probe, list(notes or [])
+        curve = probe.curve if probe is not None else None
+        self.force = ForceController(self.force_cfg, ThrustMapConfig(
+            empty_mass_kg=self.empty_mass_kg, hover_thrust=hover_thrust, max_thrust_n=max_thrust_n,
+            thr_mdl_fac=curve.thr_mdl_fac if curve is not None else 0.0,
+            rotor_curve_factor=curve.rotor_curve_factor if curve is not None else None))
 
     @property
     def fc(self) -> ForceController:

@@ -22,8 +22,8 @@ __all__ = [
     "Event", "PreflightPassed", "PreflightFailed", "TakeoffReached", "TargetLocked", "TargetLost",
     "FunnelEntered", "FunnelLeft", "ContactDetected", "ForceSteady", "Jammed", "GraspConfirmed",
     "GraspRetry", "GraspFailed", "AtDropoff", "Released", "AtHome", "Landed", "LinkLost",
-    "CommandRejected", "FailsafeEngaged", "PilotTakeover", "InternalError", "PhaseTimeout", "OperatorAbort",
-    "LimitExceeded",
+    "CommandRejected", "FailsafeEngaged", "PilotTakeover", "GroundStationTakeover", "InternalError", "PhaseTimeout",
+    "OperatorAbort", "LimitExceeded",
     # commands
     "Command", "Arm", "Disarm", "SetMode", "VelocitySetpoint", "AttitudeThrustSetpoint", "GripperClose",
     "GripperOpen", "GripperTare", "Land", "Hold",
@@ -161,6 +161,7 @@ class FailsafeEngaged(Event):
     """The autopilot left the commanded mode on its own (offboard loss, battery, ...)."""
 
     mode: str  # the FlightMode it went to, or "DISARMED"
+    evidence: str = ""  # what the wire showed (gcs.planner.attribution), e.g. the link gap before the change
 
 
 @dataclass(frozen=True, slots=True)
@@ -168,6 +169,15 @@ class PilotTakeover(Event):
     """The pilot switched the autopilot to a mode of theirs (RC takeover): the GCS yields at once."""
 
     mode: str  # the FlightMode the pilot selected
+    evidence: str = ""  # what the wire showed: RC channels moving, the autopilot's words, or the mode alone
+
+
+@dataclass(frozen=True, slots=True)
+class GroundStationTakeover(Event):
+    """Another ground station (QGroundControl, a second GCS) changed the mode: the GCS yields at once."""
+
+    mode: str
+    evidence: str  # the foreign command or the vehicle's ack to it
 
 
 @dataclass(frozen=True, slots=True)

@@ -56,7 +56,7 @@ P = Phase
 _AIRBORNE = (P.TAKEOFF, P.APPROACH, P.DESCEND, P.CONTACT, P.CLOSE, P.LIFT, P.TRANSIT, P.RELEASE,
              P.RETURN, P.LAND)
 _ABORTS_TO_LAND = (ev.CommandRejected, ev.InternalError, ev.PhaseTimeout, ev.OperatorAbort, ev.LimitExceeded)
-_YIELDS = (ev.LinkLost, ev.PilotTakeover, ev.FailsafeEngaged)  # someone else flies: end our control at once
+_YIELDS = (ev.LinkLost, ev.PilotTakeover, ev.GroundStationTakeover, ev.FailsafeEngaged)  # someone else flies: end our control at once
 
 TRANSITIONS: dict[tuple[Phase, type[ev.Event]], Phase] = {
     # Rule 2: the nominal chain
@@ -68,6 +68,7 @@ TRANSITIONS: dict[tuple[Phase, type[ev.Event]], Phase] = {
     (P.PREFLIGHT, ev.InternalError): P.ABORTED,
     (P.PREFLIGHT, ev.PilotTakeover): P.ABORTED,
     (P.PREFLIGHT, ev.FailsafeEngaged): P.ABORTED,
+    (P.PREFLIGHT, ev.GroundStationTakeover): P.ABORTED,
     (P.TAKEOFF, ev.TakeoffReached): P.APPROACH,
     (P.APPROACH, ev.TargetLocked): P.APPROACH,
     (P.APPROACH, ev.FunnelEntered): P.DESCEND,
@@ -98,7 +99,8 @@ TRANSITIONS: dict[tuple[Phase, type[ev.Event]], Phase] = {
 }
 
 _REASON_EVENTS = (ev.PreflightFailed, ev.LinkLost, ev.CommandRejected, ev.FailsafeEngaged, ev.PhaseTimeout,
-                  ev.OperatorAbort, ev.TargetLost, ev.GraspFailed, ev.PilotTakeover, ev.InternalError, ev.LimitExceeded)
+                  ev.OperatorAbort, ev.TargetLost, ev.GraspFailed, ev.PilotTakeover, ev.GroundStationTakeover,
+                  ev.InternalError, ev.LimitExceeded)
 
 
 def abort_kind(event: ev.Event) -> AbortKind:
@@ -111,6 +113,8 @@ def abort_kind(event: ev.Event) -> AbortKind:
             return AbortKind.LINK_LOST
         case ev.PilotTakeover():
             return AbortKind.PILOT_TAKEOVER
+        case ev.GroundStationTakeover():
+            return AbortKind.GROUND_STATION_TAKEOVER
         case ev.FailsafeEngaged() | ev.CommandRejected():  # the autopilot took or refused control
             return AbortKind.AUTOPILOT_FAILSAFE
         case ev.PhaseTimeout():
@@ -133,10 +137,12 @@ def abort_reason(event: ev.Event) -> str:
             return f"link lost: nothing from the vehicle for {s:.1f} s"
         case ev.CommandRejected(command=c, result=r):
             return f"command rejected: {c} ({r})"
-        case ev.FailsafeEngaged(mode=m):
-            return f"autopilot failsafe: left external control for {m}"
-        case ev.PilotTakeover(mode=m):
-            return f"pilot takeover: the pilot switched to {m}; the GCS stopped commanding"
+        case ev.FailsafeEngaged(mode=m, evidence=e):
+            return f"autopilot failsafe: {e}" if e else f"autopilot failsafe: left external control for {m}"
+        case ev.PilotTakeover(mode=m, evidence=e):
+            return f"pilot takeover: {e or f'the pilot switched to {m}'}; the GCS stopped commanding"
+        case ev.GroundStationTakeover(evidence=e):
+            return f"ground station takeover: {e}; the GCS stopped commanding"
         case ev.InternalError(reason=r):
             return f"internal error: {r}"
         case ev.PhaseTimeout(phase=p, limit_s=lim):

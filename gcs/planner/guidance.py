@@ -24,6 +24,7 @@ radius) and the mission aborts at once instead of hovering beside the obstacle.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
@@ -35,6 +36,7 @@ from gcs.mpc import Ellipse, TrajectoryMpc, distance_to_ellipse
 from gcs.perception import PerceptionPipeline
 from gcs.planner import events as ev
 from gcs.planner.observation import Observation
+from gcs.planner.search import Search
 from gcs.planner.stats import RunStats
 from gcs.planner.tick import MpcPrediction
 
@@ -79,6 +81,12 @@ class Guidance:
         self._prediction: MpcPrediction | None = None  # a solve's predicted states not taken yet
         self._next_solve_t = -math.inf
         self._u = np.zeros(4)
+        # link round trip (TIMESYNC) the MPC predicts its start state over: a slow radio's 0.25 s
+        # loop delay makes the funnel entry limit-cycle otherwise (issue 25, docs/deviations.md)
+        self.loop_delay_s = 0.0
+        self.estimate_accuracy_m = 0.0  # the estimator's 1-sigma horizontal accuracy at preflight (0: unknown)
+        self.search: Search | None = None  # the payload search under way (approach, final leg; issue 25)
+        self._u_hist: deque[tuple[float, tuple[float, float, float, float]]] = deque()
         self._payload_xy: tuple[float, float] | None = None  # confirmed payload the MPC is sent to, if any
         self._near_cache: tuple[tuple[float, float], list[Ellipse]] | None = None
 
@@ -195,6 +203,29 @@ class Guidance:
             self.yaw_ref = bearing - math.radians(self.m.camera.mount_yaw_deg)
         return self.yaw_ref
 
+    def _predicted(self, t_s: float, x0: list[float]) -> list[float]:
+        """Smith predictor: the start state one loop delay h ahead, on eq. (7) driven by the commands
+        already on their way (issued in [t - h, t), each acting h after it was sent), never the new one."""
+        h = self.loop_delay_s
+        model = self.mpc.config.model
+        hist = self._u_hist
+        while len(hist) > 1 and hist[1][0] <= t_s - h:
+            hist.popleft()
+        x = list(x0)
+        n = max(1, round(h / 0.02))
+        dt = h / n
+        for j in range(n):
+            t_sent = t_s - h + j * dt
+            u = next((c for t_c, c in reversed(hist) if t_c <= t_sent + 1e-9), (0.0, 0.0, 0.0, 0.0))
+            for i in range(4):
+                x[4 + i] += (1.0 - math.exp(-dt / model.tau_s[i])) * (model.k[i] * u[i] - x[4 + i])
+            c, s = math.cos(x[3]), math.sin(x[3])
+            x[0] += (c * x[4] - s * x[5]) * dt
+            x[1] += (s * x[4] + c * x[5]) * dt
+            x[2] += x[6] * dt
+            x[3] += x[7] * dt
+        return x
+
     def velocity(self, obs: Observation, goal: Vec3, p_vis: Vec3, c_lock: float, z_safe: float, yaw_ref: float,
                  stats: RunStats) -> ev.VelocitySetpoint:
         """Re-solve (8) at the MPC rate; hold u in between. u is in the yaw frame -> world ENU."""
@@ -203,10 +234,14 @@ class Guidance:
         if obs.t_s >= self._next_solve_t:
             self._next_solve_t = obs.t_s + 1.0 / self.m.vehicle.mpc_rate_hz - 1e-9
             x0 = [*obs.position_m, obs.yaw_rad, c * vx + s * vy, -s * vx + c * vy, vz, obs.yaw_rate_rad_s]
+            if self.loop_delay_s > 0.0:
+                x0 = self._predicted(obs.t_s, x0)
             params = self.mpc.params_for_goal(x0, goal, yaw_ref, p_vis, c_lock, z_safe, self.mpc_obstacles())
             res = self.mpc.solve(x0, params, obs.t_s)
             self._prediction = MpcPrediction(res.t_s, res.X)
             self._u = np.asarray(res.u, dtype=float) if res.ok else np.zeros(4)
+            self._u_hist.append((obs.t_s, (float(self._u[0]), float(self._u[1]), float(self._u[2]),
+                                           float(self._u[3]))))
             stats.mpc_solve_s.append(res.solve_time_s)
             self.mpc_row = {"mpc_cost": res.cost, "mpc_solve_ms": res.solve_time_s * 1e3,
                             "mpc_iterations": res.iterations,

@@ -30,6 +30,8 @@ class Observation:
         landed: the autopilot's land detector (None when unknown).
         force_n, force_t_s: latest load-cell sample [N] (compression positive) and its vehicle time.
         beta, gripper_state, payload_attached, payload_mass_kg: UG_GRIPPER_STATUS.
+        thrust_setpoint: the autopilot's commanded collective thrust (ATTITUDE_TARGET.thrust, [0, 1]);
+            NaN when the vehicle does not stream it.
     """
 
     t_s: float
@@ -47,6 +49,7 @@ class Observation:
     gripper_state: int = -1
     payload_attached: bool = False
     payload_mass_kg: float = _NAN
+    thrust_setpoint: float = _NAN
 
 
 @dataclass(frozen=True, slots=True)
@@ -59,6 +62,7 @@ class PreflightReport:
             looks up `profile.param_name(ParamKey...)`; PX4: COM_OF_LOSS_T, MPC_THR_HOVER); a
             parameter that could not be read is absent.
         gripper_state: UG_GRIPPER_STATUS state, -1 when no status was received.
+        gripper: the gripper's description (`GripperWatch.describe()`: its component, or that none was heard).
         camera_ok: the camera stream delivered a frame (or None when the mission has no camera).
         autopilot: HEARTBEAT autopilot/type description for the log.
     """
@@ -68,3 +72,4 @@ class PreflightReport:
     gripper_state: int = -1
     camera_ok: bool | None = None
     autopilot: str = ""
+    gripper: str = "gripper"  # who the gripper is (its component), to name it in a refusal

@@ -14,11 +14,13 @@ The runner owns the objects and hands them to the phase handlers in a context
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from aerocommon.types import Vec3
 from gcs.autopilot import FlightMode
 from gcs.force import ForceCommand, PayloadWeigher
+from gcs.planner.attribution import Attribution
 
 __all__ = ["CommandPacing", "ControlMode", "DescentState", "GraspAttempt", "LandTimers", "LiftTimers", "LookPoint",
            "PhaseTimers", "ReleaseTimers", "Supervision"]
@@ -56,6 +58,8 @@ class Supervision:
     commanded_modes: set[FlightMode] = field(default_factory=set)
     group_start_t: float = 0.0  # start of the current timeout group (e.g. approach + descend)
     clearance_next_t: float = _NEVER  # next 10 Hz clearance sample
+    # who changed the mode, from the link's evidence (gcs.flight.event_log.FlightEvents); None: the mode decides
+    attribute: Callable[[str, bool], Attribution | None] | None = None
 
 
 @dataclass(slots=True)

@@ -41,6 +41,7 @@ from gcs.mpc import TrajectoryMpc
 from gcs.perception import CameraFrame, PerceptionPipeline
 from gcs.planner import events as ev
 from gcs.planner.build import mpc_config, mpc_obstacles, perception_config
+from gcs.planner.capacity import make_probe
 from gcs.planner.context import Controllers, GraspContext, Site
 from gcs.planner.fsm import MissionFsm, Phase
 from gcs.planner.guidance import Guidance
@@ -166,14 +167,17 @@ class MissionRunner:
         hover = report.params.get(hover_name)
         if hover is None or not 0.05 < hover < 0.95:
             problems.append(f"{hover_name} must be readable and in (0.05, 0.95) (got {hover})")
-        if report.gripper_state != GRIPPER_OPEN:
-            problems.append(f"gripper must report OPEN before take-off (state {report.gripper_state})")
+        if report.gripper_state < 0:  # silent at rest: refuse, naming it
+            problems.append(f"{report.gripper} is silent (no UG_GRIPPER_STATUS): take-off refused")
+        elif report.gripper_state != GRIPPER_OPEN:
+            problems.append(f"{report.gripper} must report OPEN before take-off (state {report.gripper_state})")
         if report.camera_ok is False:
             problems.append("camera stream delivered no frame")
         if problems or hover is None:
             self.fire(ev.PreflightFailed(t_s, "; ".join(problems)))
             return
-        self.controllers.start_force(float(hover))
+        probe, notes = make_probe(self.mission, self.profile, report.params)
+        self.controllers.start_force(float(hover), probe, notes, self.mission.vehicle.max_thrust_n)
         self.fire(ev.PreflightPassed(t_s))
 
     def perceive(self, frame: CameraFrame) -> PerceivedFrame:

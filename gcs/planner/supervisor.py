@@ -30,12 +30,15 @@ from dataclasses import dataclass
 from gcs.autopilot import FlightMode
 from gcs.perception import CameraFrame
 from gcs.planner import events as ev
+from gcs.planner.abort import AbortKind
 from gcs.planner.fsm import Phase
 from gcs.planner.observation import Observation
 from gcs.planner.runner import MissionRunner, StepRecord
 from gcs.planner.tick import PerceivedFrame, StreamStamps, TickInputs, TickOutput
 
-__all__ = ["InputCheck", "SafetySupervisor", "StreamLimits", "StreamStamps"]
+__all__ = ["GRIPPER_SILENT", "InputCheck", "SafetySupervisor", "StreamLimits", "StreamStamps"]
+
+GRIPPER_SILENT = "stale load cell"  # the load cell is the gripper's: its silence is `gripper_lost`
 
 log = logging.getLogger(__name__)
 
@@ -83,7 +86,7 @@ class InputCheck:
             if math.isfinite(t) and now - t > limit:
                 return f"stale {name}: newest sample {now - t:.2f} s old (limit {limit:g} s)"
         if math.isfinite(stamps.force_t_s) and now - stamps.force_t_s > lim.force_s:
-            return f"stale load cell: newest sample {now - stamps.force_t_s:.2f} s old (limit {lim.force_s:g} s)"
+            return f"{GRIPPER_SILENT}: newest sample {now - stamps.force_t_s:.2f} s old (limit {lim.force_s:g} s)"
         if self.camera and phase in _CAMERA_PHASES:
             self._camera_wanted_since = self._camera_wanted_since if self._camera_wanted_since is not None else now
             newest = stamps.camera_t_s if math.isfinite(stamps.camera_t_s) else self._camera_wanted_since
@@ -124,6 +127,10 @@ class SafetySupervisor:
         if self.fault is None:
             self.fault = reason
             log.error("safety supervisor: %s (phase %s, t=%.2f s)", reason, self.runner.phase.value, t_s)
+            if reason.startswith(GRIPPER_SILENT):  # the gripper (its own component) fell silent: its own kind
+                self.runner.handle(ev.LimitExceeded(t_s, AbortKind.GRIPPER_LOST, f"phase {self.runner.phase.value}: "
+                                                    f"no UG_GRIPPER_STATUS, {reason}"))
+                return
             self.runner.fail(t_s, reason)
 
     @property

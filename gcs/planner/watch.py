@@ -1,7 +1,9 @@
 """The runner's watch before each phase handler: yield to the pilot and the autopilot, phase-group timeouts.
 
 A mode change the planner did not command (DESIGN.md "yields to the pilot") ends our control at once:
-a pilot mode is a takeover, anything else the autopilot's failsafe. It counts from the first
+who did it is decided from the link's evidence (`Supervision.attribute`, gcs.planner.attribution: a foreign
+command, RC input, a link gap, the autopilot's words), else a pilot mode is a takeover and anything else
+the autopilot's failsafe. It counts from the first
 commanded mode or arm on (take-off included); the FSM then ends the mission without a command, so
 nothing re-arms, re-requests a mode or spams LAND. Each group of phases has one timeout
 (`mission.timeouts`); the timeout's reason names what the phase had reached (`progress_note`).
@@ -39,9 +41,7 @@ def watch(ctx: GraspContext, sv: Supervision, obs: Observation) -> None:
         previous, sv.last_mode = sv.last_mode, obs.mode
         uncommanded = obs.mode not in sv.commanded_modes and previous is not FlightMode.UNKNOWN
         if uncommanded and sv.in_control and obs.armed:
-            event: ev.Event = (ev.PilotTakeover(obs.t_s, str(obs.mode)) if obs.mode.pilot
-                               else ev.FailsafeEngaged(obs.t_s, str(obs.mode)))
-            ctx.fire(event)
+            ctx.fire(_takeover(sv, obs))
             return
     if sv.in_control and not obs.armed and sv.armed_seen and phase is P.TAKEOFF:
         ctx.fire(ev.FailsafeEngaged(obs.t_s, "DISARMED"))  # disarmed during take-off: never re-arm
@@ -55,6 +55,19 @@ def watch(ctx: GraspContext, sv: Supervision, obs: Observation) -> None:
     limit = limits.get(phase)
     if limit is not None and obs.t_s - sv.group_start_t > limit:
         ctx.fire(ev.PhaseTimeout(obs.t_s, phase.value + progress_note(ctx, obs), limit))
+
+
+def _takeover(sv: Supervision, obs: Observation) -> ev.Event:
+    """Who took the vehicle: from the wire's evidence when the IO layer gives it (gcs.planner.attribution),
+    else from the mode alone."""
+    mode = str(obs.mode)
+    a = sv.attribute(mode, obs.mode.pilot) if sv.attribute is not None else None
+    if a is None:
+        return ev.PilotTakeover(obs.t_s, mode) if obs.mode.pilot else ev.FailsafeEngaged(obs.t_s, mode)
+    if a.kind == "ground_station_takeover":
+        return ev.GroundStationTakeover(obs.t_s, mode, a.reason)
+    return ev.PilotTakeover(obs.t_s, mode, a.reason) if a.kind == "pilot_takeover" \
+        else ev.FailsafeEngaged(obs.t_s, mode, a.reason)
 
 
 def progress_note(ctx: GraspContext, obs: Observation) -> str:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from aerocommon.constants import ExitCode
-from gcs.sysid.fit import AXES, AxisFit, IdentificationError
+from gcs.sysid.fit import AXES, AxisFit, IdentificationError, table1
 
 __all__ = ["IdentifyOptions", "format_table", "identify", "main", "to_yaml_snippet"]
 
@@ -46,8 +46,18 @@ class IdentifyOptions:
 
 def format_table(fits: Sequence[AxisFit]) -> str:
     """Table-1-style text: direction, k_i, tau_i, plus dead time and residual."""
-    lines = ["direction  k_i    tau_i (s)  dead time (s)  rms residual", "-" * 56]
-    lines += [f"{f.axis:<10} {f.k:5.2f}  {f.tau_s:9.3f}  {f.dead_time_s:13.3f}  {f.rms_residual:12.4f}" for f in fits]
+    lines = ["direction  k_i    tau_i (s)  dead time (s)  rms residual  | (7) no dead time: tau_i (s)  rms"
+             "  | Table 1: tau_i (s)  rms", "-" * 110]
+    for f in fits:
+        _, tau1 = table1(f.axis)
+        lines.append(f"{f.axis:<10} {f.k:5.2f}  {f.tau_s:9.3f}  {f.dead_time_s:13.3f}  {f.rms_residual:12.4f}  | "
+                     f"{f.tau_no_dead_s:26.3f}  {f.rms_no_dead:.4f}  | {tau1:16.2f}  {f.rms_table1:.4f}")
+    worst = max(fits, key=lambda f: f.rms_table1 / max(f.rms_residual, 1e-9), default=None)
+    if worst is not None:
+        k1, tau1 = table1(worst.axis)
+        lines.append(f"Table 1 vs this vehicle: worst axis {worst.axis}: tau {tau1:.2f} s vs {worst.tau_s:.2f} s + "
+                     f"{worst.dead_time_s:.2f} s dead time, k {k1:.2f} vs {worst.k:.2f}; residual "
+                     f"{worst.rms_table1 / max(worst.rms_residual, 1e-9):.1f}x the identified model's")
     return "\n".join(lines)
 
 
@@ -61,7 +71,9 @@ def to_yaml_snippet(fits: Sequence[AxisFit]) -> str:
         i = AXES.index(f.axis)
         k[i], tau[i] = round(f.k, 4), round(f.tau_s, 4)
     axes = ", ".join(f.axis for f in fits)
-    return (f"# identified by aerograsp identify, eq. (7); axes: {axes}\n"
+    dead = ", ".join(f"{f.axis} {f.dead_time_s:.3f}" for f in fits)
+    return (f"# identified by aerograsp identify, eq. (7); axes: {axes}; dead time [s] (not in the model): {dead}\n"
+            "# fly with it: aerograsp run MISSION.yaml --model THIS_FILE\n"
             f"mpc:\n  model:\n    k: [{', '.join(map(str, k))}]\n    tau_s: [{', '.join(map(str, tau))}]\n")
 
 

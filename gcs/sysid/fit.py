@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["AXES", "AxisFit", "IdentificationError", "StepRecord", "fit_records", "fit_step_response"]
+__all__ = ["AXES", "AxisFit", "IdentificationError", "StepRecord", "fit_records", "fit_step_response", "table1"]
 
 AXES = ("x", "y", "z", "yaw")  # body-frame velocity components (FLU heading frame) and yaw rate
 
@@ -37,6 +37,9 @@ class AxisFit:
     u_step: float
     y_final: float
     rms_residual: float  # RMS of (measured - first-order-with-dead-time model) after the step, same unit as y
+    tau_no_dead_s: float = math.nan  # (7) without a dead time: the first-order lag reaching 63 % at t_63%
+    rms_no_dead: float = math.nan  # its residual
+    rms_table1: float = math.nan  # residual of Table 1's k_i, tau_i (no dead time) on the same response
 
 
 def _crossing(t: NDArray[np.float64], r: NDArray[np.float64], level: float) -> float:
@@ -98,9 +101,25 @@ def fit_step_response(
     tau = 1.5 * (t63 - t28)  # (7a)
     k = y_inf / u_inf  # (7b)
     dead = max(0.0, t63 - tau - t_step)
-    model = np.where(tp - t_step < dead, 0.0, 1.0 - np.exp(-(tp - t_step - dead) / max(tau, 1e-9)))
-    rms = float(np.sqrt(np.mean((yy[post] - y0 - y_inf * model) ** 2)))
-    return AxisFit(axis, k, tau, dead, u_inf, y_inf + y0, rms)
+    rms = _rms(tp - t_step, yy[post] - y0, y_inf, tau, dead)
+    tau0 = max(t63 - t_step, 1e-6)  # no dead time: all of the delay in the lag
+    k1, tau1 = table1(axis)
+    return AxisFit(axis, k, tau, dead, u_inf, y_inf + y0, rms, tau0, _rms(tp - t_step, yy[post] - y0, y_inf, tau0, 0.0),
+                   _rms(tp - t_step, yy[post] - y0, k1 * u_inf, tau1, 0.0))
+
+
+def _rms(dt: NDArray[np.float64], dy: NDArray[np.float64], y_inf: float, tau: float, dead: float) -> float:
+    """RMS of the response minus a first-order lag with dead time reaching y_inf."""
+    model = np.where(dt < dead, 0.0, 1.0 - np.exp(-(dt - dead) / max(tau, 1e-9)))
+    return float(np.sqrt(np.mean((dy - y_inf * model) ** 2)))
+
+
+def table1(axis: str) -> tuple[float, float]:
+    """Table 1's k_i, tau_i for the axis (what the MPC flies with unless told otherwise)."""
+    from gcs.mpc.config import ModelGains  # noqa: PLC0415
+
+    base, i = ModelGains(), AXES.index(axis) if axis in AXES else 0
+    return base.k[i], base.tau_s[i]
 
 
 def fit_records(axis: str, records: Sequence[StepRecord]) -> AxisFit:

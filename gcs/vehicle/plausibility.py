@@ -61,8 +61,15 @@ def _attitude_quaternion(m: dialect.MAVLink_attitude_quaternion_message) -> str 
     return None
 
 
+_CELL_DEAD = dialect.UG_GRIPPER_FLAGS_LOAD_CELL_FAULT | dialect.UG_GRIPPER_FLAGS_CONTROLLER_LOST
+
+
 def _ug_gripper_status(m: dialect.MAVLink_ug_gripper_status_message) -> str | None:
-    bad = _bad(m, ("force",), MAX_ABS["force_n"], "N") or _bad(m, ("beta",), 1.0 + _BETA_SLACK, "")
+    # NaN is the gripper's honest "unknown" when its flags name the fault: kept, so the GCS sees the fault
+    force_unknown = math.isnan(float(m.force)) and m.flags & _CELL_DEAD
+    beta_unknown = math.isnan(float(m.beta)) and m.flags & dialect.UG_GRIPPER_FLAGS_CONTROLLER_LOST
+    bad = ((None if force_unknown else _bad(m, ("force",), MAX_ABS["force_n"], "N"))
+           or (None if beta_unknown else _bad(m, ("beta",), 1.0 + _BETA_SLACK, "")))
     if bad:
         return bad
     if m.beta < -_BETA_SLACK:

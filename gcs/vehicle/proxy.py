@@ -38,7 +38,7 @@ from aerocommon.types import Vec3
 from gcs.autopilot import PX4, AutopilotProfile, FlightMode
 from gcs.link.commands import NAN, send_command_long
 from gcs.link.connection import MavConnection
-from gcs.link.errors import LinkTimeout, ParamError
+from gcs.link.errors import CommandRejected, LinkTimeout, ParamError
 from gcs.link.setpoints import Target, attitude_thrust_msg, velocity_body_msg, velocity_enu_msg
 from gcs.link.streamer import SetpointStreamer
 from gcs.vehicle.plausibility import param_reject_reason
@@ -48,6 +48,7 @@ from mavlink_dialect.codec import MAVLinkMessage, dialect
 __all__ = ["Vehicle", "ParamValue", "VehicleState", "GripperStatus", "FlightMode"]
 
 _FORCE_ARM_MAGIC = 21196  # common.xml: param2 of ARM_DISARM that forces it past the autopilot's checks
+_STARTED = (dialect.MAV_RESULT_ACCEPTED, dialect.MAV_RESULT_IN_PROGRESS)
 _INT_TYPES = (dialect.MAV_PARAM_TYPE_INT8, dialect.MAV_PARAM_TYPE_UINT8, dialect.MAV_PARAM_TYPE_INT16,
               dialect.MAV_PARAM_TYPE_UINT16, dialect.MAV_PARAM_TYPE_INT32, dialect.MAV_PARAM_TYPE_UINT32)
 
@@ -85,6 +86,7 @@ class Vehicle:
         setpoint_rate_hz: offboard setpoint re-send rate [Hz] (20).
         deadman_s: stop streaming when the core has not refreshed the setpoint for this long [s] (0.5).
         profile: the autopilot family (mode encoding, setpoint rules); default PX4.
+        gripper_component: the gripper's component id (None: found by its HEARTBEAT, else the autopilot's).
 
     Raises:
         ValueError: ``setpoint_rate_hz`` is not above the profile's minimum (external control would drop).
@@ -92,7 +94,8 @@ class Vehicle:
 
     def __init__(self, conn: MavConnection, target_system: int = 1, target_component: int = 1, *,
                  command_timeout_s: float = 0.5, command_retries: int = 3, in_progress_timeout_s: float = 3.0,
-                 setpoint_rate_hz: float = 20.0, deadman_s: float = 0.5, profile: AutopilotProfile = PX4) -> None:
+                 setpoint_rate_hz: float = 20.0, deadman_s: float = 0.5, profile: AutopilotProfile = PX4,
+                 gripper_component: int | None = None) -> None:
         if not setpoint_rate_hz > profile.setpoints.min_rate_hz:
             msg = (f"setpoint_rate_hz = {setpoint_rate_hz:g} Hz: {profile.name} needs a stream faster than "
                    f"{profile.setpoints.min_rate_hz:g} Hz to keep external control")
@@ -103,7 +106,7 @@ class Vehicle:
         self.command_timeout_s = command_timeout_s
         self.command_retries = command_retries
         self.in_progress_timeout_s = in_progress_timeout_s
-        self.tracker = VehicleStateTracker(target_system, target_component, profile)
+        self.tracker = VehicleStateTracker(target_system, target_component, profile, gripper_component)
         self.streamer = SetpointStreamer(conn, setpoint_rate_hz, deadman_s, on_trip=self._on_deadman)
         self.deadman_trips = 0
         self._changed = asyncio.Event()
@@ -155,6 +158,7 @@ class Vehicle:
         """Address `system_id/component_id` from now on: commands, setpoints, telemetry, link loss."""
         self.target = Target(system_id, component_id)
         self.tracker.system_id, self.tracker.component_id = system_id, component_id
+        self.tracker.gripper_watch.autopilot_component = component_id
         self.conn.peer_system_id, self.conn.peer_component_id = system_id, component_id  # link loss: its heartbeat
 
     async def discover(self, timeout_s: float = 10.0, target_system: int | None = None) -> tuple[int, int]:
@@ -301,6 +305,7 @@ class Vehicle:
                       in_progress_timeout_s: float = 15.0) -> None:
         """Close (jam/grasp), open (release) or tare the jamming gripper.
 
+        Addressed to the gripper's component (:class:`~gcs.vehicle.gripper.GripperWatch`).
         ``via="ug"`` sends UG_GRIPPER_COMMAND and waits (retrying) until UG_GRIPPER_STATUS
         reports it as ``last_action``. ``via="do_gripper"`` sends the standard
         MAV_CMD_DO_GRIPPER (GRAB/RELEASE) and waits for the final ack (IN_PROGRESS first).
@@ -315,22 +320,29 @@ class Vehicle:
                 msg = "MAV_CMD_DO_GRIPPER has no tare; use via='ug'"
                 raise ValueError(msg)
             grab = dialect.GRIPPER_ACTION_GRAB if action == "close" else dialect.GRIPPER_ACTION_RELEASE
-            await self.command(dialect.MAV_CMD_DO_GRIPPER, [1, grab], component=0,
+            await self.command(dialect.MAV_CMD_DO_GRIPPER, [1, grab], component=self.tracker.gripper_watch.component_id or 0,
                                in_progress_timeout_s=in_progress_timeout_s)
             return
-        code = ug[action]
+        code, comp = ug[action], self.tracker.gripper_watch.target_component
 
-        def done(m: MAVLinkMessage) -> bool:
+        def done(m: MAVLinkMessage) -> bool:  # the gripper's status says it started, or its ack answers
+            if m.get_srcSystem() != self.target.system_id or m.get_srcComponent() != comp:
+                return False
+            if isinstance(m, dialect.MAVLink_command_ack_message):
+                return m.command == dialect.MAVLINK_MSG_ID_UG_GRIPPER_COMMAND
             return isinstance(m, dialect.MAVLink_ug_gripper_status_message) and m.last_action == code
 
         for _ in range(self.command_retries + 1):
-            self.conn.send(self.conn.mav.ug_gripper_command_encode(self.target.system_id,
-                                                                   self.target.component_id, code))
+            self.conn.send(self.conn.mav.ug_gripper_command_encode(self.target.system_id, comp, code))
             try:
-                await self.conn.wait_for("UG_GRIPPER_STATUS", done, timeout_s)
-                return
+                m = await self.conn.wait_for(("UG_GRIPPER_STATUS", "COMMAND_ACK"), done, timeout_s)
             except LinkTimeout:
                 continue
+            if isinstance(m, dialect.MAVLink_command_ack_message) and m.result not in _STARTED:
+                name = dialect.enums["MAV_RESULT"][m.result].name if m.result in dialect.enums["MAV_RESULT"] \
+                    else str(m.result)
+                raise CommandRejected(m.command, "UG_GRIPPER_COMMAND", m.result, name)
+            return
         msg = f"gripper {action}: no UG_GRIPPER_STATUS with last_action={code} after {self.command_retries + 1} tries"
         raise LinkTimeout(msg)
 

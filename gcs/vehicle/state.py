@@ -9,7 +9,8 @@ telemetry says, in world ENU / body FLU. The autopilot's NED/FRD is converted he
   ATTITUDE -> attitude quaternion body FLU -> world ENU, yaw REP-103, body rates FLU;
 * HEARTBEAT from the autopilot (target system/component only, as MAVSDK) -> armed,
   flight mode (decoded by the autopilot profile into a neutral `FlightMode`), system status; EXTENDED_SYS_STATE -> landed state;
-* UG_GRIPPER_STATUS -> load-cell force (compression +), beta, state, attachment;
+* UG_GRIPPER_STATUS -> load-cell force (compression +), beta, state, attachment, fault flags; from the
+  gripper's own component (found by its HEARTBEAT, :mod:`gcs.vehicle.gripper`) or from the autopilot;
 * GPS_GLOBAL_ORIGIN -> the estimator's geodetic origin (for a geodetic mission frame).
 
 Frames: LOCAL_POSITION_NED is relative to the autopilot's estimator origin (PX4: where it booted);
@@ -35,13 +36,14 @@ import numpy as np
 from aerocommon import frames
 from aerocommon.types import Vec3
 from gcs.autopilot import PX4, AutopilotProfile, FlightMode
+from gcs.vehicle.gripper import GripperWatch
 from gcs.vehicle.plausibility import reject_reason
 from mavlink_dialect.codec import MAVLinkMessage, dialect
 
 __all__ = ["GripperStatus", "VehicleState", "VehicleStateTracker", "TELEMETRY_TYPES"]
 
 TELEMETRY_TYPES = ("HEARTBEAT", "LOCAL_POSITION_NED", "ATTITUDE", "ATTITUDE_QUATERNION",
-                   "EXTENDED_SYS_STATE", "UG_GRIPPER_STATUS", "GPS_GLOBAL_ORIGIN", "ODOMETRY")
+                   "EXTENDED_SYS_STATE", "UG_GRIPPER_STATUS", "GPS_GLOBAL_ORIGIN", "ODOMETRY", "ATTITUDE_TARGET")
 
 
 def _zeros() -> np.ndarray:
@@ -59,6 +61,7 @@ class GripperStatus:
     payload_attached: bool = False
     payload_mass_kg: float = math.nan
     last_action: int = 0  # UG_GRIPPER_ACTION (0 before any)
+    flags: int = 0  # UG_GRIPPER_FLAGS: faults (a dead cell reads NaN force with LOAD_CELL_FAULT)
 
     @property
     def closed(self) -> bool:
@@ -91,6 +94,8 @@ class VehicleState:
     heartbeats: int = 0
     landed_state: int = dialect.MAV_LANDED_STATE_UNDEFINED
     gripper: GripperStatus = field(default_factory=GripperStatus)
+    thrust_setpoint: float = math.nan  # ATTITUDE_TARGET.thrust: the autopilot's commanded collective thrust [0, 1]
+    thrust_setpoint_t_s: float = math.nan
 
     @property
     def in_air(self) -> bool:
@@ -132,11 +137,14 @@ class VehicleStateTracker:
     Args:
         system_id, component_id: the autopilot whose HEARTBEATs count (PX4: 1, 1).
         profile: decodes the HEARTBEAT's custom mode (default PX4).
+        gripper_component: the gripper's component id (None: found by its HEARTBEAT type).
     """
 
-    def __init__(self, system_id: int = 1, component_id: int = 1, profile: AutopilotProfile = PX4) -> None:
+    def __init__(self, system_id: int = 1, component_id: int = 1, profile: AutopilotProfile = PX4,
+                 gripper_component: int | None = None) -> None:
         self.system_id = system_id
         self.component_id = component_id
+        self.gripper_watch = GripperWatch(component_id, gripper_component)  # the gripper as a component
         self.profile = profile
         self._state = VehicleState()
         self._pending: dict[str, Any] = {}  # changes not yet in _state (applied when state is read)
@@ -154,7 +162,8 @@ class VehicleStateTracker:
             "HEARTBEAT": self._on_heartbeat, "LOCAL_POSITION_NED": self._on_local_position_ned,
             "GPS_GLOBAL_ORIGIN": self._on_gps_global_origin, "ATTITUDE_QUATERNION": self._on_attitude_quaternion,
             "ATTITUDE": self._on_attitude, "EXTENDED_SYS_STATE": self._on_extended_sys_state,
-            "UG_GRIPPER_STATUS": self._on_ug_gripper_status, "ODOMETRY": self._on_odometry}
+            "UG_GRIPPER_STATUS": self._on_ug_gripper_status, "ODOMETRY": self._on_odometry,
+            "ATTITUDE_TARGET": self._on_attitude_target}
         # the estimator's position resets (ODOMETRY.reset_counter), absorbed into the mission frame
         self._odometry: tuple[float, np.ndarray, int] | None = None  # (t, local ENU, counter) of the last
         self._recent: deque[tuple[float, np.ndarray, np.ndarray]] = deque(maxlen=30)  # LOCAL_POSITION_NED
@@ -190,8 +199,12 @@ class VehicleStateTracker:
         """Update from ``msg``; return True if the state changed."""
         if msg.get_srcSystem() != self.system_id:
             return False
+        if msg.get_srcComponent() != self.component_id:
+            return self._from_component(msg)
         self.heard += 1
         mtype = msg.get_type()
+        if mtype == "UG_GRIPPER_STATUS" and not self.gripper_watch.accepts_status(self.component_id):
+            return False
         handler = self._handlers.get(mtype)
         if handler is None:
             return False
@@ -204,6 +217,26 @@ class VehicleStateTracker:
         if not changes:
             return False
         self._pending.update(changes)
+        return True
+
+    def _from_component(self, msg: MAVLinkMessage) -> bool:
+        """Another component of the vehicle: the gripper's HEARTBEAT and status; the rest is not ours.
+
+        Its status is stamped with the vehicle time at arrival (the gripper's clock is its own) and
+        neither advances vehicle time nor counts as the autopilot heard.
+        """
+        comp = msg.get_srcComponent()
+        if isinstance(msg, dialect.MAVLink_heartbeat_message):
+            self.gripper_watch.on_heartbeat(comp, msg.type, msg.system_status)
+            return False
+        if not isinstance(msg, dialect.MAVLink_ug_gripper_status_message) \
+                or not self.gripper_watch.accepts_status(comp):
+            return False
+        if (reason := reject_reason(msg)) is not None:
+            self.rejected["UG_GRIPPER_STATUS"] = self.rejected.get("UG_GRIPPER_STATUS", 0) + 1
+            self.last_rejection = f"UG_GRIPPER_STATUS: {reason}"
+            return False
+        self._pending["gripper"] = _gripper_status(msg, self._t_s)
         return True
 
     def _t(self, t_s: float) -> float:
@@ -302,12 +335,21 @@ class VehicleStateTracker:
         q = frames.quat_from_euler(m.roll, m.pitch, m.yaw).tolist()
         return self._defer_attitude(m.time_boot_ms * 1e-3, q, [m.rollspeed, m.pitchspeed, m.yawspeed])
 
+    def _on_attitude_target(self, m: dialect.MAVLink_attitude_target_message) -> dict[str, object]:
+        thrust = float(m.thrust)
+        if not (math.isfinite(thrust) and 0.0 <= thrust <= 1.0):
+            return {}
+        return dict(thrust_setpoint=thrust, thrust_setpoint_t_s=m.time_boot_ms * 1e-3)
+
     def _on_extended_sys_state(self, m: dialect.MAVLink_extended_sys_state_message) -> dict[str, object]:
         return dict(landed_state=m.landed_state)
 
     def _on_ug_gripper_status(self, m: dialect.MAVLink_ug_gripper_status_message) -> dict[str, object]:
-        t = m.time_usec * 1e-6
-        g = GripperStatus(t_s=t, force_n=m.force, beta=m.beta, state=m.state,
-                          payload_attached=bool(m.payload_attached), payload_mass_kg=m.payload_mass,
-                          last_action=m.last_action)
-        return dict(gripper=g, t_s=self._t(t))
+        t = m.time_usec * 1e-6      # served by the autopilot (old topology): on vehicle time
+        return dict(gripper=_gripper_status(m, t), t_s=self._t(t))
+
+
+def _gripper_status(m: dialect.MAVLink_ug_gripper_status_message, t_s: float) -> GripperStatus:
+    return GripperStatus(t_s=t_s, force_n=m.force, beta=m.beta, state=m.state,
+                         payload_attached=bool(m.payload_attached), payload_mass_kg=m.payload_mass,
+                         last_action=m.last_action, flags=m.flags)

@@ -5,7 +5,7 @@ A preset fills every field's default, explicit fields override it (per field, su
 * ``ideal``: the friend of the GCS (telemetry = truth in the world frame, linear thrust map,
   true MPC_THR_HOVER, unlimited links, the model's exact beta). For unit tests that need the truth.
 * ``px4`` (the default): PX4 on an RTK/vision-aided EKF2 vehicle (boot-relative local frame, cm-level estimator
-  noise, bias and 30 ms delay, THR_MDL_FAC thrust model with a quadratic rotor and the hover-thrust
+  errors the flight stack flies on, THR_MDL_FAC thrust model with a quadratic rotor and the hover-thrust
   estimator, PX4's mavlink rate limiter, the gripper's own beta estimate).
 * ``px4_gps``: ``px4`` with a plain-GPS estimator (metre-level drift).
 
@@ -45,17 +45,20 @@ class EstimatorReset(BaseModel):
 
 
 class EstimatorRealism(BaseModel):
-    """Item 2: estimate = truth + white noise + first-order Gauss-Markov bias, delayed."""
+    """Item 2: EKF2's errors as one position-aided inertial filter's error state (hil_sim.px4.ekf_model)."""
 
     model_config = _FROZEN
-    pos_noise_std_m: float = Field(0.0, ge=0.0, description="position white noise per axis [m] (px4: 0.02, RTK/vision EKF2)")
-    pos_bias_std_m: float = Field(0.0, ge=0.0, description="stationary std of the position bias [m] (px4: 0.03; gps: 1.5)")
-    vel_noise_std_m_s: float = Field(0.0, ge=0.0, description="velocity white noise per axis [m/s] (px4: 0.03)")
-    vel_bias_std_m_s: float = Field(0.0, ge=0.0, description="stationary std of the velocity bias [m/s] (px4: 0.01)")
+    pos_noise_std_m: float = Field(0.0, ge=0.0, description="aiding sensor's white position noise per axis at 10 Hz [m], filtered by the estimator (px4: 0.02, RTK/vision; gps: 0.3)")
+    pos_bias_std_m: float = Field(0.0, ge=0.0, description="stationary std of the aiding sensor's slow position error [m], which the estimate follows (px4: 0.03; gps: 1.5)")
+    vel_noise_std_m_s: float = Field(0.0, ge=0.0, description="velocity white noise on the output per axis [m/s] (px4: 0.03)")
+    vel_bias_std_m_s: float = Field(0.0, ge=0.0, description="steady velocity error std from the unestimated accelerometer bias [m/s] (px4: 0.01)")
+    correction_bandwidth_rad_s: float = Field(
+        1.0, gt=0.0, le=20.0, description="natural frequency of the position fusion pulling the errors back [rad/s] "
+        "(px4: 1.0, vision/RTK; gps: 0.5)")
     att_noise_std_rad: float = Field(0.0, ge=0.0, description="attitude white noise per axis [rad] (px4: 0.005, 0.3 deg)")
     att_bias_std_rad: float = Field(0.0, ge=0.0, description="stationary std of the attitude bias [rad] (px4: 0.005)")
     bias_tau_s: float = Field(60.0, gt=0.0, description="bias correlation time [s] (px4: 60; gps: 120)")
-    delay_s: float = Field(0.0, ge=0.0, le=0.5, description="estimate delay behind truth [s] (px4: 0.03, EKF2 fusion horizon)")
+    delay_s: float = Field(0.0, ge=0.0, le=0.5, description="output lag behind truth [s], a fault (EKF2's output predictor is at IMU time: presets 0)")
     resets: tuple[EstimatorReset, ...] = Field((), description="scheduled position resets (faults); default none")
 
     @property
@@ -72,8 +75,8 @@ class PropulsionRealism(BaseModel):
     rotor_curve_factor: float = Field(
         0.0, ge=0.0, le=1.0, description="the vehicle's TRUE curve: thrust/max = (1-k) u + k u^2 for motor command u [-] "
         "(ideal 0: linear; px4 0.35, a typical measured propeller/ESC curve)")
-    hover_estimator: bool = Field(False, description="MPC_THR_HOVER and the flight stack follow PX4's hover-thrust "
-                                  "estimator (px4: true, MPC_USE_HTE=1); false: the true value")
+    hover_estimator: bool = Field(False, description="the flight stack follows PX4's hover-thrust estimator "
+                                  "(px4: true, MPC_USE_HTE=1; the MPC_THR_HOVER parameter stays); false: the parameter")
     mpc_thr_hover_init: float | None = Field(
         None, gt=0.0, lt=1.0, description="initial hover thrust [-] (PX4 MPC_THR_HOVER, default 0.5 untuned); None: "
         "the tuned airframe's value, the empty vehicle's true hover thrust rounded to 0.05")
@@ -83,16 +86,26 @@ class PropulsionRealism(BaseModel):
                                           "(PX4 estimates it online; 0.5 typical in hover)")
     hte_acc_gate: float = Field(3.0, gt=0.0, description="innovation gate [std] (PX4 HTE_ACC_GATE 3)")
     hte_vz_thr_m_s: float = Field(2.0, gt=0.0, description="no update above this vertical speed [m/s] (PX4 HTE_VZ_THR 2)")
-    param_update_s: float = Field(1.0, gt=0.0, description="MPC_THR_HOVER follows the estimate every [s]; default 1")
 
 
 class LinkRealism(BaseModel):
-    """Item 4: the link's data rate, enforced like PX4's mavlink rate limiter (``update_rate_mult``)."""
+    """Item 4: the link's data rate (PX4's mavlink rate limiter, ``update_rate_mult``) and the wire's size
+    (hil_sim.server.wire: byte budget both ways, serialisation delay, bounded buffer; RADIO_STATUS on radio)."""
 
     model_config = _FROZEN
     kind: Literal["udp", "usb", "radio", "custom"] = Field(
         "udp", description="udp: unlimited (PX4 SITL -r 4000000, ideal); usb: 921600 baud; radio: 57600 baud (SiK)")
     baud: int | None = Field(None, gt=0, description="serial baud rate [bit/s] for kind custom; default by kind")
+    buffer_bytes: int | None = Field(
+        None, gt=0, description="bytes buffered in front of the wire per direction, more are dropped [B]; default by "
+        "kind: radio 2048 (a SiK radio's serial buffer), usb 65536, custom 2048")
+
+    @property
+    def buffer_b(self) -> int | None:
+        """The per-direction buffer [bytes], None for unlimited links (udp)."""
+        if self.baud_rate is None:
+            return None
+        return self.buffer_bytes or {"usb": 65536}.get(self.kind, 2048)
 
     @property
     def baud_rate(self) -> int | None:
@@ -209,7 +222,7 @@ _PX4: dict[str, dict[str, object]] = {
     "frames": {"boot_relative": True},
     "estimator": {"pos_noise_std_m": 0.02, "pos_bias_std_m": 0.03, "vel_noise_std_m_s": 0.03,
                   "vel_bias_std_m_s": 0.01, "att_noise_std_rad": 0.005, "att_bias_std_rad": 0.005,
-                  "bias_tau_s": 60.0, "delay_s": 0.03},
+                  "bias_tau_s": 60.0, "correction_bandwidth_rad_s": 1.0},
     "propulsion": {"thr_mdl_fac": 0.0, "rotor_curve_factor": 0.35, "hover_estimator": True},
     "link": {"kind": "udp"},
     "gripper": {"estimated_beta": True, "tau_error_fraction": 0.2},
@@ -219,5 +232,6 @@ PRESETS: dict[str, dict[str, dict[str, object]]] = {  # preset -> section -> fie
     "ideal": {},
     "px4": _PX4,
     "px4_gps": {**_PX4, "estimator": {**_PX4["estimator"], "pos_noise_std_m": 0.3, "pos_bias_std_m": 1.5,
-                                      "vel_noise_std_m_s": 0.1, "bias_tau_s": 120.0, "delay_s": 0.05}},
+                                      "vel_noise_std_m_s": 0.1, "bias_tau_s": 120.0,
+                                      "correction_bandwidth_rad_s": 0.5}},
 }

@@ -367,6 +367,10 @@ class SimConfig(BaseModel):
     realism: RealismConfig = Field(
         default_factory=RealismConfig, description="PX4-on-a-real-vehicle behaviour (hil_sim.config.realism); default preset px4"
     )
+    gripper_served_by: Literal["component", "autopilot", "none"] = Field(
+        "component", description="who speaks for the gripper: 'component' (its own MAVLink component 158, as a real "
+        "vehicle), 'autopilot' (the old topology: the autopilot serves the dialect), 'none' (a stock PX4 without "
+        "gripper); default component")
 
     @model_validator(mode="after")
     def _check(self) -> SimConfig:

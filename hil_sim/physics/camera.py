@@ -28,25 +28,22 @@ into pools read at a random offset per frame (fresh draws would cost more than t
 
 from __future__ import annotations
 
-import contextlib
 import ctypes
 import functools
 import importlib.util
 import logging
 import os
 import struct
-import sys
-from collections.abc import Iterator
 from typing import cast
 
 import cv2
 import numpy as np
-import pybullet as p
 from numpy.typing import ArrayLike, NDArray
 
 from aerocommon.camera.config import CameraConfig
 from aerocommon.camera.wire import CameraFrame, Intrinsics
 from aerocommon.frames import camera_to_body_rotation, quat_to_rotation
+from hil_sim.physics.bullet import c_output_to_log, p
 
 __all__ = ["CameraFrame", "CameraRenderer", "camera_pose_world", "disable_egl_shadow_map", "load_egl_plugin",
            "unload_egl_plugin"]
@@ -67,25 +64,6 @@ _CV_TO_GL = np.diag([1.0, -1.0, -1.0])
 _EGL_CLIENTS: set[int] = set()
 
 
-@contextlib.contextmanager
-def _quiet_stdout() -> Iterator[None]:
-    """Silence C-level stdout (the plugin prints its OpenGL banner there), keep Python's."""
-    try:
-        fd = sys.stdout.fileno()
-    except (AttributeError, OSError, ValueError):  # pytest capture or a non-file stdout
-        yield
-        return
-    sys.stdout.flush()
-    saved = os.dup(fd)
-    try:
-        with open(os.devnull, "wb") as devnull:
-            os.dup2(devnull.fileno(), fd)
-        yield
-    finally:
-        os.dup2(saved, fd)
-        os.close(saved)
-
-
 def load_egl_plugin(client_id: int) -> bool:
     """Load pybullet's EGL renderer plugin into a client; False when it is unavailable.
 
@@ -98,7 +76,7 @@ def load_egl_plugin(client_id: int) -> bool:
     if found is None or found.origin is None:
         return False
     filename = found.origin
-    with _quiet_stdout():
+    with c_output_to_log("pybullet's EGL renderer plugin"):  # 'EGL device choice ...' banners
         plugin_id = p.loadPlugin(filename, "_eglRendererPlugin", physicsClientId=client_id)
     if plugin_id < 0:
         return False

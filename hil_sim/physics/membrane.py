@@ -20,10 +20,9 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-import pybullet as p
-
 from aerocommon.types import Vec3
 from hil_sim.config.sim import SimConfig
+from hil_sim.physics.bullet import p
 from hil_sim.physics.gripper import GraspLogic, UgGripper
 from hil_sim.physics.world import World
 

@@ -10,10 +10,9 @@ from __future__ import annotations
 
 import math
 
-import pybullet as p
-
 from aerocommon.types import Vec3
 from hil_sim.config.sim import PhysicsConfig
+from hil_sim.physics.bullet import p
 
 __all__ = ["ObstacleMetrics"]
 

@@ -56,13 +56,13 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Generic, Protocol, TypeVar
 
 import numpy as np
-import pybullet as p
 from numpy.typing import NDArray
 
 from aerocommon.camera.config import CameraConfig
 from aerocommon.types import Vec3
 from hil_sim.config.sim import SimConfig
 from hil_sim.physics.airframe import Airframe
+from hil_sim.physics.bullet import c_output_to_log, p
 from hil_sim.physics.gripper import GraspLogic, UgGripper
 from hil_sim.physics.membrane import MembraneContact, equilibrium_penetration
 from hil_sim.physics.obstacle_metrics import ObstacleMetrics
@@ -375,7 +375,8 @@ class Simulation(Generic[C_co]):
 
                 unload_egl_plugin(self.client_id)
             try:
-                p.disconnect(physicsClientId=self.client_id)
+                with c_output_to_log("pybullet disconnect"):  # the EGL plugin says goodbye on fd 1
+                    p.disconnect(physicsClientId=self.client_id)
             except p.error:
                 pass
 

@@ -9,9 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import pybullet as p
-
 from hil_sim.config.sim import BoxObstacle, CylinderObstacle, SimConfig
+from hil_sim.physics.bullet import p
 
 __all__ = ["ObstacleBody", "World", "vehicle_body"]
 

@@ -38,6 +38,7 @@ from hil_sim.px4.autopilot_config import AutopilotConfig
 from hil_sim.px4.commander import FORCE_MAGIC, Commander, CommanderInput, CommandOutcome
 from hil_sim.px4.failsafe import FAILSAFE_PARAMS, Failsafes
 from hil_sim.px4.gripper_commands import GripperCommands
+from hil_sim.px4.gripper_component import SimGripperComponent
 from hil_sim.px4.outbox import SEV_CRITICAL, SEV_INFO, SEV_WARNING, MessageQueue, Outgoing
 from hil_sim.px4.param_protocol import ParamProtocol
 from hil_sim.px4.params import PARAM_SPECS, ParamSpec
@@ -92,7 +93,9 @@ class Autopilot:
         specs: tuple[ParamSpec, ...] = PARAM_SPECS if self.failsafes is not None else tuple(
             s for s in PARAM_SPECS if s.name not in FAILSAFE_PARAMS)
         self.state = AutopilotState(estimate=self.realism.estimate(boot), truth=boot)
-        self.commander.params["MPC_THR_HOVER"] = round(float(sim.flight.hover_thrust), 4)
+        self.commander.params["MPC_THR_HOVER"] = round(float(sim.flight.hover_thrust), 4)  # the parameter file
+        self.commander.params["THR_MDL_FAC"] = float(sim.flight.thr_mdl_fac)
+        self.commander.params.update(sim.flight.limit_values())
         self.params = ParamProtocol(self._outbox, self.mav, self.commander, specs, sim.flight)
         unknown = sorted(set(self.realism.cfg.params) - {s.name for s in specs})
         if unknown:
@@ -106,9 +109,19 @@ class Autopilot:
         sources = TelemetrySources(self.mav, self.config, self.commander, self.realism, self.failsafes,
                                    self.gripper_commands, self.state, sim, unix_epoch_s)
         self.streams = StreamBuilder(sources, self._outbox, self.config.stream_rates_hz)
+        self.gripper_component = SimGripperComponent(
+            self.config.system_id, sim, self.realism, self.gripper_commands, self._outbox,
+            lambda: self.t_s) if self.config.gripper == "component" else None
         self._t_prev_tick = self.t_s
 
     # ---- what the server and tests read -------------------------------------------------------
+
+    @property
+    def link_intervals_s(self) -> dict[int, float]:
+        """Stream intervals for the links' rate limiters: the autopilot's streams and the gripper component's."""
+        if self.gripper_component is None:
+            return self.streams.interval_s
+        return {**self.streams.interval_s, mav.MAVLINK_MSG_ID_UG_GRIPPER_STATUS: 1.0 / 100.0}
 
     @property
     def t_s(self) -> float:
@@ -121,7 +134,7 @@ class Autopilot:
 
     @property
     def truth_snapshot(self) -> VehicleSnapshot:
-        """The simulator's truth at the last tick (commander and flight stack fly on it)."""
+        """The simulator's truth at the last tick (for logs and tests; no PX4 module reads it)."""
         return self.state.truth
 
     @property
@@ -147,14 +160,20 @@ class Autopilot:
         """Process one decoded inbound message at the present vehicle time."""
         tgt_sys = int(getattr(msg, "target_system", 0))  # a field of addressed messages only
         tgt_comp = int(getattr(msg, "target_component", 0))
+        comp = self.gripper_component
+        if comp is not None and tgt_sys in (0, self.config.system_id) and comp.wants(msg, tgt_comp):
+            comp.handle(msg)                   # the gripper's own component (a broadcast DO_GRIPPER: both act)
+            if tgt_comp != 0 or isinstance(msg, mav.MAVLink_ug_gripper_command_message):
+                return
         if tgt_sys not in (0, self.config.system_id) or tgt_comp not in (0, 1):
             self.stats.foreign_target += 1
             return
         self.stats.handled += 1
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         fs = self.failsafes
-        if fs is not None and isinstance(msg, mav.MAVLink_heartbeat_message) and src[0] != self.config.system_id:
-            fs.gcs_heartbeat(self.t_s)  # the data link is alive (COM_DL_LOSS_T)
+        if fs is not None and isinstance(msg, mav.MAVLink_heartbeat_message) and src[0] != self.config.system_id \
+                and int(msg.type) == mav.MAV_TYPE_GCS:
+            fs.gcs_heartbeat(self.t_s)  # the data link is alive (COM_DL_LOSS_T counts ground stations only)
         elif fs is not None and isinstance(msg, mav.MAVLink_manual_control_message):  # a joystick is manual control
             z = (float(msg.z) - 500.0) / 500.0  # QGC: throttle 0..1000, 500 = centred in POSCTL
             fs.manual_control(self.t_s, (float(msg.x) / 1000.0, float(msg.y) / 1000.0, z, float(msg.r) / 1000.0))
@@ -166,8 +185,8 @@ class Autopilot:
             self._setpoint(lambda: convert_attitude_target(msg))
         elif isinstance(msg, _PARAM_MESSAGES):
             self.params.handle(msg)
-        elif isinstance(msg, mav.MAVLink_ug_gripper_command_message):
-            self.gripper_commands.ug_command(int(msg.action))
+        elif isinstance(msg, mav.MAVLink_ug_gripper_command_message) and self.config.gripper == "autopilot":
+            self.gripper_commands.ug_command(int(msg.action))  # the old topology: a stock PX4 has no dialect
         elif isinstance(msg, mav.MAVLink_ping_message) and tgt_sys == 0:
             self._outbox.send(self.mav.ping_encode(int(self.t_s * 1e6), msg.seq, src[0], src[1]))
         elif isinstance(msg, mav.MAVLink_timesync_message) and (
@@ -248,11 +267,9 @@ class Autopilot:
     def tick(self) -> None:
         """Run the commander on fresh state, drive the flight stack and queue due telemetry."""
         st, c, flight = self.state, self.commander, self.sim.flight
-        st.truth = snap = snapshot_of(self.sim)
-        st.estimate = self.realism.estimate(snap)
-        hover = self.realism.tick(snap, c.armed)
-        if hover is not None:
-            c.params["MPC_THR_HOVER"] = hover  # PX4's HTE output, not the truth
+        st.truth = truth = snapshot_of(self.sim)
+        st.estimate = snap = self.realism.estimate(truth)  # PX4's modules fly on EKF2's output
+        self.realism.tick(snap, c.armed, c.params["MPC_THR_HOVER"])
         if c.armed:
             st.armed_time_s += max(0.0, self.t_s - self._t_prev_tick)
         self._t_prev_tick = self.t_s
@@ -272,6 +289,8 @@ class Autopilot:
             flight.reset_yaw_setpoint(snap.yaw_enu_rad)
         self.gripper_commands.tick()
         self.streams.tick(self.t_s)
+        if self.gripper_component is not None:
+            self.gripper_component.tick()
 
     def _sync_flight(self) -> None:
         fl = self.sim.flight

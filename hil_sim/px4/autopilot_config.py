@@ -7,6 +7,8 @@ vehicle's parameter file).
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from hil_sim.px4.params import PARAM_SPECS
@@ -27,6 +29,10 @@ class AutopilotConfig(BaseModel):
         default_factory=dict, description="per-message rate overrides, e.g. {'ATTITUDE': 50}; default PX4 onboard"
     )
     battery_capacity_s: float = Field(1200.0, gt=0.0, description="armed time from 100 % to 0 % battery [s]; default 1200")
+    gripper: Literal["component", "autopilot", "none"] = Field(
+        "component", description="who serves the gripper dialect: 'component' (its own MAVLink component 158, as a "
+        "real vehicle), 'autopilot' (the old topology: UG_GRIPPER_* from component 1), 'none' (stock PX4: no "
+        "dialect, no gripper component); default component")
 
     @model_validator(mode="after")
     def _check_params(self) -> AutopilotConfig:

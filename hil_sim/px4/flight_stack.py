@@ -40,7 +40,8 @@ from hil_sim.config.sim import FlightStackParams, VehicleParams
 from hil_sim.physics.airframe import Mixer
 from hil_sim.px4.setpoints import AttitudeSetpoint, IdleSetpoint, Setpoint, TrajectorySetpoint  # re-exported
 
-__all__ = ["AttitudeSetpoint", "FlightStack", "IdleSetpoint", "Setpoint", "TrajectorySetpoint"]
+__all__ = ["LIMIT_PARAMS", "AttitudeSetpoint", "FlightStack", "IdleSetpoint", "Setpoint", "StateFilter",
+           "TrajectorySetpoint"]
 
 
 def _rot_to_quat(m: tuple[float, ...]) -> tuple[float, float, float, float]:
@@ -61,6 +62,16 @@ def _rot_to_quat(m: tuple[float, ...]) -> tuple[float, float, float, float]:
     return q
 
 
+Quat = tuple[float, float, float, float]
+# (t, pos, vel, q, rates) true -> (pos, vel, q, rates) as the estimator has them.
+StateFilter = Callable[[float, Vec3, Vec3, Quat, Vec3], tuple[Vec3, Vec3, Quat, Vec3]]
+
+# PX4 parameter -> FlightStackParams field (MPC_TILTMAX_AIR is in degrees on the wire).
+LIMIT_PARAMS = {"MPC_XY_VEL_MAX": "max_vel_xy_m_s", "MPC_Z_VEL_MAX_UP": "max_vel_up_m_s",
+                "MPC_Z_VEL_MAX_DN": "max_vel_down_m_s", "MPC_TILTMAX_AIR": "tilt_max_rad",
+                "MPC_THR_MAX": "thrust_max", "MPC_THR_MIN": "thrust_min"}
+
+
 def _wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
@@ -79,6 +90,10 @@ class FlightStack:
         # Delivered thrust fraction for a normalised thrust (None: linear). hil_sim.px4.realism_layer sets PX4's
         # THR_MDL_FAC inverse over the rotor's true curve here.
         self.thrust_curve: Callable[[float], float] | None = None
+        # What EKF2 makes of the true state (None: fly on truth, the ideal preset). hil_sim.px4.realism_layer
+        # installs the estimator here so the cascade and the land detector fly on the estimate, as on PX4.
+        self.state_filter: StateFilter | None = None
+        self.thr_mdl_fac = 0.0  # THR_MDL_FAC, read by the realism's thrust curve
         self.armed = False
         self.setpoint: Setpoint = IdleSetpoint()
         self.landed = True
@@ -122,6 +137,23 @@ class FlightStack:
         """Set the latched yaw setpoint (used when a mode starts holding the current heading)."""
         self._yaw_sp = yaw_rad
 
+    def limit_values(self) -> dict[str, float]:
+        """The present values of :data:`LIMIT_PARAMS` in PX4's units."""
+        out = {name: float(getattr(self.params, field)) for name, field in LIMIT_PARAMS.items()}
+        out["MPC_TILTMAX_AIR"] = math.degrees(out["MPC_TILTMAX_AIR"])
+        return out
+
+    def set_param(self, name: str, value: float) -> None:
+        """Obey a PX4 parameter (a limit of :data:`LIMIT_PARAMS`, THR_MDL_FAC or MPC_THR_HOVER) from now on."""
+        if name == "MPC_THR_HOVER":
+            self.hover_thrust = value
+        elif name == "THR_MDL_FAC":
+            self.thr_mdl_fac = value
+        elif name in LIMIT_PARAMS:
+            v = math.radians(value) if name == "MPC_TILTMAX_AIR" else value
+            self.params = self.params.model_copy(update={LIMIT_PARAMS[name]: v})
+            self._tan_tilt = math.tan(self.params.tilt_max_rad)
+
     def _reset_integrators(self) -> None:
         self._vel_i = [0.0, 0.0, 0.0]
         self._rate_i = [0.0, 0.0, 0.0]
@@ -138,6 +170,8 @@ class FlightStack:
         """One control tick; returns per-rotor thrust commands [N], or None when disarmed."""
         dt = 0.0 if self._t_last is None else max(0.0, t_s - self._t_last)
         self._t_last = t_s
+        if self.state_filter is not None:
+            pos_m, vel_m_s, q_wxyz, rates_flu_rad_s = self.state_filter(t_s, pos_m, vel_m_s, q_wxyz, rates_flu_rad_s)
         qw, qx, qy, qz = q_wxyz
         yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         if not self.armed:

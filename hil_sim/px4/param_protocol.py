@@ -2,8 +2,8 @@
 
 Answers with PARAM_VALUE as PX4 does (integers encoded bytewise in the float's bits,
 MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE); an unknown name or a refused value gets a STATUSTEXT.
-The values live in the commander (:attr:`~hil_sim.px4.commander.Commander.params`); MPC_THR_HOVER
-also goes to the flight stack, which flies attitude setpoints with it. Sans-IO: answers go to an
+The values live in the commander (:attr:`~hil_sim.px4.commander.Commander.params`); the flight stack's
+(MPC_THR_HOVER, THR_MDL_FAC, the MPC_* limits) also go to it, which obeys them from then on. Sans-IO: answers go to an
 :class:`~hil_sim.px4.outbox.Outbox`.
 """
 
@@ -31,7 +31,7 @@ class ParamProtocol:
         encoder: the autopilot's pymavlink encoder.
         commander: holds the values (and clamps them to their ranges).
         specs: the parameters offered, in index order.
-        flight: the flight stack that follows MPC_THR_HOVER.
+        flight: the flight stack that obeys its parameters.
     """
 
     def __init__(self, out: Outbox, encoder: mav.MAVLink, commander: Commander, specs: tuple[ParamSpec, ...],
@@ -44,10 +44,9 @@ class ParamProtocol:
         self._flight = flight
 
     def set_checked(self, name: str, value: float) -> float:
-        """Set a parameter (clamped); MPC_THR_HOVER reaches the flight stack. Raises ValueError/KeyError."""
+        """Set a parameter (clamped); the flight stack's own reach it. Raises ValueError/KeyError."""
         v = self._commander.set_param(name, value)
-        if name == "MPC_THR_HOVER":
-            self._flight.hover_thrust = v
+        self._flight.set_param(name, v)
         return v
 
     def value_msg(self, index: int) -> mav.MAVLink_param_value_message:

@@ -2,7 +2,8 @@
 
 ``hil_sim.px4.param_protocol`` serves them over the parameter protocol (PARAM_REQUEST_READ/LIST,
 PARAM_SET) and the commander reads them; defaults are PX4's (shared/reference/px4-mavlink-facts.md) unless the doc
-string says otherwise.
+string says otherwise; the flight stack's (MPC_THR_HOVER, the MPC_* limits, THR_MDL_FAC) are replaced at
+boot by the simulated vehicle's parameter file (its ``sim.flight_stack`` and ``sim.realism.propulsion``).
 """
 
 from __future__ import annotations
@@ -32,6 +33,13 @@ PARAM_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("MIS_TAKEOFF_ALT", "f", 2.5, 0.0, 80.0, "takeoff altitude above home [m]"),
     ParamSpec("MPC_LAND_SPEED", "f", 0.7, 0.2, 3.0, "landing descent speed [m/s]"),
     ParamSpec("MPC_THR_HOVER", "f", 0.5, 0.1, 0.8, "hover thrust for attitude+thrust setpoints [-]"),
+    ParamSpec("THR_MDL_FAC", "f", 0.0, 0.0, 1.0, "thrust model factor the mixer inverts (0 linear, 1 quadratic) [-]"),
+    ParamSpec("MPC_THR_MAX", "f", 1.0, 0.0, 1.0, "max collective thrust in position control [-]"),
+    ParamSpec("MPC_THR_MIN", "f", 0.12, 0.05, 1.0, "min collective thrust in position control [-]"),
+    ParamSpec("MPC_XY_VEL_MAX", "f", 12.0, 0.0, 20.0, "horizontal velocity limit [m/s]"),
+    ParamSpec("MPC_Z_VEL_MAX_UP", "f", 3.0, 0.5, 8.0, "ascent velocity limit [m/s]"),
+    ParamSpec("MPC_Z_VEL_MAX_DN", "f", 1.5, 0.5, 4.0, "descent velocity limit [m/s]"),
+    ParamSpec("MPC_TILTMAX_AIR", "f", 45.0, 20.0, 89.0, "tilt limit in the air [deg]"),
     ParamSpec("MPC_TKO_SPEED", "f", 1.5, 1.0, 5.0, "takeoff climb speed [m/s]"),
     ParamSpec("RTL_RETURN_ALT", "f", 5.0, 0.0, 150.0, "return altitude above home [m]"),
     ParamSpec("PD_GRIPPER_EN", "i", 1, 0, 1, "gripper enabled (DO_GRIPPER answered)"),

@@ -1,7 +1,7 @@
 """What the autopilot knows of the vehicle at one tick: a :class:`VehicleSnapshot` (ENU/FLU, vehicle time).
 
-The commander flies on the truth snapshot, the telemetry streams report the estimate
-(:mod:`hil_sim.px4.realism`); both are read from the simulation by :func:`snapshot_of`. The NED/FRD
+The commander, the flight stack and the telemetry streams all work on the estimate
+(:mod:`hil_sim.px4.realism`, truth on ``ideal``); :func:`snapshot_of` reads the truth from the simulation. The NED/FRD
 views are pure-Python versions of ``aerocommon.frames``' conversions for the 100 Hz telemetry path
 (numpy's overhead on 4-vectors cost ~0.1 ms per call); tests/test_sim_mavlink_units.py checks them
 against aerocommon.frames.
@@ -98,8 +98,8 @@ def snapshot_of(sim: Simulation[Controller]) -> VehicleSnapshot:
 class AutopilotState:
     """What the autopilot believes at its last tick; the autopilot writes it, its helpers read it.
 
-    ``estimate`` is what telemetry reports (= ``truth`` on the ``ideal`` preset), ``truth`` what the
-    commander and flight stack fly on; ``armed_time_s`` drains the simulated battery.
+    ``estimate`` is what PX4 knows (= ``truth`` on the ``ideal`` preset): the commander flies on it and
+    telemetry reports it; ``truth`` is for logs and tests; ``armed_time_s`` drains the simulated battery.
     """
 
     estimate: VehicleSnapshot

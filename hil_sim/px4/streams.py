@@ -1,7 +1,8 @@
 """Telemetry the simulated PX4 streams on its onboard link: message builders and their schedule.
 
 The default rates are PX4's ``configure_streams_to_default()`` for ``MAVLINK_MODE_ONBOARD``
-(shared/reference/px4-mavlink-facts.md §1.5), plus the dialect's UG_GRIPPER_STATUS at 100 Hz.
+(shared/reference/px4-mavlink-facts.md §1.5), plus the dialect's UG_GRIPPER_STATUS at 100 Hz in the old
+topology only (``AutopilotConfig.gripper = 'autopilot'``; by default the gripper component sends it).
 SET_MESSAGE_INTERVAL changes a rate (0 = default, < 0 = stop); REQUEST_MESSAGE builds any message
 below once. Every builder converts world ENU / body FLU to PX4's NED / FRD (``aerocommon.frames`` and
 :mod:`hil_sim.px4.snapshot`'s fast views) and stamps vehicle time. Latitude and longitude are PX4's map
@@ -30,6 +31,7 @@ from hil_sim.px4.gripper_commands import GripperCommands
 from hil_sim.px4.outbox import Outbox
 from hil_sim.px4.realism_layer import AutopilotRealism
 from hil_sim.px4.snapshot import AutopilotState
+from hil_sim.px4.target_streams import attitude_target, estimator_status, position_target_local_ned
 from hil_sim.px4.vehicle import Px4Simulation
 from mavlink_dialect import jamming_gripper as mav
 from mavlink_dialect.codec import MAVLinkMessage
@@ -51,6 +53,9 @@ DEFAULT_RATES_HZ: dict[str, float] = {
     "BATTERY_STATUS": 0.5,
     "HOME_POSITION": 0.5,
     "VFR_HUD": 10.0,
+    "ATTITUDE_TARGET": 10.0,
+    "POSITION_TARGET_LOCAL_NED": 10.0,
+    "ESTIMATOR_STATUS": 1.0,
     "SYSTEM_TIME": 1.0,
     "UG_GRIPPER_STATUS": 100.0,
 }
@@ -110,6 +115,9 @@ class StreamBuilder:
             "BATTERY_STATUS": self._battery_status, "HOME_POSITION": self._home_position, "VFR_HUD": self._vfr_hud,
             "SYSTEM_TIME": self._system_time, "UG_GRIPPER_STATUS": self._ug_gripper_status,
             "AUTOPILOT_VERSION": self._autopilot_version,
+            "ATTITUDE_TARGET": lambda: attitude_target(self._mav, self._ms(), self._sim.flight),
+            "POSITION_TARGET_LOCAL_NED": lambda: position_target_local_ned(self._mav, self._ms(), self._sim.flight, o),
+            "ESTIMATOR_STATUS": lambda: estimator_status(self._mav, self._us(), self._realism.estimator),
         }
         self._builders: dict[int, Callable[[], MAVLinkMessage]] = {
             _msg_id(name): build for name, build in by_name.items()}
@@ -120,6 +128,9 @@ class StreamBuilder:
         self._default: dict[int, float] = {
             _msg_id(n): overrides_hz.get(n, hz) for n, hz in DEFAULT_RATES_HZ.items()
         }
+        if self._config.gripper != "autopilot":  # a stock PX4 knows no gripper dialect
+            self._default.pop(mav.MAVLINK_MSG_ID_UG_GRIPPER_STATUS, None)
+            self._builders.pop(mav.MAVLINK_MSG_ID_UG_GRIPPER_STATUS, None)
         self.interval_s: dict[int, float] = {i: 1.0 / hz for i, hz in self._default.items() if hz > 0.0}
         self._next_s: dict[int, float] = dict.fromkeys(self.interval_s, 0.0)
 

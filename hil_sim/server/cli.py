@@ -24,6 +24,7 @@ from pydantic import ValidationError
 from aerocommon.constants import ExitCode
 from aerocommon.safe_yaml import check_values, load_yaml_file
 from hil_sim.config.sim import SimConfig
+from mavlink_dialect import gripper_contract as contract
 
 __all__ = ["SimOptions", "build_parser", "load_sim_config", "main"]
 
@@ -44,6 +45,7 @@ class SimOptions:
     seed: int = 0                         # noise and fault seed
     signing_key: Path | None = None       # MAVLink 2 signing key file
     require_signing: bool = False         # refuse unsigned traffic on every link
+    gripper: str | None = None            # who speaks for the gripper (None: the mission's sim.gripper_served_by)
 
     @classmethod
     def from_namespace(cls, ns: argparse.Namespace) -> SimOptions:
@@ -62,6 +64,7 @@ class SimOptions:
             seed=int(given.get("seed") or 0),
             signing_key=None if key is None else Path(key),
             require_signing=bool(given.get("require_signing", False)),
+            gripper="none" if given.get("stock") else given.get("gripper"),
         )
 
 
@@ -105,6 +108,8 @@ async def _serve(opts: SimOptions, config: SimConfig) -> int:
     except SigningKeyError as exc:
         print(f"aerograsp sim: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    if opts.gripper is not None:
+        config = config.model_copy(update={"gripper_served_by": opts.gripper})
     server = SimServer(config, listen=opts.listen, speed=opts.speed, lockstep=opts.lockstep,
                        serial_pty=opts.serial_pty, camera_port=opts.camera_port, seed=opts.seed, signing=signing)
     try:
@@ -113,7 +118,9 @@ async def _serve(opts: SimOptions, config: SimConfig) -> int:
         print(f"aerograsp sim: cannot open the simulator's links: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT if isinstance(exc, ValueError) and not isinstance(exc, OSError) else EXIT_LINK
     clock = "lockstep (waiting for UG_SIM_LOCKSTEP grants)" if server.clock.lockstep else f"real time x {opts.speed:g}"
-    print(f"aerograsp sim: MAVLink system 1 (PX4 emulation), clock {clock}", flush=True)
+    grip = {"component": f"gripper as component {contract.COMPONENT_ID}", "autopilot": "gripper served by the autopilot",
+            "none": "stock: no gripper, no dialect"}[config.gripper_served_by]
+    print(f"aerograsp sim: MAVLink system 1 (PX4 emulation), {grip}, clock {clock}", flush=True)
     for addr in server.addresses:
         print(f"  {addr}", flush=True)
     if server.pty_device:
@@ -149,10 +156,28 @@ def main(args: argparse.Namespace | SimOptions, config: SimConfig | None = None)
         return EXIT_OK
 
 
+_DESCRIPTION = """\
+The bundled simulator on its own: a pybullet hexacopter with the universal jamming gripper, load cell
+and RGB-D camera behind a PX4-like autopilot that speaks PX4's MAVLink on PX4 SITL's ports, so MAVSDK,
+pymavlink/MAVProxy, QGroundControl and aerograsp connect to it as to PX4 SITL (docs/simulator.md).
+Serves until Ctrl-C. The same as `aerograsp sim`, plus --camera-port."""
+
+_EPILOG = """\
+exit codes:
+  0  stopped with Ctrl-C
+  2  bad input: usage, a mission file (the message names file, field and value), a signing key
+  3  a port or link could not be opened
+
+example:
+  python -m hil_sim missions/parking_garage.yaml --listen udpin:127.0.0.1:14560 --camera-port 0"""
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The same options as ``aerograsp sim`` (plus --camera-port), for ``python -m hil_sim``."""
-    p = argparse.ArgumentParser(prog="python -m hil_sim", description="the bundled PX4-like HIL simulator")
-    p.add_argument("mission", type=Path, nargs="?", metavar="MISSION.yaml")
+    p = argparse.ArgumentParser(prog="python -m hil_sim", description=_DESCRIPTION, epilog=_EPILOG,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("mission", type=Path, nargs="?", metavar="MISSION.yaml",
+                   help="mission file whose sim: section builds the world (default: an empty world)")
     p.add_argument("--listen", metavar="URL", action="append",
                    help="link URL (repeatable; default: PX4 SITL's UDP 14580 -> 14540 and 18570 -> 14550)")
     clock = p.add_mutually_exclusive_group()
@@ -163,4 +188,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--camera-port", type=int, default=5601, help="camera stream TCP port (default 5601; 0 = any)")
     p.add_argument("--signing-key", type=Path, metavar="FILE", help="MAVLink 2 signing key (32 bytes, chmod 600)")
     p.add_argument("--require-signing", action="store_true", help="require signed traffic on every link")
+    add_gripper_options(p)
     return p
+
+
+def add_gripper_options(p: argparse.ArgumentParser) -> None:
+    """`--stock` / `--gripper`: who speaks for the simulated gripper (SimConfig.gripper_served_by)."""
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--stock", action="store_true",
+                   help="a stock PX4 (stands in for PX4 SITL): no gripper component, no dialect; pair with "
+                        "`aerograsp gripper --backend virtual`")
+    g.add_argument("--gripper", choices=["component", "autopilot", "none"], default=None,
+                   help="the gripper as its own MAVLink component (default), served by the autopilot (the old "
+                        "topology), or none")

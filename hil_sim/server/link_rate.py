@@ -15,6 +15,7 @@ import math
 __all__ = ["CONST_RATE_IDS", "LinkRateLimiter"]
 
 CONST_RATE_IDS = frozenset({0})  # HEARTBEAT: PX4's const_rate() streams are never scaled
+_MULT_FLOOR = 0.05  # PX4: rate_mult = math::constrain(..., 0.05f, 1.0f)
 _RECOMPUTE_S = 1.0  # PX4 recomputes rate_mult about once a second (every update_rate_mult call)
 _TICK_SLACK_S = 0.005  # half the autopilot tick: a due message is not pushed to the next tick
 
@@ -49,7 +50,7 @@ class LinkRateLimiter:
                 const += need
             else:
                 rate += need
-        self.rate_mult = 1.0 if rate <= 0.0 else max(0.01, min(1.0, (self.data_rate_b_s - const) / rate))
+        self.rate_mult = 1.0 if rate <= 0.0 else max(_MULT_FLOOR, min(1.0, (self.data_rate_b_s - const) / rate))
         return self.rate_mult
 
     def admit(self, t_s: float, msg_id: int, interval_s: float | None) -> bool:

@@ -19,7 +19,7 @@ Wire contract
   every link). In lockstep the server sends an extra HEARTBEAT whenever a wall second passed
   without one (waiting for a grant, or slower than real time), for wall-clock link-loss detectors.
 * Faults: ``hil_sim.server.faults`` on every link (vehicle-time loss/latency/outage; lockstep messages
-  bypass them).
+  bypass them); the wire's size (``hil_sim.server.wire``, radio/usb/custom) before them, both ways.
 * Signing: ``hil_sim.server.signing`` (PX4's MAV_SIGN_CFG) on every link's codec.
 
 Inside: the vehicle is :func:`hil_sim.px4.vehicle.px4_simulation` (physics flown by PX4's flight stack),
@@ -51,7 +51,17 @@ from hil_sim.px4.vehicle import Px4Simulation, px4_simulation
 from hil_sim.server.camera_stream import CameraStreamServer
 from hil_sim.server.clock import SimClock
 from hil_sim.server.faults import LinkFaults
-from hil_sim.server.links import DEFAULT_LINKS, LinkInfo, Outbox, drop_partial_frame, encode_for_links, open_links
+from hil_sim.server.links import (
+    DEFAULT_LINKS,
+    LinkInfo,
+    Outbox,
+    encode_beside_wire,
+    encode_for_links,
+    forward,
+    open_links,
+    through_wire,
+    uplink_due,
+)
 from hil_sim.server.signing import SimSigning
 from hil_sim.server.truth import truth_snapshot
 from mavlink_dialect import jamming_gripper as mav
@@ -99,7 +109,7 @@ class SimServer:
         self._serial_pty = serial_pty
         self._camera_port = camera_port
         self._seed = seed
-        self._ap_config = autopilot or AutopilotConfig()
+        self._ap_config = autopilot or AutopilotConfig(gripper=self.config.gripper_served_by)
         self._unix_epoch_s = unix_epoch_s
         self.links: list[LinkInfo] = []
         self.outbox = Outbox()  # a grant's last telemetry waits for its echo: one datagram (issue 16)
@@ -140,7 +150,7 @@ class SimServer:
         try:
             self.links, self.pty_device = await open_links(
                 self._listen, serial_pty=self._serial_pty, signing=self.signing, system_id=self._ap_config.system_id,
-                data_rate_b_s=self.config.realism.link.data_rate_b_s)
+                link_cfg=self.config.realism.link)
             if self._camera_port is not None:
                 self.camera = CameraStreamServer(port=self._camera_port)
                 await self.camera.start()
@@ -225,10 +235,11 @@ class SimServer:
         ap = self.autopilot
         if ap is None or self.sim is None:
             return
-        if link.datagrams:
-            drop_partial_frame(link.codec)
-        msgs = link.codec.feed(data)
+        # a datagram holds whole frames: a partial one is dropped and what follows its magic byte searched
+        msgs = link.codec.feed(data, whole_frames=link.datagrams)
         self.signing.after_feed(link, ap.statustext)  # rejected frames: counted and said (STATUSTEXT)
+        if len(self.links) > 1:
+            forward(self.links, link, msgs, self._ap_config.system_id)
         for msg in msgs:
             if isinstance(msg, mav.MAVLink_setup_signing_message):
                 self.signing.setup_signing(msg, link, self.links, self._ap_config.system_id, ap.statustext)
@@ -238,11 +249,17 @@ class SimServer:
                     self.clock.grant(int(msg.time_usec), self.sim.t_s, asyncio.get_running_loop().time())
                     self._wake.set()
                 continue
-            if self.faults.passthrough:
-                self._handle(msg)
+            if link.wire_up is not None:
+                link.wire_up.push(self.sim.t_s, msg, len(msg.get_msgbuf()))  # crosses the wire first
             else:
-                self.faults.uplink(self.sim.t_s, msg)
+                self._deliver(msg)
         self._flush()
+
+    def _deliver(self, msg: MAVLinkMessage) -> None:
+        if self.faults.passthrough or self.sim is None:
+            self._handle(msg)
+        else:
+            self.faults.uplink(self.sim.t_s, msg)
 
     def _handle(self, msg: MAVLinkMessage) -> None:
         """One inbound message into the autopilot; a bug there must not take the link down."""
@@ -267,14 +284,14 @@ class SimServer:
         out = ap.drain()
         t = self.sim.t_s
         for o in out:
-            if o.msg.get_msgId() == 0:  # HEARTBEAT
+            if o.msg.get_msgId() == 0 and getattr(o.msg, "_src_component", None) is None:  # the autopilot's
                 self._last_hb_wall = time.monotonic()
                 self._last_hb = o.msg
-        pending = encode_for_links(self.links, out, t, ap.streams.interval_s, self.faults)
+        pending = encode_for_links(self.links, out, t, ap.link_intervals_s, self.faults)
         for link in self.links:
-            frames = pending[id(link)]
+            frames = through_wire(link, t, pending[id(link)])
             if tail is not None:
-                frames.append(link.codec.encode(tail))
+                frames.append(encode_beside_wire(link, t, tail))
             self.outbox.send(link, frames, hold=hold)
 
     # ---- the loop -----------------------------------------------------------------------------
@@ -292,6 +309,8 @@ class SimServer:
             n = 0
             while sim.t_s + dt <= target + 1e-9 and not self._stopping:
                 self.outbox.release()  # the held tick goes before anything of the next one
+                for msg in uplink_due(self.links, sim.t_s):
+                    self._deliver(msg)
                 if not self.faults.passthrough:
                     for msg in self.faults.pop_uplink(sim.t_s):
                         self._handle(msg)
@@ -353,7 +372,7 @@ class SimServer:
             if msg is None or self.sim is None or self.faults.link_down(self.sim.t_s):
                 return  # (no loss draw: the fault RNG must not depend on the wall clock)
             for link in self.links:
-                link.transport.send(link.codec.encode(msg))
+                link.transport.send(encode_beside_wire(link, self.sim.t_s, msg))
 
     async def _camera_tick(self) -> None:
         cam, sim = self.camera, self.sim

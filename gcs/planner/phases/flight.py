@@ -7,6 +7,7 @@ in `guidance.py`, the grasp in `descend.py` and `grasp.py` of this package.
 
 from __future__ import annotations
 
+import logging
 import math
 
 from aerocommon.constants import STANDARD_GRAVITY_M_S2
@@ -18,6 +19,10 @@ from gcs.planner.context import FlightContext
 from gcs.planner.fsm import Phase
 from gcs.planner.guidance import hold_velocity
 from gcs.planner.observation import Observation
+from gcs.planner.phases.look_hover import LOOK_CLEAR_M
+from gcs.planner.search import Search, plan_search
+
+log = logging.getLogger(__name__)
 
 __all__ = ["tick_abort_land", "tick_approach", "tick_land", "tick_preflight", "tick_return", "tick_takeoff",
            "tick_transit"]
@@ -51,11 +56,45 @@ def tick_takeoff(ctx: FlightContext, obs: Observation, out: list[ev.Command]) ->
         ctx.fire(ev.TakeoffReached(obs.t_s, obs.position_m[2]))
 
 
+def _start_search(ctx: FlightContext, obs: Observation) -> None:
+    """The estimate showed nothing: search the disc its uncertainty and the vehicle's own error leave open."""
+    g, m = ctx.guidance, ctx.mission
+    (cx, cy, _), _ = g.target(ctx.perception)
+    sx, sy = g.legs.standoff or (obs.position_m[0], obs.position_m[1])
+    offset = (sx - cx, sy - cy)
+    # ring spacing: most of the ground band the (pitched) camera's vertical FoV covers from the stand-off
+    band = math.hypot(*offset) * math.tan(math.radians(0.5 * m.camera.vfov_deg))
+    radius = m.payload.uncertainty_m + 2.0 * g.estimate_accuracy_m
+    plan = plan_search((cx, cy), radius, offset, min(max(0.8 * band, 0.3), 0.6), ctx.site.clearance_at, LOOK_CLEAR_M)
+    g.search = Search(plan, obs.t_s, m.timeouts.search_budget_s)
+    log.info("approach: payload not seen at its estimate; searching %d points over a %.2f m disc (%d skipped)",
+             len(plan.aims), radius, plan.skipped)
+
+
+def _search_aim(ctx: FlightContext, obs: Observation) -> tuple[float, float, float] | None:
+    """Advance the search (None: none under way, or confirmed); sets the approach's stand-off to fly to."""
+    g = ctx.guidance
+    if g.search is None:
+        return None
+    if ctx.perception.confirmed:
+        g.search = None
+        return None
+    step = g.search.step(obs.t_s, (obs.position_m[0], obs.position_m[1]), math.hypot(*obs.velocity_m_s[:2]))
+    if step is None:
+        return None
+    standoff, aim = step
+    g.legs.standoff = standoff
+    return aim[0], aim[1], ctx.mission.payload.position_m[2]
+
+
 def tick_approach(ctx: FlightContext, obs: Observation, out: list[ev.Command]) -> None:
     """MPC towards the via points, then the payload; on the final leg watch for the funnel and the target."""
     g, m = ctx.guidance, ctx.mission
+    aim = _search_aim(ctx, obs)  # a search under way: its stand-off is the goal, its aim point the target
     goal, final = g.approach_goal(obs, ctx.perception)
     target, confirmed = g.target(ctx.perception)
+    if aim is not None and not confirmed:
+        target = aim
     c_lock = float(ctx.perception.c_lock)
     z_safe = m.home.position_m[2] + m.flight.safety_altitude_m if final else FUNNEL_OFF_Z_SAFE_M
     yaw_ref = g.camera_yaw(obs, target)
@@ -75,12 +114,18 @@ def tick_approach(ctx: FlightContext, obs: Observation, out: list[ev.Command]) -
                 return
             if d_xy < _DESCEND_RADIUS_M:
                 ctx.fire(ev.FunnelEntered(t))
+        elif g.search is not None:
+            if g.search.exhausted(t):
+                ctx.fire(ev.TargetLost(t, g.search.report(t), AbortKind.PAYLOAD_ABSENT))
+                return
         elif legs.standoff is not None and math.dist(obs.position_m[:2], legs.standoff) < 0.5:
             legs.near_since = legs.near_since if legs.near_since is not None else t
             if t - legs.near_since > m.timeouts.search_s:
-                ctx.fire(ev.TargetLost(t, f"payload not seen within {m.timeouts.search_s:g} s of "
-                                          f"looking at its estimated position", AbortKind.PAYLOAD_ABSENT))
-                return
+                if m.timeouts.search_budget_s <= 0.0:
+                    ctx.fire(ev.TargetLost(t, f"payload not seen within {m.timeouts.search_s:g} s of "
+                                              f"looking at its estimated position", AbortKind.PAYLOAD_ABSENT))
+                    return
+                _start_search(ctx, obs)
     out.append(cmd)
 
 

@@ -18,6 +18,7 @@ from aerocommon.constants import STANDARD_GRAVITY_M_S2
 from gcs.force import ForceController, GraspVerdict, PayloadWeigher, WeighResult
 from gcs.planner import events as ev
 from gcs.planner.abort import AbortKind
+from gcs.planner.capacity import capacity_problem, note_loaded_hover
 from gcs.planner.context import GraspContext
 from gcs.planner.fsm import Phase
 from gcs.planner.guidance import hold_velocity
@@ -87,6 +88,7 @@ def tick_lift(ctx: GraspContext, obs: Observation, out: list[ev.Command]) -> Non
         lift.weigher = PayloadWeigher(c.force_cfg.grasp_min_weight_n, c.force_cfg.weigh_time_s)
         lift.weigher.start(obs.t_s)
     out.append(hold_velocity(obs, (xy[0], xy[1]), z_goal))
+    note_loaded_hover(c, obs)
     if lift.weigher is None:
         msg = f"mission {ctx.mission.name!r}: weighing without a weigher"
         raise RuntimeError(msg)
@@ -103,7 +105,7 @@ def tick_lift(ctx: GraspContext, obs: Observation, out: list[ev.Command]) -> Non
 def _held(ctx: GraspContext, obs: Observation, payload_kg: float) -> None:
     """Weighed and held: on to the transit with the mass as feed-forward, unless the airframe cannot carry it."""
     ctx.stats.payload_mass_kg = payload_kg
-    too_heavy = _capacity_problem(ctx, payload_kg)
+    too_heavy = capacity_problem(ctx, payload_kg)
     if too_heavy is not None:
         ctx.fire(ev.LimitExceeded(obs.t_s, AbortKind.PAYLOAD_TOO_HEAVY, too_heavy))
         return
@@ -157,28 +159,6 @@ def tick_release(ctx: GraspContext, obs: Observation, out: list[ev.Command]) -> 
 
 
 # ------------------------------------------------------------------------- capacity and authority
-def _capacity_problem(ctx: GraspContext, payload_kg: float) -> str | None:
-    """After the weigh step: can the airframe carry `payload_kg`? None if yes, else the numbers."""
-    m, c = ctx.mission, ctx.mission.control
-    forces = ctx.stats.contact_forces_n
-    f_act = sum(forces) / len(forces) if forces else m.grasp.nominal_force_n
-    hold_n = c.hold_per_activation * f_act
-    weight_n = payload_kg * _G0
-    t_max = ctx.controllers.fc.mapping.thrust_max_n
-    total_n = (m.vehicle.mass_kg + payload_kg) * _G0
-    problems = []
-    if weight_n * c.holding_margin > hold_n:
-        problems.append(f"holding force {hold_n:.1f} N (activation {f_act:.2f} N x {c.hold_per_activation:g}) "
-                        f"/ margin {c.holding_margin:g} carries at most {hold_n / c.holding_margin / _G0:.3f} kg")
-    if total_n * c.thrust_margin > t_max:
-        most = t_max / c.thrust_margin / _G0 - m.vehicle.mass_kg
-        problems.append(f"thrust {t_max:.1f} N (from the hover thrust) / margin {c.thrust_margin:g} carries at most "
-                        f"{max(most, 0.0):.3f} kg of payload")
-    if not problems:
-        return None
-    return f"phase lift: weighed {payload_kg:.3f} kg ({weight_n:.2f} N); " + "; ".join(problems)
-
-
 def _watch_climb(ctx: GraspContext, obs: Observation, v_cmd: float) -> None:
     """Lift: a climb that does not happen (px4_velocity: the thrust is the autopilot's) is too heavy."""
     ll = ctx.controllers.low_level
