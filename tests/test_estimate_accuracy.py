@@ -6,7 +6,7 @@ from __future__ import annotations
 from gcs.autopilot import PX4
 from gcs.flight.preflight import VehicleFacts, check_vehicle
 from mavlink_dialect.codec import dialect
-from tests.test_preflight_vehicle import _EST_OK, SAFE, _decoded, _facts
+from test_preflight_vehicle import _EST_OK, SAFE, _decoded, _facts
 
 MAV = dialect.MAVLink(None, srcSystem=1, srcComponent=1)
 

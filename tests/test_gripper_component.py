@@ -21,7 +21,7 @@ from gripper_node.virtual import VirtualPayload
 from mavlink_dialect import gripper_contract as contract
 from mavlink_dialect import jamming_gripper as mav
 from mavlink_dialect.codec import MavCodec
-from tests.test_vehicle_commands import ScriptedAutopilot
+from test_vehicle_commands import ScriptedAutopilot
 
 
 class Hub(asyncio.DatagramProtocol):

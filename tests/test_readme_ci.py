@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.conftest import PX4_PORT_MODULES, PX4_PORTS_GROUP
+from conftest import PX4_PORT_MODULES, PX4_PORTS_GROUP
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"

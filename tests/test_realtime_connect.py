@@ -101,12 +101,12 @@ class _Pilot:
         self.heartbeat()
         newest = None
         while (m := self.mav.recv_match(type="HEARTBEAT", blocking=False,
-                                        condition="HEARTBEAT.get_srcSystem() == 1")) is not None:
+                                        condition="HEARTBEAT.get_srcSystem() == 1 and HEARTBEAT.get_srcComponent() == 1")) is not None:
             newest = m
         if newest is not None:
             return newest
         return self.mav.recv_match(type="HEARTBEAT", blocking=True, timeout=timeout_s,
-                                   condition="HEARTBEAT.get_srcSystem() == 1")
+                                   condition="HEARTBEAT.get_srcSystem() == 1 and HEARTBEAT.get_srcComponent() == 1")
 
     def heartbeat_after(self, seconds: float) -> Any:
         """Read everything for ``seconds`` and return the vehicle's last HEARTBEAT of that window."""
@@ -115,7 +115,7 @@ class _Pilot:
         while time.monotonic() < deadline:
             self.heartbeat()
             m = self.mav.recv_match(type="HEARTBEAT", blocking=True, timeout=0.5,
-                                    condition="HEARTBEAT.get_srcSystem() == 1")
+                                    condition="HEARTBEAT.get_srcSystem() == 1 and HEARTBEAT.get_srcComponent() == 1")
             if m is not None:
                 newest = m
         return newest
@@ -167,7 +167,7 @@ class TestRealTime:
         assert rc == 0, err[-3000:]
         assert s["success"]
         beats = [m._timestamp for m in _tlog(log_dir / "flight.tlog") if m.get_type() == "HEARTBEAT"
-                 and m.get_srcSystem() == 1]
+                 and m.get_srcSystem() == 1 and m.get_srcComponent() == 1]  # the autopilot's, not the gripper's
         expected = beats[-1] - beats[0] + 1.0  # the vehicle's heartbeat is 1 Hz
         print(f"vehicle heartbeats received: {len(beats)} of about {expected:.0f}")  # ~5 % fewer (measured 81/82)
         assert len(beats) <= expected + 0.5

@@ -528,9 +528,15 @@ def _mavutil_flight(port: int) -> dict:
         res["disarmed"] = False
         while time.monotonic() < end:
             hb = m.recv_match(type="HEARTBEAT", blocking=True, timeout=0.5)
+            # The gripper's own HEARTBEAT (MAV_TYPE_GRIPPER, base_mode 0) is not the vehicle's: mavutil's
+            # probably_vehicle_heartbeat() ignores MAV_AUTOPILOT_INVALID, and so does this loop.
+            if hb is not None and hb.autopilot == mav.MAV_AUTOPILOT_INVALID:
+                res["other_components"] = res.get("other_components", set()) | {(hb.get_srcComponent(), hb.type)}
+                continue
             if hb is not None and not hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED:
                 res["disarmed"] = True
                 break
+        res["vehicle_type"] = m.mav_type
         ext = m.messages.get("EXTENDED_SYS_STATE")
         res["landed_state"] = ext.landed_state if ext else None
     finally:
@@ -564,6 +570,9 @@ class TestMavutilClient:
         assert along > 1.0 and abs(-dn * math.sin(h) + de * math.cos(h)) < 0.3 * along
         assert res["grab"] == 0 and res["release"] == 0 and res["land"] == 0
         assert res["disarmed"] and res["landed_state"] == mav.MAV_LANDED_STATE_ON_GROUND
+        # One vehicle: mavutil's vehicle state stays the hexarotor's; the gripper is a component beside it.
+        assert res["vehicle_type"] == mav.MAV_TYPE_HEXAROTOR
+        assert res["other_components"] == {(mav.MAV_COMP_ID_PERIPHERAL, mav.MAV_TYPE_GRIPPER)}
         assert not truth.armed and truth.position_m[2] < 0.3
 
 

@@ -11,6 +11,7 @@ from aerocommon.constants import STANDARD_GRAVITY_M_S2 as G0
 from gcs.force import ThrustMapConfig
 from gcs.force.thrust import ThrustMapping
 from gcs.force.thrust_model import HoverAverager, HoverPoint, ThrustCurve, fit_two_hovers
+from gcs.force.thrust_probe import ThrustProbe
 
 F_MAX, K = 36.0, 0.35
 ROTOR = ThrustCurve(0.0, K)  # an untuned PX4 (THR_MDL_FAC 0) over a convex rotor
@@ -116,3 +117,36 @@ def test_that_a_measured_hover_reanchors_the_mapping() -> None:
     assert m.normalise(2.04 * G0).thrust == pytest.approx(held, abs=1e-9)
     with pytest.raises(ValueError, match="reanchor"):
         m.reanchor(0.0, 20.0)
+
+
+class TestProbeOnAnUntunedVehicle:
+    """The probe as the GCS builds it: THR_MDL_FAC 0 read, the rotors' curve not in the mission file."""
+
+    @staticmethod
+    def _probe(file_mass_kg: float, true_mass_kg: float, payload_kg: float, k: float | None = None) -> ThrustProbe:
+        probe = ThrustProbe(ThrustCurve(0.0, k), file_mass_kg, 0.95, 1.3)
+        for mass, avg in ((true_mass_kg, probe.empty), (true_mass_kg + payload_kg, probe.loaded)):
+            t = ROTOR.setpoint(mass * G0 / F_MAX)
+            for i in range(40):
+                avg.add(t + 0.002 * (-1) ** i, 0.0)
+        return probe
+
+    def test_that_a_nominal_vehicle_is_weighed_within_10_percent_and_not_warned_about(self) -> None:
+        probe = self._probe(1.84, 1.84, 0.45)
+        v = probe.verdict(0.45, 0.01)
+        assert v is not None and v.ok and v.mass_warning is None
+        assert v.fit.mass_kg == pytest.approx(1.84, rel=0.10)
+        assert v.fit.mass_lo_kg < 1.84 < v.fit.mass_hi_kg
+
+    def test_that_a_vehicle_heavier_than_its_file_is_named_once_the_rotor_curve_is_known(self) -> None:
+        unknown = self._probe(1.84, 2.3, 0.2).verdict(0.2, 0.01)
+        assert unknown is not None and unknown.ok
+        assert unknown.fit.mass_lo_kg < 1.84 and unknown.mass_warning is None  # 0.2 kg cannot tell k from m
+        known = self._probe(1.84, 2.3, 0.2, k=K).verdict(0.2, 0.01)
+        assert known is not None and known.ok
+        assert known.mass_warning is not None and "1.84 kg" in known.mass_warning
+        assert known.fit.mass_kg == pytest.approx(2.3, rel=0.01)
+
+    def test_that_a_payload_beyond_the_fitted_thrust_is_refused(self) -> None:
+        v = self._probe(1.84, 1.84, 0.9).verdict(0.9, 0.01)
+        assert v is not None and not v.ok and "fitted from the empty and loaded hover" in v.text

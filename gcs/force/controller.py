@@ -168,6 +168,9 @@ class ForceController:
         e_f = cfg.nominal_force_n - f
         k_est = self.stiffness.update(self.z_contact_m - z_m, f) if f_m_n is not None else self.stiffness.k_n_m
         fade = min(1.0, cfg.stiffness_ref_n_m / k_est)
+        # the lowest reference bounds the whole penetration x_r + x_ff, not x_r alone: otherwise the shrink
+        # feed-forward plus an estimate that drifted since contact leave the PI unable to lift off a 14 N push
+        self.tracker.x_min_m = cfg.z_ref_min_m - self._x_ff_m
         x_r = self.tracker.step(dt, e_f, fade if cfg.stiffness_gain_scheduling else 1.0, self._sat)
         vz_ff = self._shrink_feedforward(dt, beta, fade, f_lp)
         z_ref = self.z_contact_m - (x_r + self._x_ff_m)

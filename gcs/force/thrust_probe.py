@@ -17,7 +17,27 @@ from dataclasses import dataclass
 from aerocommon.constants import STANDARD_GRAVITY_M_S2
 from gcs.force.thrust_model import HoverAverager, HoverPoint, ThrustCurve, ThrustFit, fit_two_hovers
 
-__all__ = ["CapacityVerdict", "ThrustProbe"]
+__all__ = ["CapacityVerdict", "ThrustProbe", "rotor_curve_prior"]
+
+# Two hovers close together cannot tell the rotors' curvature k from the vehicle's mass (at a hover
+# near half thrust the fitted mass scales with (1 - k/2)), so an unknown k is a range, not THR_MDL_FAC.
+# A tuned vehicle (THR_MDL_FAC > 0) has k within 0.1 of it. PX4's default 0 usually means "never tuned":
+# a fixed-pitch prop's thrust goes as rpm^2 and an ESC's rpm is roughly linear in its command, sagging
+# under load, so such rotors are convex; we take k in [0.2, 0.5], nominal 0.35 (our prior, not a measured
+# statistic; `vehicle.rotor_curve_factor` from a thrust stand replaces it). docs/deviations.md, issue 25.
+_UNTUNED_K_NOMINAL = 0.35
+_UNTUNED_K_RANGE = (0.2, 0.5)
+_TUNED_K_SPREAD = 0.1
+
+
+def rotor_curve_prior(curve: ThrustCurve) -> tuple[ThrustCurve, tuple[float, float] | None]:
+    """The curve the fit starts from and the range of k its bounds span (None: k known from a stand)."""
+    if curve.rotor_curve_factor is not None:
+        return curve, None
+    f = curve.thr_mdl_fac
+    if f <= 1e-9:
+        return ThrustCurve(f, _UNTUNED_K_NOMINAL), _UNTUNED_K_RANGE
+    return curve, (max(0.0, f - _TUNED_K_SPREAD), min(1.0, f + _TUNED_K_SPREAD))
 
 
 @dataclass(frozen=True, slots=True)
@@ -70,7 +90,7 @@ class ThrustProbe:
     def mass_warning(self, fit: ThrustFit) -> str | None:
         err = fit.mass_kg / self.file_mass_kg - 1.0
         if abs(err) <= 0.10 or fit.mass_lo_kg <= self.file_mass_kg <= fit.mass_hi_kg:
-            return None  # close enough, or the fit cannot tell (a light payload: wide bounds)
+            return None  # close enough, or the fit cannot tell (a light payload or an unknown rotor curve)
         return (f"vehicle.mass_kg is {self.file_mass_kg:g} kg but the vehicle weighs {fit.mass_kg:.3f} kg in flight "
                 f"({err * 100:+.0f} %, [{fit.mass_lo_kg:.3f}, {fit.mass_hi_kg:.3f}] kg)")
 
@@ -79,8 +99,9 @@ class ThrustProbe:
         if self.max_thrust_n is None:
             if e is None or ld is None:
                 return None
-            return fit_two_hovers(self.curve, e, ld, payload_kg, payload_std_kg, margin=self.margin,
-                                  cmd_max=self.cmd_max, g0_m_s2=self.g0)
+            curve, k_range = rotor_curve_prior(self.curve)
+            return fit_two_hovers(curve, e, ld, payload_kg, payload_std_kg, margin=self.margin,
+                                  cmd_max=self.cmd_max, k_range=k_range, g0_m_s2=self.g0)
         points = [(p, extra) for p, extra in ((e, 0.0), (ld, payload_kg)) if p is not None]
         if not points:
             return None

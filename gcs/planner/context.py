@@ -18,7 +18,7 @@ from typing import Protocol
 
 from gcs.force import ForceController, ThrustMapConfig
 from gcs.force.tare import LoadCellTare
-from gcs.force.thrust_probe import ThrustProbe
+from gcs.force.thrust_probe import ThrustProbe, rotor_curve_prior
 from gcs.mission.geometry import ClearanceMeter
 from gcs.mission.schema import Mission
 from gcs.perception import PerceptionPipeline
@@ -101,7 +101,9 @@ class Controllers:
         """Build the force controller on the autopilot's hover thrust (at preflight), over the thrust curve
         the vehicle reported (`probe`: THR_MDL_FAC; issue 25), and keep the probe for the capacity check."""
         self.thrust_probe, self.thrust_notes = probe, list(notes or [])
-        curve = probe.curve if probe is not None else None
+        # the rotors' curve the fit assumes (an untuned vehicle's is convex): inverted here too, so that low
+        # thrust in a hard push is what we ask for, not the linear map's overestimate (issue 25)
+        curve = rotor_curve_prior(probe.curve)[0] if probe is not None else None
         self.force = ForceController(self.force_cfg, ThrustMapConfig(
             empty_mass_kg=self.empty_mass_kg, hover_thrust=hover_thrust, max_thrust_n=max_thrust_n,
             thr_mdl_fac=curve.thr_mdl_fac if curve is not None else 0.0,

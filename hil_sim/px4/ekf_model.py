@@ -118,7 +118,10 @@ class EstimatorModel:
             m[i] = a * m[i] + sm * n[i]
             b_a[i] = a * b_a[i] + sa * n[3 + i]
             b_att[i] = a * b_att[i] + sb * n[6 + i]
-            innov = inn[i] = e_p[i] - m[i] - meas * n[9 + i]
+            innov = e_p[i] - m[i] - meas * n[9 + i]
+            # the innovation one 10 Hz fix would show (ESTIMATOR_STATUS' test ratio): its noise is the sensor's,
+            # not the per-step white noise scaled up to the fusion rate's PSD above
+            inn[i] = e_p[i] - m[i] - c.pos_noise_std_m * n[9 + i]
             e_v[i] += (b_a[i] - k2 * innov) * dt  # semi-implicit Euler: stable for w dt << 1
             e_p[i] += (e_v[i] - k1 * innov) * dt
             nv[i] = av * nv[i] + sv * n[12 + i]

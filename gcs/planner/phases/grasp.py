@@ -129,6 +129,8 @@ def _not_held(ctx: GraspContext, obs: Observation, out: list[ev.Command], res: W
                                   f"climb's acceleration) and slipped out; expected holding force {hold_n:.1f} N "
                                   f"(activation {f_act:.2f} N x {control.hold_per_activation:g})"))
         return
+    if ctx.controllers.thrust_probe is not None:
+        ctx.controllers.thrust_probe.loaded.reset()  # that hover carried nothing: not the loaded point
     if ctx.grasp.number < g.max_attempts:
         ctx.grasp.retry()
         ctx.controllers.load_cell.request()
