@@ -3,10 +3,11 @@ real wire messages (ESTIMATOR_STATUS pos_horiz_accuracy, else GPS_RAW_INT h_acc)
 
 from __future__ import annotations
 
+from test_preflight_vehicle import _EST_OK, SAFE, _decoded, _facts
+
 from gcs.autopilot import PX4
 from gcs.flight.preflight import VehicleFacts, check_vehicle
 from mavlink_dialect.codec import dialect
-from test_preflight_vehicle import _EST_OK, SAFE, _decoded, _facts
 
 MAV = dialect.MAVLink(None, srcSystem=1, srcComponent=1)
 

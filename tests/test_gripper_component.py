@@ -10,6 +10,7 @@ import time
 from collections.abc import AsyncIterator
 
 import pytest
+from test_vehicle_commands import ScriptedAutopilot
 
 from gcs.link import CommandRejected, MavConnection, UdpTransport, open_transport
 from gcs.link.watchdog import LinkWatchdog
@@ -21,7 +22,6 @@ from gripper_node.virtual import VirtualPayload
 from mavlink_dialect import gripper_contract as contract
 from mavlink_dialect import jamming_gripper as mav
 from mavlink_dialect.codec import MavCodec
-from test_vehicle_commands import ScriptedAutopilot
 
 
 class Hub(asyncio.DatagramProtocol):

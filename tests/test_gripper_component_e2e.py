@@ -21,13 +21,13 @@ from pathlib import Path
 
 import pytest
 import yaml
+from test_realtime_connect import MISSION, _finish, _free_udp_port, _mission, _run
 
 from hil_sim.config.sim import SimConfig
 from hil_sim.physics.gripper import UgGripper
 from hil_sim.physics.membrane import equilibrium_penetration
 from mavlink_dialect import gripper_contract as contract
 from mavlink_dialect.codec import MavCodec
-from test_realtime_connect import MISSION, _finish, _free_udp_port, _mission, _run
 
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.slow

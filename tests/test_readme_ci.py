@@ -15,7 +15,6 @@ import tomllib
 from pathlib import Path
 
 import pytest
-
 from conftest import PX4_PORT_MODULES, PX4_PORTS_GROUP
 
 ROOT = Path(__file__).resolve().parents[1]
