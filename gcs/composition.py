@@ -110,6 +110,10 @@ class SimulationTruth:
     def vertical_speed_m_s(self) -> float:
         return abs(float(self._server.simulation.truth().velocity_m_s[2]))
 
+    def vehicle_position_m(self) -> Vec3:
+        x, y, z = self._server.simulation.truth().position_m
+        return (float(x), float(y), float(z))
+
     @property
     def collisions(self) -> int:
         return int(self._server.simulation.collisions)

@@ -55,9 +55,31 @@ class TestForceLoopOnUgPlant:
         ratio = ch_sign / ch_sat
         assert ratio > 20.0, f"sign/sat chatter ratio {ratio:.1f}"
 
-    def test_that_anticipating_the_shrinkage_beats_plain_table_2(self, runs: dict[int, ScenarioRun]) -> None:
-        plain = run_force_scenario(ForceControlConfig(shrink_feedforward_m=0.0), seed=0, duration_s=24.0)
-        assert scenario_summary(runs[0])["force_rms_error_true_n"] < scenario_summary(plain)["force_rms_error_true_n"]
+    def test_that_anticipating_the_shrinkage_beats_plain_table_2(self) -> None:
+        """The shrink feed-forward serves the printed law ((41) -> z_ref -> (40)) through the jamming."""
+        ff = run_force_scenario(ForceControlConfig(jamming_law="position"), seed=0, duration_s=24.0)
+        plain = run_force_scenario(ForceControlConfig(jamming_law="position", shrink_feedforward_m=0.0), seed=0,
+                                   duration_s=24.0)
+        assert scenario_summary(ff)["force_rms_error_true_n"] < scenario_summary(plain)["force_rms_error_true_n"]
+
+    def test_that_the_direct_law_holds_the_force_on_a_hard_stop_whatever_the_altitude_says(self) -> None:
+        """While jamming the direct law never reads the altitude: a 2 cm/s drift of the altitude it is given
+        (what EKF2's error does over seconds) leaves the force where (40)'s altitude terms would move it."""
+        def run(law: str) -> float:
+            cfg = ForceControlConfig(jamming_law=law)  # type: ignore[arg-type]
+            ctl = ForceController(cfg)
+            ctl.reset(0.0)
+            ctl.phase, ctl.z_contact_m, ctl.close_sent = ForcePhase.TRACKING, 0.0, True
+            ctl.contact.contact_t_s = 0.0
+            f, worst = 2.0, 0.0
+            for k in range(1, 501):  # 5 s on a rigid stop: the force is what the thrust leaves of the weight
+                t = 0.01 * k
+                cmd = ctl.step(t, f, -0.02 * t, 0.0)
+                f = max(0.0, ctl.mass.mass_kg * cfg.g0_m_s2 - cmd.thrust_n)
+                worst = max(worst, abs(f - cfg.nominal_force_n)) if t > 1.0 else worst
+            return worst
+        assert run("direct") < 0.2
+        assert run("position") > 1.0
 
     def test_that_the_feed_forward_does_not_hurt_when_the_contact_model_needs_a_climb(self) -> None:
         s = scenario_summary(run_force_scenario(seed=0, duration_s=24.0, ug=UgParams(force_law="eq1")))

@@ -47,6 +47,10 @@ class TruthSource(Protocol):
         """|v_z| of the vehicle now [m/s]."""
         ...
 
+    def vehicle_position_m(self) -> Vec3:
+        """The vehicle's true position, ENU [m] (the log's truth columns, beside the estimate it flew on)."""
+        ...
+
     @property
     def collisions(self) -> int:
         """Hull contacts with the world's solids so far."""
@@ -97,13 +101,17 @@ class TruthJudge:
     def observe(self, force_mode: bool) -> dict[str, float]:
         """One tick: the payload's truth position as signal-table columns; notes the speed at first touch."""
         truth = self._sim.truth
-        if truth is None or not truth.payload_enabled:
+        if truth is None:
             return {}
+        vx, vy, vz = truth.vehicle_position_m()
+        row = {"true_x_m": vx, "true_y_m": vy, "true_z_m": vz}
+        if not truth.payload_enabled:
+            return row
         px, py, pz = truth.payload_position_m()
         # first touch in force mode: the payload, not the ground at home
         if self.contact_speed_m_s is None and force_mode and truth.touching_free_payload():
             self.contact_speed_m_s = truth.vertical_speed_m_s()
-        return {"payload_x_m": px, "payload_y_m": py, "payload_z_m": pz}
+        return {**row, "payload_x_m": px, "payload_y_m": py, "payload_z_m": pz}
 
     def judge(self, st: RunStats, prior_m: Vec3, estimate_m: Vec3 | None) -> None:
         """Overwrite `st`'s truth figures (prior and estimate errors, final payload xy, contact speed,

@@ -28,6 +28,7 @@ COLUMNS: tuple[str, ...] = (
     "f_m_n", "f_ref_n", "e_f_n", "u_t_n", "beta", "gripper_state", "payload_attached", "mass_est_kg",
     "det_x_m", "det_y_m", "det_z_m",
     "payload_x_m", "payload_y_m", "payload_z_m",
+    "true_x_m", "true_y_m", "true_z_m",  # the vehicle's simulator truth (judging only; blank on a vehicle)
 )
 _TEXT = {"phase", "mpc_status", "gripper_state"}
 _COLUMN_SET = frozenset(COLUMNS)

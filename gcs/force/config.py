@@ -56,6 +56,18 @@ class ForceControlConfig(BaseModel):
     nominal_force_n: float = Field(2.0, gt=0, description="activation force to track [N], default 2")
     z_ref_min_m: float = Field(-0.06, description="lowest penetration reference (above contact) [m], default -0.06 (the estimate's altitude drifts ~3-4 cm in the ~20 s of jamming)")
     z_ref_max_m: float = Field(0.08, gt=0, description="deepest penetration reference [m], default 0.08")
+    # while jamming: the contact goes rigid (docs/deviations.md "Force law while jamming")
+    jamming_law: Literal["position", "direct"] = Field(
+        "direct", description="'position': (41) -> z_ref -> (40) to the end, as printed; 'direct': once CLOSE is "
+        "sent, u = m g0 - lambda f_m - (1 - lambda) f_ref - w - m d v_z with w' = k_i (f_ref - f_m), no altitude "
+        "feedback (the jamming membrane ends on its hard stop, where the altitude no longer moves, (40)'s force "
+        "is undetermined and an estimate's drift sets it); default direct (docs/deviations.md)")
+    jam_cancel: float = Field(0.5, ge=0, lt=1, description="direct law: lambda, the fraction of the measured force "
+                              "cancelled as (40) does [-], default 0.5 (1 - lambda of the contact's stiffness is "
+                              "felt: gentle on the jammed membrane, and the force is determined on a hard stop)")
+    jam_k_i: float = Field(1.0, gt=0, description="direct law: integral gain on f_ref - f_m [1/s], default 1 "
+                           "(on a hard stop the force error decays with tau (1 - lambda) / k_i = 0.5 s)")
+    jam_damping: float = Field(3.0, ge=0, description="direct law: vertical-speed damping d [1/s], default 3")
     # beta-announced anticipation (see docs/deviations.md)
     shrink_feedforward_m: float = Field(0.0408, ge=0, description="membrane retraction at beta = 0 fed forward as penetration [m], default 0.0408 (x_a^u); 0 disables")
     feedforward_fade_by_stiffness: bool = Field(True, description="fade the shrink feed-forward by stiffness_ref / measured stiffness (stops it once the jammed filler carries the load), default True")

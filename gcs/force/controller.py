@@ -113,6 +113,7 @@ class ForceController:
         self._beta_at_close: float | None = None
         self._x_ff_m = 0.0
         self._beta_prev: float | None = None
+        self._jam_w_n: float | None = None  # the direct law's integrator (None: not entered yet)
         self.tracker.reset()
         self.stiffness.reset(self.config.stiffness_ref_n_m)
         self.monitor = LoadCellMonitor(self.config.stale_timeout_s)
@@ -175,6 +176,8 @@ class ForceController:
         vz_ff = self._shrink_feedforward(dt, beta, fade, f_lp)
         z_ref = self.z_contact_m - (x_r + self._x_ff_m)
         out = self.smc.position(z_ref, z_m, vz_m_s, f, self.mass.mass_kg, vz_ff if cfg.feedforward_rate else 0.0)
+        if self.close_sent and cfg.jamming_law == "direct":
+            out = self._direct(dt, f, e_f, vz_m_s, out)
         self._advance_close(t_s, f_lp, f_m_n is not None, beta)
         return self._command(t_s, out, e_f, z_ref, k_est)
 
@@ -241,6 +244,24 @@ class ForceController:
                 self._beta_prev = beta if beta is not None and math.isfinite(beta) else None
         if self.phase is ForcePhase.JAMMING and self.closed:
             self.phase = ForcePhase.JAMMED
+
+    def _direct(self, dt: float, f: float, e_f: float, vz_m_s: float, position_law: SmcOutput) -> SmcOutput:
+        """Direct force control while jamming: u = m g0 - lambda f - (1 - lambda) f_ref - w - m d v_z,
+        w' = k_i (f_ref - f) (`jamming_law` in the config says why).
+
+        Entered bumplessly (w starts where the position law's thrust was); w stops while the thrust is
+        clamped in the direction the error asks for.
+        """
+        cfg, m = self.config, self.mass.mass_kg
+        lam = cfg.jam_cancel
+        base = m * cfg.g0_m_s2 - lam * f - (1.0 - lam) * cfg.nominal_force_n - m * cfg.jam_damping * vz_m_s
+        if self._jam_w_n is None:
+            self._jam_w_n = base - position_law.thrust_n
+        out = self.smc.clamp(base - self._jam_w_n, e_f)
+        # e_f > 0 asks for less thrust: blocked at the minimum; e_f < 0 at the maximum
+        if not ((e_f > 0.0 and out.saturated < 0) or (e_f < 0.0 and out.saturated > 0)):
+            self._jam_w_n += cfg.jam_k_i * e_f * dt
+        return out
 
     def _enter_fault(self, t_s: float, z_m: float, reason: str) -> None:
         self.phase = ForcePhase.FAULT

@@ -58,6 +58,10 @@ class SlidingModeAltitude:
     def _reach(self, s: float) -> float:
         return sat(s / self.epsilon) if self.switching == "sat" else sign(s)
 
+    def clamp(self, u: float, s: float) -> SmcOutput:
+        """`u` clamped to the thrust limits (for a law computed outside this class)."""
+        return self._clamp(u, s)
+
     def _clamp(self, u: float, s: float) -> SmcOutput:
         if u > self.thrust_max_n:
             return SmcOutput(self.thrust_max_n, s, +1)
