@@ -156,6 +156,10 @@ def _add_run(sub: Subparsers) -> None:
     run.add_argument("--record-camera", action="store_true", help="record the frames the run used into LOG_DIR/camera/")
     run.add_argument("--model", type=Path, metavar="FILE.yaml",
                      help="fly the MPC with this identified model (`aerograsp identify --output`), not Table 1's")
+    run.add_argument("--no-grasp", action="store_true",
+                     help="dry run for first flights: fly the whole route (take-off, approach and the look hover "
+                     "beside the payload estimate, transit, hover over the drop-off, return, land) without a "
+                     "gripper: none is required at preflight, no gripper command is ever sent")
     run.add_argument("--view", nargs="?", const="", metavar="HOST:PORT",
                      help="serve the live view (default 127.0.0.1:8765); prints the URL and the control token")
 

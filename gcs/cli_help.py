@@ -48,12 +48,13 @@ COMMANDS: dict[str, CommandHelp] = {
         "SITL or a vehicle in real time (docs/operating.md). The flight log, summary and plots go to "
         "--log-dir (default runs/<timestamp>-<name>/). The MPC is compiled to C on first use: a C compiler "
         "is required.",
-        ((0, "mission succeeded (payload delivered, vehicle landed)"),
+        ((0, "mission succeeded (payload delivered, vehicle landed; --no-grasp: the route flown to the landing)"),
          (1, "mission failed or aborted safely; the summary's abort_kind says why"),
          (2, "bad input: usage, mission file, signing key; no C compiler; no pybullet without --connect"),
          (3, "link failure (no vehicle, lost link)")),
         ("aerograsp run missions/parking_garage.yaml --summary s.json",
-         "aerograsp run MISSION.yaml --connect udpin:0.0.0.0:14540   # PX4 SITL or a vehicle")),
+         "aerograsp run MISSION.yaml --connect udpin:0.0.0.0:14540   # PX4 SITL or a vehicle",
+         "aerograsp run MISSION.yaml --connect udpin:0.0.0.0:14540 --no-grasp   # first flight: no gripper")),
     "sim": CommandHelp(
         "run the bundled HIL simulator standalone",
         "Run the bundled simulator (pybullet hexacopter, gripper, camera, a PX4-like autopilot) as a vehicle "

@@ -145,6 +145,7 @@ def _summary(flight: Flight, link_ok: bool, link_error: str | None = None) -> di
         summary = make_summary(r.stats, phases=r.fsm.phases(r.stats.mission_time_s), finished=False,
                                aborted_reason=f"internal error while summarising: {exc}", log_dir=flight.log_dir,
                                abort_kind=AbortKind.INTERNAL_ERROR)
+        summary["dry_run"] = flight.dry_run
     if not link_ok:
         summary["aborted_reason"] = link_error or "link failure: no heartbeat from the vehicle within 10 s"
         summary["abort_kind"] = AbortKind.LINK_LOST
@@ -209,7 +210,8 @@ def _finish(flight: Flight, options: RunOptions, summary: dict[str, Any], link_o
 
         draw_all(flight.log_dir)
     ok = bool(summary["success"])
-    print(f"{'mission succeeded' if ok else 'mission failed'}: {summary['aborted_reason'] or ''} log {flight.log_dir}",
+    what = "dry run" if flight.dry_run else "mission"  # a dry run succeeds when the route was flown to the landing
+    print(f"{what} {'succeeded' if ok else 'failed'}: {summary['aborted_reason'] or ''} log {flight.log_dir}",
           file=sys.stdout if ok else sys.stderr)
     if not link_ok or flight.exit_link:
         return ExitCode.LINK

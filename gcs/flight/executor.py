@@ -6,7 +6,9 @@ vehicle proxy's own ack/retry, so the control loop never blocks on them. What a 
 decided by the command's type: only a refused switch to external control (`SetMode(EXTERNAL)`)
 ends the mission; the planner retries the others (arming, landing) or they are harmless (a disarm
 before the land detector agrees). `execute` matches every member of the `Command` union; a new
-member without a case is a type error (`assert_never`).
+member without a case is a type error (`assert_never`). A dry run (`grasp=False`, `--no-grasp`) never
+sends a gripper command (UG_GRIPPER_COMMAND, MAV_CMD_DO_GRIPPER): its planner emits none, and one that
+reached here would be dropped and logged.
 """
 
 from __future__ import annotations
@@ -38,8 +40,9 @@ class CommandExecutor:
     """Sends setpoints and spawns discrete commands; `on_rejected` hears a fatal refusal."""
 
     def __init__(self, vehicle: Vehicle, on_rejected: Rejected,
-                 on_dead: Callable[[str, BaseException], None] | None = None) -> None:
+                 on_dead: Callable[[str, BaseException], None] | None = None, *, grasp: bool = True) -> None:
         self._vehicle = vehicle
+        self._grasp = grasp  # False: a dry run, no gripper command leaves
         self._on_rejected = on_rejected
         self._on_dead = on_dead  # hears a command task that died of an unexpected exception
         self.tasks: set[asyncio.Task[None]] = set()
@@ -72,6 +75,9 @@ class CommandExecutor:
         """Carry out one tick's commands, in order."""
         vehicle = self._vehicle
         for c in commands:
+            if not self._grasp and isinstance(c, ev.GripperClose | ev.GripperOpen | ev.GripperTare):
+                log.error("dry run: %s dropped (no gripper command is sent with --no-grasp)", _name(c))
+                continue
             match c:
                 case ev.VelocitySetpoint(velocity_m_s=v, yaw_rate_rad_s=r):
                     vehicle.send_velocity_setpoint(v, r)

@@ -90,9 +90,11 @@ class Flight:
         cfg = mpc_config(mission)
         if self.lockstep:  # deterministic: no wall-clock cap inside the solver
             cfg = type(cfg).model_validate({**cfg.model_dump(), "solver": {**cfg.solver.model_dump(), "max_time_s": 5.0}})
-        self.runner = MissionRunner(mission, mpc=TrajectoryMpc(cfg), profile=profile)
+        self.dry_run = options.no_grasp  # the route without the grasp: no gripper required or commanded
+        self.runner = MissionRunner(mission, mpc=TrajectoryMpc(cfg), profile=profile, dry_run=self.dry_run)
         self.runner.supervision.attribute = self.events.attribute  # who took the vehicle, from the wire
-        self.supervisor = SafetySupervisor(self.runner, InputCheck(camera=mission.sim is not None or embedded is not None))
+        check = InputCheck(camera=mission.sim is not None or embedded is not None, load_cell=not self.dry_run)
+        self.supervisor = SafetySupervisor(self.runner, check)
         self.facts = VehicleFacts()  # what preflight reads from telemetry
         self._operator_hold = self._hold_sent = False  # HOLD from the live view: the autopilot holds
 
@@ -152,7 +154,8 @@ class Flight:
         conn.add_event_listener(self._on_link_event)
         conn.add_listener(self.facts.handle, FACT_TYPES)
         self._vehicle = Vehicle(conn, profile=self.profile)
-        self._executor = CommandExecutor(self._vehicle, self._on_rejected, on_dead=self.supervisor.report_dead_task)
+        self._executor = CommandExecutor(self._vehicle, self._on_rejected, on_dead=self.supervisor.report_dead_task,
+                                         grasp=not self.dry_run)
         await self.camera.open(conn, self.sim, embedded=self.embedded, lockstep=self.lockstep)
         if self.camera.feed is None:
             self.supervisor.check.camera = False  # no camera (`none`): nothing to go stale
@@ -205,7 +208,7 @@ class Flight:
         """Link, parameters, gripper, camera. False when the link never came up (exit 3)."""
         outcome = await VehiclePreflight(self.vehicle, self.clock, self.camera, self.m, self.profile, self.facts,
                                          self.log_dir, embedded=self.embedded,
-                                         target_system=self.options.target_system).run()
+                                         target_system=self.options.target_system, dry_run=self.dry_run).run()
         if outcome is not None:  # issue 25: a slow link's round trip (the MPC predicts over it), the estimate's error
             sync, g = self.camera.timesync, self.runner.guidance
             if sync is not None and sync.estimator.ready and sync.estimator.rtt_min_s > 0.05:
@@ -293,7 +296,8 @@ class Flight:
                              abort_reason=r.fsm.abort_reason, abort_kind=r.fsm.abort_kind,
                              wall_time_s=time.monotonic() - self.wall_start, log_dir=self.log_dir,
                              metrics_source="simulator_truth" if truth else "vehicle_estimate",
-                             link=self._link_facts(), end=self._end_of_flight(), camera=self.camera.summary())
+                             link=self._link_facts(), end=self._end_of_flight(), camera=self.camera.summary(),
+                             dry_run=self.dry_run)
         out.update(thrust_summary(r.controllers, self.m))  # the vehicle as measured in flight (issue 25)
         return out
 

@@ -39,6 +39,7 @@ class RunOptions:
     view: str | None = None             # None: no live view; "": 127.0.0.1:8765; else HOST:PORT
     autopilot: str | None = None        # a gcs.autopilot.PROFILES name (default: the mission's vehicle.autopilot)
     model: Path | None = None           # an identified MPC model file (`aerograsp identify --output`; issue 25)
+    no_grasp: bool = False              # dry run: the whole route, no gripper required or commanded (issue 22)
 
     @property
     def embedded(self) -> bool:

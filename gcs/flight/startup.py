@@ -5,7 +5,8 @@ parameters the profile's preflight needs, sets the pose telemetry rates, waits f
 camera's first frame, reads the vehicle's failsafe/RC/estimator/battery facts (`gcs.flight.preflight`),
 anchors the mission frame on a 1 s mean of the local position, prints and logs it all
 (LOG_DIR/preflight.json). It returns the `PreflightReport` for the runner and the problems that
-refuse the flight; the runner's `preflight` rules decide (`gcs.planner.runner`).
+refuse the flight; the runner's `preflight` rules decide (`gcs.planner.runner`). A dry run
+(`--no-grasp`) says that it requires no gripper; the runner then looks for none.
 """
 
 from __future__ import annotations
@@ -53,10 +54,10 @@ class VehiclePreflight:
 
     def __init__(self, vehicle: Vehicle, clock: FlightClock, camera: FlightCamera, mission: Mission,
                  profile: AutopilotProfile, facts: VehicleFacts, log_dir: Path, *, embedded: bool,
-                 target_system: int | None) -> None:
+                 target_system: int | None, dry_run: bool = False) -> None:
         self.vehicle, self.clock, self.camera = vehicle, clock, camera
         self.m, self.profile, self.facts, self.log_dir = mission, profile, facts, log_dir
-        self.embedded, self.target_system = embedded, target_system
+        self.embedded, self.target_system, self.dry_run = embedded, target_system, dry_run
 
     async def run(self) -> PreflightOutcome | None:
         """Link, parameters, telemetry rates, camera, vehicle checks. None when the link never came up."""
@@ -101,6 +102,8 @@ class VehiclePreflight:
             await clock.wait_vehicle(lambda: vehicle.state.gps_origin is not None, 3.0)
         problems, lines = check_vehicle(facts, params, self.profile, datalink_action_required=not self.embedded,
                                         obstacle_margin_m=self.m.mpc.repulsion.margin_m if self.m.obstacles else None)
+        if self.dry_run:
+            lines.append("dry run: no gripper required (--no-grasp: no gripper command is sent)")
         anchor = anchor_offset(self.m, await self._local_mean(), vehicle.state.gps_origin)
         if anchor.line:
             lines.append(anchor.line)

@@ -4,7 +4,8 @@
 view of the FSM, `fire(event)` (the one way to change the phase), guidance, perception, the run's
 statistics, the obstacle geometry (`Site`), command pacing and the per-phase timers.
 `GraspContext` adds what the grasp handlers (`phases/descend.py`, `phases/grasp.py`) own: the
-controllers, the control mode zeta, the descent's look hover and the grasp attempt. The runner
+controllers, the control mode zeta, the descent's look hover and the grasp attempt (and, for a dry
+run, `dry_run`: its look hover and drop-off hover; None otherwise). The runner
 (`runner.py`) builds one `GraspContext` and passes it to every handler; each handler's signature
 says which view it may use. State groups are mutable (`phase_state.py`); the context never changes.
 """
@@ -30,7 +31,7 @@ from gcs.planner.fsm import Phase
 from gcs.planner.guidance import Guidance
 from gcs.planner.low_level import LowLevel
 from gcs.planner.observation import Observation
-from gcs.planner.phase_state import CommandPacing, ControlMode, DescentState, GraspAttempt, PhaseTimers
+from gcs.planner.phase_state import CommandPacing, ControlMode, DescentState, DryRunState, GraspAttempt, PhaseTimers
 from gcs.planner.stats import RunStats
 
 __all__ = ["Controllers", "FlightContext", "GraspContext", "PhaseView", "Site"]
@@ -148,3 +149,4 @@ class GraspContext(FlightContext):
     mode: ControlMode
     descent: DescentState
     grasp: GraspAttempt
+    dry_run: DryRunState | None = None  # `--no-grasp`: the route without the grasp (`phases/dry_run.py`)

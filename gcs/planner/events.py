@@ -21,7 +21,8 @@ __all__ = [
     # events
     "Event", "PreflightPassed", "PreflightFailed", "TakeoffReached", "TargetLocked", "TargetLost",
     "FunnelEntered", "FunnelLeft", "ContactDetected", "ForceSteady", "Jammed", "GraspConfirmed",
-    "GraspRetry", "GraspFailed", "AtDropoff", "Released", "AtHome", "Landed", "LinkLost",
+    "GraspRetry", "GraspFailed", "AtDropoff", "Released", "AtHome", "Landed", "DryRunLooked", "DryRunOverDropoff",
+    "LinkLost",
     "CommandRejected", "FailsafeEngaged", "PilotTakeover", "GroundStationTakeover", "InternalError", "PhaseTimeout",
     "OperatorAbort", "LimitExceeded",
     # commands
@@ -141,6 +142,19 @@ class Landed(Event):
     """On the ground and disarmed (or landed and still)."""
 
     speed_m_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class DryRunLooked(Event):
+    """Dry run (`--no-grasp`): the look hover beside the payload estimate is over; `seen`: the camera
+    fixed the payload from it (a dry run goes on either way)."""
+
+    seen: bool
+
+
+@dataclass(frozen=True, slots=True)
+class DryRunOverDropoff(Event):
+    """Dry run: hovered over the drop-off centre at cruise altitude (nothing to release)."""
 
 
 @dataclass(frozen=True, slots=True)

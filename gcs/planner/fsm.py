@@ -8,6 +8,9 @@ Rule 1: the table `TRANSITIONS` below is the whole behaviour. A (phase, event ty
 Rule 2: the nominal chain is preflight -> takeoff -> approach -> descend -> contact -> close -> lift
         -> transit -> release -> return -> land -> done. Only `lift` branches: GraspRetry goes back to
         approach (the lift handler reopens the membrane first), GraspFailed aborts.
+        The dry run (`--no-grasp`, `phases/dry_run.py`) skips the grasp and the release: preflight ->
+        takeoff -> approach -(DryRunLooked)-> transit -(DryRunOverDropoff)-> return -> land -> done.
+        Only the dry run's handlers fire those two events.
 Rule 3: every airborne phase accepts the abort events. LinkLost ends in `aborted` at once (nothing
         can be commanded; the autopilot's own offboard-loss failsafe flies), and so do PilotTakeover
         and FailsafeEngaged (the GCS yields: someone else flies now, DESIGN.md); every other abort
@@ -85,6 +88,9 @@ TRANSITIONS: dict[tuple[Phase, type[ev.Event]], Phase] = {
     (P.LIFT, ev.GraspRetry): P.APPROACH,
     (P.LIFT, ev.GraspFailed): P.ABORT_LAND,
     (P.TRANSIT, ev.AtDropoff): P.RELEASE,
+    # Rule 2, the dry run: no descent, no release
+    (P.APPROACH, ev.DryRunLooked): P.TRANSIT,
+    (P.TRANSIT, ev.DryRunOverDropoff): P.RETURN,
     (P.RELEASE, ev.Released): P.RETURN,
     (P.RETURN, ev.AtHome): P.LAND,
     (P.LAND, ev.Landed): P.DONE,

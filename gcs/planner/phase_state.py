@@ -6,7 +6,7 @@ Vehicle times [s]; `-inf` means "never", None "not yet in this phase".
                                not when a FunnelLeft sends descend back to approach)
   reset on leaving the funnel  DescentState's look hover (`leave`), by the descend/contact handlers
   reset on a grasp retry       GraspAttempt (`retry`), by the lift handler
-  mission-long                 ControlMode, CommandPacing, Supervision
+  mission-long                 ControlMode, CommandPacing, Supervision, DryRunState (a dry run only)
 The runner owns the objects and hands them to the phase handlers in a context
 (`gcs.planner.context`); a handler changes their fields, never replaces them.
 """
@@ -22,8 +22,8 @@ from gcs.autopilot import FlightMode
 from gcs.force import ForceCommand, PayloadWeigher
 from gcs.planner.attribution import Attribution
 
-__all__ = ["CommandPacing", "ControlMode", "DescentState", "GraspAttempt", "LandTimers", "LiftTimers", "LookPoint",
-           "PhaseTimers", "ReleaseTimers", "Supervision"]
+__all__ = ["CommandPacing", "ControlMode", "DescentState", "DryLook", "DryRunState", "GraspAttempt", "LandTimers",
+           "LiftTimers", "LookPoint", "PhaseTimers", "ReleaseTimers", "Supervision"]
 
 _NEVER = -math.inf
 
@@ -83,6 +83,30 @@ class DescentState:
     def leave(self) -> None:
         """Out of the funnel: the next descent hovers again, with a fresh look."""
         self.hover_t_s, self.look, self.look_fix = None, None, None
+
+
+@dataclass(frozen=True, slots=True)
+class DryLook:
+    """Where the dry run's look hover is (ENU [m], heading [rad]) and whether a camera fix placed it."""
+
+    x_m: float
+    y_m: float
+    z_m: float
+    yaw_rad: float
+    confirmed: bool  # computed on the camera's confirmed estimate (else on the mission's prior)
+
+
+@dataclass(slots=True)
+class DryRunState:
+    """The dry run's look hover and its hover over the drop-off (`phases/dry_run.py`); each phase is
+    flown once, so nothing resets it."""
+
+    look: DryLook | None = None
+    near_t_s: float | None = None  # within the final, vertical part of the way to the look point since
+    arrived_t_s: float | None = None  # at the look point (position, height, heading, still) since
+    climb_xy: tuple[float, float] | None = None  # transit: climbing straight up from the look hover, here
+    climbed: bool = False  # transit: at cruise altitude
+    over_dropoff_t_s: float | None = None  # over the drop-off centre, still, since
 
 
 @dataclass(slots=True)

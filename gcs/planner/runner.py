@@ -21,6 +21,8 @@ Where things are (paper Fig. 1 / Fig. 3):
   phases/descend.py     descend (with phases/look_hover.py: the fresh camera fix); phases/grasp.py:
                         contact, close, lift (weigh), release; phases/force_mode.py their force tick;
                         phases/low_level_tick.py the low level after every handler.
+  phases/dry_run.py     the dry run's approach and transit (`dry_run=True`, `aerograsp run --no-grasp`:
+                        `DRY_RUN_HANDLERS` replace those two; no gripper is checked or commanded).
   guidance.py           via points, stand-off, funnel top, camera yaw, the MPC (8) and its hold.
   phase_state.py        the state groups (timers, counters, the look hover, the grasp attempt).
   signal_row.py         the signal-table row of a tick.
@@ -46,8 +48,17 @@ from gcs.planner.context import Controllers, GraspContext, Site
 from gcs.planner.fsm import MissionFsm, Phase
 from gcs.planner.guidance import Guidance
 from gcs.planner.observation import GRIPPER_OPEN, Observation, PreflightReport
-from gcs.planner.phase_state import CommandPacing, ControlMode, DescentState, GraspAttempt, PhaseTimers, Supervision
+from gcs.planner.phase_state import (
+    CommandPacing,
+    ControlMode,
+    DescentState,
+    DryRunState,
+    GraspAttempt,
+    PhaseTimers,
+    Supervision,
+)
 from gcs.planner.phases import descend, grasp
+from gcs.planner.phases import dry_run as dry
 from gcs.planner.phases import flight as fp
 from gcs.planner.phases.low_level_tick import low_level_tick
 from gcs.planner.signal_row import signal_row
@@ -55,7 +66,7 @@ from gcs.planner.stats import RunStats
 from gcs.planner.tick import MpcPrediction, PerceivedFrame
 from gcs.planner.watch import watch
 
-__all__ = ["PHASE_HANDLERS", "MissionRunner", "PhaseHandler", "StepRecord"]
+__all__ = ["DRY_RUN_HANDLERS", "PHASE_HANDLERS", "MissionRunner", "PhaseHandler", "StepRecord"]
 
 log = logging.getLogger(__name__)
 P = Phase
@@ -71,6 +82,17 @@ PHASE_HANDLERS: dict[Phase, PhaseHandler] = {
     P.LIFT: grasp.tick_lift, P.TRANSIT: fp.tick_transit, P.RELEASE: grasp.tick_release, P.RETURN: fp.tick_return,
     P.LAND: fp.tick_land, P.ABORT_LAND: fp.tick_abort_land,
 }
+# the dry run (`--no-grasp`): its approach ends in a look hover, its transit over the drop-off (fsm.py Rule 2)
+DRY_RUN_HANDLERS: dict[Phase, PhaseHandler] = {P.APPROACH: dry.tick_approach, P.TRANSIT: dry.tick_transit}
+
+
+def _gripper_problems(report: PreflightReport) -> list[str]:
+    """The gripper must report, and report OPEN, before take-off."""
+    if report.gripper_state < 0:  # silent at rest: refuse, naming it
+        return [f"{report.gripper} is silent (no UG_GRIPPER_STATUS): take-off refused"]
+    if report.gripper_state != GRIPPER_OPEN:
+        return [f"{report.gripper} must report OPEN before take-off (state {report.gripper_state})"]
+    return []
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,11 +112,16 @@ class MissionRunner:
         mpc: a ready TrajectoryMpc (compiling takes seconds; tests share one), or None to build it.
         profile: the autopilot family, for the names of the parameters preflight checks and the modes
             it commands (default PX4).
+        dry_run: fly the route without the grasp (`phases/dry_run.py`): no gripper is required at
+            preflight, none is ever commanded.
     """
 
-    def __init__(self, mission: Mission, *, mpc: TrajectoryMpc | None = None, profile: AutopilotProfile = PX4) -> None:
+    def __init__(self, mission: Mission, *, mpc: TrajectoryMpc | None = None, profile: AutopilotProfile = PX4,
+                 dry_run: bool = False) -> None:
         self.mission = m = mission
         self.profile = profile
+        self.dry_run = dry_run
+        self.handlers = {**PHASE_HANDLERS, **DRY_RUN_HANDLERS} if dry_run else PHASE_HANDLERS
         self.fsm = MissionFsm(m.name)
         self.mpc = mpc if mpc is not None else TrajectoryMpc(mpc_config(m))
         px, py, pz = m.payload.position_m
@@ -110,7 +137,8 @@ class MissionRunner:
         self.ctx = GraspContext(mission=m, fsm=self.fsm, fire=self.fire, guidance=self.guidance,
                                 perception=self.perception, stats=self.stats, site=Site(m), pacing=CommandPacing(),
                                 timers=PhaseTimers(), controllers=self.controllers, mode=self.mode,
-                                descent=self.descent, grasp=GraspAttempt())
+                                descent=self.descent, grasp=GraspAttempt(),
+                                dry_run=DryRunState() if dry_run else None)
         self.obs: Observation | None = None  # the newest observation stepped
         self.last_step: StepRecord | None = None
         self.last_detection_m: Vec3 | None = None  # the newest accepted detection (signal table)
@@ -167,10 +195,8 @@ class MissionRunner:
         hover = report.params.get(hover_name)
         if hover is None or not 0.05 < hover < 0.95:
             problems.append(f"{hover_name} must be readable and in (0.05, 0.95) (got {hover})")
-        if report.gripper_state < 0:  # silent at rest: refuse, naming it
-            problems.append(f"{report.gripper} is silent (no UG_GRIPPER_STATUS): take-off refused")
-        elif report.gripper_state != GRIPPER_OPEN:
-            problems.append(f"{report.gripper} must report OPEN before take-off (state {report.gripper_state})")
+        if not self.dry_run:  # a dry run grasps nothing: no gripper is looked for
+            problems.extend(_gripper_problems(report))
         if report.camera_ok is False:
             problems.append("camera stream delivered no frame")
         if problems or hover is None:
@@ -206,7 +232,7 @@ class MissionRunner:
         watch(self.ctx, self.supervision, obs)
         out: list[ev.Command] = []
         if not self.fsm.terminal:
-            PHASE_HANDLERS[self.phase](self.ctx, obs, out)
+            self.handlers[self.phase](self.ctx, obs, out)
             low_level_tick(self.ctx, obs, out)
         self.note_commanded(out)
         self.last_step = StepRecord(self._row(obs, out), self.guidance.take_prediction(), obs)

@@ -7,8 +7,8 @@ camera frames to perception (`MissionRunner.perceive`; a failure there is a faul
 then runs the tick under the rules below and returns the whole `TickOutput` (commands, the signal
 row, the perceived frames, wants_frames, ...: `gcs.planner.tick`).
 1. `InputCheck` judges the inputs: every value finite, and every stream younger than its age limit
-   on vehicle time (position, attitude, load cell once it has reported, camera while the mission
-   wants frames). Vehicle time is the newest stamp of any stream, so a frozen LOCAL_POSITION_NED
+   on vehicle time (position, attitude, load cell once it has reported unless a dry run ignores it,
+   camera while the mission wants frames). Vehicle time is the newest stamp of any stream, so a frozen LOCAL_POSITION_NED
    while ATTITUDE keeps coming is seen as stale position.
 2. A fault (bad input, a dead task reported through `report_dead_task`, an exception raised by the
    runner) is handed to the runner once as `InternalError`; the FSM then goes to `abort_land`,
@@ -64,9 +64,10 @@ class StreamLimits:
 class InputCheck:
     """Finite and fresh inputs, or the reason they are not."""
 
-    def __init__(self, limits: StreamLimits | None = None, *, camera: bool = False) -> None:
+    def __init__(self, limits: StreamLimits | None = None, *, camera: bool = False, load_cell: bool = True) -> None:
         self.limits = limits or StreamLimits()
         self.camera = camera  # the mission flies with a camera that must deliver in `_CAMERA_PHASES`
+        self.load_cell = load_cell  # False: a dry run, whose gripper (if any) may fall silent
         self._camera_wanted_since: float | None = None
 
     def check(self, obs: Observation, stamps: StreamStamps, phase: Phase) -> str | None:
@@ -85,7 +86,7 @@ class InputCheck:
                 return f"no {name} telemetry"
             if math.isfinite(t) and now - t > limit:
                 return f"stale {name}: newest sample {now - t:.2f} s old (limit {limit:g} s)"
-        if math.isfinite(stamps.force_t_s) and now - stamps.force_t_s > lim.force_s:
+        if self.load_cell and math.isfinite(stamps.force_t_s) and now - stamps.force_t_s > lim.force_s:
             return f"{GRIPPER_SILENT}: newest sample {now - stamps.force_t_s:.2f} s old (limit {lim.force_s:g} s)"
         if self.camera and phase in _CAMERA_PHASES:
             self._camera_wanted_since = self._camera_wanted_since if self._camera_wanted_since is not None else now

@@ -46,7 +46,8 @@ def low_level_tick(ctx: GraspContext, obs: Observation, out: list[ev.Command]) -
             ll.saturated_for_s = 0.0
     limit = ctx.mission.control.saturation_time_s
     if ll.saturated_for_s > limit and phase is not Phase.ABORT_LAND:
-        kind = AbortKind.PAYLOAD_TOO_HEAVY if phase in _CARRYING else AbortKind.INTERNAL_ERROR
+        carrying = phase in _CARRYING and ctx.dry_run is None  # a dry run carries nothing
+        kind = AbortKind.PAYLOAD_TOO_HEAVY if carrying else AbortKind.INTERNAL_ERROR
         ctx.fire(ev.LimitExceeded(obs.t_s, kind, f"phase {phase.value}: thrust {ll.last_thrust_n:.1f} N asked, "
                                   f"limit {fc.mapping.thrust_max_n:.1f} N, saturated for {ll.saturated_for_s:.1f} s "
                                   f"(limit {limit:.1f} s)"))
