@@ -179,7 +179,8 @@ def scenario_summary(run: ScenarioRun, nominal_n: float = 2.0, band_n: float = 0
 
 
 def build_summary(seed: int = 0, duration_s: float = 25.0) -> tuple[dict[str, Any], ScenarioRun, ScenarioRun]:
-    base = ForceControlConfig()
+    # Fig. 6 is the printed law; the GCS's default in contact (the direct law) is reported beside it
+    base = ForceControlConfig(contact_law="position")
     run_sat = run_force_scenario(base, duration_s=duration_s, seed=seed)
     run_sign = run_force_scenario(base.model_copy(update={"switching": "sign"}), duration_s=duration_s, seed=seed)
     summary: dict[str, Any] = {"scenario": "force", **scenario_summary(run_sat)}
@@ -192,7 +193,9 @@ def build_summary(seed: int = 0, duration_s: float = 25.0) -> tuple[dict[str, An
                                                  ug=UgParams(force_law=law)))
         for law in laws
     }
-    summary["setup"] = {"mass_kg": base.empty_mass_kg, "nominal_force_n": base.nominal_force_n,
+    summary["direct_contact_law"] = scenario_summary(run_force_scenario(ForceControlConfig(), duration_s=duration_s,
+                                                                        seed=seed))
+    summary["setup"] = {"contact_law": base.contact_law, "mass_kg": base.empty_mass_kg, "nominal_force_n": base.nominal_force_n,
                         "vz0_m_s": -0.1, "load_cell_noise_n": 0.02, "thrust_lag_s": 0.03,
                         "ug_time_constant_s": UgParams().time_constant_s, "seed": seed}
     return summary, run_sat, run_sign

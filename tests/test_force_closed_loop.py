@@ -48,17 +48,20 @@ class TestForceLoopOnUgPlant:
         assert s["force_rms_error_n"] < 0.16 and s["force_max_n"] < 4.0
         assert s["descent_during_jam_m"] > 0.01                # the vehicle descends, as the paper says
 
-    def test_that_sat_reduces_chatter_relative_to_sign(self, runs: dict[int, ScenarioRun]) -> None:
-        sign_run = run_force_scenario(ForceControlConfig(switching="sign"), seed=0, duration_s=8.0)
-        ch_sat = scenario_summary(runs[0])["chatter_index"]
+    def test_that_sat_reduces_chatter_relative_to_sign(self) -> None:
+        """(38) vs (37) in the printed law, where the reaching law acts in contact too."""
+        sign_run = run_force_scenario(ForceControlConfig(switching="sign", contact_law="position"), seed=0,
+                                      duration_s=8.0)
+        sat_run = run_force_scenario(ForceControlConfig(contact_law="position"), seed=0, duration_s=8.0)
+        ch_sat = scenario_summary(sat_run)["chatter_index"]
         ch_sign = scenario_summary(sign_run)["chatter_index"]
         ratio = ch_sign / ch_sat
         assert ratio > 20.0, f"sign/sat chatter ratio {ratio:.1f}"
 
     def test_that_anticipating_the_shrinkage_beats_plain_table_2(self) -> None:
         """The shrink feed-forward serves the printed law ((41) -> z_ref -> (40)) through the jamming."""
-        ff = run_force_scenario(ForceControlConfig(jamming_law="position"), seed=0, duration_s=24.0)
-        plain = run_force_scenario(ForceControlConfig(jamming_law="position", shrink_feedforward_m=0.0), seed=0,
+        ff = run_force_scenario(ForceControlConfig(contact_law="position"), seed=0, duration_s=24.0)
+        plain = run_force_scenario(ForceControlConfig(contact_law="position", shrink_feedforward_m=0.0), seed=0,
                                    duration_s=24.0)
         assert scenario_summary(ff)["force_rms_error_true_n"] < scenario_summary(plain)["force_rms_error_true_n"]
 
@@ -66,7 +69,7 @@ class TestForceLoopOnUgPlant:
         """While jamming the direct law never reads the altitude: a 2 cm/s drift of the altitude it is given
         (what EKF2's error does over seconds) leaves the force where (40)'s altitude terms would move it."""
         def run(law: str) -> float:
-            cfg = ForceControlConfig(jamming_law=law)  # type: ignore[arg-type]
+            cfg = ForceControlConfig(contact_law=law)  # type: ignore[arg-type]
             ctl = ForceController(cfg)
             ctl.reset(0.0)
             ctl.phase, ctl.z_contact_m, ctl.close_sent = ForcePhase.TRACKING, 0.0, True

@@ -57,11 +57,12 @@ class ForceControlConfig(BaseModel):
     z_ref_min_m: float = Field(-0.06, description="lowest penetration reference (above contact) [m], default -0.06 (the estimate's altitude drifts ~3-4 cm in the ~20 s of jamming)")
     z_ref_max_m: float = Field(0.08, gt=0, description="deepest penetration reference [m], default 0.08")
     # while jamming: the contact goes rigid (docs/deviations.md "Force law while jamming")
-    jamming_law: Literal["position", "direct"] = Field(
-        "direct", description="'position': (41) -> z_ref -> (40) to the end, as printed; 'direct': once CLOSE is "
-        "sent, u = m g0 - lambda f_m - (1 - lambda) f_ref - w - m d v_z with w' = k_i (f_ref - f_m), no altitude "
-        "feedback (the jamming membrane ends on its hard stop, where the altitude no longer moves, (40)'s force "
-        "is undetermined and an estimate's drift sets it); default direct (docs/deviations.md)")
+    contact_law: Literal["position", "direct_after_close", "direct"] = Field(
+        "direct_after_close", description="the law in contact: 'position': (41) -> z_ref -> (40) to the end, as printed; "
+        "'direct_after_close': the printed law until CLOSE, then the direct law; 'direct': from first contact, "
+        "u = m g0 - lambda f_m - (1 - lambda) f_ref - w - m d v_z with w' = k_i (f_ref - f_m), no altitude feedback "
+        "(an altitude estimate's drift sets the force of (40), which is undetermined on the jammed membrane's hard "
+        "stop); default direct_after_close (docs/deviations.md 'Force law in contact')")
     jam_cancel: float = Field(0.5, ge=0, lt=1, description="direct law: lambda, the fraction of the measured force "
                               "cancelled as (40) does [-], default 0.5 (1 - lambda of the contact's stiffness is "
                               "felt: gentle on the jammed membrane, and the force is determined on a hard stop)")
@@ -86,6 +87,13 @@ class ForceControlConfig(BaseModel):
     min_contact_s: float = Field(0.5, ge=0, description="no CLOSE earlier than this after contact [s], default 0.5")
     steady_window_s: float = Field(1.5, ge=0, description="also CLOSE when the force is steady on average over this window [s] (gusts); default 1.5, 0 disables")
     steady_window_std_n: float = Field(0.25, gt=0, description="... with a spread (std) below this [N], default 0.25")
+    steady_patience_s: float = Field(
+        8.0, ge=0, description="after this long in contact [s], also CLOSE when the force is on target on average over "
+        "steady_patience_window_s, however noisy (an EKF2-like altitude estimate keeps the spread above "
+        "steady_window_std_n: the mean is what sets the holding force); default 8, 0 disables")
+    steady_patience_window_s: float = Field(3.0, gt=0, description="... over this window [s], default 3")
+    steady_patience_mean_n: float = Field(0.15, gt=0, description="... with |mean error| below this [N], default 0.15")
+    steady_patience_std_n: float = Field(1.0, gt=0, description="... and a spread below this [N], default 1.0")
     force_filter_tau_s: float = Field(0.05, gt=0, description="low-pass time constant for f_m in the close test [s], default 0.05")
     # load cell health
     stale_timeout_s: float = Field(0.2, gt=0, description="load cell stale after this long without a sample [s], default 0.2")

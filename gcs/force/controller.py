@@ -90,6 +90,8 @@ class ForceController:
         self.contact = ContactDetector(cfg.contact_threshold_n)
         self.steady = SteadyStateDetector(cfg.c_e1_n, cfg.c_e2_n_s, cfg.steady_hold_s)
         self.steady_avg = WindowedSteadyDetector(cfg.c_e1_n, cfg.steady_window_std_n, cfg.steady_window_s)
+        self.steady_patient = WindowedSteadyDetector(cfg.steady_patience_mean_n, cfg.steady_patience_std_n,
+                                                     cfg.steady_patience_window_s)
         self.mass = MassFeedForward(cfg.empty_mass_kg)
         # the hold's thrust, low-passed: what hovering really takes (wind, thrust-model error)
         self._hover_u_n: float | None = None
@@ -122,6 +124,7 @@ class ForceController:
         self.contact.reset()
         self.steady.reset()
         self.steady_avg.reset()
+        self.steady_patient.reset()
         # APPROACH right after a hover: fly (40)'s velocity law on the thrust that hover took, not on
         # m g0. The law has no integral (gain m eta/epsilon ~ 9 N per m/s), so a 0.4 N gap between model
         # and need (gusts, thrust map) was 0.04 m/s of extra contact speed and ~1.5 N of impact peak
@@ -176,7 +179,7 @@ class ForceController:
         vz_ff = self._shrink_feedforward(dt, beta, fade, f_lp)
         z_ref = self.z_contact_m - (x_r + self._x_ff_m)
         out = self.smc.position(z_ref, z_m, vz_m_s, f, self.mass.mass_kg, vz_ff if cfg.feedforward_rate else 0.0)
-        if self.close_sent and cfg.jamming_law == "direct":
+        if cfg.contact_law == "direct" or (self.close_sent and cfg.contact_law == "direct_after_close"):
             out = self._direct(dt, f, e_f, vz_m_s, out)
         self._advance_close(t_s, f_lp, f_m_n is not None, beta)
         return self._command(t_s, out, e_f, z_ref, k_est)
@@ -238,6 +241,9 @@ class ForceController:
             steady = self.steady.update(t_s, cfg.nominal_force_n - f_lp, -self.filter.rate_n_s)
             if new_sample and cfg.steady_window_s > 0.0:
                 steady = self.steady_avg.update(t_s, cfg.nominal_force_n - f_lp) or steady
+            if new_sample and cfg.steady_patience_s > 0.0:
+                patient = self.steady_patient.update(t_s, cfg.nominal_force_n - f_lp)
+                steady = steady or (patient and t_s - self.contact.contact_t_s >= cfg.steady_patience_s)
             if steady and t_s - self.contact.contact_t_s >= cfg.min_contact_s:
                 self.close_sent = True
                 self.phase = ForcePhase.JAMMING
@@ -246,8 +252,8 @@ class ForceController:
             self.phase = ForcePhase.JAMMED
 
     def _direct(self, dt: float, f: float, e_f: float, vz_m_s: float, position_law: SmcOutput) -> SmcOutput:
-        """Direct force control while jamming: u = m g0 - lambda f - (1 - lambda) f_ref - w - m d v_z,
-        w' = k_i (f_ref - f) (`jamming_law` in the config says why).
+        """Direct force control in contact: u = m g0 - lambda f - (1 - lambda) f_ref - w - m d v_z,
+        w' = k_i (f_ref - f) (`contact_law` in the config says why).
 
         Entered bumplessly (w starts where the position law's thrust was); w stops while the thrust is
         clamped in the direction the error asks for.
