@@ -51,7 +51,7 @@ COMMANDS: dict[str, CommandHelp] = {
         ((0, "mission succeeded (payload delivered, vehicle landed; --no-grasp: the route flown to the landing)"),
          (1, "mission failed or aborted safely; the summary's abort_kind says why"),
          (2, "bad input: usage, mission file, signing key; no C compiler; no pybullet without --connect"),
-         (3, "link failure (no vehicle, lost link)")),
+         (3, "link failure (no vehicle, lost or saturated link)")),
         ("aerograsp run missions/parking_garage.yaml --summary s.json",
          "aerograsp run MISSION.yaml --connect udpin:0.0.0.0:14540   # PX4 SITL or a vehicle",
          "aerograsp run MISSION.yaml --connect udpin:0.0.0.0:14540 --no-grasp   # first flight: no gripper")),

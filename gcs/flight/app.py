@@ -213,6 +213,6 @@ def _finish(flight: Flight, options: RunOptions, summary: dict[str, Any], link_o
     what = "dry run" if flight.dry_run else "mission"  # a dry run succeeds when the route was flown to the landing
     print(f"{what} {'succeeded' if ok else 'failed'}: {summary['aborted_reason'] or ''} log {flight.log_dir}",
           file=sys.stdout if ok else sys.stderr)
-    if not link_ok or flight.exit_link:
+    if not link_ok or flight.exit_link or summary.get("abort_kind") == AbortKind.LINK_LOST:  # lost or saturated
         return ExitCode.LINK
     return ExitCode.OK if ok else ExitCode.FAILED

@@ -40,6 +40,7 @@ from gcs.flight.summary import EndOfFlight, LinkFacts, flight_summary
 from gcs.flightlog.signals import SignalWriter
 from gcs.link import LinkEvent, LinkLost, MavConnection, UdpTransport
 from gcs.link.identity import identity_from_args
+from gcs.link.radio import RadioWatch
 from gcs.link.signing_options import link_signing_options
 from gcs.link.watchdog import LinkWatchdog
 from gcs.mission.schema import Mission
@@ -51,6 +52,7 @@ from gcs.planner.fsm import Phase
 from gcs.planner.runner import MissionRunner
 from gcs.planner.supervisor import InputCheck, SafetySupervisor
 from gcs.vehicle.proxy import Vehicle
+from mavlink_dialect.codec import MAVLinkMessage
 
 __all__ = ["Flight", "Progress"]
 
@@ -96,6 +98,8 @@ class Flight:
         check = InputCheck(camera=mission.sim is not None or embedded is not None, load_cell=not self.dry_run)
         self.supervisor = SafetySupervisor(self.runner, check)
         self.facts = VehicleFacts()  # what preflight reads from telemetry
+        self.radio = RadioWatch()  # a telemetry radio's RADIO_STATUS: saturated -> LinkSaturated (issue 24)
+        self._radio_reported = False
         self._operator_hold = self._hold_sent = False  # HOLD from the live view: the autopilot holds
 
     @property
@@ -153,6 +157,7 @@ class Flight:
                                   speed=self.speed)
         conn.add_event_listener(self._on_link_event)
         conn.add_listener(self.facts.handle, FACT_TYPES)
+        conn.add_listener(self._on_radio_status, ("RADIO_STATUS",))
         self._vehicle = Vehicle(conn, profile=self.profile)
         self._executor = CommandExecutor(self._vehicle, self._on_rejected, on_dead=self.supervisor.report_dead_task,
                                          grasp=not self.dry_run)
@@ -163,6 +168,17 @@ class Flight:
     def _on_link_event(self, event: LinkEvent) -> None:
         if isinstance(event, LinkLost):  # the heartbeat monitor's view: logged; the loop's watchdog decides
             log.warning("link monitor: %s", event)
+
+    def _on_radio_status(self, msg: MAVLinkMessage) -> None:
+        conn, before = self._conn, self.radio.verdict
+        if conn is not None and self.radio.handle(msg, conn.now(), conn.outbox.link_bytes) is not None and before is None:
+            log.error("%s", self.radio.verdict)
+
+    def _check_radio(self, t_s: float) -> None:
+        """A saturated radio (`gcs.link.radio`) ends the flight once: LinkSaturated, abort_land, `link_lost`."""
+        if self.radio.verdict is not None and not self._radio_reported and not self.supervisor.done:
+            self._radio_reported = True
+            self.supervisor.handle(ev.LinkSaturated(t_s, self.radio.verdict))
 
     def _on_rejected(self, command: ev.Command, name: str, result: str) -> None:
         self.supervisor.handle(ev.CommandRejected(self.runner.stats.mission_time_s, name, result))
@@ -208,7 +224,8 @@ class Flight:
         """Link, parameters, gripper, camera. False when the link never came up (exit 3)."""
         outcome = await VehiclePreflight(self.vehicle, self.clock, self.camera, self.m, self.profile, self.facts,
                                          self.log_dir, embedded=self.embedded,
-                                         target_system=self.options.target_system, dry_run=self.dry_run).run()
+                                         target_system=self.options.target_system, dry_run=self.dry_run,
+                                         radio=self.radio).run()
         if outcome is not None:  # issue 25: a slow link's round trip (the MPC predicts over it), the estimate's error
             sync, g = self.camera.timesync, self.runner.guidance
             if sync is not None and sync.estimator.ready and sync.estimator.rtt_min_s > 0.05:
@@ -247,6 +264,7 @@ class Flight:
             if (clock.link_lost or lost) and not self.supervisor.done:
                 self.exit_link = True
                 self.supervisor.handle(ev.LinkLost(t_s, max(watchdog.silent_s, watchdog.limit_s)))
+            self._check_radio(t_s)
             out = self.supervisor.tick(feed.read())  # the runner's tick, or the safe action on a fault
             self.events.phase(out.phase.value)
             if out.yielded and executor is not None:
@@ -297,7 +315,8 @@ class Flight:
                              wall_time_s=time.monotonic() - self.wall_start, log_dir=self.log_dir,
                              metrics_source="simulator_truth" if truth else "vehicle_estimate",
                              link=self._link_facts(), end=self._end_of_flight(), camera=self.camera.summary(),
-                             dry_run=self.dry_run)
+                             dry_run=self.dry_run,
+                             end_known=True if self.radio.verdict is not None and not self.exit_link else None)
         out.update(thrust_summary(r.controllers, self.m))  # the vehicle as measured in flight (issue 25)
         return out
 

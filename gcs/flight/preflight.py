@@ -25,10 +25,12 @@ from typing import Any
 from aerocommon.geo import map_projection_project
 from aerocommon.types import Vec3
 from gcs.autopilot import AutopilotProfile, FailsafeAction, ParamKey
+from gcs.link.radio import RADIO_ADVICE, SIK_57600_B_S, RadioWatch
 from gcs.mission.schema import GeodeticOrigin, Mission
 from mavlink_dialect.codec import MAVLinkMessage, dialect
 
-__all__ = ["FACT_TYPES", "VEHICLE_PARAM_KEYS", "Anchor", "VehicleFacts", "anchor_offset", "check_vehicle"]
+__all__ = ["FACT_TYPES", "VEHICLE_PARAM_KEYS", "Anchor", "VehicleFacts", "anchor_offset", "check_radio",
+           "check_vehicle"]
 
 # read besides the profile's `preflight_params` (which the mission runner checks itself)
 VEHICLE_PARAM_KEYS = (ParamKey.OFFBOARD_LOSS_ACTION, ParamKey.DATALINK_LOSS_ACTION, ParamKey.RC_LOSS_ACTION)
@@ -123,6 +125,26 @@ def check_vehicle(facts: VehicleFacts, params: dict[str, float], profile: Autopi
         if facts.battery_pct < MIN_BATTERY_PCT:
             problems.append(f"battery at {facts.battery_pct:.0f} %, below {MIN_BATTERY_PCT:.0f} %")
     return problems, lines
+
+
+def check_radio(radio: RadioWatch, setpoint_b_s: float) -> tuple[list[str], list[str]]:
+    """(problems, lines) of a telemetry radio on the link (its RADIO_STATUS; nothing without one).
+
+    Printed: the radio's numbers and what the flight's setpoints alone will send (`setpoint_b_s`),
+    with a warning when that is more than a 57600-baud SiK radio carries (its baud is not on the wire,
+    so a warning only). Refused: the radio already reports overruns before take-off
+    (`RadioWatch.evidence`, whatever our own uplink).
+    """
+    r = radio.latest
+    if r is None:
+        return [], []
+    lines = [f"telemetry radio ({r.source}): {r.describe()}; the flight will send ~{setpoint_b_s / 1000:.1f} kB/s "
+             "of setpoints"]
+    if setpoint_b_s > 0.8 * SIK_57600_B_S:
+        lines.append(f"warning: ~{setpoint_b_s / 1000:.1f} kB/s is more than a slow radio carries; {RADIO_ADVICE}. "
+                     "A saturated radio ends the flight (link_lost) within seconds of take-off")
+    reason = radio.evidence()
+    return ([f"{reason} (before take-off)"] if reason is not None else []), lines
 
 
 @dataclass(slots=True)

@@ -2,7 +2,8 @@
 
 `VehiclePreflight.run` finds the autopilot (its first HEARTBEAT, or `--target-system`), reads the
 parameters the profile's preflight needs, sets the pose telemetry rates, waits for TIMESYNC and the
-camera's first frame, reads the vehicle's failsafe/RC/estimator/battery facts (`gcs.flight.preflight`),
+camera's first frame, reads the vehicle's failsafe/RC/estimator/battery facts and a telemetry radio's
+RADIO_STATUS (`gcs.flight.preflight`),
 anchors the mission frame on a 1 s mean of the local position, prints and logs it all
 (LOG_DIR/preflight.json). It returns the `PreflightReport` for the runner and the problems that
 refuse the flight; the runner's `preflight` rules decide (`gcs.planner.runner`). A dry run
@@ -22,8 +23,9 @@ from pathlib import Path
 from gcs.autopilot import AutopilotProfile
 from gcs.flight.camera import FlightCamera
 from gcs.flight.lockstep import FlightClock
-from gcs.flight.preflight import VEHICLE_PARAM_KEYS, VehicleFacts, anchor_offset, check_vehicle
+from gcs.flight.preflight import VEHICLE_PARAM_KEYS, VehicleFacts, anchor_offset, check_radio, check_vehicle
 from gcs.link import LinkError
+from gcs.link.radio import RadioWatch, setpoint_frame_bytes
 from gcs.mission.schema import Mission
 from gcs.planner.observation import PreflightReport
 from gcs.vehicle.proxy import Vehicle
@@ -54,10 +56,11 @@ class VehiclePreflight:
 
     def __init__(self, vehicle: Vehicle, clock: FlightClock, camera: FlightCamera, mission: Mission,
                  profile: AutopilotProfile, facts: VehicleFacts, log_dir: Path, *, embedded: bool,
-                 target_system: int | None, dry_run: bool = False) -> None:
+                 target_system: int | None, dry_run: bool = False, radio: RadioWatch | None = None) -> None:
         self.vehicle, self.clock, self.camera = vehicle, clock, camera
         self.m, self.profile, self.facts, self.log_dir = mission, profile, facts, log_dir
         self.embedded, self.target_system, self.dry_run = embedded, target_system, dry_run
+        self.radio = radio
 
     async def run(self) -> PreflightOutcome | None:
         """Link, parameters, telemetry rates, camera, vehicle checks. None when the link never came up."""
@@ -102,6 +105,11 @@ class VehiclePreflight:
             await clock.wait_vehicle(lambda: vehicle.state.gps_origin is not None, 3.0)
         problems, lines = check_vehicle(facts, params, self.profile, datalink_action_required=not self.embedded,
                                         obstacle_margin_m=self.m.mpc.repulsion.margin_m if self.m.obstacles else None)
+        if self.radio is not None:  # a telemetry radio: its numbers, and overruns already refuse
+            setpoint_b_s = setpoint_frame_bytes(signed=vehicle.conn.codec.signing) * self.m.vehicle.control_rate_hz
+            radio_problems, radio_lines = check_radio(self.radio, setpoint_b_s)
+            problems += radio_problems
+            lines += radio_lines
         if self.dry_run:
             lines.append("dry run: no gripper required (--no-grasp: no gripper command is sent)")
         anchor = anchor_offset(self.m, await self._local_mean(), vehicle.state.gps_origin)

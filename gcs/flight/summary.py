@@ -53,8 +53,11 @@ class EndOfFlight:
 def flight_summary(stats: RunStats, phases: list[dict[str, Any]], *, finished: bool, abort_reason: str | None,
                    abort_kind: AbortKind | None, wall_time_s: float, log_dir: Path, metrics_source: str,
                    link: LinkFacts | None, end: EndOfFlight | None, camera: Mapping[str, Any],
-                   dry_run: bool = False) -> dict[str, Any]:
-    """The summary: the contract's keys (`make_summary`), then the flight's own (dry run, vehicle, link, camera)."""
+                   dry_run: bool = False, end_known: bool | None = None) -> dict[str, Any]:
+    """The summary: the contract's keys (`make_summary`), then the flight's own (dry run, vehicle, link, camera).
+
+    `end_known`: the vehicle was heard to the end (None: unless the abort is `link_lost`; a saturated
+    radio is `link_lost` with the vehicle still heard, True)."""
     st = dataclasses.replace(stats, wall_time_s=wall_time_s,
                              messages_dropped=link.messages_dropped if link is not None else 0)
     out = make_summary(st, phases=phases, finished=finished, aborted_reason=abort_reason, log_dir=log_dir,
@@ -65,7 +68,7 @@ def flight_summary(stats: RunStats, phases: list[dict[str, Any]], *, finished: b
         out.update(dict.fromkeys(DRY_RUN_NULL))
     # After a link loss the vehicle's state at the end is unknown (its failsafe acts unseen): null,
     # never the stale last-seen mode; that one is `last_seen_mode`.
-    known = end if abort_kind is not AbortKind.LINK_LOST else None
+    known = end if (abort_kind is not AbortKind.LINK_LOST if end_known is None else end_known) else None
     out["final_mode"] = known.mode if known is not None else None
     out["armed_at_end"] = known.armed if known is not None else None
     out["last_seen_mode"] = end.mode if end is not None else None

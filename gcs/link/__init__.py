@@ -19,8 +19,8 @@ here; the simulator uses those and `mavlink_dialect` directly, never this packag
     conn = MavConnection(t, system_id=1, component_id=1, heartbeat_rate_hz=10)
 
 Rooms: `connection` (lifecycle, clock, stats) with `dispatch` (who hears a message) and `outbox`
-(encode, hold, log); `heartbeat`, `sequence`, `timebase` (lockstep time-outs), `watchdog` are sans-IO
-rules; `commands` (COMMAND_LONG with ack/retry), `setpoints` + `streamer` (ENU setpoints, dead-man),
+(encode, hold, log); `heartbeat`, `sequence`, `timebase` (lockstep time-outs), `watchdog`, `radio` (a
+telemetry radio's RADIO_STATUS: saturated or not) are sans-IO rules; `commands` (COMMAND_LONG with ack/retry), `setpoints` + `streamer` (ENU setpoints, dead-man),
 `signing_options`, `tlog`, `timesync`; `testing` (in-memory link, fake clock) for tests.
 
 Transport interface: ``send(bytes)`` (never blocks; drops and counts when it cannot),

@@ -17,7 +17,8 @@ class AbortKind(StrEnum):
     PILOT_TAKEOVER = "pilot_takeover"          # the pilot switched to a mode the GCS did not command
     AUTOPILOT_FAILSAFE = "autopilot_failsafe"  # the autopilot's own failsafe took the vehicle
     GROUND_STATION_TAKEOVER = "ground_station_takeover"  # another GCS commanded a mode (docs/operating.md: evidence)
-    LINK_LOST = "link_lost"                    # the vehicle fell silent for longer than the link time-out
+    LINK_LOST = "link_lost"                    # the vehicle fell silent for longer than the link time-out,
+    #                                            or the link cannot carry our setpoints (a saturated radio)
     INTERNAL_ERROR = "internal_error"          # ours: an exception, bad telemetry, a dead task
     PAYLOAD_ABSENT = "payload_absent"          # the camera never saw the payload
     TARGET_LOST = "target_lost"                # the payload was seen and then lost

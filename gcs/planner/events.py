@@ -22,7 +22,7 @@ __all__ = [
     "Event", "PreflightPassed", "PreflightFailed", "TakeoffReached", "TargetLocked", "TargetLost",
     "FunnelEntered", "FunnelLeft", "ContactDetected", "ForceSteady", "Jammed", "GraspConfirmed",
     "GraspRetry", "GraspFailed", "AtDropoff", "Released", "AtHome", "Landed", "DryRunLooked", "DryRunOverDropoff",
-    "LinkLost",
+    "LinkLost", "LinkSaturated",
     "CommandRejected", "FailsafeEngaged", "PilotTakeover", "GroundStationTakeover", "InternalError", "PhaseTimeout",
     "OperatorAbort", "LimitExceeded",
     # commands
@@ -160,6 +160,17 @@ class DryRunOverDropoff(Event):
 @dataclass(frozen=True, slots=True)
 class LinkLost(Event):
     silent_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class LinkSaturated(Event):
+    """The link still carries frames but not ours (a telemetry radio reports overruns while the GCS sends
+    more than it carries, `gcs.link.radio`): stop the setpoints and land, kind `link_lost`.
+
+    reason: names the radio, its numbers, our uplink rate and what to change.
+    """
+
+    reason: str
 
 
 @dataclass(frozen=True, slots=True)

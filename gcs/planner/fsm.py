@@ -14,7 +14,8 @@ Rule 2: the nominal chain is preflight -> takeoff -> approach -> descend -> cont
 Rule 3: every airborne phase accepts the abort events. LinkLost ends in `aborted` at once (nothing
         can be commanded; the autopilot's own offboard-loss failsafe flies), and so do PilotTakeover
         and FailsafeEngaged (the GCS yields: someone else flies now, DESIGN.md); every other abort
-        goes to `abort_land`, where the runner commands a landing (InternalError: hold first), and
+        goes to `abort_land` (LinkSaturated too: a saturated link carries commands again once the
+        setpoints stop), where the runner commands a landing (InternalError: hold first), and
         ends in `aborted` once landed. `abort_kind` (an `AbortKind`, the summary contract's) classifies
         the first abort: by the event's type, or the kind its producer named (`abort_kind()`).
 Rule 4: `done` and `aborted` are terminal: they accept nothing. The first abort's reason is kept.
@@ -58,7 +59,8 @@ class Phase(str, Enum):
 P = Phase
 _AIRBORNE = (P.TAKEOFF, P.APPROACH, P.DESCEND, P.CONTACT, P.CLOSE, P.LIFT, P.TRANSIT, P.RELEASE,
              P.RETURN, P.LAND)
-_ABORTS_TO_LAND = (ev.CommandRejected, ev.InternalError, ev.PhaseTimeout, ev.OperatorAbort, ev.LimitExceeded)
+_ABORTS_TO_LAND = (ev.CommandRejected, ev.InternalError, ev.PhaseTimeout, ev.OperatorAbort, ev.LimitExceeded,
+                   ev.LinkSaturated)
 _YIELDS = (ev.LinkLost, ev.PilotTakeover, ev.GroundStationTakeover, ev.FailsafeEngaged)  # someone else flies: end our control at once
 
 TRANSITIONS: dict[tuple[Phase, type[ev.Event]], Phase] = {
@@ -66,6 +68,7 @@ TRANSITIONS: dict[tuple[Phase, type[ev.Event]], Phase] = {
     (P.PREFLIGHT, ev.PreflightPassed): P.TAKEOFF,
     (P.PREFLIGHT, ev.PreflightFailed): P.ABORTED,
     (P.PREFLIGHT, ev.LinkLost): P.ABORTED,
+    (P.PREFLIGHT, ev.LinkSaturated): P.ABORTED,
     (P.PREFLIGHT, ev.OperatorAbort): P.ABORTED,
     (P.PREFLIGHT, ev.PhaseTimeout): P.ABORTED,
     (P.PREFLIGHT, ev.InternalError): P.ABORTED,
@@ -102,9 +105,10 @@ TRANSITIONS: dict[tuple[Phase, type[ev.Event]], Phase] = {
     (P.ABORT_LAND, ev.OperatorAbort): P.ABORT_LAND,
     (P.ABORT_LAND, ev.CommandRejected): P.ABORT_LAND,
     (P.ABORT_LAND, ev.InternalError): P.ABORT_LAND,
+    (P.ABORT_LAND, ev.LinkSaturated): P.ABORT_LAND,
 }
 
-_REASON_EVENTS = (ev.PreflightFailed, ev.LinkLost, ev.CommandRejected, ev.FailsafeEngaged, ev.PhaseTimeout,
+_REASON_EVENTS = (ev.PreflightFailed, ev.LinkLost, ev.LinkSaturated, ev.CommandRejected, ev.FailsafeEngaged, ev.PhaseTimeout,
                   ev.OperatorAbort, ev.TargetLost, ev.GraspFailed, ev.PilotTakeover, ev.GroundStationTakeover,
                   ev.InternalError, ev.LimitExceeded)
 
@@ -115,7 +119,7 @@ def abort_kind(event: ev.Event) -> AbortKind:
     match event:
         case ev.PreflightFailed():
             return AbortKind.PREFLIGHT
-        case ev.LinkLost():
+        case ev.LinkLost() | ev.LinkSaturated():
             return AbortKind.LINK_LOST
         case ev.PilotTakeover():
             return AbortKind.PILOT_TAKEOVER
@@ -141,6 +145,8 @@ def abort_reason(event: ev.Event) -> str:
             return f"preflight failed: {r}"
         case ev.LinkLost(silent_s=s):
             return f"link lost: nothing from the vehicle for {s:.1f} s"
+        case ev.LinkSaturated(reason=r):
+            return r
         case ev.CommandRejected(command=c, result=r):
             return f"command rejected: {c} ({r})"
         case ev.FailsafeEngaged(mode=m, evidence=e):
