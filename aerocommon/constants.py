@@ -7,13 +7,17 @@
   `lib/geo/geo.h`, 6 371 000 m), so a geodetic mission frame and the simulator's GPS agree with PX4.
 - `ExitCode`: the process exit codes of every `aerograsp` command (DESIGN.md's CLI contract).
 - `CAMERA_SPEC_PATTERN`: the grammar of a camera source, `sim | none | realsense[:SERIAL] | replay:DIR`.
+- `BUNDLED_SIMULATOR_UID2`: AUTOPILOT_VERSION.uid2 of the bundled simulator's autopilot (the ASCII text
+  ``aerograsp-sim``, zero-padded to the field's 18 bytes). A real autopilot puts its hardware UID there
+  or zeros; `aerograsp identify` flies a loopback link without `--yes-it-flies` only when it reads this.
 """
 
 from __future__ import annotations
 
 from enum import IntEnum
 
-__all__ = ["CAMERA_SPEC_HELP", "CAMERA_SPEC_PATTERN", "EARTH_RADIUS_M", "STANDARD_GRAVITY_M_S2", "ExitCode"]
+__all__ = ["BUNDLED_SIMULATOR_UID2", "CAMERA_SPEC_HELP", "CAMERA_SPEC_PATTERN", "EARTH_RADIUS_M", "STANDARD_GRAVITY_M_S2",
+           "ExitCode"]
 
 STANDARD_GRAVITY_M_S2 = 9.80665
 EARTH_RADIUS_M = 6_371_000.0
@@ -30,3 +34,5 @@ class ExitCode(IntEnum):
 
 CAMERA_SPEC_PATTERN = r"^(sim|none|realsense(:[A-Za-z0-9_-]+)?|replay:.+)$"
 CAMERA_SPEC_HELP = "sim, none, realsense[:SERIAL] or replay:DIR"
+
+BUNDLED_SIMULATOR_UID2: tuple[int, ...] = tuple(b"aerograsp-sim".ljust(18, b"\0"))

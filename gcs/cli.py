@@ -192,6 +192,9 @@ def _add_tools(sub: Subparsers) -> None:
     ident = sub.add_parser("identify", **parser_help("identify"))
     ident.add_argument("--connect", metavar="URL", required=True, type=_link_url,
                        help="the vehicle or PX4 SITL, e.g. udpin:0.0.0.0:14540 (it flies: clear airspace, 2 m up)")
+    ident.add_argument("--yes-it-flies", action="store_true",
+                       help="confirm that identify may arm, take off and fly the vehicle (required on every link "
+                            "but a loopback one to the bundled simulator)")
     ident.add_argument("--output", type=Path, metavar="FILE.yaml", help="write a mission-usable YAML snippet")
     ident.add_argument("--axes", default="x,y,z,yaw", help="comma-separated axes (default x,y,z,yaw)")
     ident.add_argument("--autopilot", default="px4", metavar="NAME", help="autopilot profile (default px4)")

@@ -76,12 +76,24 @@ COMMANDS: dict[str, CommandHelp] = {
         ((0, "the scenario met its checks"), (1, "it did not (the summary says which)"), _BAD),
         ("aerograsp scenario 3 --summary s3.json --plot s3.png",)),
     "identify": CommandHelp(
-        "velocity step responses -> k_i, tau_i of eq. (7) (Table 1)",
-        "Fly velocity steps on a connected vehicle (hover at 2 m in OFFBOARD) and fit the first-order model "
-        "(7) per axis: gain k_i and time constant tau_i, as the paper's Table 1; --output writes them as a "
-        "mission snippet (mpc.model).",
-        ((0, "identified"), (1, "a response could not be fitted"), _BAD, (3, "link failure")),
-        ("aerograsp identify --connect udpin:0.0.0.0:14540 --output model.yaml",)),
+        "FLIES the vehicle: velocity steps -> k_i, tau_i of eq. (7) (Table 1)",
+        "This command FLIES THE VEHICLE. It arms, switches to external control (PX4 OFFBOARD), takes off to 2 m, "
+        "flies a 0.5 m/s velocity step on each axis (about 2 m along x, y and z; a 0.5 rad/s turn in yaw), then "
+        "lands; it fits the first-order model (7) per axis: gain k_i and time constant tau_i, as the paper's Table "
+        "1; --output writes them as a mission snippet (mpc.model). It needs --yes-it-flies on every link except a "
+        "loopback one to the bundled simulator (`aerograsp sim`, which says so in AUTOPILOT_VERSION). Before "
+        "arming it runs `aerograsp run`'s vehicle preflight (failsafe parameters, estimator, battery, "
+        "COM_OF_LOSS_T) and refuses on any problem. In flight it yields as `run` does: a mode change it did not "
+        "command (the pilot, another ground station, a failsafe) or a lost link stops every setpoint and command "
+        "at once (no LAND, no re-arm, no mode) and says who took over. Progress goes to stderr "
+        "(docs/operating.md, \"Identifying the vehicle\").",
+        ((0, "identified and landed"),
+         (1, "a response could not be fitted (it lands), preflight refused (nothing armed), the vehicle refused a "
+             "command, a pilot/ground-station takeover or a failsafe (nothing sent after it), Ctrl-C (it lands)"),
+         (2, "bad input: usage, key file, autopilot; no --yes-it-flies for a vehicle that is not the bundled "
+             "simulator (nothing flown)"),
+         (3, "link failure, or the link lost in flight (nothing sent after it)")),
+        ("aerograsp identify --connect udpin:0.0.0.0:14540 --yes-it-flies --output model.yaml",)),
     "view": CommandHelp(
         "replay a finished flight on the live-view page",
         "Serve the live-view page for a finished flight log and replay it (map, MPC horizon, force, camera, "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import math
 from pathlib import Path
 
@@ -169,3 +170,29 @@ class TestAgainstTheSimulator:
             assert f.rms_residual < 0.05, f
         doc = yaml.safe_load(to_yaml_snippet(fits))
         assert len(ModelGains(**doc["mpc"]["model"]).tau_s) == 4
+
+    async def test_that_a_pilot_takeover_in_the_simulator_ends_identify_without_a_command(self) -> None:
+        # the simulator's scripted safety pilot takes over in POSCTL 5 s after OFFBOARD (the x step);
+        # identify yields: the vehicle stays armed in POSCTL (no LAND, no mode, no re-arm from the GCS)
+        from aerocommon.px4 import Px4Mode
+        from gcs.sysid.fly import identify_vehicle
+        from gcs.sysid.guard import FlightEnded
+        from hil_sim.config.realism import RealismConfig
+        from hil_sim.config.sim import SimConfig
+        from hil_sim.server.server import SimServer
+
+        realism = RealismConfig.model_validate({
+            "preset": "ideal", "params": {"NAV_DLL_ACT": 1},  # the pilot model offers PX4's failsafe parameters
+            "pilot": {"enabled": True, "rc_present": True,
+                      "script": [{"on_event": "offboard", "after_s": 5.0, "action": "posctl"}]}})
+        port = _free_udp_port()
+        async with SimServer(SimConfig(realism=realism), listen=[f"udpout:127.0.0.1:{port}"], camera_port=None,
+                             speed=1.0) as srv:
+            with pytest.raises(FlightEnded) as info:
+                await identify_vehicle(f"udpin:127.0.0.1:{port}", ["x", "y"], pre_s=1.0, hold_s=3.0, post_s=1.5)
+            await asyncio.sleep(1.5)  # anything the GCS still sent would have acted by now
+            assert srv.autopilot is not None
+            commander = srv.autopilot.commander
+            assert commander.mode is Px4Mode.POSCTL and commander.armed
+        assert info.value.kind == "pilot_takeover"
+        assert "Pilot took over" in str(info.value)

@@ -94,9 +94,10 @@ GCS_ALLOWED: dict[str, set[str]] = {
     "gcs.planner": {"gcs.mission", "gcs.autopilot", "gcs.control", "gcs.force", "gcs.mpc", "gcs.perception"},
     "gcs.flightlog": {"gcs.mission", "gcs.planner"},
     "gcs.view": {"gcs.flightlog", "gcs.link", "gcs.mission", "gcs.perception", "gcs.planner"},
-    "gcs.sysid": {"gcs.autopilot", "gcs.link", "gcs.mpc", "gcs.vehicle"},
     "gcs.flight": {"gcs.autopilot", "gcs.flightlog", "gcs.link", "gcs.mission", "gcs.mpc", "gcs.perception",
                    "gcs.planner", "gcs.vehicle", "gcs.view"},
+    # identify flies under run's rules: flight's preflight checks and link watch, the planner's yield rule
+    "gcs.sysid": {"gcs.autopilot", "gcs.flight", "gcs.link", "gcs.mission", "gcs.mpc", "gcs.planner", "gcs.vehicle"},
 }
 # Sans-IO: no event loop, sockets or threads (the camera sources are perception's IO edge).
 SANS_IO = ("gcs.autopilot", "gcs.mpc", "gcs.force", "gcs.control", "gcs.mission", "gcs.planner")

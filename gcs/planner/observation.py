@@ -2,6 +2,8 @@
 
 Both are plain values built by the IO layer from telemetry (the vehicle proxy's state,
 `gcs.flight.inputs`) and the preflight queries (`gcs.flight.startup`); the runner never sees MAVLink. World ENU, body FLU, vehicle time.
+`PreflightReport.offboard_loss_problem` is the rule on the offboard-loss timeout that every flight under
+external control keeps (the runner's preflight and `aerograsp identify`'s).
 """
 
 from __future__ import annotations
@@ -9,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from gcs.autopilot import FlightMode
+from gcs.autopilot import AutopilotProfile, FlightMode, ParamKey
 
 __all__ = ["GRIPPER_CLOSED", "GRIPPER_OPEN", "GRIPPER_TRANSITION", "Observation", "PreflightReport"]
 
@@ -73,3 +75,14 @@ class PreflightReport:
     camera_ok: bool | None = None
     autopilot: str = ""
     gripper: str = "gripper"  # who the gripper is (its component), to name it in a refusal
+
+    def offboard_loss_problem(self, profile: AutopilotProfile, limit_s: float) -> str | None:
+        """Why the offboard-loss timeout refuses the flight (unreadable, or not in (0, `limit_s`] s), or None."""
+        name = profile.param_name(ParamKey.OFFBOARD_LOSS_TIMEOUT)
+        loss_t = self.params.get(name)
+        if loss_t is None:
+            return f"cannot read {name}"
+        if not 0.0 < loss_t <= limit_s:
+            return (f"{name} = {loss_t:g} s, must be in (0, {limit_s:g}] s so the vehicle fails safe soon after "
+                    "the GCS stops")
+        return None

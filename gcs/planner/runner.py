@@ -183,14 +183,9 @@ class MissionRunner:
         problems = []
         if not report.link_ok:
             problems.append("no heartbeat from the autopilot")
-        loss_name = self.profile.param_name(ParamKey.OFFBOARD_LOSS_TIMEOUT)
-        loss_t = report.params.get(loss_name)
-        limit = self.mission.vehicle.offboard_loss_timeout_s
-        if loss_t is None:
-            problems.append(f"cannot read {loss_name}")
-        elif not 0.0 < loss_t <= limit:
-            problems.append(f"{loss_name} = {loss_t:g} s, must be in (0, {limit:g}] s "
-                            "so the vehicle fails safe soon after the GCS stops")
+        loss = report.offboard_loss_problem(self.profile, self.mission.vehicle.offboard_loss_timeout_s)
+        if loss is not None:
+            problems.append(loss)
         hover_name = self.profile.param_name(ParamKey.HOVER_THRUST)
         hover = report.params.get(hover_name)
         if hover is None or not 0.05 < hover < 0.95:

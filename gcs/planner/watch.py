@@ -1,11 +1,11 @@
 """The runner's watch before each phase handler: yield to the pilot and the autopilot, phase-group timeouts.
 
-A mode change the planner did not command (DESIGN.md "yields to the pilot") ends our control at once:
-who did it is decided from the link's evidence (`Supervision.attribute`, gcs.planner.attribution: a foreign
-command, RC input, a link gap, the autopilot's words), else a pilot mode is a takeover and anything else
-the autopilot's failsafe. It counts from the first
-commanded mode or arm on (take-off included); the FSM then ends the mission without a command, so
-nothing re-arms, re-requests a mode or spams LAND. Each group of phases has one timeout
+A mode change the planner did not command (DESIGN.md "yields to the pilot") ends our control at once
+(`gcs.planner.yielding.mode_yield`, shared with `aerograsp identify`): who did it is decided from the
+link's evidence (`Supervision.attribute`, gcs.planner.attribution: a foreign command, RC input, a link
+gap, the autopilot's words), else a pilot mode is a takeover and anything else the autopilot's failsafe.
+It counts from the first commanded mode or arm on (take-off included); the FSM then ends the mission
+without a command, so nothing re-arms, re-requests a mode or spams LAND. Each group of phases has one timeout
 (`mission.timeouts`); the timeout's reason names what the phase had reached (`progress_note`).
 """
 
@@ -13,12 +13,12 @@ from __future__ import annotations
 
 import math
 
-from gcs.autopilot import FlightMode
 from gcs.planner import events as ev
 from gcs.planner.context import GraspContext
 from gcs.planner.fsm import Phase
 from gcs.planner.observation import Observation
 from gcs.planner.phase_state import Supervision
+from gcs.planner.yielding import mode_yield
 
 __all__ = ["EXTERNAL_PHASES", "progress_note", "watch"]
 
@@ -34,15 +34,9 @@ def watch(ctx: GraspContext, sv: Supervision, obs: Observation) -> None:
     if sv.external_seen and not obs.armed and phase in EXTERNAL_PHASES - {P.LAND}:
         ctx.fire(ev.FailsafeEngaged(obs.t_s, "DISARMED"))  # disarmed in the air: crash or kill switch
         return
-    if obs.mode == FlightMode.EXTERNAL:  # we fly it: from now on any other mode is someone else's
-        sv.external_seen = sv.in_control = True
-        sv.commanded_modes.add(FlightMode.EXTERNAL)
-    if obs.mode not in (FlightMode.UNKNOWN, sv.last_mode):
-        previous, sv.last_mode = sv.last_mode, obs.mode
-        uncommanded = obs.mode not in sv.commanded_modes and previous is not FlightMode.UNKNOWN
-        if uncommanded and sv.in_control and obs.armed:
-            ctx.fire(_takeover(sv, obs))
-            return
+    if (takeover := mode_yield(sv, obs.t_s, obs.mode, obs.armed)) is not None:
+        ctx.fire(takeover)
+        return
     if sv.in_control and not obs.armed and sv.armed_seen and phase is P.TAKEOFF:
         ctx.fire(ev.FailsafeEngaged(obs.t_s, "DISARMED"))  # disarmed during take-off: never re-arm
         return
@@ -55,19 +49,6 @@ def watch(ctx: GraspContext, sv: Supervision, obs: Observation) -> None:
     limit = limits.get(phase)
     if limit is not None and obs.t_s - sv.group_start_t > limit:
         ctx.fire(ev.PhaseTimeout(obs.t_s, phase.value + progress_note(ctx, obs), limit))
-
-
-def _takeover(sv: Supervision, obs: Observation) -> ev.Event:
-    """Who took the vehicle: from the wire's evidence when the IO layer gives it (gcs.planner.attribution),
-    else from the mode alone."""
-    mode = str(obs.mode)
-    a = sv.attribute(mode, obs.mode.pilot) if sv.attribute is not None else None
-    if a is None:
-        return ev.PilotTakeover(obs.t_s, mode) if obs.mode.pilot else ev.FailsafeEngaged(obs.t_s, mode)
-    if a.kind == "ground_station_takeover":
-        return ev.GroundStationTakeover(obs.t_s, mode, a.reason)
-    return ev.PilotTakeover(obs.t_s, mode, a.reason) if a.kind == "pilot_takeover" \
-        else ev.FailsafeEngaged(obs.t_s, mode, a.reason)
 
 
 def progress_note(ctx: GraspContext, obs: Observation) -> str:

@@ -1,9 +1,13 @@
-"""`aerograsp identify --connect URL [--axes x,y,z,yaw] [--output FILE.yaml] [--autopilot NAME]`.
+"""`aerograsp identify --connect URL [--yes-it-flies] [--axes x,y,z,yaw] [--output FILE.yaml] [--autopilot NAME]`.
 
 `main(args)` builds `IdentifyOptions` from the parsed command line once; `identify(options)` flies the
-steps (`gcs.sysid.fly`), prints Table 1's columns (`format_table`) and the mission-usable YAML snippet
-(`to_yaml_snippet`, to stdout or `--output`). Exit codes (`aerocommon.constants.ExitCode`): OK identified;
-FAILED a response could not be fitted; BAD_INPUT bad usage, key file or autopilot; LINK link failure.
+steps (`gcs.sysid.fly`: confirmation, `run`'s preflight, the yield watch), prints Table 1's columns
+(`format_table`) and the mission-usable YAML snippet (`to_yaml_snippet`, to stdout or `--output`);
+progress goes to stderr (`gcs.sysid.progress`). Exit codes (`aerocommon.constants.ExitCode`, as `run`'s):
+OK identified and landed; FAILED a response could not be fitted, preflight refused (nothing armed), the
+vehicle refused a command, a takeover or failsafe (nothing sent after it), Ctrl-C; BAD_INPUT bad usage,
+key file or autopilot, or no `--yes-it-flies` for a vehicle that is not the bundled simulator (before
+anything flies); LINK link failure or loss (nothing sent after it).
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ class IdentifyOptions:
     signing_key: Path | None = None
     require_signing: bool = False
     autopilot: str = "px4"  # a gcs.autopilot.PROFILES name
+    yes_it_flies: bool = False  # the operator confirmed that it flies (needed unless the bundled simulator)
 
     @classmethod
     def from_namespace(cls, ns: argparse.Namespace) -> IdentifyOptions:
@@ -41,7 +46,8 @@ class IdentifyOptions:
             msg = f"--axes must be a non-empty subset of {','.join(AXES)} (got {','.join(bad)})"
             raise ValueError(msg)
         return cls(connect=str(ns.connect), axes=axes, output=ns.output, signing_key=ns.signing_key,
-                   require_signing=bool(ns.require_signing), autopilot=str(ns.autopilot))
+                   require_signing=bool(ns.require_signing), autopilot=str(ns.autopilot),
+                   yes_it_flies=bool(getattr(ns, "yes_it_flies", False)))
 
 
 def format_table(fits: Sequence[AxisFit]) -> str:
@@ -78,11 +84,10 @@ def to_yaml_snippet(fits: Sequence[AxisFit]) -> str:
 
 
 def identify(options: IdentifyOptions) -> ExitCode:
-    """Fly, fit, print; the exit code."""
+    """Confirm, preflight, fly, fit, print; the exit code."""
     from gcs.autopilot import profile_named
-    from gcs.link import LinkError
     from gcs.sysid.fly import identify_vehicle  # the IO edge, only when flying
-    from mavlink_dialect.codec import SigningKeyError
+    from gcs.sysid.progress import Progress
 
     try:
         profile = profile_named(options.autopilot)
@@ -90,17 +95,17 @@ def identify(options: IdentifyOptions) -> ExitCode:
         print(f"identify: --autopilot: {exc}", file=sys.stderr)
         return ExitCode.BAD_INPUT
     try:
-        fits = asyncio.run(identify_vehicle(options.connect, options.axes, signing_key=options.signing_key,
-                                            require_signing=options.require_signing, profile=profile))
-    except SigningKeyError as exc:
-        print(f"identify: {exc}", file=sys.stderr)
-        return ExitCode.BAD_INPUT
-    except IdentificationError as exc:
-        print(f"identify: {exc}", file=sys.stderr)
+        with Progress() as progress:
+            fits = asyncio.run(identify_vehicle(options.connect, options.axes, signing_key=options.signing_key,
+                                                require_signing=options.require_signing, profile=profile,
+                                                yes_it_flies=options.yes_it_flies, progress=progress))
+    except Exception as exc:  # noqa: BLE001 - each failure has its exit code (`_failure`)
+        code, text = _failure(exc, options.connect)
+        print(f"identify: {text}", file=sys.stderr)
+        return code
+    except KeyboardInterrupt:
+        print("identify: interrupted (Ctrl-C); the vehicle was landed if it was flying", file=sys.stderr)
         return ExitCode.FAILED
-    except (LinkError, OSError) as exc:
-        print(f"identify: link failure on {options.connect}: {exc}", file=sys.stderr)
-        return ExitCode.LINK
     print(format_table(fits))
     snippet = to_yaml_snippet(fits)
     if options.output is not None:
@@ -108,6 +113,33 @@ def identify(options: IdentifyOptions) -> ExitCode:
     else:
         print(snippet, end="")
     return ExitCode.OK
+
+
+def _failure(exc: Exception, url: str) -> tuple[ExitCode, str]:
+    """The exit code and message of a failed identification (re-raises what is not one)."""
+    from gcs.link import CommandRejected, LinkError
+    from gcs.sysid.guard import FlightEnded
+    from gcs.sysid.preflight import NotConfirmed, PreflightRefused
+    from mavlink_dialect.codec import SigningKeyError
+
+    match exc:
+        case NotConfirmed() | SigningKeyError():
+            return ExitCode.BAD_INPUT, str(exc)
+        case PreflightRefused():
+            return ExitCode.FAILED, f"{exc}; nothing was armed"
+        case FlightEnded() if exc.link_lost:
+            return ExitCode.LINK, (f"{exc}; the GCS sent nothing more: the autopilot's own failsafe flies the "
+                                   "vehicle (COM_OBL_RC_ACT after COM_OF_LOSS_T, NAV_DLL_ACT)")
+        case FlightEnded():
+            return ExitCode.FAILED, (f"{exc}; no setpoint, mode, arm or LAND was sent after it: the vehicle is "
+                                     "in the pilot's (or the autopilot's) hands")
+        case IdentificationError():
+            return ExitCode.FAILED, str(exc)
+        case CommandRejected():
+            return ExitCode.FAILED, f"the vehicle refused a command: {exc}"
+        case LinkError() | OSError():
+            return ExitCode.LINK, f"link failure on {url}: {exc}"
+    raise exc
 
 
 def main(args: argparse.Namespace) -> ExitCode:

@@ -19,6 +19,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from aerocommon.constants import BUNDLED_SIMULATOR_UID2
 from aerocommon.frames import enu_to_ned
 from aerocommon.geo import map_projection_reproject as reproject
 from aerocommon.px4 import Px4Mode
@@ -322,7 +323,8 @@ class StreamBuilder:
 
     def _autopilot_version(self) -> MAVLinkMessage:
         return self._mav.autopilot_version_encode(
-            _CAPABILITIES, _PX4_VERSION, _PX4_VERSION, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0x26AC, 0x0011, 1)
+            _CAPABILITIES, _PX4_VERSION, _PX4_VERSION, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0x26AC, 0x0011, 1,
+            list(BUNDLED_SIMULATOR_UID2))  # uid2: "I am the bundled simulator" (aerocommon.constants)
 
 
 def _msg_id(name: str) -> int:
