@@ -54,5 +54,7 @@ def test_that_a_transport_that_cannot_open_is_exit_3_with_a_complete_log(url: st
     assert summary["abort_kind"] == "link_lost" and summary["aborted_reason"].startswith("link failure: ")
     events = [json.loads(line) for line in (log_dir / "events.jsonl").read_text().splitlines()]
     assert events[-1]["kind"] == "abort" and events[-1]["abort_kind"] == "link_lost"
-    p = _aerograsp("identify", "--connect", url)
+    # identify asks for confirmation before it opens a link it would fly (issue 23 item 6); confirmed, a dead
+    # transport is the same clean exit 3
+    p = _aerograsp("identify", "--connect", url, "--yes-it-flies")
     assert p.returncode == 3 and "Traceback" not in p.stderr and "link failure" in p.stderr, p.stderr
