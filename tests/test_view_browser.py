@@ -102,6 +102,18 @@ def _until(driver: Any, check: Callable[[dict[str, Any]], bool], what: str, time
     raise AssertionError(f"page never showed {what}: {stats}")
 
 
+def _assert_autopilot_words(driver: Any, stats: dict[str, Any]) -> None:
+    """The event list shows the autopilot's STATUSTEXT (the simulator's auto-disarm after landing) and
+    the mode changes the GCS made."""
+    from selenium.webdriver.common.by import By
+
+    texts = [li.get_attribute("textContent") for li in driver.find_elements(By.CSS_SELECTOR, "#events li.statustext")]
+    modes = [li.get_attribute("textContent") for li in driver.find_elements(By.CSS_SELECTOR, "#events li.mode")]
+    assert stats["autopilotTexts"] == len(texts) > 0, texts
+    assert any(re.search(r"autopilot \[INFO\] Disarmed", t) for t in texts), texts
+    assert any(re.search(r"mode AUTO_LOITER \u2192 OFFBOARD by gcs$", t) for t in modes), modes
+
+
 def _fly_with_view(tmp_path: Path, *extra: str) -> tuple[_Cli, str, str, Path, Path]:
     log_dir, summary = tmp_path / "log", tmp_path / "summary.json"
     cli = _Cli("run", str(SHORT), "--view", "127.0.0.1:0", "--log-dir", str(log_dir), "--summary", str(summary),
@@ -133,6 +145,7 @@ def test_that_the_page_follows_a_flight_and_a_replay_draws_the_whole_path(browse
     assert (log_dir / "live_view.png").stat().st_size > 10_000
     end = _until(browser, lambda s: s["done"], "the end of the flight", timeout_s=10)
     assert end["phase"] == "done"
+    _assert_autopilot_words(browser, end)
     summary = json.loads(summary_file.read_text())
     assert summary["success"]
 
@@ -150,6 +163,7 @@ def test_that_the_page_follows_a_flight_and_a_replay_draws_the_whole_path(browse
         view.kill()
     assert done["pathPoints"] >= rows / 5 * 0.95  # 100 Hz rows at the feed's 20 Hz history
     assert done["phase"] == "done" and done["obstaclesDrawn"] == 1
+    _assert_autopilot_words(browser, done)  # from events.jsonl
 
 
 def test_that_land_needs_the_token_and_then_lands_with_an_operator_abort(browser: Any, tmp_path: Path) -> None:

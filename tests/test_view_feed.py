@@ -84,6 +84,65 @@ class TestViewFeed:
         assert json_safe({"a": np.float32(1.5), "b": [math.nan, 2], "c": (True, None)}) == {"a": 1.5, "b": [None, 2], "c": [True, None]}
 
 
+class TestFeedEvents:
+    """The event log's records (gcs.flight.event_log) in the feed: the autopilot's words, modes, acks."""
+
+    TEXT = {"t_s": 1234.5, "wall_s": 1.7e9, "kind": "statustext", "severity": "CRITICAL",
+            "text": "Arming denied: vehicle not landed", "system_id": 1, "component_id": 1, "complete": True}
+    MODE = {"t_s": 1235.0, "wall_s": 1.7e9, "kind": "mode", "mode": "AUTO_LOITER", "previous": "OFFBOARD",
+            "by": "ground_station_takeover", "cause": "foreign_command", "reason": "accepted SET_MODE from 255"}
+    DENIED = {"t_s": 1235.1, "wall_s": 1.7e9, "kind": "command", "command": "MAV_CMD_COMPONENT_ARM_DISARM",
+              "result": "MAV_RESULT_TEMPORARILY_REJECTED", "reason": "Arming denied: vehicle not landed"}
+
+    def test_that_each_record_reaches_a_reader_once_at_the_newest_rows_vehicle_time(self) -> None:
+        feed = ViewFeed()
+        cur, late = ViewCursor(), ViewCursor()
+        feed.push_event(self.TEXT)  # before the first row: no vehicle time yet
+        feed.push_row(_row(2.0, "takeoff"))
+        first = feed.snapshot(cur)["events"]
+        assert first[0] == {k: v for k, v in self.TEXT.items() if k != "wall_s"} | {"t_s": None}
+        assert first[1]["phase"] == "takeoff" and "kind" not in first[1]
+        feed.push_row(_row(2.5, "takeoff"))
+        feed.push_event(self.MODE)
+        feed.push_event(self.DENIED)
+        second = feed.snapshot(cur)["events"]
+        assert [(e["kind"], e["t_s"]) for e in second] == [("mode", 2.5), ("command", 2.5)]
+        assert second[0]["by"] == "ground_station_takeover" and second[1]["reason"] == self.DENIED["reason"]
+        assert feed.snapshot(cur)["events"] == []  # once per reader
+        assert [e.get("kind") for e in feed.snapshot(late)["events"]] == ["statustext", None, "mode", "command"]
+        json.dumps(feed.snapshot(ViewCursor()), allow_nan=False)
+
+    def test_that_phase_abort_and_unknown_records_are_left_to_the_rows_and_the_outcome(self) -> None:
+        feed = ViewFeed()
+        feed.push_row(_row(0.0, "approach"))
+        for kind in ("phase", "abort", "forward", None):
+            feed.push_event({"t_s": 1.0, "kind": kind, "name": "approach"})
+        feed.push_event({"t_s": 1.0, "kind": "foreign", "what": "SET_MODE from system 255 component 190"}, t_s=0.7)
+        assert [(e.get("kind"), e["t_s"]) for e in feed.events] == [(None, 0.0), ("foreign", 0.7)]
+
+    def test_that_the_records_kept_are_bounded_but_phases_still_come(self) -> None:
+        feed = ViewFeed(max_log_events=3)
+        for k in range(10):
+            feed.push_event({**self.TEXT, "text": f"t{k}"})
+        feed.push_row(_row(0.0, "approach"))
+        assert [e.get("text") for e in feed.events] == ["t0", "t1", "t2", None]
+        assert feed.log_events_dropped == 7
+
+    def test_that_the_flights_event_log_feeds_the_live_view(self) -> None:
+        from gcs.flight.event_log import EventLog
+        from gcs.view.live import LiveView
+
+        view = LiveView(load_mission(SHORT), "127.0.0.1:0", None)  # not started: no socket
+        log = EventLog(None, clock=lambda: 99.0)
+        log.listeners.append(view.event)  # what Flight.attach_view does
+        view.row(_row(3.0, "descend"))
+        log.write("statustext", severity="WARNING", text="Offboard lost", system_id=1, component_id=1, complete=True)
+        log.write("phase", name="descend")
+        events = view.feed.snapshot(ViewCursor())["events"]
+        assert [(e.get("kind"), e["t_s"]) for e in events] == [(None, 3.0), ("statustext", 3.0)]
+        assert events[1]["severity"] == "WARNING" and events[1]["text"] == "Offboard lost"
+
+
 class TestScene:
     def test_that_the_scene_holds_the_mission_obstacles_prior_and_dropoff(self) -> None:
         m = load_mission(SHORT)
@@ -129,6 +188,36 @@ class TestReplay:
         assert feed.rows_seen == 300 and feed.done
         assert feed.events[1]["phase"] == "abort_land" and feed.events[1]["reason"] == "operator abort (view)"
         assert feed.events[-1]["phase"] == "end" and feed.events[-1]["success"] is False
+
+    def test_that_the_event_log_is_replayed_on_the_tables_vehicle_time(self, tmp_path: Path) -> None:
+        log_dir = self._log(tmp_path)
+        lines = [  # the event log's clock runs 100 s ahead of vehicle time (no lockstep)
+            {"t_s": 99.9, "kind": "mode", "mode": "AUTO_LOITER", "previous": None, "by": None},
+            {"t_s": 100.0, "kind": "phase", "name": "approach"},
+            {"t_s": 101.0, "kind": "statustext", "severity": "WARNING", "text": "Wind too strong", "complete": True},
+            {"t_s": 102.5, "kind": "phase", "name": "abort_land"},
+            {"t_s": 102.6, "kind": "command", "command": "MAV_CMD_NAV_LAND", "result": "MAV_RESULT_DENIED",
+             "reason": "Landing denied"},
+            {"t_s": 109.0, "kind": "statustext", "severity": "INFO", "text": "Disarmed", "complete": True},
+        ]
+        text = "\n".join(json.dumps(x) for x in lines[:3]) + "\nnot json\n" + "\n".join(json.dumps(x) for x in lines[3:])
+        (log_dir / "events.jsonl").write_text(text + "\n")
+        data = load_log(log_dir)
+        assert [(round(t, 6), r["kind"]) for t, r in data.events] == [
+            (-0.1, "mode"), (0.0, "phase"), (1.0, "statustext"), (2.5, "phase"), (2.6, "command"), (9.0, "statustext")]
+        feed = ViewFeed(scene=data.scene)
+        clock = iter(np.arange(0.0, 100.0, 0.25))
+        asyncio.run(replay_rows(feed, data, speed=1.0, clock=lambda: float(next(clock)), tick_s=0.0))
+        seen = [(e.get("kind") or e["phase"], round(e["t_s"], 6)) for e in feed.events]
+        assert seen == [("mode", -0.1), ("approach", 0.0), ("statustext", 1.0), ("abort_land", 2.0),
+                        ("command", 2.6), ("statustext", 9.0), ("end", 3.0)]
+
+    def test_that_a_log_without_events_replays_without_them(self, tmp_path: Path) -> None:
+        from gcs.flight.event_log import EVENT_LOG_NAME
+        from gcs.view.replay import EVENTS_FILE
+
+        assert EVENTS_FILE == EVENT_LOG_NAME  # the file the flight writes
+        assert load_log(self._log(tmp_path)).events == []
 
     def test_that_a_directory_without_a_log_is_refused_by_name(self, tmp_path: Path) -> None:
         with pytest.raises(ValueError, match=r"mission\.yaml: not found"):

@@ -14,7 +14,8 @@ One JSON object per line, in the order things happened: ``{"t_s": <the flight's 
 
 :class:`LinkWatch` listens on a MavConnection (STATUSTEXT, COMMAND_ACK, HEARTBEAT, RC_CHANNELS,
 COMMAND_LONG/INT and SET_MODE from others) and on what we send (setpoints, commands): it prints each
-STATUSTEXT on the console, logs the events above and feeds the takeover evidence.
+STATUSTEXT on the console, logs the events above and feeds the takeover evidence. :attr:`EventLog.listeners`
+get each record as it is written (the live view's feed: gcs.view.live).
 """
 
 from __future__ import annotations
@@ -51,13 +52,17 @@ _PILOT_MODES = frozenset({Px4Mode.MANUAL, Px4Mode.ALTCTL, Px4Mode.POSCTL, Px4Mod
 
 
 class EventLog:
-    """Appends events to a JSON-lines file, flushed per line (a crash keeps what happened before it)."""
+    """Appends events to a JSON-lines file, flushed per line (a crash keeps what happened before it).
+
+    ``listeners`` are called with each record after it is written (O(1) each: the live view's feed).
+    """
 
     def __init__(self, path: Path | None, clock: Callable[[], float]) -> None:
         self.path = path
         self._clock = clock
         self._f: IO[str] | None = path.open("a", encoding="utf-8") if path is not None else None
         self.count = 0
+        self.listeners: list[Callable[[dict[str, Any]], None]] = []
 
     def write(self, kind: str, **fields: Any) -> dict[str, Any]:  # noqa: ANN401 - JSON rows
         row: dict[str, Any] = {"t_s": round(self._clock(), 4), "wall_s": round(time.time(), 3), "kind": kind, **fields}
@@ -65,6 +70,8 @@ class EventLog:
             self._f.write(json.dumps(row, default=str) + "\n")
             self._f.flush()
         self.count += 1
+        for listener in self.listeners:
+            listener(row)
         return row
 
     def close(self) -> None:

@@ -118,8 +118,9 @@ class Flight:
         return self._clock
 
     def attach_view(self, view: TickView) -> None:
-        """Let a live view observe the ticks (and the preflight report)."""
+        """Let a live view observe the ticks, the preflight report and the event log's records."""
         self.outputs.view = view
+        self.events.log.listeners.append(view.event)
 
     # -------------------------------------------------------------------------------- set-up
     async def open(self) -> None:

@@ -35,6 +35,10 @@ class TickView(Protocol):
 
     def preflight(self, report: PreflightReport, verdict: str | None = None) -> None: ...
 
+    def event(self, record: Mapping[str, Any]) -> None:
+        """One events.jsonl record as it is written (gcs.flight.event_log: STATUSTEXT, modes, acks)."""
+        ...
+
 
 class FlightOutputs:
     """Signals, judge, camera logs and the live view of one flight (`judge` and `view` are set when known)."""

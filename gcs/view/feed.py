@@ -1,17 +1,27 @@
 """The live view's data feed: sans-IO, no sockets, no clocks.
 
 The flight pushes what it already produces (signal-table rows, the MPC's prediction, camera frames
-with their detection records, preflight results); the web server pulls decimated snapshots from it.
+with their detection records, preflight results, the event log's records); the web server pulls
+decimated snapshots from it.
 
 Hot-path contract: `push_row` runs once per control tick (100 Hz vehicle time) and does O(1) work:
 it keeps a reference to the newest row and, every `1 / history_hz` vehicle seconds, appends one
 short tuple to a bounded ring buffer. Everything costly (JSON, JPEG) happens on the reader's side,
 at the reader's rate, and only while a browser is connected.
 
+`push_event` (one events.jsonl record, gcs.flight.event_log) is O(1) too: one small dict appended.
+
 Snapshot protocol (what `snapshot(cursor)` returns, JSON-ready; NaN becomes null):
   {"seq": last sample seq, "samples": [[seq, *SAMPLE_KEYS values], ...] newer than the cursor,
-   "state": the newest row (subset), "events": [{t_s, phase, from, reason}] newer than the cursor,
+   "state": the newest row (subset), "events": [...] newer than the cursor, in arrival order,
    "mpc": {"t_s", "X": [[x, y, z], ...]} or null, "preflight": {...} or null, "done": bool}
+Events (t_s: vehicle time; an event-log record's is the newest row's when it came, null before one):
+  {t_s, phase, from, reason}: a phase change (no "kind"; reason: the abort's); the last has phase "end"
+      with abort_kind and success;
+  {t_s, "kind": "statustext", severity (MAV_SEVERITY name), text, system_id, component_id, complete};
+  {t_s, "kind": "mode", mode, previous, by ("gcs" or the attribution's kind), cause, reason};
+  {t_s, "kind": "command", command, result (MAV_RESULT name), reason (the autopilot's, for a denial)};
+  {t_s, "kind": "foreign", what}: another station's command (or its ack) seen on the link.
 """
 
 from __future__ import annotations
@@ -27,7 +37,7 @@ from numpy.typing import NDArray
 
 from gcs.perception import DetectionRecord
 
-__all__ = ["SAMPLE_KEYS", "STATE_KEYS", "FrameRecord", "ViewCursor", "ViewFeed", "json_safe"]
+__all__ = ["EVENT_KINDS", "SAMPLE_KEYS", "STATE_KEYS", "FrameRecord", "ViewCursor", "ViewFeed", "json_safe"]
 
 # One decimated sample: what the map's path and the plots need.
 SAMPLE_KEYS: tuple[str, ...] = (
@@ -40,6 +50,9 @@ STATE_KEYS: tuple[str, ...] = (
     "vis_x_m", "vis_y_m", "vis_z_m", "det_x_m", "det_y_m", "det_z_m", "f_m_n", "beta", "gripper_state",
     "payload_attached", "mass_est_kg", "mpc_status", "payload_x_m", "payload_y_m", "payload_z_m",
 )
+
+# The event-log kinds the page lists (phases come from the rows, the outcome from `finish`).
+EVENT_KINDS = frozenset({"statustext", "mode", "command", "foreign"})
 
 
 def json_safe(v: Any) -> Any:
@@ -86,10 +99,12 @@ class ViewFeed:
     Args:
         history_hz: samples kept per vehicle second (the browser's plot/path resolution).
         max_samples: ring-buffer length (default: 30 min of flight at 20 Hz).
+        max_log_events: event-log records kept (later ones are counted in `log_events_dropped`).
     """
 
     history_hz: float = 20.0
     max_samples: int = 36_000
+    max_log_events: int = 2_000
     scene: dict[str, Any] = field(default_factory=dict)
     link_stats: Callable[[], Mapping[str, Any]] | None = None  # read by the server at its own rate
     samples: deque[tuple[Any, ...]] = field(init=False)
@@ -100,6 +115,8 @@ class ViewFeed:
     preflight: dict[str, Any] | None = field(init=False, default=None)
     done: bool = field(init=False, default=False)
     rows_seen: int = field(init=False, default=0)
+    log_events: int = field(init=False, default=0)
+    log_events_dropped: int = field(init=False, default=0)
     _seq: int = field(init=False, default=0)
     _t_next: float = field(init=False, default=-math.inf)
     _phase: str = field(init=False, default="")
@@ -133,6 +150,25 @@ class ViewFeed:
             self._seq += 1
             g = row.get
             self.samples.append((self._seq, *[g(k) for k in SAMPLE_KEYS]))
+
+    def push_event(self, record: Mapping[str, Any], t_s: float | None = None) -> None:
+        """One event-log record (gcs.flight.event_log): kept if its kind is in EVENT_KINDS. O(1).
+
+        `t_s` is its vehicle time (default: the newest row's, None before the first row); the record's
+        own `t_s` is on the event log's clock, which is not vehicle time off lockstep.
+        """
+        if record.get("kind") not in EVENT_KINDS:
+            return
+        if self.log_events >= self.max_log_events:
+            self.log_events_dropped += 1
+            return
+        self.log_events += 1
+        if t_s is None and self.latest is not None:
+            t_s = self.latest.get("t_s")
+        entry = dict(record)
+        entry.pop("wall_s", None)
+        entry["t_s"] = t_s
+        self.events.append(entry)
 
     def push_mpc(self, t_s: float, predicted_xyz: NDArray[np.float64]) -> None:
         """The newest MPC prediction (N+1 x >= 3, ENU); kept by reference."""

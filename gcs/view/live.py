@@ -1,8 +1,9 @@
 """The flight's side of the live view: an observer of the ticks, and the operator's two buttons.
 
 `LiveView` is what a flight shows (`gcs.flight.outputs.TickView`): `row(...)` every control tick,
-`frame(...)` for each perceived camera frame, `mpc(...)` for the MPC's prediction of a solve and
-`preflight(...)` once; all are O(1) (references into the feed). The server reads the feed at its own
+`frame(...)` for each perceived camera frame, `mpc(...)` for the MPC's prediction of a solve,
+`preflight(...)` once and `event(...)` for each record of the flight's event log (STATUSTEXT, mode
+changes and who made them, command acks); all are O(1) (references into the feed). The server reads the feed at its own
 rate in the same loop. The page's LAND / HOLD go to the flight's `operator(action)` (the Ctrl-C path);
 the view never touches the vehicle or the planner itself.
 """
@@ -96,6 +97,9 @@ class LiveView:
 
     def mpc(self, t_s: float, predicted_states: NDArray[np.float64]) -> None:
         self.feed.push_mpc(t_s, predicted_states)
+
+    def event(self, record: Mapping[str, Any]) -> None:
+        self.feed.push_event(record)
 
     def preflight(self, report: PreflightReport, verdict: str | None = None) -> None:
         """The preflight report and the FSM's verdict (its parameters flattened beside the other fields)."""

@@ -2,7 +2,8 @@
 
 Reads what `aerograsp run` leaves in the log directory: `mission.yaml` (the map: obstacles, prior,
 drop-off; the simulator's solids from its `sim:` section), `signals.csv` (the path and the plots,
-paced at X times vehicle time) and `summary.json` (the abort reason and the outcome, if present).
+paced at X times vehicle time), `events.jsonl` (the autopilot's STATUSTEXT, mode changes, command acks,
+if present; paced with the rows) and `summary.json` (the abort reason and the outcome, if present).
 The page is read-only (no control). Ctrl-C ends it. `main(args)` builds `ViewOptions` from the parsed
 command line once; `view(options)` serves.
 """
@@ -27,14 +28,41 @@ from aerocommon.constants import ExitCode
 from gcs.view.feed import ViewFeed
 from gcs.view.scene import scene_from_mission, solids_from_sim_section
 
-__all__ = ["ReplayData", "ViewOptions", "load_log", "main", "replay_rows", "view"]
+__all__ = ["EVENTS_FILE", "ReplayData", "ViewOptions", "load_events", "load_log", "main", "replay_rows", "view"]
+
+EVENTS_FILE = "events.jsonl"  # gcs.flight.event_log.EVENT_LOG_NAME (gcs.view does not import gcs.flight)
 
 
 class ReplayData:
-    """One flight log, loaded: the scene, the rows (dicts in COLUMNS order) and the summary."""
+    """One flight log, loaded: the scene, the rows (dicts in COLUMNS order), the summary and the event-log
+    records as (vehicle time, record), in the log's order."""
 
-    def __init__(self, scene: dict[str, Any], rows: list[dict[str, Any]], summary: dict[str, Any] | None) -> None:
+    def __init__(self, scene: dict[str, Any], rows: list[dict[str, Any]], summary: dict[str, Any] | None,
+                 events: list[tuple[float, dict[str, Any]]] | None = None) -> None:
         self.scene, self.rows, self.summary = scene, rows, summary
+        self.events = events or []
+
+
+def load_events(path: Path, rows: list[dict[str, Any]]) -> list[tuple[float, dict[str, Any]]]:
+    """events.jsonl's records with their vehicle time ([] without the file; unreadable lines are skipped).
+
+    The event log's clock is vehicle time in lockstep only; the first phase it logged, and the first
+    row in that phase, give the offset to the signal table's vehicle time (0 without a phase).
+    """
+    records: list[dict[str, Any]] = []
+    with contextlib.suppress(OSError, UnicodeDecodeError):
+        for line in path.read_text(encoding="utf-8").splitlines():
+            with contextlib.suppress(json.JSONDecodeError):
+                rec = json.loads(line)
+                if isinstance(rec, dict) and isinstance(rec.get("t_s"), int | float):
+                    records.append(rec)
+    offset = 0.0
+    first = next((r for r in records if r.get("kind") == "phase"), None)
+    if first is not None:
+        row = next((r for r in rows if r.get("phase") == first.get("name")), None)
+        if row is not None and math.isfinite(row["t_s"]):
+            offset = row["t_s"] - first["t_s"]
+    return [(float(r["t_s"]) + offset, r) for r in records]
 
 
 def load_log(log_dir: Path) -> ReplayData:
@@ -66,22 +94,34 @@ def load_log(log_dir: Path) -> ReplayData:
     summary = None
     with contextlib.suppress(OSError, json.JSONDecodeError):
         summary = json.loads((log_dir / "summary.json").read_text(encoding="utf-8"))
-    return ReplayData(scene_from_mission(mission, solids, live=False), rows, summary)
+    return ReplayData(scene_from_mission(mission, solids, live=False), rows, summary,
+                      load_events(log_dir / EVENTS_FILE, rows))
 
 
 async def replay_rows(feed: ViewFeed, data: ReplayData, speed: float,
                       clock: Callable[[], float] = time.monotonic, tick_s: float = 0.02) -> None:
-    """Push the rows into the feed at `speed` times vehicle time, then mark the feed done."""
+    """Push the rows and the events into the feed at `speed` times vehicle time, then mark the feed done."""
     reason = (data.summary or {}).get("aborted_reason")
     t0 = data.rows[0]["t_s"]
     start = clock()
     i, n = 0, len(data.rows)
+    events, j = data.events, 0
+
+    def events_until(t_s: float) -> None:  # in time order with the rows
+        nonlocal j
+        while j < len(events) and events[j][0] <= t_s:
+            feed.push_event(events[j][1], events[j][0])
+            j += 1
+
     while i < n:
         t_now = t0 + (clock() - start) * speed
         while i < n and not (data.rows[i]["t_s"] > t_now):  # NaN times are pushed at once
+            events_until(data.rows[i]["t_s"])
             feed.push_row(data.rows[i], reason)
             i += 1
+        events_until(t_now)
         await asyncio.sleep(tick_s)
+    events_until(math.inf)  # after the last row: the landing's words, say
     feed.finish(data.summary)
 
 

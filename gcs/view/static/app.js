@@ -7,7 +7,7 @@ const V = {
   frame: null, done: false, dirtyMap: true, dirtyPlots: true,
   stats: { connected: false, ticks: 0, samples: 0, pathPoints: 0, forcePoints: 0, contactForcePoints: 0,
            frames: 0, obstaclesDrawn: 0, solidsDrawn: 0, predictedPoints: 0, vehicle: null, phase: null,
-           done: false, mapDraws: 0, lastControl: null },
+           done: false, mapDraws: 0, lastControl: null, autopilotTexts: 0, modeChanges: 0, deniedCommands: 0 },
 };
 window.aerograspView = V;
 const $ = (id) => document.getElementById(id);
@@ -19,6 +19,7 @@ const PHASE_COLOURS = { preflight: "#6e7681", takeoff: "#58a6ff", approach: "#1f
 function resetData() {
   V.cols = {}; for (const k of V.keys) V.cols[k] = [];
   V.n = 0; V.events = []; V.mpc = null; V.done = false;
+  $("events").innerHTML = ""; V.stats.autopilotTexts = V.stats.modeChanges = V.stats.deniedCommands = 0;
 }
 function addSamples(rows) {
   const keys = V.keys;
@@ -39,7 +40,7 @@ function onMessage(msg) {
   } else if (msg.type === "tick") {
     V.stats.ticks++;
     if (msg.samples.length) { addSamples(msg.samples); V.dirtyPlots = true; }
-    if (msg.events.length) { V.events.push(...msg.events); renderEvents(); }
+    if (msg.events.length) renderEvents(msg.events);
     if (msg.state) V.state = msg.state;
     if (msg.mpc) V.mpc = msg.mpc;
     if (msg.link) { V.link = msg.link; renderTable("link", msg.link); }
@@ -278,14 +279,42 @@ function drawTimeline() {
     if (x1 - x0 > 34) { g.fillStyle = "#fff"; g.font = "10px system-ui"; g.textBaseline = "middle"; g.fillText(ev[i].phase, x0 + 3, h / 2); }
   }
 }
-function renderEvents() {
-  const ol = $("events"); ol.innerHTML = "";
-  for (const e of V.events) {
+// Events: phase changes (no kind: the timeline and the plots' lines) and the event log's records
+// (statustext, mode, command, foreign). Autopilot text goes in as textContent, never as HTML.
+const SEVERE = /^(EMERGENCY|ALERT|CRITICAL|ERROR)$/;
+const short = (name, prefix) => (name || "?").replace(prefix, "");
+function eventLine(e) {
+  switch (e.kind) {
+    case undefined:
+      if (e.phase === "end") return [`end: ${e.success ? "mission succeeded" : "mission failed"}${e.abort_kind ? " (" + e.abort_kind + ")" : ""}${e.reason ? ": " + e.reason : ""}`, e.reason ? "abort" : ""];
+      return [`${e.from ? e.from + " \u2192 " : ""}${e.phase}${e.reason ? ": " + e.reason : ""}`,
+              e.reason || e.phase === "abort_land" || e.phase === "aborted" ? "abort" : ""];
+    case "statustext":
+      V.stats.autopilotTexts++;
+      return [`autopilot [${e.severity}] ${e.text}${e.complete === false ? " [incomplete]" : ""}`,
+              "statustext " + (SEVERE.test(e.severity) ? "abort" : e.severity === "WARNING" ? "warn" : "")];
+    case "mode":
+      V.stats.modeChanges++;
+      return [`mode ${e.previous ? e.previous + " \u2192 " : ""}${e.mode}${e.by ? " by " + e.by.replace(/_/g, " ") : ""}`,
+              "mode " + (e.by && e.by !== "gcs" ? "warn" : "dim")];
+    case "command":
+      if (e.result === "MAV_RESULT_ACCEPTED") return null;  // accepted ones are in events.jsonl
+      V.stats.deniedCommands++;
+      return [`${short(e.command, "MAV_CMD_")} ${short(e.result, "MAV_RESULT_").toLowerCase().replace(/_/g, " ")}${e.reason ? ": " + e.reason : ""}`, "command abort"];
+    case "foreign": return [`other station: ${e.what}`, "warn"];
+    default: return [String(e.kind), "dim"];
+  }
+}
+function renderEvents(events) {
+  const ol = $("events");
+  for (const e of events) {
+    if (e.kind === undefined) V.events.push(e);
+    const line = eventLine(e);
+    if (line === null) continue;
     const li = document.createElement("li");
-    const t = e.t_s === null ? "" : `${e.t_s.toFixed(2)} s `;
-    if (e.phase === "end") li.textContent = `${t}end: ${e.success ? "mission succeeded" : "mission failed"}${e.abort_kind ? " (" + e.abort_kind + ")" : ""}${e.reason ? ": " + e.reason : ""}`;
-    else li.textContent = `${t}${e.from ? e.from + " \u2192 " : ""}${e.phase}${e.reason ? ": " + e.reason : ""}`;
-    if (e.reason || e.phase === "abort_land" || e.phase === "aborted") li.className = "abort";
+    li.textContent = (e.t_s === null || e.t_s === undefined ? "" : `${e.t_s.toFixed(2)} s `) + line[0];
+    li.className = line[1].trim();
+    if (e.kind === "mode" && e.reason) li.title = e.reason;
     ol.appendChild(li);
   }
   ol.scrollTop = ol.scrollHeight;
