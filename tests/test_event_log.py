@@ -119,3 +119,13 @@ async def test_that_the_simulators_denied_arm_reaches_the_console_and_events_jso
     denied = [e for e in events if e["kind"] == "command" and e["command"] == "MAV_CMD_COMPONENT_ARM_DISARM"]
     assert denied and denied[-1]["reason"] == "Arming denied: mode AUTO_LAND cannot arm"
     assert denied[-1]["result"] == "MAV_RESULT_TEMPORARILY_REJECTED"
+
+
+def test_that_a_mode_change_while_disarmed_is_the_autopilots_not_a_failsafe(tmp_path: Path) -> None:
+    """PX4 switches AUTO_LAND -> AUTO_LOITER after its auto-disarm: no takeover, no failsafe."""
+    rig = _Rig(tmp_path)
+    mav = rig.vehicle.mav
+    rig.vehicle_says(rig.heartbeat(Px4Mode.AUTO_LAND))
+    rig.vehicle_says(mav.heartbeat_encode(2, 12, 1, Px4Mode.AUTO_LOITER.custom_mode, dialect.MAV_STATE_STANDBY))
+    mode = [e for e in rig.events() if e["kind"] == "mode"][-1]
+    assert mode["mode"] == "AUTO_LOITER" and mode["by"] == "autopilot" and mode["cause"] == "disarmed"

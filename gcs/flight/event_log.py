@@ -145,7 +145,8 @@ class LinkWatch:
             self._ack(t, msg)
         elif isinstance(msg, dialect.MAVLink_heartbeat_message):
             self.evidence.heartbeat(t, int(msg.system_status))
-            self._heartbeat(decode_px4_mode(int(msg.custom_mode)))
+            self._heartbeat(decode_px4_mode(int(msg.custom_mode)),
+                            armed=bool(int(msg.base_mode) & dialect.MAV_MODE_FLAG_SAFETY_ARMED))
         elif isinstance(msg, dialect.MAVLink_rc_channels_message):
             count = min(int(msg.chancount), 18)
             self.evidence.rc_channels(t, [int(getattr(msg, f"chan{i}_raw")) for i in range(1, 1 + count)])
@@ -212,12 +213,16 @@ class LinkWatch:
             row, self._denied = self._denied[1], None
             self.log.write("command", **{**row, "reason": reason})
 
-    def _heartbeat(self, mode: Px4Mode | None) -> None:
+    def _heartbeat(self, mode: Px4Mode | None, *, armed: bool = True) -> None:
         if mode is None or mode == self.mode:
             return
         previous, self.mode = self.mode, mode
         if previous is None or mode in self.commanded:
             self.log.write("mode", mode=mode.name, previous=previous and previous.name, by="gcs" if previous else None)
+            return
+        if not armed:  # disarmed (e.g. PX4's AUTO_LAND -> AUTO_LOITER after auto-disarm): nobody took anything
+            self.log.write("mode", mode=mode.name, previous=previous.name, by="autopilot", cause="disarmed",
+                           reason="the autopilot changed mode while disarmed")
             return
         a = self.attribute(mode)
         self.log.write("mode", mode=mode.name, previous=previous.name, by=a.kind, cause=a.cause, reason=a.reason)
