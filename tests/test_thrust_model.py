@@ -106,6 +106,17 @@ class TestHoverAverager:
         avg.reset()
         assert avg.point is None
 
+    def test_that_the_end_of_a_climbs_braking_is_not_the_hover(self) -> None:
+        """After a climb the vehicle brakes below the hover's thrust while |v_z| is already under 0.1 m/s: with
+        the samples' times, the first `settle_s` of stillness are skipped (they biased the loaded point low)."""
+        avg = HoverAverager(max_speed_m_s=0.1, min_samples=5, settle_s=0.5)
+        avg.add(0.50, 0.4, 0.0)  # climbing
+        for k in range(1, 151):  # 1.5 s at 100 Hz: 0.3 s of braking (thrust 0.50), then the hover (0.60)
+            t = 0.01 * k
+            avg.add(0.50 if t < 0.3 else 0.60, 0.05, t)
+        p = avg.point
+        assert p is not None and p.thrust == pytest.approx(0.60) and p.samples == 100
+
 
 def test_that_a_measured_hover_reanchors_the_mapping() -> None:
     """The saved MPC_THR_HOVER (0.6, rounded) is not the loaded vehicle's: after the weigh hover the thrust

@@ -104,7 +104,8 @@ class ForceControlConfig(BaseModel):
     thrust_max_n: float = Field(36.0, gt=0, description="highest thrust u_T [N], default 36 (6 rotors x 6 N)")
     # grasp check after lift
     grasp_min_weight_n: float = Field(0.3, gt=0, description="weight read after lift that means 'payload held' [N], default 0.3")
-    weigh_time_s: float = Field(1.0, gt=0, description="averaging window after lift before the verdict [s], default 1.0")
+    weigh_time_s: float = Field(1.5, gt=0, description="averaging window after lift before the verdict [s], default 1.5 "
+                                "(the thrust fit's loaded hover skips the first 0.5 s of it: the climb's braking)")
 
     @model_validator(mode="after")
     def _check(self) -> ForceControlConfig:

@@ -87,22 +87,33 @@ class HoverAverager:
         min_samples: fewer samples give no point.
     """
 
-    def __init__(self, max_speed_m_s: float = 0.1, min_samples: int = 10) -> None:
+    def __init__(self, max_speed_m_s: float = 0.1, min_samples: int = 10, settle_s: float = 0.5) -> None:
         self.max_speed_m_s = max_speed_m_s
         self.min_samples = min_samples
+        self.settle_s = settle_s
         self._n = 0
         self._sum = 0.0
         self._sq = 0.0
+        self._still_since: float | None = None
 
-    def add(self, thrust: float, vz_m_s: float) -> None:
+    def add(self, thrust: float, vz_m_s: float, t_s: float | None = None) -> None:
+        """One sample; with its time `t_s`, only once the vehicle has been still for `settle_s` (the end of a
+        climb's braking is below |v_z| 0.1 m/s and below the hover's thrust: it biased the loaded point low)."""
         if not (math.isfinite(thrust) and math.isfinite(vz_m_s)) or abs(vz_m_s) > self.max_speed_m_s:
+            self._still_since = None
             return
+        if t_s is not None:
+            if self._still_since is None:
+                self._still_since = t_s
+            if t_s - self._still_since < self.settle_s:
+                return
         self._n += 1
         self._sum += thrust
         self._sq += thrust * thrust
 
     def reset(self) -> None:
         self._n, self._sum, self._sq = 0, 0.0, 0.0
+        self._still_since = None
 
     @property
     def point(self) -> HoverPoint | None:

@@ -60,10 +60,10 @@ def make_probe(m: Mission, profile: AutopilotProfile, params: Mapping[str, float
     return probe, notes
 
 
-def note_empty_hover(c: Controllers, stats: RunStats, thrust_normalized: float, vz_m_s: float) -> None:
+def note_empty_hover(c: Controllers, stats: RunStats, thrust_normalized: float, vz_m_s: float, t_s: float) -> None:
     """The look hover: the GCS's own thrust command (the SMC hold), the empty vehicle."""
     if c.thrust_probe is not None and stats.payload_mass_kg is None:
-        c.thrust_probe.empty.add(thrust_normalized, vz_m_s)
+        c.thrust_probe.empty.add(thrust_normalized, vz_m_s, t_s)
 
 
 def note_loaded_hover(c: Controllers, obs: Observation) -> None:
@@ -73,7 +73,7 @@ def note_loaded_hover(c: Controllers, obs: Observation) -> None:
         return
     own_n = c.low_level.last_thrust_n
     thrust = c.fc.mapping.normalise(own_n).thrust if math.isfinite(own_n) else obs.thrust_setpoint
-    c.thrust_probe.loaded.add(thrust, obs.velocity_m_s[2])
+    c.thrust_probe.loaded.add(thrust, obs.velocity_m_s[2], obs.t_s)
 
 
 def capacity_problem(ctx: GraspContext, payload_kg: float) -> str | None:

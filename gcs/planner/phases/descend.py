@@ -112,7 +112,7 @@ def _hover(ctx: GraspContext, obs: Observation, out: list[ev.Command], target: V
     z_hover = top + m.vehicle.gripper_offset_m + m.grasp.engage_height_m - 0.02
     hold = fc.hold(obs.t_s, z_hover, lp.z_m, lp.vz_m_s)
     out.append(sp := ll.force_setpoint(xy_low_passed(obs, lp), fc, hold.thrust_n, g.yaw_hold))
-    note_empty_hover(c, ctx.stats, sp.thrust_normalized, lp.vz_m_s)  # the empty hover point (issue 25)
+    note_empty_hover(c, ctx.stats, sp.thrust_normalized, lp.vz_m_s, obs.t_s)  # the empty hover point (issue 25)
     centred = (math.dist(lp.position_m[:2], target[:2]) < _CENTRED_M
                and math.hypot(*lp.velocity_xy_m_s) < 0.05)
     waited = d.hover_t_s is not None and obs.t_s - d.hover_t_s > _CENTRE_WAIT_S
