@@ -29,6 +29,7 @@ PX4_PORT_MODULES: dict[str, str] = {
     "test_sim_mavsdk.py": "the simulator on its default links (UDP 14580, 18570), MAVSDK on 14540, mavsdk_server gRPC 50051",
     "test_realtime_connect.py": "`aerograsp sim` with its default camera stream port (TCP 5601)",
     "test_dry_run_e2e.py": "`aerograsp sim --stock` with its default camera stream port (TCP 5601)",
+    "test_citizen_realtime.py": "`aerograsp sim` (test_realtime_connect's `_sim`) with its default camera port (TCP 5601)",
     "test_gripper_component_e2e.py": "`aerograsp sim` on its default links (14580/18570/14280) + `aerograsp gripper` on 14030",
     "test_gripper_node_pty.py": "the gripper node's default onboard payload link (UDP 14030)",
     "test_link_errors.py": "a refused/unbindable PX4 port among the bad --connect forms (14540)",

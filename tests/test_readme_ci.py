@@ -170,9 +170,16 @@ def test_the_port_scan_sees_the_usual_forms() -> None:
     assert not binds_fixed_ports('port = 145400')
 
 
+_IMPORTED_SIM = re.compile(r"from (test_\w+) import [^\n]*\b_sim\b")
+
+
 def test_every_module_that_binds_a_px4_port_is_grouped() -> None:
-    binding = {p.name for p in (ROOT / "tests").glob("test_*.py")
-               if binds_fixed_ports(p.read_text(encoding="utf-8")) and p.name != Path(__file__).name}
+    sources = {p.name: p.read_text(encoding="utf-8") for p in (ROOT / "tests").glob("test_*.py")
+               if p.name != Path(__file__).name}
+    binding = {name for name, text in sources.items() if binds_fixed_ports(text)}
+    # a module that starts the simulator through another module's `_sim` helper binds its ports too
+    binding |= {name for name, text in sources.items()
+                if any(f"{m.group(1)}.py" in binding for m in _IMPORTED_SIM.finditer(text))}
     assert binding - set(_MENTIONS_ONLY) == set(PX4_PORT_MODULES)
 
 
