@@ -63,11 +63,12 @@ class ForceControlConfig(BaseModel):
         "u = m g0 - lambda f_m - (1 - lambda) f_ref - w - m d v_z with w' = k_i (f_ref - f_m), no altitude feedback "
         "(an altitude estimate's drift sets the force of (40), which is undetermined on the jammed membrane's hard "
         "stop); default direct_after_close (docs/deviations.md 'Force law in contact')")
-    jam_cancel: float = Field(0.5, ge=0, lt=1, description="direct law: lambda, the fraction of the measured force "
-                              "cancelled as (40) does [-], default 0.5 (1 - lambda of the contact's stiffness is "
-                              "felt: gentle on the jammed membrane, and the force is determined on a hard stop)")
+    jam_cancel: float = Field(0.3, ge=0, lt=1, description="direct law: lambda, the fraction of the measured force "
+                              "cancelled as (40) does [-], default 0.3 (1 - lambda of the contact's stiffness is "
+                              "felt, so the force is determined on a hard stop; measured best of 0.3/0.5 in the "
+                              "force scenario and the pybullet jamming test)")
     jam_k_i: float = Field(1.0, gt=0, description="direct law: integral gain on f_ref - f_m [1/s], default 1 "
-                           "(on a hard stop the force error decays with tau (1 - lambda) / k_i = 0.5 s)")
+                           "(on a hard stop the force error decays with tau (1 - lambda) / k_i = 0.7 s)")
     jam_damping: float = Field(3.0, ge=0, description="direct law: vertical-speed damping d [1/s], default 3")
     # beta-announced anticipation (see docs/deviations.md)
     shrink_feedforward_m: float = Field(0.0408, ge=0, description="membrane retraction at beta = 0 fed forward as penetration [m], default 0.0408 (x_a^u); 0 disables")
