@@ -88,6 +88,7 @@ async def _serve(args: argparse.Namespace, backend: SerialBackend | VirtualBacke
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):
+        # no signal handlers on Windows' event loop (NotImplementedError) or off the main thread (RuntimeError): Ctrl-C then ends the process without the clean stop
         with contextlib.suppress(NotImplementedError, RuntimeError):
             loop.add_signal_handler(sig, stop.set)
     await run_node(args.connect, backend, cfg, stop)

@@ -179,6 +179,7 @@ async def fly(mission: Mission, options: RunOptions, embedded: EmbeddedSimFactor
         flight.attach_view(view)
     shutil.copy(options.mission, flight.log_dir / "mission.yaml")
     loop = asyncio.get_running_loop()
+    # no signal handlers on Windows' event loop (NotImplementedError) or off the main thread (RuntimeError): Ctrl-C then ends the process without the clean stop
     with contextlib.suppress(NotImplementedError, RuntimeError):
         loop.add_signal_handler(signal.SIGINT, _on_sigint(flight))
     progress, stop_progress = _progress_printer(flight.lockstep)
@@ -191,6 +192,7 @@ async def fly(mission: Mission, options: RunOptions, embedded: EmbeddedSimFactor
         link_ok, link_error = False, f"link failure: {exc}"
     finally:
         stop_progress()
+        # none was added where the loop cannot (see above)
         with contextlib.suppress(NotImplementedError, RuntimeError):
             loop.remove_signal_handler(signal.SIGINT)
         summary = _summary(flight, link_ok, link_error)
