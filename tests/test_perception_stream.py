@@ -26,7 +26,8 @@ from gcs.perception import (
     parse_camera,
 )
 from gcs.perception.recording import read_recording
-from hil_sim.server.camera_stream import CMD_START, CameraStreamServer
+from hil_sim.server import camera_stream
+from hil_sim.server.camera_stream import CMD_START, CMD_STOP, CameraStreamServer
 
 SPEC = test_camera(width_px=80, height_px=60)
 
@@ -141,6 +142,42 @@ class TestSimCameraStream:
                 got.append(decode_frame(header, await reader.readexactly(header.payload_size)))
             assert [f.seq for f in got] == [36, 39]  # newest two of the 10 Hz subset 0, 3, 6, ...
             assert server.frames_dropped == 12
+            writer.close()
+
+    async def test_that_a_stop_withdraws_queued_frames_from_the_lockstep_count(self) -> None:
+        """Issue 27: frames a STOP dropped from the queue were never sent; the lockstep echo counts
+        frames sent, so a GCS waiting for the count once it streams again is not kept waiting for ever."""
+        async with CameraStreamServer(port=0, queue_frames=4) as server:
+            reader, writer = await asyncio.open_connection("127.0.0.1", server.port)
+            writer.write(encode_request(CMD_START, rate_hz=0.0))
+            await writer.drain()
+            await _until(server.wants_frames, "client started")
+            big = [_synthetic_frame(k, k * 33_333, w=640, h=480) for k in range(12)]  # more than the socket holds
+            sent = 0
+            for f in big:
+                try:
+                    async with asyncio.timeout(0.5):
+                        sent += await server.send(f)
+                except TimeoutError:
+                    break  # the queue is full: the reader reads nothing
+            writer.write(encode_request(CMD_STOP, rate_hz=0.0))
+            await writer.drain()
+            await _until(lambda: not server.wants_frames(), "client stopped")
+            assert server.frames_withdrawn > 0  # queued, dropped by the STOP, never on the wire
+            assert server.frames_sent + server.frames_withdrawn <= sent
+            writer.close()
+
+    async def test_that_a_client_that_stops_reading_never_holds_the_lockstep_sender(
+            self, monkeypatch: pytest.MonkeyPatch) -> None:
+        monkeypatch.setattr(camera_stream, "_STALLED_CLIENT_S", 0.3)
+        async with CameraStreamServer(port=0, queue_frames=2) as server:
+            _, writer = await asyncio.open_connection("127.0.0.1", server.port)
+            writer.write(encode_request(CMD_START, rate_hz=0.0))
+            await writer.drain()
+            await _until(server.wants_frames, "client started")
+            async with asyncio.timeout(10.0):  # never reads: the sender gives it up instead of waiting
+                results = [await server.send(_synthetic_frame(k, k * 33_333, w=640, h=480)) for k in range(40)]
+            assert not server.wants_frames() and results[-1] is False
             writer.close()
 
     async def test_that_a_bad_request_closes_only_that_client(self) -> None:

@@ -209,7 +209,23 @@ class TestSummaryKinds:
                          log_dir=None, abort_kind=AbortKind.PILOT_TAKEOVER)
         assert s["abort_kind"] == "pilot_takeover" and s["metrics_source"] == "vehicle_estimate"
         assert s["collisions"] is None  # a real vehicle cannot know it: null, never 0
-        truth = RunStats(collisions=2)
+        truth = RunStats(collisions=0)
         s = make_summary(truth, phases=[], finished=True, aborted_reason=None, log_dir=None,
                          metrics_source="simulator_truth")
-        assert s["abort_kind"] is None and s["collisions"] == 2 and s["metrics_source"] == "simulator_truth"
+        assert s["abort_kind"] is None and s["collisions"] == 0 and s["metrics_source"] == "simulator_truth"
+
+    def test_that_touching_an_obstacle_is_never_a_success(self) -> None:
+        """Issue 27: a delivered run whose judge saw a contact is a failure of its own kind."""
+        from gcs.flightlog.summary import RunStats, make_summary
+
+        st = RunStats(collisions=2, min_clearance_m=0.0002, released_xy_m=(1.0, 0.0), payload_final_xy_m=(1.0, 0.0),
+                      dropoff_xy_m=(1.0, 0.0), dropoff_radius_m=0.5)
+        s = make_summary(st, phases=[], finished=True, aborted_reason=None, log_dir=None,
+                         metrics_source="simulator_truth")
+        assert s["delivered"] is True and s["success"] is False
+        assert s["abort_kind"] == "collision"
+        assert "2 contacts" in s["aborted_reason"] and "0.000 m" in s["aborted_reason"]
+        # an abort that also touched keeps its own kind (the first cause), and is no success either
+        s = make_summary(st, phases=[], finished=False, aborted_reason="timeout: descend", log_dir=None,
+                         abort_kind=AbortKind.TIMEOUT, metrics_source="simulator_truth")
+        assert s["abort_kind"] == "timeout" and s["success"] is False

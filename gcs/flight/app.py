@@ -119,6 +119,7 @@ def _on_sigint(flight: Flight) -> Callable[[], None]:
 async def _run(flight: Flight, progress: Progress) -> bool:
     """Open, preflight and fly under one TaskGroup (the camera feed beside the loop). False: no link."""
     await flight.open()
+    flight.watch_stalls(asyncio.current_task())  # lockstep: a wait that grants no time ends the run (issue 27)
     link_ok = True
     async with asyncio.TaskGroup() as tg:
         feed = flight.camera.feed
@@ -187,7 +188,13 @@ async def fly(mission: Mission, options: RunOptions, embedded: EmbeddedSimFactor
     try:
         link_ok = await _run(flight, progress)
     except asyncio.CancelledError:
-        _abort(flight, "operator abort (second Ctrl-C)")
+        if (stall := flight.stall_reason()) is None:
+            _abort(flight, "operator abort (second Ctrl-C)")
+        else:  # the stall watch cancelled the run, not the operator: the safe action still runs
+            if (task := asyncio.current_task()) is not None:
+                task.uncancel()
+            log.error("lockstep stalled: %s", stall)
+            await flight.stalled(stall)
     except (LinkError, OSError) as exc:  # the link cannot open (or its device is gone): exit 3, a complete log
         link_ok, link_error = False, f"link failure: {exc}"
     finally:

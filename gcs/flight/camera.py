@@ -133,10 +133,14 @@ class FlightCamera:
             with contextlib.suppress(Exception):
                 self.timesync.poll()
 
-    async def wait_frames(self, count: int, timeout_s: float) -> None:
-        """Lockstep: until the feed has read the `count` frames an echo announced (no camera: at once)."""
-        if self.feed is not None:
-            await self.feed.wait_for(count, timeout_s)
+    async def wait_frames(self, count: int, timeout_s: float) -> bool:
+        """Lockstep: until the feed has read the `count` frames an echo announced (no camera: at once);
+        False when they did not arrive within `timeout_s`."""
+        return await self.feed.wait_for(count, timeout_s) if self.feed is not None else True
+
+    @property
+    def frames_read(self) -> int:
+        return self.feed.received if self.feed is not None else 0
 
     @property
     def synced(self) -> bool:
@@ -231,6 +235,11 @@ class FlightCamera:
         """Stream only while the planner wants frames (rendering costs the simulator its speed)."""
         if self.feed is not None and frames != self.feed.source.streaming:
             await (self.feed.source.start() if frames else self.feed.source.stop())
+
+    async def stop_stream(self) -> None:
+        """Stop the stream whatever the planner wants (the run ended without its reader)."""
+        if self.feed is not None:
+            await self.feed.source.stop()
 
     def summary(self) -> dict[str, Any]:
         out: dict[str, Any] = {"camera_source": self.source_name}

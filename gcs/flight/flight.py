@@ -31,7 +31,7 @@ from gcs.flight.embedded import EmbeddedSim, EmbeddedSimFactory, TruthJudge
 from gcs.flight.event_log import FlightEvents
 from gcs.flight.executor import CommandExecutor
 from gcs.flight.inputs import TickFeed, observation
-from gcs.flight.lockstep import FlightClock
+from gcs.flight.lockstep import FlightClock, StallWatch
 from gcs.flight.options import RunOptions
 from gcs.flight.outputs import FlightOutputs, TickView
 from gcs.flight.preflight import FACT_TYPES, VehicleFacts
@@ -84,6 +84,8 @@ class Flight:
         self._vehicle: Vehicle | None = None
         self._executor: CommandExecutor | None = None
         self._clock: FlightClock | None = None
+        self._stall_watch: StallWatch | None = None
+        self._stall_reported = False
         self.camera = FlightCamera(mission, options.camera, self.log_dir, record=options.record_camera)
         self.outputs = FlightOutputs(SignalWriter(self.log_dir / "signals.csv"), self.camera)
         self.events = FlightEvents(self.log_dir, self._link_time)  # events.jsonl: phases, commands, modes, texts
@@ -204,6 +206,8 @@ class Flight:
         return self._clock.link_time() if self._clock is not None else asyncio.get_running_loop().time()
 
     async def close(self) -> None:
+        if self._stall_watch is not None:
+            self._stall_watch.stop()
         if self._executor is not None:
             await self._executor.aclose()
         await self.camera.close()
@@ -234,6 +238,10 @@ class Flight:
             g.estimate_accuracy_m = self.facts.pos_horiz_accuracy_m or self.facts.gps_h_acc_m or 0.0
         if outcome is None:
             return False
+        if self.clock.stall is not None:  # a bounded lockstep wait ran out during preflight
+            self._stall_reported = True
+            self.supervisor.handle(ev.ClockStalled(outcome.t_s, self.clock.stall))
+            return True
         target = self.vehicle.target
         self.events.vehicle_known((target.system_id, target.component_id),
                                   outcome.report.params.get(self.profile.param_name(ParamKey.OFFBOARD_LOSS_TIMEOUT)))
@@ -265,6 +273,9 @@ class Flight:
             if (clock.link_lost or lost) and not self.supervisor.done:
                 self.exit_link = True
                 self.supervisor.handle(ev.LinkLost(t_s, max(watchdog.silent_s, watchdog.limit_s)))
+            if clock.stall is not None and not self._stall_reported:
+                self._stall_reported = True
+                self.supervisor.handle(ev.ClockStalled(t_s, clock.stall))
             self._check_radio(t_s)
             out = self.supervisor.tick(feed.read())  # the runner's tick, or the safe action on a fault
             self.events.phase(out.phase.value)
@@ -280,6 +291,8 @@ class Flight:
             progress(out.phase.value, t_s)
             if self.supervisor.fallback_done:
                 return
+            if clock.link_lost and clock.lockstep is not None:
+                return  # the simulator stopped echoing: no more vehicle time will come (issue 27)
             if out.done:
                 if not self.embedded or out.phase is Phase.DONE:
                     return
@@ -288,6 +301,30 @@ class Flight:
                 if t_veh >= t_end:
                     return
             await self.camera.want(out.wants_frames)
+
+    def watch_stalls(self, task: asyncio.Task[Any] | None) -> None:
+        """Lockstep: cancel `task` (the run) when no vehicle time is granted for `LOCKSTEP_STALL_S`."""
+        if self._clock is not None and self._clock.lockstep is not None and task is not None:
+            self._stall_watch = StallWatch(self._clock.lockstep, task)
+
+    def stall_reason(self) -> str | None:
+        """Why the stall watch cancelled the run (None: it did not)."""
+        return self._stall_watch.reason if self._stall_watch is not None else None
+
+    async def stalled(self, reason: str) -> None:
+        """The run stalled in lockstep: `lockstep_stalled`, then (airborne) HOLD and LAND, each bounded."""
+        if self._stall_watch is not None:
+            self._stall_watch.stop()
+        self.clock.stall = self.clock.stall or reason  # the camera's reader is gone with the run: no frame waits
+        with contextlib.suppress(Exception):  # ... and a simulator streaming to nobody would block on a full socket
+            await asyncio.wait_for(self.camera.stop_stream(), 2.0)
+        self._stall_reported = True
+        self.supervisor.handle(ev.ClockStalled(self.runner.stats.mission_time_s, reason))
+        if self._vehicle is not None and self._vehicle.state.armed:
+            await self.emergency(f"lockstep stalled: {reason}")
+            vehicle = self._vehicle
+            with contextlib.suppress(Exception):  # the landing on granted time, so the log ends on the ground
+                await self.clock.wait_vehicle(lambda: not vehicle.state.armed, self.m.timeouts.land_s)
 
     async def emergency(self, reason: str) -> None:
         """The IO layer itself failed: record the internal error, command HOLD, then LAND where the

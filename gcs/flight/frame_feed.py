@@ -60,12 +60,14 @@ class FrameFeed:
         frames, self._pending = self._pending, []
         return frames
 
-    async def wait_for(self, count: int, timeout_s: float) -> None:
-        """Wait (at most `timeout_s`) until `count` frames have been read, while the source streams."""
+    async def wait_for(self, count: int, timeout_s: float) -> bool:
+        """Wait (at most `timeout_s`) until `count` frames have been read, while the source streams;
+        False when they did not all arrive in time."""
         if not (self.source.streaming and self.received < count):
-            return  # the usual lockstep tick: no timer to schedule and cancel (issue 16)
+            return True  # the usual lockstep tick: no timer to schedule and cancel (issue 16)
         with contextlib.suppress(TimeoutError):
             async with asyncio.timeout(timeout_s):
                 while self.source.streaming and self.received < count:
                     self._arrived.clear()
                     await self._arrived.wait()
+        return not (self.source.streaming and self.received < count)

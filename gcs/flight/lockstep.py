@@ -19,19 +19,27 @@ from __future__ import annotations
 import asyncio
 import contextlib
 from collections.abc import AsyncIterator, Awaitable, Callable
+from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
 from gcs.link import LinkTimeout, MavConnection
 from gcs.link.timebase import SteppedTimebase
 
-__all__ = ["FlightClock", "FrameWaiter", "LockstepClock", "settle"]
+__all__ = ["LOCKSTEP_STALL_S", "FlightClock", "FrameWaiter", "LockstepClock", "StallWatch", "settle", "wait_site"]
 
 T = TypeVar("T")
 _TARGET = (1, 1)  # the simulator's system / component
-_FRAME_WAIT_S = 30.0  # lockstep: longest wait for the frames an echo announced (a hang guard, never hit)
+# lockstep: longest wait for the frames an echo announced; they were sent before the echo, on a local
+# socket, so they arrive within milliseconds: missing after this long, they never come (issue 27)
+_FRAME_WAIT_S = 5.0
 _REQUEST_STEP_S = 0.02  # lockstep: vehicle time granted per step while a request awaits its answer
 _SETTLE_YIELDS = 6  # lockstep: loop turns after an echo, so tasks it woke (a retry, a HEARTBEAT) send first
 _SENT_YIELDS = 3  # loop turns after a tick's commands, so spawned command tasks send before the next grant
+# Lockstep: wall time without a grant sent after which the run is stalled (issue 27). A flight grants
+# 100 times a vehicle second and re-sends an unanswered grant every second (`echo_timeout_s`), so no
+# healthy wait goes a wall second without one; 30 s also covers a machine busy with other work.
+LOCKSTEP_STALL_S = 30.0
+_STALL_POLL_S = 2.0  # how often the stall watch looks (wall clock)
 
 
 async def settle(turns: int) -> None:
@@ -55,15 +63,16 @@ class LockstepClock:
     Args:
         conn: the connection to the simulator (a listener for UG_SIM_LOCKSTEP is added to it).
         echo_timeout_s: how long to wait for an echo before re-sending the grant (UDP may lose it).
-        retries: grants sent before the link counts as lost.
+        retries: grants sent before the link counts as lost (20: a simulator silent for 20 s is gone).
     """
 
-    def __init__(self, conn: MavConnection, *, echo_timeout_s: float = 1.0, retries: int = 50) -> None:
+    def __init__(self, conn: MavConnection, *, echo_timeout_s: float = 1.0, retries: int = 20) -> None:
         self._conn = conn
         self._echo_timeout_s = echo_timeout_s
         self._retries = retries
         self.echo_t_us = 0  # vehicle time the simulator has reached [us]
         self.echo_frames = 0  # camera frames it has sent by then
+        self.last_grant_wall_s: float | None = None  # loop time of the last grant sent (the stall watch's clock)
         self._echo = asyncio.Event()
         # One wall-clock watchdog instead of an asyncio.timeout per grant (a timer scheduled and
         # cancelled 100 times a vehicle second, issue 16): it fires at the outstanding grant's
@@ -87,6 +96,8 @@ class LockstepClock:
         self.timebase.advance(self.t_s)  # vehicle-time time-outs due by now fire (after what preceded the echo)
 
     def _send(self, t_us: int) -> None:
+        if t_us:
+            self.last_grant_wall_s = asyncio.get_running_loop().time()
         self._conn.send(self._conn.mav.ug_sim_lockstep_encode(*_TARGET, t_us, 0))
         self._conn.release_sends()  # the grant goes last, with what the tick sent before it
 
@@ -131,6 +142,72 @@ class LockstepClock:
         self._send(0)
 
 
+def wait_site(task: asyncio.Task[Any]) -> str:
+    """Where `task` is suspended: its await chain (`file:line function`), the innermost four links.
+
+    `Task.get_stack` gives only the outermost frame of a suspended coroutine; the chain is followed
+    through `cr_await` (and into a task it awaits) instead.
+    """
+    sites: list[str] = []
+    aw: Any = task.get_coro()
+    for _ in range(64):  # a chain deeper than this is not ours to print
+        if isinstance(aw, asyncio.Task):
+            aw = aw.get_coro()
+        frame = getattr(aw, "cr_frame", None) or getattr(aw, "gi_frame", None) or getattr(aw, "ag_frame", None)
+        if frame is None:
+            if aw is not None:
+                sites.append(type(aw).__name__)  # a bare Future or Event waiter
+            break
+        sites.append(f"{Path(frame.f_code.co_filename).name}:{frame.f_lineno} {frame.f_code.co_name}")
+        aw = getattr(aw, "cr_await", None) or getattr(aw, "gi_yieldfrom", None) or getattr(aw, "ag_await", None)
+    return " > ".join(sites[-4:]) if sites else "nowhere (the task is not suspended)"
+
+
+class GrantClock(Protocol):
+    """What the stall watch reads of a `LockstepClock`."""
+
+    @property
+    def last_grant_wall_s(self) -> float | None: ...
+
+    @property
+    def t_s(self) -> float: ...
+
+
+class StallWatch:
+    """Lockstep's last guard (issue 27, DESIGN.md: "lockstep never waits unbounded"): every wait that
+    grants time is bounded by its own retries; a wait that grants none (an await on something only
+    vehicle time would end) would stop the run for ever. When no grant has been sent for `limit_s` of
+    wall time, the watch names the wait (`wait_site` of the flight's task) and cancels that task;
+    `reason` then says why, so the flight can end as `lockstep_stalled` instead of a Ctrl-C.
+    """
+
+    def __init__(self, clock: GrantClock, task: asyncio.Task[Any], limit_s: float = LOCKSTEP_STALL_S) -> None:
+        self._clock = clock
+        self._task = task
+        self._limit_s = limit_s
+        self.reason: str | None = None
+        loop = asyncio.get_running_loop()
+        self._since = loop.time()  # before the first grant: from the watch's start
+        self._timer: asyncio.TimerHandle | None = loop.call_later(min(_STALL_POLL_S, limit_s), self._check)
+
+    def _check(self) -> None:
+        loop = asyncio.get_running_loop()
+        last = self._clock.last_grant_wall_s
+        quiet = loop.time() - max(last if last is not None else self._since, self._since)
+        if quiet < self._limit_s:
+            self._timer = loop.call_later(min(_STALL_POLL_S, self._limit_s), self._check)
+            return
+        self._timer = None
+        self.reason = (f"no vehicle time granted for {quiet:.0f} s of wall time at vehicle time "
+                       f"{self._clock.t_s:.2f} s, waiting in {wait_site(self._task)}")
+        self._task.cancel(self.reason)
+
+    def stop(self) -> None:
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
+
+
 class FrameWaiter(Protocol):
     """The camera side the clock drives in lockstep (`gcs.flight.camera.FlightCamera` is one)."""
 
@@ -138,8 +215,13 @@ class FrameWaiter(Protocol):
         """A TIMESYNC request when one is due (on vehicle time in lockstep: deterministic)."""
         ...
 
-    async def wait_frames(self, count: int, timeout_s: float) -> None:
-        """Until the camera has read `count` frames (at most `timeout_s`)."""
+    async def wait_frames(self, count: int, timeout_s: float) -> bool:
+        """Until the camera has read `count` frames (at most `timeout_s`); False: they did not come."""
+        ...
+
+    @property
+    def frames_read(self) -> int:
+        """Frames read so far."""
         ...
 
 
@@ -162,6 +244,7 @@ class FlightClock:
         self._speed = speed
         self.lockstep = LockstepClock(conn) if lockstep else None
         self.link_lost = False  # lockstep: a grant was never echoed
+        self.stall: str | None = None  # lockstep: a bounded wait ran out (the flight ends `lockstep_stalled`)
 
     def link_time(self) -> float:
         """The link watchdog's clock [s]: echoed vehicle time in lockstep, the loop's wall clock otherwise."""
@@ -183,7 +266,11 @@ class FlightClock:
         if not await self.lockstep.grant(t_s):
             self.link_lost = True
             return
-        await self._camera.wait_frames(self.lockstep.echo_frames, _FRAME_WAIT_S)
+        if self.stall is None and not await self._camera.wait_frames(self.lockstep.echo_frames, _FRAME_WAIT_S):
+            # later grants no longer wait for frames: the run ends, at full speed, as lockstep_stalled
+            self.stall = (f"the camera frames the simulator's echo announced at vehicle time {self.lockstep.t_s:.2f} s "
+                          f"did not arrive within {_FRAME_WAIT_S:g} s (read {self._camera.frames_read}, announced "
+                          f"{self.lockstep.echo_frames})")
         # Telemetry queued with the echo is dispatched; what it woke (an answer's waiter, a vehicle-time
         # time-out and its retry, our HEARTBEAT) runs now, a fixed number of turns, never by wall time.
         await settle(_SETTLE_YIELDS)
@@ -216,7 +303,7 @@ class FlightClock:
         """Let telemetry arrive (vehicle time in lockstep, wall time otherwise) until `ready()`."""
         t0 = self._vehicle_t_s()
         for k in range(int(timeout_s / 0.05)):
-            if ready():
+            if ready() or self.link_lost:  # no echo: no vehicle time will pass
                 return
             if self.lockstep is not None:
                 await self.advance(t0 + 0.05 * (k + 1))

@@ -64,6 +64,12 @@ def make_summary(stats: RunStats, *, phases: list[dict[str, Any]], finished: boo
     if final is not None and stats.released_xy_m is not None:
         error = math.dist(final, stats.dropoff_xy_m)
     delivered = error is not None and error <= stats.dropoff_radius_m
+    if stats.collisions and aborted_reason is None:  # touching an obstacle is a failure of its own (issue 27)
+        clearance = (f", min clearance {stats.min_clearance_m:.3f} m"
+                     if math.isfinite(stats.min_clearance_m) else "")
+        aborted_reason = (f"the vehicle touched an obstacle ({stats.collisions} contact"
+                          f"{'s' if stats.collisions != 1 else ''}{clearance}; the simulator's judge)")
+        abort_kind = AbortKind.COLLISION
     f = np.asarray(stats.contact_forces_n, dtype=float)
     out: dict[str, Any] = {
         "success": bool(finished and delivered and aborted_reason is None),

@@ -29,6 +29,9 @@ class AbortKind(StrEnum):
     OPERATOR = "operator"                      # the operator pressed ABORT/LAND (live view, Ctrl-C)
     PREFLIGHT = "preflight"                    # preflight refused to fly
     GRIPPER_LOST = "gripper_lost"              # the gripper component fell silent in flight (its own watch)
+    COLLISION = "collision"                    # the simulator's judge saw the vehicle touch an obstacle: never a
+    #                                            success, whatever was delivered (simulator only)
+    LOCKSTEP_STALLED = "lockstep_stalled"      # lockstep: vehicle time stopped advancing (a wait that never ended)
 
 
 ABORT_KINDS: tuple[str, ...] = tuple(k.value for k in AbortKind)

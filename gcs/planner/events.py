@@ -24,7 +24,7 @@ __all__ = [
     "GraspRetry", "GraspFailed", "AtDropoff", "Released", "AtHome", "Landed", "DryRunLooked", "DryRunOverDropoff",
     "LinkLost", "LinkSaturated",
     "CommandRejected", "FailsafeEngaged", "PilotTakeover", "GroundStationTakeover", "InternalError", "PhaseTimeout",
-    "OperatorAbort", "LimitExceeded",
+    "OperatorAbort", "LimitExceeded", "ClockStalled",
     # commands
     "Command", "Arm", "Disarm", "SetMode", "VelocitySetpoint", "AttitudeThrustSetpoint", "GripperClose",
     "GripperOpen", "GripperTare", "Land", "Hold",
@@ -208,6 +208,17 @@ class GroundStationTakeover(Event):
 @dataclass(frozen=True, slots=True)
 class InternalError(Event):
     """The GCS itself failed (exception, dead task, non-finite or stale input): hold, then land."""
+
+    reason: str
+
+
+@dataclass(frozen=True, slots=True)
+class ClockStalled(Event):
+    """Lockstep: vehicle time stopped (the GCS waited on something without granting time, or the
+    simulator stopped answering between grants): land if airborne, kind `lockstep_stalled`.
+
+    reason: names the wait (the awaiting code's innermost frame) and how long it lasted.
+    """
 
     reason: str
 

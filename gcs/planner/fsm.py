@@ -60,7 +60,7 @@ P = Phase
 _AIRBORNE = (P.TAKEOFF, P.APPROACH, P.DESCEND, P.CONTACT, P.CLOSE, P.LIFT, P.TRANSIT, P.RELEASE,
              P.RETURN, P.LAND)
 _ABORTS_TO_LAND = (ev.CommandRejected, ev.InternalError, ev.PhaseTimeout, ev.OperatorAbort, ev.LimitExceeded,
-                   ev.LinkSaturated)
+                   ev.LinkSaturated, ev.ClockStalled)
 _YIELDS = (ev.LinkLost, ev.PilotTakeover, ev.GroundStationTakeover, ev.FailsafeEngaged)  # someone else flies: end our control at once
 
 TRANSITIONS: dict[tuple[Phase, type[ev.Event]], Phase] = {
@@ -72,6 +72,7 @@ TRANSITIONS: dict[tuple[Phase, type[ev.Event]], Phase] = {
     (P.PREFLIGHT, ev.OperatorAbort): P.ABORTED,
     (P.PREFLIGHT, ev.PhaseTimeout): P.ABORTED,
     (P.PREFLIGHT, ev.InternalError): P.ABORTED,
+    (P.PREFLIGHT, ev.ClockStalled): P.ABORTED,
     (P.PREFLIGHT, ev.PilotTakeover): P.ABORTED,
     (P.PREFLIGHT, ev.FailsafeEngaged): P.ABORTED,
     (P.PREFLIGHT, ev.GroundStationTakeover): P.ABORTED,
@@ -106,11 +107,12 @@ TRANSITIONS: dict[tuple[Phase, type[ev.Event]], Phase] = {
     (P.ABORT_LAND, ev.CommandRejected): P.ABORT_LAND,
     (P.ABORT_LAND, ev.InternalError): P.ABORT_LAND,
     (P.ABORT_LAND, ev.LinkSaturated): P.ABORT_LAND,
+    (P.ABORT_LAND, ev.ClockStalled): P.ABORT_LAND,
 }
 
 _REASON_EVENTS = (ev.PreflightFailed, ev.LinkLost, ev.LinkSaturated, ev.CommandRejected, ev.FailsafeEngaged, ev.PhaseTimeout,
                   ev.OperatorAbort, ev.TargetLost, ev.GraspFailed, ev.PilotTakeover, ev.GroundStationTakeover,
-                  ev.InternalError, ev.LimitExceeded)
+                  ev.InternalError, ev.LimitExceeded, ev.ClockStalled)
 
 
 def abort_kind(event: ev.Event) -> AbortKind:
@@ -135,6 +137,8 @@ def abort_kind(event: ev.Event) -> AbortKind:
             return k
         case ev.GraspFailed():
             return AbortKind.GRASP_FAILED
+        case ev.ClockStalled():
+            return AbortKind.LOCKSTEP_STALLED
     return AbortKind.INTERNAL_ERROR
 
 
@@ -157,6 +161,8 @@ def abort_reason(event: ev.Event) -> str:
             return f"ground station takeover: {e}; the GCS stopped commanding"
         case ev.InternalError(reason=r):
             return f"internal error: {r}"
+        case ev.ClockStalled(reason=r):
+            return f"lockstep stalled: {r}"
         case ev.PhaseTimeout(phase=p, limit_s=lim):
             return f"timeout: {p} took longer than {lim:.1f} s"
         case ev.OperatorAbort(reason=r):

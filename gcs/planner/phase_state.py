@@ -21,6 +21,7 @@ from aerocommon.types import Vec3
 from gcs.autopilot import FlightMode
 from gcs.force import ForceCommand, PayloadWeigher
 from gcs.planner.attribution import Attribution
+from gcs.planner.sway import SwayMeter
 
 __all__ = ["CommandPacing", "ControlMode", "DescentState", "DryLook", "DryRunState", "GraspAttempt", "LandTimers",
            "LiftTimers", "LookPoint", "PhaseTimers", "ReleaseTimers", "Supervision"]
@@ -79,10 +80,17 @@ class DescentState:
     look: LookPoint | None = None  # hover point for a fresh camera fix (None: no look, or it is done)
     look_fix: Vec3 | None = None  # the payload as the look saw it
     estimate_at_contact_m: Vec3 | None = None  # the camera estimate force mode started on (summary)
+    sway: SwayMeter = field(default_factory=SwayMeter)  # the hover's xy hold error (issue 27)
+    sway_on: bool = False  # the vehicle has reached the current hold point: its error is sway now
+    short_since_t_s: float | None = None  # over the payload, the sway margin not kept since (waiting for a lull)
+    engage_xy: tuple[float, float] | None = None  # where the hover ended: the final descent holds it
+    inside_since_t_s: float | None = None  # in the engage window since (the dwell)
 
     def leave(self) -> None:
         """Out of the funnel: the next descent hovers again, with a fresh look."""
         self.hover_t_s, self.look, self.look_fix = None, None, None
+        self.sway.reset()
+        self.sway_on, self.short_since_t_s, self.engage_xy, self.inside_since_t_s = False, None, None, None
 
 
 @dataclass(frozen=True, slots=True)

@@ -64,6 +64,7 @@ __all__ = ["CMD_START", "CMD_STOP", "DEFAULT_PORT", "CameraStreamServer", "encod
 log = logging.getLogger(__name__)
 
 DEFAULT_PORT = 5601
+_STALLED_CLIENT_S = 10.0  # lockstep: a client whose queue stays full this long (wall time) gets no more frames
 
 
 @dataclass(eq=False)  # identity hash: clients live in a set
@@ -98,6 +99,7 @@ class CameraStreamServer:
         self._clients: set[_Client] = set()
         self.frames_sent = 0
         self.frames_dropped = 0
+        self.frames_withdrawn = 0  # queued frames a STOP dropped before they were sent (issue 27)
 
     @property
     def port(self) -> int:
@@ -143,19 +145,35 @@ class CameraStreamServer:
             c.queue.put_nowait((frame.t_us, data))
             c.last_t_us = frame.t_us
 
-    async def send(self, frame: CameraFrame) -> None:
-        """Queue a frame to every streaming client, waiting for room instead of dropping."""
+    async def send(self, frame: CameraFrame) -> bool:
+        """Queue a frame to every streaming client, waiting for room instead of dropping; whether any
+        client took it (the lockstep echo counts only frames that will be sent)."""
         data: bytes | None = None
+        queued = False
         for c in list(self._clients):
             if not c.streaming or not c.due(frame.t_us):
                 continue
             data = data if data is not None else encode_frame(frame)
             while c.queue.full() and c in self._clients and c.streaming:
                 c.space.clear()
-                await c.space.wait()
+                try:
+                    await asyncio.wait_for(c.space.wait(), _STALLED_CLIENT_S)
+                except TimeoutError:  # it stopped reading (its reader died): never hold the simulation for it
+                    log.warning("camera stream: client %s read nothing for %g s; it no longer gets frames",
+                                c.name, _STALLED_CLIENT_S)
+                    c.streaming = False
+                    self._withdraw(c)
             if c in self._clients and c.streaming:
                 c.queue.put_nowait((frame.t_us, data))
                 c.last_t_us = frame.t_us
+                queued = True
+        return queued
+
+    def _withdraw(self, client: _Client) -> None:
+        """Drop the frames queued for `client` and not sent: no longer in the lockstep echo's count."""
+        while not client.queue.empty():
+            client.queue.get_nowait()
+            self.frames_withdrawn += 1
 
     async def _handle(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
         peer = writer.get_extra_info("peername")
@@ -178,8 +196,7 @@ class CameraStreamServer:
                     client.streaming = True
                 else:
                     client.streaming = False
-                    while not client.queue.empty():  # STOP means stop: drop what is not sent yet
-                        client.queue.get_nowait()
+                    self._withdraw(client)  # STOP means stop: drop what is not sent yet
                 client.space.set()
                 log.info(
                     "camera stream: client %s %s", client.name, "started" if client.streaming else "stopped"

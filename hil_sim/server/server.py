@@ -329,7 +329,7 @@ class SimServer:
                     target = clock.target_s(sim.t_s, loop.time())
             reached = clock.take_echo(sim.t_s, dt)
             # the echo goes last, in the same write as the telemetry before it (one datagram a tick)
-            self._flush(None if reached is None else ap.mav.ug_sim_lockstep_encode(0, 0, reached, self.camera_frames))
+            self._flush(None if reached is None else ap.mav.ug_sim_lockstep_encode(0, 0, reached, self.frames_sent))
             if clock.lockstep:
                 self._wake.clear()
                 if clock.reached(sim.t_s, dt):
@@ -386,10 +386,17 @@ class SimServer:
             return
         frame = sim.render_camera(t_us=self.companion.us(t))  # stamped by the companion's clock
         if self.clock.lockstep:
-            await cam.send(frame)  # lockstep: never drop (the run must not depend on machine speed)
+            if not await cam.send(frame):  # lockstep: never drop (the run must not depend on machine speed)
+                return  # nobody took it (it stopped meanwhile): not in the echo's count
         else:
             cam.publish(frame)
         self.camera_frames += 1
+
+    @property
+    def frames_sent(self) -> int:
+        """The lockstep echo's `camera_frames`: rendered and sent, so a GCS waiting for them gets them
+        all (frames a STOP withdrew from a queue are not; counting them froze runs, issue 27)."""
+        return self.camera_frames - (self.camera.frames_withdrawn if self.camera is not None else 0)
 
     def truth(self) -> dict[str, Any]:
         """Simulator truth for judging a run (a JSON row), never on the wire (issue 12 item 7): `hil_sim.server.truth`."""

@@ -23,16 +23,28 @@ from gcs.planner.capacity import note_empty_hover
 from gcs.planner.context import GraspContext
 from gcs.planner.estimate_filter import xy_low_passed
 from gcs.planner.observation import GRIPPER_OPEN, Observation
-from gcs.planner.phase_state import GraspAttempt, LookPoint
+from gcs.planner.phase_state import DescentState, GraspAttempt, LookPoint
 from gcs.planner.phases.flight import tick_approach
 from gcs.planner.phases.force_mode import contact_stats, force_step
 from gcs.planner.phases.look_hover import look_point, looked, saw_payload
+from gcs.planner.sway import SWAY_SIGMAS, HoverHold, hover_hold
 
 __all__ = ["descent_stalled", "tick_descend"]
 
 _LEAVE_RADIUS_M = 1.0  # descend -> approach when pushed this far (xy) from the payload
-_CENTRED_M = 0.02  # final descent starts with the body this close (xy) to the camera's payload estimate
-_CENTRE_WAIT_S = 10.0  # ... or after this long in the hover (gusts), whichever first
+# The engage window (issue 27): the final descent starts once the body has dwelt `_ENGAGE_DWELL_S` this
+# close (xy) to the hold point, slow; in gusts the window widens from `_CENTRED_M` after `_CENTRE_WAIT_S`
+# to `_WINDOW_MAX_M` (the membrane still covers a 6 cm payload's top) over as long again, never beyond;
+# `_ENGAGE_GIVE_UP_S` in the hover without such a dwell ends the attempt with the numbers (before the
+# contact phase's time-out, which would say less).
+_CENTRED_M = 0.02
+_CENTRE_WAIT_S = 10.0
+_WINDOW_MAX_M = 0.05
+_ENGAGE_DWELL_S = 0.2
+_ENGAGE_SPEED_M_S = 0.08
+_ENGAGE_GIVE_UP_S = 60.0
+_LULL_WAIT_S = 20.0  # beside an obstacle: the longest wait for the sway to fit the margin (issue 27)
+_ARRIVED_M = 0.05  # the hover's error counts as sway once the vehicle came this close to the hold point
 # membrane this far below the expected contact height (the payload top) on the low-passed estimate
 # without a contact force: it missed the payload. >= 3 sigma of the estimate's altitude error (PX4
 # EKF2 RTK/vision: 2 cm noise (+) 3 cm bias -> 3 x 3.6 cm); a 1-2 cm margin misreads the bias as a miss
@@ -105,7 +117,11 @@ def _hover(ctx: GraspContext, obs: Observation, out: list[ev.Command], target: V
             return False
         d.look, d.look_fix = None, target
         d.hover_t_s = obs.t_s  # the centring wait starts now
-    ll.hold_xy = (target[0], target[1]) if d.look is None else (d.look.x_m, d.look.y_m)
+        d.sway_on = False  # moving over the payload: not sway (the look hover's samples stay in the window)
+    hh = hover_hold((target[0], target[1]), ctx.site.clearance_at, d.sway.rms(obs.t_s)) if d.look is None else None
+    hold_xy = hh.xy if hh is not None else (d.look.x_m, d.look.y_m) if d.look is not None else (target[0], target[1])
+    ll.hold_xy = hold_xy
+    _measure_sway(d, obs.t_s, math.dist(lp.position_m[:2], hold_xy))
     step = lc.update(obs.t_s, obs.force_n if c.take_force_sample(obs) else None)
     if step.send_tare:
         out.append(ev.GripperTare())
@@ -113,13 +129,64 @@ def _hover(ctx: GraspContext, obs: Observation, out: list[ev.Command], target: V
     hold = fc.hold(obs.t_s, z_hover, lp.z_m, lp.vz_m_s)
     out.append(sp := ll.force_setpoint(xy_low_passed(obs, lp), fc, hold.thrust_n, g.yaw_hold))
     note_empty_hover(c, ctx.stats, sp.thrust_normalized, lp.vz_m_s, obs.t_s)  # the empty hover point (issue 25)
-    centred = (math.dist(lp.position_m[:2], target[:2]) < _CENTRED_M
-               and math.hypot(*lp.velocity_xy_m_s) < 0.05)
-    waited = d.hover_t_s is not None and obs.t_s - d.hover_t_s > _CENTRE_WAIT_S
-    if d.look is not None or not (step.done and (centred or waited)):
+    if hh is None or not _lull(ctx, obs, hh):
+        return False
+    if not (step.done and _dwelt(ctx, obs, hh, math.dist(lp.position_m[:2], hh.xy), math.hypot(*lp.velocity_xy_m_s))):
         return False
     d.hover_t_s = None
+    d.engage_xy = hh.xy
     return True
+
+
+def engage_window_m(hover_s: float) -> float:
+    """The xy window the final descent may start in, `hover_s` into the hover over the payload."""
+    widen = min(max((hover_s - _CENTRE_WAIT_S) / _CENTRE_WAIT_S, 0.0), 1.0)
+    return _CENTRED_M + widen * (_WINDOW_MAX_M - _CENTRED_M)
+
+
+def _dwelt(ctx: GraspContext, obs: Observation, hh: HoverHold, error_m: float, speed_m_s: float) -> bool:
+    """Inside the engage window, slow, for `_ENGAGE_DWELL_S`; gives up after `_ENGAGE_GIVE_UP_S`."""
+    d = ctx.descent
+    hover_s = obs.t_s - d.hover_t_s if d.hover_t_s is not None else 0.0
+    window = engage_window_m(hover_s)
+    if error_m < window and speed_m_s < _ENGAGE_SPEED_M_S:
+        d.inside_since_t_s = d.inside_since_t_s if d.inside_since_t_s is not None else obs.t_s
+    else:
+        d.inside_since_t_s = None
+    if hover_s > _ENGAGE_GIVE_UP_S:
+        rms = d.sway.rms(obs.t_s)
+        sway = f"; the measured sway is {rms * 100:.1f} cm RMS" if rms is not None else ""
+        ctx.fire(ev.LimitExceeded(obs.t_s, AbortKind.TIMEOUT, (
+            f"hover over the payload: never {window * 100:.0f} cm from it, slow, for {_ENGAGE_DWELL_S:g} s "
+            f"in {_ENGAGE_GIVE_UP_S:g} s{sway}")))
+        return False
+    return d.inside_since_t_s is not None and obs.t_s - d.inside_since_t_s >= _ENGAGE_DWELL_S
+
+
+def _measure_sway(d: DescentState, t_s: float, error_m: float) -> None:
+    """The hold error is sway once the vehicle has arrived at the hold point (not the move to it)."""
+    d.sway_on = d.sway_on or error_m < _ARRIVED_M
+    if d.sway_on:
+        d.sway.add(t_s, error_m)
+
+
+def _lull(ctx: GraspContext, obs: Observation, hh: HoverHold) -> bool:
+    """Over the payload: may the final descent start with the sway margin kept? Waits up to
+    `_LULL_WAIT_S` for one; then refuses the payload (`payload_unreachable`, with the numbers)."""
+    d = ctx.descent
+    if hh.descent_ok:
+        d.short_since_t_s = None
+        return True
+    if d.short_since_t_s is None:
+        d.short_since_t_s = obs.t_s
+    elif obs.t_s - d.short_since_t_s > _LULL_WAIT_S:
+        rms = hh.need_m / SWAY_SIGMAS
+        ctx.fire(ev.LimitExceeded(obs.t_s, AbortKind.PAYLOAD_UNREACHABLE, (
+            f"hover over the payload: the hull has {hh.clearance_m:.2f} m of clearance to the nearest obstacle "
+            f"there, but the measured sway ({rms * 100:.1f} cm RMS over {d.sway.window_s:g} s) asks for "
+            f"{SWAY_SIGMAS:g} x that = {hh.need_m:.2f} m; no lull in {_LULL_WAIT_S:g} s, so the vehicle cannot "
+            "descend onto it without touching")))
+    return False
 
 
 def _engage(ctx: GraspContext, obs: Observation, target: Vec3) -> None:
@@ -131,7 +198,9 @@ def _engage(ctx: GraspContext, obs: Observation, target: Vec3) -> None:
     ctx.descent.estimate_at_contact_m = target
     fc.reset(obs.t_s)
     fc.contact.threshold_n = lc.threshold_n
-    ctx.controllers.low_level.hold_xy = (target[0], target[1])  # contact where the camera saw the payload
+    # contact where the camera saw the payload, or where the hover held off it, away from an obstacle
+    xy, ctx.descent.engage_xy = ctx.descent.engage_xy or (target[0], target[1]), None
+    ctx.controllers.low_level.hold_xy = xy
 
 
 def _force_mode(ctx: GraspContext, obs: Observation, out: list[ev.Command], top: float) -> None:

@@ -1,0 +1,86 @@
+"""Beside an obstacle the hover's margin grows with the sway the wind causes (issue 27), sans-IO.
+
+The hull may come no closer to an obstacle ellipse than the hull radius (the check at approach,
+`Guidance.descent_blocked`). That holds for the point the vehicle is asked to hold, not for the
+vehicle: in wind and gusts it sways around the hold point. `SwayMeter` measures that sway where it
+matters, in the low-level hover before the final descent: the RMS of the estimate's xy distance from
+the hold point over the last `window_s`. `hover_hold` then keeps `SWAY_SIGMAS` of it as a margin on top
+of the hull: when the payload leaves less, the hold point moves that much away from the nearest
+obstacle (along the clearance's gradient), and the final descent waits until the shortfall is within
+what the membrane tolerates off centre (`OFF_CENTRE_OK_M`), a lull; the descend handler refuses the
+payload (`payload_unreachable`, with the numbers) when none comes within its lull wait.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+__all__ = ["OFF_CENTRE_OK_M", "SWAY_SIGMAS", "HoverHold", "SwayMeter", "hover_hold"]
+
+SWAY_SIGMAS = 3.0  # the margin is 3 sigma of the measured sway: ~0.3 % of the samples beyond it (Gaussian)
+OFF_CENTRE_OK_M = 0.02  # the final descent may start this far off the payload's centre (as `_CENTRED_M`)
+_GRADIENT_STEP_M = 0.01  # finite difference of the clearance field
+
+
+class SwayMeter:
+    """RMS xy hold error [m] over the last `window_s` of vehicle time (None until half of it is filled)."""
+
+    def __init__(self, window_s: float = 3.0) -> None:
+        self.window_s = window_s
+        self._samples: deque[tuple[float, float]] = deque()  # (t_s, squared error)
+        self._sum = 0.0
+        self._t0: float | None = None
+
+    def reset(self) -> None:
+        self._samples.clear()
+        self._sum, self._t0 = 0.0, None
+
+    def add(self, t_s: float, error_m: float) -> None:
+        if self._t0 is None:
+            self._t0 = t_s
+        e2 = error_m * error_m
+        self._samples.append((t_s, e2))
+        self._sum += e2
+        while self._samples and self._samples[0][0] < t_s - self.window_s:
+            self._sum -= self._samples.popleft()[1]
+
+    def rms(self, t_s: float) -> float | None:
+        if self._t0 is None or t_s - self._t0 < 0.5 * self.window_s or not self._samples:
+            return None
+        return math.sqrt(max(self._sum, 0.0) / len(self._samples))
+
+
+@dataclass(frozen=True, slots=True)
+class HoverHold:
+    """Where to hold beside obstacles, and whether the final descent may start from there."""
+
+    xy: tuple[float, float]  # the hold point (the payload's xy, or moved away from the nearest obstacle)
+    clearance_m: float  # hull clearance at the payload's xy [m]
+    need_m: float  # the margin the measured sway asks for on top of the hull [m]
+    shift_m: float  # how far the hold point moved off the payload [m]
+
+    @property
+    def descent_ok(self) -> bool:
+        """The membrane would land within `OFF_CENTRE_OK_M` of the payload's centre."""
+        return self.shift_m <= OFF_CENTRE_OK_M
+
+
+def hover_hold(target_xy: tuple[float, float], clearance_at: Callable[[tuple[float, float]], float],
+               sway_rms_m: float | None) -> HoverHold:
+    """The hover's hold point over `target_xy` with `SWAY_SIGMAS` x the sway kept clear of every obstacle."""
+    have = clearance_at(target_xy)
+    need = SWAY_SIGMAS * sway_rms_m if sway_rms_m is not None else 0.0
+    short = need - have
+    if not math.isfinite(have) or short <= 0.0:
+        return HoverHold(target_xy, have, need, 0.0)
+    x, y = target_xy
+    h = _GRADIENT_STEP_M
+    gx = (clearance_at((x + h, y)) - clearance_at((x - h, y))) / (2 * h)
+    gy = (clearance_at((x, y + h)) - clearance_at((x, y - h))) / (2 * h)
+    n = math.hypot(gx, gy)
+    if n < 1e-6:  # a saddle between two obstacles: no way out along the gradient
+        return HoverHold(target_xy, have, need, math.inf)
+    return HoverHold((x + short * gx / n, y + short * gy / n), have, need, short)
