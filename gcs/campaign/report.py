@@ -1,6 +1,7 @@
 """`DIR/report.md` and `DIR/report/*.png` from the campaign database (DESIGN.md contract).
 
-The report states the success rate with its 95 % Wilson score interval, the failures grouped by
+The report states the success rate with its 95 % Wilson score interval (`clopper_pearson_interval`, the
+exact interval, is beside it for `benchmarks/reliability.py`), the failures grouped by
 `abort_kind` with the command that re-flies each one alone, and the summary metrics against each varied
 parameter (a disk offset is plotted as its distance from the disk's centre).
 """
@@ -9,6 +10,7 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +18,7 @@ from gcs.campaign.runner import refly_command
 from gcs.campaign.spec import JsonValue
 from gcs.campaign.store import StoredRun
 
-__all__ = ["METRICS", "mass_error_kg", "parameter_axis", "wilson_interval", "write_report"]
+__all__ = ["METRICS", "clopper_pearson_interval", "mass_error_kg", "parameter_axis", "wilson_interval", "write_report"]
 
 Z_95 = 1.959963984540054  # two-sided 95 % standard normal quantile
 
@@ -41,6 +43,55 @@ def wilson_interval(successes: int, n: int, z: float = Z_95) -> tuple[float, flo
     centre = (p + z * z / (2 * n)) / denom
     half = z * math.sqrt(p * (1.0 - p) / n + z * z / (4 * n * n)) / denom
     return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def _binomial_log_pmfs(n: int) -> list[float]:
+    """log C(n, i) for i = 0..n, through log-gamma (no overflow at n in the thousands)."""
+    lg_n = math.lgamma(n + 1)
+    return [lg_n - math.lgamma(i + 1) - math.lgamma(n - i + 1) for i in range(n + 1)]
+
+
+def _binomial_sum(log_c: list[float], first: int, last: int, p: float) -> float:
+    """P(first <= X <= last) for X ~ Binomial(n, p), 0 < p < 1: a sum of positive terms (no cancellation)."""
+    n = len(log_c) - 1
+    lp, lq = math.log(p), math.log1p(-p)
+    return math.fsum(math.exp(log_c[i] + i * lp + (n - i) * lq) for i in range(first, last + 1))
+
+
+def _bisect_increasing(f: Callable[[float], float]) -> float:
+    """The root in (0, 1) of a function increasing in p (negative near 0, positive near 1)."""
+    lo, hi = 0.0, 1.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi):
+            break
+        if f(mid) < 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def clopper_pearson_interval(successes: int, n: int, alpha: float = 0.05) -> tuple[float, float]:
+    """Exact (Clopper-Pearson 1934) 1 - alpha interval for a binomial proportion; (0, 1) when n = 0.
+
+    The lower bound is the p at which P(X >= k) = alpha/2, the upper the p at which P(X <= k) = alpha/2
+    (X ~ Binomial(n, p)), each found by bisection on the binomial tail (log-gamma terms, so n = 400+ is
+    safe); 0 when k = 0 and 1 when k = n. Never narrower than the nominal coverage asks.
+    """
+    if n <= 0:
+        return 0.0, 1.0
+    if not 0 <= successes <= n:
+        msg = f"successes must be in [0, n] (got {successes} of {n})"
+        raise ValueError(msg)
+    if not 0.0 < alpha < 1.0:
+        msg = f"alpha must be in (0, 1) (got {alpha})"
+        raise ValueError(msg)
+    k, half = successes, alpha / 2.0
+    log_c = _binomial_log_pmfs(n)
+    lo = 0.0 if k == 0 else _bisect_increasing(lambda p: _binomial_sum(log_c, k, n, p) - half)
+    hi = 1.0 if k == n else _bisect_increasing(lambda p: half - _binomial_sum(log_c, 0, k, p))
+    return lo, hi
 
 
 def mass_error_kg(run: StoredRun, true_mass_kg: float) -> float | None:
