@@ -88,8 +88,9 @@ def test_a_local_campaign_stores_every_run_and_writes_the_report(four_runs: Path
 
 
 def test_the_same_seed_gives_the_same_row(four_runs: Path, tmp_path: Path) -> None:
-    # a campaign starting at seed 2 draws and flies exactly run 2 of the first one, alone
-    proc = _campaign("--runs", "1", "--workers", "1", "--seed", "2", "--out", str(tmp_path / "c1"))
+    # a campaign starting at seed 2 draws and flies exactly run 2 of the first one, alone, in a fresh process
+    # (the first flew it in a warm worker, after other runs)
+    proc = _campaign("--runs", "1", "--workers", "1", "--seed", "2", "--fresh-process", "--out", str(tmp_path / "c1"))
     assert proc.returncode == 0, proc.stderr
     (alone,) = _rows(tmp_path / "c1" / "campaign.sqlite")
     first = next(r for r in _rows(four_runs / "campaign.sqlite") if r["seed"] == 2)
@@ -139,14 +140,14 @@ def test_a_campaign_on_a_local_ray_stores_the_runs_and_the_report(tmp_path: Path
 
 
 def _flights_of(out: Path) -> list[int]:
-    """pids of `gcs run` processes flying a mission under ``out`` (read from /proc)."""
+    """pids of `gcs run` processes flying a mission under ``out`` and of ``out``'s warm workers (from /proc)."""
     pids = []
     for proc in Path("/proc").iterdir():
         try:
             cmd = (proc / "cmdline").read_bytes().split(b"\0")
         except OSError:
             continue
-        if b"run" in cmd and any(str(out).encode() in c for c in cmd):
+        if (b"run" in cmd or b"gcs.campaign.worker" in cmd) and any(str(out).encode() in c for c in cmd):
             pids.append(int(proc.name))
     return pids
 

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,13 +25,16 @@ class CampaignOptions:
     address: str | None = None  # a Ray cluster to join
     resume: bool = False
     keep_logs: bool = False
-    run_timeout_s: float = 3600.0
+    run_timeout_s: float | None = None  # None: each run's own time budget (gcs.campaign.budget)
+    fresh_process: bool = False  # a new interpreter per flight instead of warm workers (local engine)
 
     @classmethod
     def from_namespace(cls, ns: argparse.Namespace) -> CampaignOptions:
         return cls(mission=Path(ns.mission), runs=int(ns.runs), out=Path(ns.out), vary=tuple(ns.vary),
                    seed=int(ns.seed), workers=ns.workers, engine=str(ns.engine), address=ns.address,
-                   resume=bool(ns.resume), keep_logs=bool(ns.keep_logs), run_timeout_s=float(ns.run_timeout))
+                   resume=bool(ns.resume), keep_logs=bool(ns.keep_logs),
+                   run_timeout_s=None if ns.run_timeout is None else float(ns.run_timeout),
+                   fresh_process=bool(ns.fresh_process))
 
 
 def _positive_int(text: str) -> int:
@@ -40,6 +44,16 @@ def _positive_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"must be an integer (got {text!r})") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1 (got {value})")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number (got {text!r})") from None
+    if not (value > 0.0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0 (got {text})")
     return value
 
 
@@ -71,5 +85,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resume", action="store_true", help="continue the campaign in DIR, skipping finished seeds")
     p.add_argument("--keep-logs", action="store_true",
                    help="keep every run's flight log (tlog, signals); default: keep only mission and summary")
-    p.add_argument("--run-timeout", type=float, default=3600.0, metavar="S",
-                   help="kill a flight that takes longer than S wall seconds (default 3600)")
+    p.add_argument("--run-timeout", type=_positive_float, metavar="S",
+                   help="kill a flight that takes longer than S wall seconds (default: the mission's time budget, "
+                        "the sum of its timeouts: limits, taken at real time, + 60 s start-up)")
+    p.add_argument("--fresh-process", action="store_true",
+                   help="fly every run in a new process (default: warm workers that fly run after run, "
+                        "saving each flight's start-up; local engine only)")

@@ -21,6 +21,7 @@ from typing import Any
 
 from aerocommon.constants import ExitCode
 from gcs.campaign.args import CampaignOptions
+from gcs.campaign.budget import describe_timeouts, run_timeout_s
 from gcs.campaign.engines import RayUnavailable, default_workers, run_local, run_ray
 from gcs.campaign.progress import CampaignProgress
 from gcs.campaign.report import wilson_interval, write_report
@@ -51,12 +52,13 @@ def _on_sigterm(signum: int, frame: FrameType | None) -> None:
 
 
 def plan_tasks(data: dict[str, Any], effective: dict[str, Any], specs: list[VarySpec], seed: int, runs: int,
-               out: Path, skip: set[int], keep_logs: bool, timeout_s: float,
+               out: Path, skip: set[int], keep_logs: bool, timeout_s: float | None,
                check: SimChecker | None = None, file: str = "<mission>") -> list[RunTask]:
     """The runs still to fly: run i gets seed S+i and the values drawn from that seed alone.
 
-    With ``check``, every run's mission is validated before anything flies (a normal draw outside a
-    field's bounds is `VaryError`, naming the seed and the values).
+    ``timeout_s`` None: each run's time-out follows from its own mission's time budget (`budget`). With
+    ``check``, every run's mission is validated before anything flies (a normal draw outside a field's
+    bounds is `VaryError`, naming the seed and the values).
     """
     tasks = []
     for i in range(runs):
@@ -74,8 +76,9 @@ def plan_tasks(data: dict[str, Any], effective: dict[str, Any], specs: list[Vary
                 effective_tree(mission, file, check)
             except MissionFileError as exc:
                 raise VaryError(f"run seed {s} draws {json.dumps(params)}: {exc}") from None
+        limit_s = timeout_s if timeout_s is not None else run_timeout_s(mission)
         tasks.append(RunTask(index=i, seed=s, params=params, mission=mission, run_dir=str(run_dir),
-                             keep_logs=keep_logs, timeout_s=timeout_s, header=header))
+                             keep_logs=keep_logs, timeout_s=limit_s, header=header))
     return tasks
 
 
@@ -153,7 +156,8 @@ def run_campaign(options: CampaignOptions, sim_checker: SimChecker | None = None
         if options.resume and (why := _same_campaign(old, meta)):
             print(f"{prog}: cannot --resume {out}: {why}", file=sys.stderr)
             return ExitCode.BAD_INPUT
-        meta.update(runs=max(options.runs, int(old.get("runs", 0))), engine=options.engine)
+        meta.update(runs=max(options.runs, int(old.get("runs", 0))), engine=options.engine,
+                    run_timeout_s=sorted({t.timeout_s for t in planned}))
         store.set_meta(meta)
         tasks = [t for t in planned if t.seed not in finished]
         if finished:
@@ -183,7 +187,7 @@ def _fly(options: CampaignOptions, store: CampaignStore, tasks: list[RunTask], m
             if options.engine == "ray":
                 slots = run_ray(tasks, options.workers, options.address, on_result)
             else:
-                run_local(tasks, workers, on_result)
+                run_local(tasks, workers, on_result, fresh_process=options.fresh_process, campaign_dir=out)
         except (KeyboardInterrupt, _Stop):
             interrupted = True
         except RayUnavailable as exc:
@@ -201,6 +205,7 @@ def _fly(options: CampaignOptions, store: CampaignStore, tasks: list[RunTask], m
         per_core_h = len(flown) / (elapsed_s / 3600.0 * slots)
         lines.append(f"this session: {len(flown)} run(s) in {elapsed_s:.0f} s on {slots} slot(s): "
                      f"{len(flown) / elapsed_s * 3600.0:.1f} runs/h, {per_core_h:.1f} runs per core-hour")
+    lines.append(describe_timeouts((t.timeout_s for t in tasks), options.run_timeout_s is not None))
     report = write_report(out, runs, meta, footer="\n\n".join(lines))
     lines.append(f"report: {report}")
     print("\n".join(lines))

@@ -1,15 +1,17 @@
-"""Where the flights of a campaign run: `local` (a pool of subprocess slots) or `ray` (a Ray cluster).
+"""Where the flights of a campaign run: `local` (warm workers or a process per flight) or `ray` (a cluster).
 
 Both engines call the same `fly_one(task)` and hand every result to ``on_result`` in the driver's
 thread as soon as it finishes, so the store writes one row per finished run in completion order.
 
-`local`: each of K threads starts one flight subprocess and waits for it (the flight is the work,
-the thread only waits, so threads are enough and nothing has to be pickled). `ray`: `fly_one` as a
-Ray remote function with ``num_cpus=1``; ``ray.init(address=...)`` joins an existing cluster
-(``auto`` or ``ray://HOST:10001``), no address starts a local Ray with K CPUs. Ray is the optional
-extra ``aerograsp[cluster]``; it is imported only here, only when asked for. On a cluster every node
-needs aerograsp installed (the worker runs ``python -m gcs run``); run directories are created on the
-node that flies the run, results travel back to the driver.
+`local`: each of K threads hands one flight at a time to a process and waits for it (the flight is the
+work, the thread only waits, so threads are enough and nothing has to be pickled): by default a warm
+worker of a `pool.WorkerPool` (K of them, each flying run after run in one interpreter), with
+``fresh_process`` a new ``python -m gcs run`` per flight. `ray`: `fly_one` as a Ray remote function
+with ``num_cpus=1``, a new ``python -m gcs run`` per flight on its node; ``ray.init(address=...)``
+joins an existing cluster (``auto`` or ``ray://HOST:10001``), no address starts a local Ray with K CPUs.
+Ray is the optional extra ``aerograsp[cluster]``; it is imported only here, only when asked for. On a
+cluster every node needs aerograsp installed; run directories are created on the node that flies the
+run, results travel back to the driver.
 """
 
 from __future__ import annotations
@@ -17,8 +19,10 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Iterable
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
+from pathlib import Path
 from typing import Any
 
+from gcs.campaign.pool import WorkerPool
 from gcs.campaign.runner import RunResult, RunTask, fly_one, stop_all_flights
 
 __all__ = ["RayUnavailable", "default_workers", "run_local", "run_ray"]
@@ -34,14 +38,21 @@ def default_workers() -> int:
     return os.cpu_count() or 1
 
 
-def run_local(tasks: Iterable[RunTask], workers: int, on_result: OnResult) -> None:
-    """Fly every task with at most ``workers`` flights at once; stop all flights if interrupted."""
+def run_local(tasks: Iterable[RunTask], workers: int, on_result: OnResult, *, fresh_process: bool = False,
+              campaign_dir: Path | None = None) -> None:
+    """Fly every task with at most ``workers`` flights at once; stop all flights if interrupted.
+
+    ``fresh_process``: a new interpreter per flight instead of warm workers; ``campaign_dir`` labels the
+    warm workers' command lines (`ps` shows which campaign they serve).
+    """
     pending: set[Future[RunResult]] = set()
     queue = iter(tasks)
     pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="flight")
+    warm = WorkerPool(str(campaign_dir) if campaign_dir is not None else None)
+    flyer = None if fresh_process else warm.fly
     try:
         for task in queue:  # keep exactly `workers` flights in progress, submit the next as one ends
-            pending.add(pool.submit(fly_one, task))
+            pending.add(pool.submit(fly_one, task, flyer))
             if len(pending) >= workers:
                 done, pending = wait(pending, return_when=FIRST_COMPLETED)
                 for f in done:
@@ -53,10 +64,12 @@ def run_local(tasks: Iterable[RunTask], workers: int, on_result: OnResult) -> No
     except BaseException:
         for f in pending:
             f.cancel()
+        warm.stop()  # before the signals: a flight thread starting now must not start a worker after them
         stop_all_flights()
         raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+        warm.close()
 
 
 def ray_slots() -> int:
