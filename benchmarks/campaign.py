@@ -11,6 +11,12 @@ starts when the expected run time would overrun the budget). Prints the success 
 Wilson interval, failures by abort_kind, runs per core-hour and the K-worker vs 1-worker throughput
 ratio (goal >= 0.85 K). Throughput is counted in simulated mission seconds per wall second, so runs
 that abort early do not flatter either phase. The database and report land in --out.
+
+Cheap flights (issue 27 item 5): .venv/bin/python benchmarks/campaign.py --compare [--runs 8] [--workers 2]
+flies the plain garage (nothing varied: no gusts, bias or loss) at seeds 0..N-1 three ways and prints
+each flight's wall time against the same flight alone (`compare`): alone, one at a time in
+this warm process (what benchmarks/mission.py measures), then as a K-worker campaign on warm workers,
+then with --fresh-process; goal: a warm campaign flight within 1.2x of the flight alone.
 """
 
 from __future__ import annotations
@@ -82,8 +88,13 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="K for the second phase")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, help="campaign directory (default: a new temporary one)")
+    ap.add_argument("--compare", action="store_true",
+                    help="instead: the garage alone vs warm workers vs fresh processes (cheap flights)")
+    ap.add_argument("--runs", type=int, default=8, help="with --compare: flights per engine (seeds 0..N-1)")
     args = ap.parse_args()
     out: Path = args.out or Path(tempfile.mkdtemp(prefix="aerograsp-campaign-"))
+    if args.compare:
+        return compare(MISSION, args.runs, args.workers, args.seed, out)
     specs = [parse_vary(v) for v in VARY]
     data, effective = check_specs(MISSION, specs, sim_config)
     store = CampaignStore(out / "campaign.sqlite")
@@ -151,6 +162,101 @@ def main() -> None:
     report = write_report(out, runs, {**meta, "runs": n})
     print(f"report: {report}")
     store.close()
+
+
+# ------------------------------------------------------------------ cheap flights: alone, warm, fresh
+
+WALL_KEYS = {"wall_time_s", "mpc_solve_ms", "log_dir"}  # what differs between two flights of one seed
+
+
+class Engine:
+    """One way of flying the N seeds: its flights, campaign wall time, CPU and the load around it."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.wall_s: dict[int, float] = {}  # seed -> that flight's wall time
+        self.summaries: dict[int, dict[str, object]] = {}
+        self.elapsed_s = self.cpu_s = 0.0
+        self.load = (0.0, 0.0)
+
+    def add(self, seed: int, wall_s: float, summary: dict[str, object] | None) -> None:
+        self.wall_s[seed] = wall_s
+        self.summaries[seed] = {k: v for k, v in (summary or {}).items() if k not in WALL_KEYS}
+
+
+def _self_cpu_s() -> float:
+    ru = resource.getrusage(resource.RUSAGE_SELF)
+    return ru.ru_utime + ru.ru_stime
+
+
+def _alone(mission: Path, tasks: list[RunTask], out: Path) -> Engine:
+    """Each flight alone, one at a time, in this process with its imports and MPC build warm (as
+    benchmarks/mission.py flies it), through the same entry point as `aerograsp run`."""
+    import contextlib
+    import io
+    import json
+
+    import yaml
+
+    from gcs.campaign.worker import fly_in_process
+    from gcs.mission.schema import load_mission
+    from gcs.mpc import TrajectoryMpc
+    from gcs.planner.build import mpc_config
+
+    eng = Engine("alone (one at a time, in-process)")
+    TrajectoryMpc(mpc_config(load_mission(mission)))  # the OCP build a warm process has already done
+    cpu0, load0, t0 = _self_cpu_s(), os.getloadavg()[0], time.monotonic()
+    for task in tasks:
+        run_dir = out / f"seed_{task.seed}"
+        run_dir.mkdir(parents=True, exist_ok=True)
+        (run_dir / "mission.yaml").write_text(yaml.safe_dump(task.mission, sort_keys=False), encoding="utf-8")
+        argv = ["run", str(run_dir / "mission.yaml"), "--seed", str(task.seed), "--summary",
+                str(run_dir / "summary.json"), "--log-dir", str(run_dir / "log"), "--no-plots"]
+        t = time.perf_counter()
+        with contextlib.redirect_stdout(io.StringIO()):
+            fly_in_process(argv, run_dir / "stderr.txt")
+        eng.add(task.seed, time.perf_counter() - t, json.loads((run_dir / "summary.json").read_text()))
+    eng.elapsed_s, eng.cpu_s = time.monotonic() - t0, _self_cpu_s() - cpu0
+    eng.load = (load0, os.getloadavg()[0])
+    return eng
+
+
+def _campaign(name: str, tasks: list[RunTask], workers: int, fresh: bool) -> Engine:
+    eng = Engine(name)
+    cpu0, load0, t0 = _children_cpu_s(), os.getloadavg()[0], time.monotonic()
+    run_local(tasks, workers, lambda r: eng.add(r.seed, r.wall_s, r.summary), fresh_process=fresh)
+    eng.elapsed_s, eng.cpu_s = time.monotonic() - t0, _children_cpu_s() - cpu0  # workers are reaped by now
+    eng.load = (load0, os.getloadavg()[0])
+    return eng
+
+
+def compare(mission: Path, runs: int, workers: int, seed: int, out: Path) -> None:
+    """Print each engine's wall time per flight against the same flights alone (same seeds, same run)."""
+    data, effective = check_specs(mission, [], sim_config)
+
+    def tasks(name: str) -> list[RunTask]:
+        return plan_tasks(data, effective, [], seed, runs, out / name, set(), False, None)
+
+    alone = _alone(mission, tasks("alone"), out / "alone")
+    engines = [alone, _campaign(f"warm workers ({workers})", tasks("warm"), workers, fresh=False),
+               _campaign(f"fresh processes ({workers})", tasks("fresh"), workers, fresh=True)]
+    mean_alone = sum(alone.wall_s.values()) / len(alone.wall_s)
+    print(f"\n## Cheap flights: {mission.name}, seeds {seed}-{seed + runs - 1}, nothing varied ({out})\n")
+    print("| engine | flights | wall s | flight wall s (mean) | flight / alone | campaign wall x slots / flights / "
+          "alone | CPU s per flight | same summaries as alone | load 1 min start/end |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for eng in engines:
+        slots = 1 if eng is alone else min(workers, os.cpu_count() or 1)
+        per = [eng.wall_s[s] / alone.wall_s[s] for s in eng.wall_s]
+        same = sum(eng.summaries[s] == alone.summaries.get(s) for s in eng.summaries)
+        print(f"| {eng.name} | {len(eng.wall_s)} | {eng.elapsed_s:.0f} | {sum(eng.wall_s.values()) / len(per):.1f} | "
+              f"{sum(per) / len(per):.3f} | {eng.elapsed_s * slots / len(per) / mean_alone:.3f} | "
+              f"{eng.cpu_s / len(per):.1f} | {same}/{len(per)} | {eng.load[0]:.1f}/{eng.load[1]:.1f} |")
+    _, warm, fresh = engines
+    print(f"\nfresh processes / warm workers: flight wall {sum(fresh.wall_s.values()) / sum(warm.wall_s.values()):.3f}, "
+          f"campaign wall {fresh.elapsed_s / warm.elapsed_s:.3f}, CPU {fresh.cpu_s / warm.cpu_s:.3f}")
+    print(f"goal: a warm campaign flight <= 1.2 x the flight alone; {os.cpu_count()} cores, shared with other work "
+          "(the load average says how much)")
 
 
 if __name__ == "__main__":
