@@ -65,6 +65,7 @@ def four_runs(tmp_path_factory: pytest.TempPathFactory) -> Path:
     proc = _campaign("--runs", "4", "--workers", "2", "--seed", "0", "--out", str(out))
     assert proc.returncode == 0, proc.stderr
     assert "runs per core-hour" in proc.stdout
+    assert "run time-out: 1186 s (the mission's time budget" in proc.stdout  # gcs.campaign.budget
     return out
 
 
