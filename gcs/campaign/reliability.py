@@ -63,7 +63,7 @@ __all__ = [
 # touching it (closer to an obstacle than the hull allows; weighed heavier than the vehicle can carry).
 # Every other abort kind (grasp_failed, timeout, link_lost, target_lost, ...) is a failure.
 SAFE_REFUSALS: frozenset[str] = frozenset({AbortKind.PAYLOAD_UNREACHABLE.value, AbortKind.PAYLOAD_TOO_HEAVY.value})
-COLLISION = "collision"  # the failure kind of a run whose simulator truth counted a collision
+COLLISION = AbortKind.COLLISION.value  # the failure kind of a run whose simulator truth counted a collision
 TIMEOUT_MARK = "campaign: run exceeded"  # what the runner appends to the stderr of a flight it killed
 KILLED_BY_TIMEOUT = "killed by time-out"
 
