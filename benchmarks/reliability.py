@@ -329,8 +329,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument("--resume", action="store_true", help="continue the campaign in --out (finished seeds are kept)")
     ap.add_argument("--preset", choices=["px4", "px4_gps", "ideal"], default="px4",
                     help="sim.realism.preset (default px4)")
-    ap.add_argument("--run-timeout", type=float, default=600.0,
-                    help="kill a flight after S wall seconds (default 600; a garage flight takes ~30-45 s)")
+    ap.add_argument("--run-timeout", type=float, default=None,
+                    help="kill a flight after S wall seconds (default: its mission's time budget at real time, "
+                         "as `aerograsp campaign`; a garage flight takes ~30-45 s)")
     ap.add_argument("--gust-sweep", action="store_true", help="fly the gust sweep instead (gust fixed per level)")
     ap.add_argument("--runs-per-level", type=int, default=80, help="--gust-sweep: flights per gust level (default 80)")
     args = ap.parse_args(argv)

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from gcs.planner.sway import OFF_CENTRE_OK_M, SWAY_SIGMAS, SwayMeter, hover_hold
+from gcs.planner.sway import MAX_SHIFT_M, OFF_CENTRE_OK_M, SWAY_SIGMAS, SwayMeter, hover_hold, slewed
 
 
 def _pillar(cx: float, cy: float, r: float, hull: float = 0.35):
@@ -17,22 +17,45 @@ def _pillar(cx: float, cy: float, r: float, hull: float = 0.35):
 class TestSwayMeter:
     def test_that_the_rms_of_a_sinusoidal_sway_is_its_amplitude_over_root_two(self) -> None:
         m = SwayMeter(window_s=3.0)
-        for k in range(400):  # 4 s at 100 Hz of a 5 cm, 1 Hz sway
+        for k in range(400):  # 4 s at 100 Hz of a 5 cm, 1 Hz sway about a 3 cm offset (not sway)
             t = k * 0.01
-            m.add(t, abs(0.05 * math.sin(2 * math.pi * t)))
+            m.add(t, (0.03 + 0.05 * math.sin(2 * math.pi * t), 0.0))
         rms = m.rms(3.99)
         assert rms is not None and abs(rms - 0.05 / math.sqrt(2)) < 0.002
 
     def test_that_it_says_nothing_before_half_a_window_and_forgets_what_left_it(self) -> None:
         m = SwayMeter(window_s=2.0)
-        m.add(0.0, 0.3)
+        m.add(0.0, (0.3, 0.0))
         assert m.rms(0.5) is None
         for k in range(1, 400):
-            m.add(k * 0.01, 0.01)
+            m.add(k * 0.01, (0.01 * (-1) ** k, 0.0))
         rms = m.rms(3.99)
-        assert rms is not None and abs(rms - 0.01) < 1e-9  # the 0.3 m sample is older than the window
+        assert rms is not None and abs(rms - 0.01) < 1e-3  # the 0.3 m sample is older than the window
         m.reset()
         assert m.rms(3.99) is None
+
+
+class TestClosedLoop:
+    def test_that_the_moving_hold_point_does_not_feed_its_own_margin(self) -> None:
+        """A vehicle lagging a hold point that moves with the margin: the shift settles at what the
+        sway asks for (a measured error that included the move ran away to 10^11 m, campaign seed 1005)."""
+        clear = _pillar(0.0, 0.0, 0.3)
+        target = (0.72, 0.0)  # 0.07 m of hull clearance
+        rng = np.random.default_rng(3)
+        meter, hold, pos, gust = SwayMeter(), None, np.array(target), np.zeros(2)
+        shifts = []
+        for k in range(3000):  # 30 s at 100 Hz
+            t = k * 0.01
+            hh = hover_hold(target, clear, meter.rms(t))
+            hold = slewed(hold, hh.xy, 0.01)
+            gust = 0.98 * gust + 0.02 * rng.normal(0.0, 0.6, 2)  # ~3 cm of sway
+            pos = pos + 0.01 * 2.5 * (np.asarray(hold) - pos) + 0.01 * gust
+            meter.add(t, (pos[0] - hold[0], pos[1] - hold[1]))
+            shifts.append(math.dist(hold, target))
+        rms = meter.rms(30.0)
+        assert rms is not None and 0.005 < rms < 0.06
+        expected = max(SWAY_SIGMAS * rms - 0.07, 0.0)
+        assert abs(shifts[-1] - expected) < 0.03 and max(shifts) <= MAX_SHIFT_M + 1e-9
 
 
 class TestHoverHold:

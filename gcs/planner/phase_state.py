@@ -85,12 +85,15 @@ class DescentState:
     short_since_t_s: float | None = None  # over the payload, the sway margin not kept since (waiting for a lull)
     engage_xy: tuple[float, float] | None = None  # where the hover ended: the final descent holds it
     inside_since_t_s: float | None = None  # in the engage window since (the dwell)
+    hold_xy: tuple[float, float] | None = None  # the hover's hold point over the payload (slewed, `sway.slewed`)
+    hold_t_s: float | None = None  # when it was last moved
 
     def leave(self) -> None:
         """Out of the funnel: the next descent hovers again, with a fresh look."""
         self.hover_t_s, self.look, self.look_fix = None, None, None
         self.sway.reset()
         self.sway_on, self.short_since_t_s, self.engage_xy, self.inside_since_t_s = False, None, None, None
+        self.hold_xy, self.hold_t_s = None, None
 
 
 @dataclass(frozen=True, slots=True)

@@ -3,8 +3,8 @@
 The hull may come no closer to an obstacle ellipse than the hull radius (the check at approach,
 `Guidance.descent_blocked`). That holds for the point the vehicle is asked to hold, not for the
 vehicle: in wind and gusts it sways around the hold point. `SwayMeter` measures that sway where it
-matters, in the low-level hover before the final descent: the RMS of the estimate's xy distance from
-the hold point over the last `window_s`. `hover_hold` then keeps `SWAY_SIGMAS` of it as a margin on top
+matters, in the low-level hover before the final descent: the RMS of the estimate's xy about its own
+mean over the last `window_s`. `hover_hold` then keeps `SWAY_SIGMAS` of it as a margin on top
 of the hull: when the payload leaves less, the hold point moves that much away from the nearest
 obstacle (along the clearance's gradient), and the final descent waits until the shortfall is within
 what the membrane tolerates off centre (`OFF_CENTRE_OK_M`), a lull; the descend handler refuses the
@@ -18,39 +18,48 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
-__all__ = ["OFF_CENTRE_OK_M", "SWAY_SIGMAS", "HoverHold", "SwayMeter", "hover_hold"]
+__all__ = ["HOLD_SLEW_M_S", "MAX_SHIFT_M", "OFF_CENTRE_OK_M", "SWAY_SIGMAS", "HoverHold", "SwayMeter", "hover_hold", "slewed"]
 
 SWAY_SIGMAS = 3.0  # the margin is 3 sigma of the measured sway: ~0.3 % of the samples beyond it (Gaussian)
 OFF_CENTRE_OK_M = 0.02  # the final descent may start this far off the payload's centre (as `_CENTRED_M`)
+MAX_SHIFT_M = 0.15  # the hold point moves at most this far off the payload (beyond, the payload is refused anyway)
+HOLD_SLEW_M_S = 0.05  # ... and that slowly (the xy cascade follows it within ~2 cm of lag)
 _GRADIENT_STEP_M = 0.01  # finite difference of the clearance field
 
 
 class SwayMeter:
-    """RMS xy hold error [m] over the last `window_s` of vehicle time (None until half of it is filled)."""
+    """The vehicle's sway [m]: the RMS of its xy error from the hold point about that error's own mean,
+    over the last `window_s` of vehicle time (None until half of it is filled).
+
+    About the mean: a steady offset (the wind the integrator has not yet learnt, the lag behind a hold
+    point that moves) is not sway. The hold point moves with the margin the sway asks for, slowly
+    (`HOLD_SLEW_M_S`), so its move stays in that mean instead of feeding the margin.
+    """
 
     def __init__(self, window_s: float = 3.0) -> None:
         self.window_s = window_s
-        self._samples: deque[tuple[float, float]] = deque()  # (t_s, squared error)
-        self._sum = 0.0
+        self._samples: deque[tuple[float, float, float]] = deque()  # (t_s, x, y)
         self._t0: float | None = None
 
     def reset(self) -> None:
         self._samples.clear()
-        self._sum, self._t0 = 0.0, None
+        self._t0 = None
 
-    def add(self, t_s: float, error_m: float) -> None:
+    def add(self, t_s: float, xy_m: tuple[float, float]) -> None:
+        """One sample of the xy error (vehicle minus hold point) [m]."""
         if self._t0 is None:
             self._t0 = t_s
-        e2 = error_m * error_m
-        self._samples.append((t_s, e2))
-        self._sum += e2
+        self._samples.append((t_s, xy_m[0], xy_m[1]))
         while self._samples and self._samples[0][0] < t_s - self.window_s:
-            self._sum -= self._samples.popleft()[1]
+            self._samples.popleft()
 
     def rms(self, t_s: float) -> float | None:
-        if self._t0 is None or t_s - self._t0 < 0.5 * self.window_s or not self._samples:
+        n = len(self._samples)
+        if self._t0 is None or t_s - self._t0 < 0.5 * self.window_s or n == 0:
             return None
-        return math.sqrt(max(self._sum, 0.0) / len(self._samples))
+        mx = sum(p[1] for p in self._samples) / n
+        my = sum(p[2] for p in self._samples) / n
+        return math.sqrt(sum((p[1] - mx) ** 2 + (p[2] - my) ** 2 for p in self._samples) / n)
 
 
 @dataclass(frozen=True, slots=True)
@@ -60,7 +69,7 @@ class HoverHold:
     xy: tuple[float, float]  # the hold point (the payload's xy, or moved away from the nearest obstacle)
     clearance_m: float  # hull clearance at the payload's xy [m]
     need_m: float  # the margin the measured sway asks for on top of the hull [m]
-    shift_m: float  # how far the hold point moved off the payload [m]
+    shift_m: float  # how far the hold point must move off the payload [m] (it moves at most `MAX_SHIFT_M`)
 
     @property
     def descent_ok(self) -> bool:
@@ -83,4 +92,16 @@ def hover_hold(target_xy: tuple[float, float], clearance_at: Callable[[tuple[flo
     n = math.hypot(gx, gy)
     if n < 1e-6:  # a saddle between two obstacles: no way out along the gradient
         return HoverHold(target_xy, have, need, math.inf)
-    return HoverHold((x + short * gx / n, y + short * gy / n), have, need, short)
+    shift = min(short, MAX_SHIFT_M)
+    return HoverHold((x + shift * gx / n, y + shift * gy / n), have, need, short)
+
+
+def slewed(current: tuple[float, float] | None, goal: tuple[float, float], dt_s: float) -> tuple[float, float]:
+    """`current` moved towards `goal` by at most `HOLD_SLEW_M_S` x `dt_s` (None: `goal` at once)."""
+    if current is None:
+        return goal
+    dx, dy = goal[0] - current[0], goal[1] - current[1]
+    d, step = math.hypot(dx, dy), HOLD_SLEW_M_S * max(dt_s, 0.0)
+    if d <= step:
+        return goal
+    return current[0] + dx * step / d, current[1] + dy * step / d

@@ -27,7 +27,7 @@ from gcs.planner.phase_state import DescentState, GraspAttempt, LookPoint
 from gcs.planner.phases.flight import tick_approach
 from gcs.planner.phases.force_mode import contact_stats, force_step
 from gcs.planner.phases.look_hover import look_point, looked, saw_payload
-from gcs.planner.sway import SWAY_SIGMAS, HoverHold, hover_hold
+from gcs.planner.sway import SWAY_SIGMAS, HoverHold, hover_hold, slewed
 
 __all__ = ["descent_stalled", "tick_descend"]
 
@@ -117,11 +117,16 @@ def _hover(ctx: GraspContext, obs: Observation, out: list[ev.Command], target: V
             return False
         d.look, d.look_fix = None, target
         d.hover_t_s = obs.t_s  # the centring wait starts now
-        d.sway_on = False  # moving over the payload: not sway (the look hover's samples stay in the window)
+        d.sway.reset()  # moving over the payload: the look hover's sway was about another point
+        d.sway_on, d.hold_xy = False, None
     hh = hover_hold((target[0], target[1]), ctx.site.clearance_at, d.sway.rms(obs.t_s)) if d.look is None else None
-    hold_xy = hh.xy if hh is not None else (d.look.x_m, d.look.y_m) if d.look is not None else (target[0], target[1])
+    if hh is not None:  # over the payload: the hold point moves off it slowly, as far as the margin asks
+        d.hold_xy = slewed(d.hold_xy, hh.xy, obs.t_s - d.hold_t_s if d.hold_t_s is not None else 0.0)
+    hold_xy = d.hold_xy if hh is not None and d.hold_xy is not None else (
+        (d.look.x_m, d.look.y_m) if d.look is not None else (target[0], target[1]))
+    d.hold_t_s = obs.t_s
     ll.hold_xy = hold_xy
-    _measure_sway(d, obs.t_s, math.dist(lp.position_m[:2], hold_xy))
+    _measure_sway(d, obs.t_s, (lp.position_m[0] - hold_xy[0], lp.position_m[1] - hold_xy[1]))
     step = lc.update(obs.t_s, obs.force_n if c.take_force_sample(obs) else None)
     if step.send_tare:
         out.append(ev.GripperTare())
@@ -131,10 +136,10 @@ def _hover(ctx: GraspContext, obs: Observation, out: list[ev.Command], target: V
     note_empty_hover(c, ctx.stats, sp.thrust_normalized, lp.vz_m_s, obs.t_s)  # the empty hover point (issue 25)
     if hh is None or not _lull(ctx, obs, hh):
         return False
-    if not (step.done and _dwelt(ctx, obs, hh, math.dist(lp.position_m[:2], hh.xy), math.hypot(*lp.velocity_xy_m_s))):
+    if not (step.done and _dwelt(ctx, obs, hh, math.dist(lp.position_m[:2], hold_xy), math.hypot(*lp.velocity_xy_m_s))):
         return False
     d.hover_t_s = None
-    d.engage_xy = hh.xy
+    d.engage_xy = hold_xy
     return True
 
 
@@ -163,11 +168,11 @@ def _dwelt(ctx: GraspContext, obs: Observation, hh: HoverHold, error_m: float, s
     return d.inside_since_t_s is not None and obs.t_s - d.inside_since_t_s >= _ENGAGE_DWELL_S
 
 
-def _measure_sway(d: DescentState, t_s: float, error_m: float) -> None:
+def _measure_sway(d: DescentState, t_s: float, error_xy_m: tuple[float, float]) -> None:
     """The hold error is sway once the vehicle has arrived at the hold point (not the move to it)."""
-    d.sway_on = d.sway_on or error_m < _ARRIVED_M
+    d.sway_on = d.sway_on or math.hypot(*error_xy_m) < _ARRIVED_M
     if d.sway_on:
-        d.sway.add(t_s, error_m)
+        d.sway.add(t_s, error_xy_m)
 
 
 def _lull(ctx: GraspContext, obs: Observation, hh: HoverHold) -> bool:
