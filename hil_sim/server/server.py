@@ -359,13 +359,9 @@ class SimServer:
         self._wall_timer = asyncio.get_running_loop().call_later(1.0, self._on_wall_timer)
 
     def _wall_heartbeat(self) -> None:
-        """Lockstep: a HEARTBEAT at least once per wall second, whatever the vehicle-time pace.
-
-        A GCS detects link loss on the wall clock; when lockstep runs slower than real time (camera
-        rendering) or waits for a grant, the 1 Hz vehicle-time heartbeat alone would look like a
-        lost link. The extra one repeats the last vehicle-time HEARTBEAT (never newer state: a mode
-        change seen early would make the run depend on machine speed); a dropped link stays silent.
-        """
+        """Lockstep: a HEARTBEAT at least once per wall second (a GCS judges link loss on the wall clock,
+        and lockstep may run slower than real time or wait for a grant). It repeats the last vehicle-time
+        HEARTBEAT (never newer state: the run must not depend on machine speed); a dropped link stays silent."""
         if self.clock.lockstep and time.monotonic() - self._last_hb_wall >= 1.0:
             self._last_hb_wall = time.monotonic()
             msg = self._last_hb
@@ -387,19 +383,16 @@ class SimServer:
         frame = sim.render_camera(t_us=self.companion.us(t))  # stamped by the companion's clock
         if self.clock.lockstep:
             if not await cam.send(frame):  # lockstep: never drop (the run must not depend on machine speed)
-                return  # nobody took it (it stopped meanwhile): not in the echo's count
+                return  # nobody took it: not in the echo's count
         else:
             cam.publish(frame)
         self.camera_frames += 1
 
     @property
-    def frames_sent(self) -> int:
-        """The lockstep echo's `camera_frames`: rendered and sent, so a GCS waiting for them gets them
-        all (frames a STOP withdrew from a queue are not; counting them froze runs, issue 27)."""
+    def frames_sent(self) -> int:  # the echo's count: frames a STOP withdrew froze runs (issue 27)
         return self.camera_frames - (self.camera.frames_withdrawn if self.camera is not None else 0)
 
-    def truth(self) -> dict[str, Any]:
-        """Simulator truth for judging a run (a JSON row), never on the wire (issue 12 item 7): `hil_sim.server.truth`."""
+    def truth(self) -> dict[str, Any]:  # for judging a run, never on the wire (issue 12 item 7)
         return truth_snapshot(self.sim, self.autopilot)
 
     @property
