@@ -62,10 +62,13 @@ obstacles:   # as the MPC sees them: axis-aligned ellipses (centre, semi-axes), 
   - {name: wall_north_3, center_m: [13.89, 7.0], semi_axes_m: [2.06, 0.25]}
   - {name: pickup_truck_0, center_m: [9.15, -5.2], semi_axes_m: [1.55, 1.1]}
   - {name: pickup_truck_1, center_m: [11.85, -5.2], semi_axes_m: [1.55, 1.1]}
+  - {name: pickup_truck_mid, center_m: [10.5, -5.2], semi_axes_m: [1.3, 1.15]}   # the notch between the two: 0.46 m of box uncovered
   - {name: sedan_south_0, center_m: [2.85, -5.4], semi_axes_m: [1.35, 1.05]}
   - {name: sedan_south_1, center_m: [5.15, -5.4], semi_axes_m: [1.35, 1.05]}
+  - {name: sedan_south_mid, center_m: [4.0, -5.4], semi_axes_m: [1.2, 1.1]}
   - {name: sedan_north_0, center_m: [6.35, 5.4], semi_axes_m: [1.35, 1.05]}
   - {name: sedan_north_1, center_m: [8.65, 5.4], semi_axes_m: [1.35, 1.05]}
+  - {name: sedan_north_mid, center_m: [7.5, 5.4], semi_axes_m: [1.2, 1.1]}
   - {name: pillar_sw, center_m: [5.5, -3.6], semi_axes_m: [0.3, 0.3]}
   - {name: pillar_nw, center_m: [5.5, 3.6], semi_axes_m: [0.3, 0.3]}
   - {name: pillar_ne, center_m: [11.0, 3.6], semi_axes_m: [0.3, 0.3]}

@@ -164,7 +164,7 @@ class TestMissionValidateCommand:
         rc = validate_main(argparse.Namespace(mission=ROOT / "missions" / "parking_garage.yaml"))
         out = capsys.readouterr().out
         assert rc == 0
-        assert "parking_garage" in out and "26 ellipses" in out and "0.28 m from the estimate" in out
+        assert "parking_garage" in out and "29 ellipses" in out and "0.28 m from the estimate" in out
 
     @pytest.mark.parametrize("name", ["missing_field", "wrong_type", "unknown_key", "obstacle_over_payload"])
     def test_that_the_cli_exits_2_on_a_broken_file(self, name: str, capsys: pytest.CaptureFixture[str]) -> None:

@@ -18,7 +18,7 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
-__all__ = ["HOLD_SLEW_M_S", "MAX_SHIFT_M", "OFF_CENTRE_OK_M", "SWAY_SIGMAS", "HoverHold", "SwayMeter", "hover_hold", "slewed"]
+__all__ = ["HOLD_SLEW_M_S", "MAX_SHIFT_M", "OFF_CENTRE_OK_M", "SWAY_SIGMAS", "HoverHold", "SwayMeter", "away_from_obstacles", "hover_hold", "slewed"]
 
 SWAY_SIGMAS = 3.0  # the margin is 3 sigma of the measured sway: ~0.3 % of the samples beyond it (Gaussian)
 OFF_CENTRE_OK_M = 0.02  # the final descent may start this far off the payload's centre (as `_CENTRED_M`)
@@ -85,15 +85,23 @@ def hover_hold(target_xy: tuple[float, float], clearance_at: Callable[[tuple[flo
     short = need - have
     if not math.isfinite(have) or short <= 0.0:
         return HoverHold(target_xy, have, need, 0.0)
-    x, y = target_xy
+    away = away_from_obstacles(target_xy, clearance_at, min(short, MAX_SHIFT_M))
+    if away is None:  # a saddle between two obstacles: no way out along the gradient
+        return HoverHold(target_xy, have, need, math.inf)
+    return HoverHold(away, have, need, short)
+
+
+def away_from_obstacles(xy: tuple[float, float], clearance_at: Callable[[tuple[float, float]], float],
+                        distance_m: float) -> tuple[float, float] | None:
+    """`xy` moved `distance_m` up the clearance's gradient (away from the nearest obstacle); None on a saddle."""
+    x, y = xy
     h = _GRADIENT_STEP_M
     gx = (clearance_at((x + h, y)) - clearance_at((x - h, y))) / (2 * h)
     gy = (clearance_at((x, y + h)) - clearance_at((x, y - h))) / (2 * h)
     n = math.hypot(gx, gy)
-    if n < 1e-6:  # a saddle between two obstacles: no way out along the gradient
-        return HoverHold(target_xy, have, need, math.inf)
-    shift = min(short, MAX_SHIFT_M)
-    return HoverHold((x + shift * gx / n, y + shift * gy / n), have, need, short)
+    if n < 1e-6 or not math.isfinite(n):
+        return None
+    return x + distance_m * gx / n, y + distance_m * gy / n
 
 
 def slewed(current: tuple[float, float] | None, goal: tuple[float, float], dt_s: float) -> tuple[float, float]:

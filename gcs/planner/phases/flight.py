@@ -21,6 +21,7 @@ from gcs.planner.guidance import hold_velocity
 from gcs.planner.observation import Observation
 from gcs.planner.phases.look_hover import LOOK_CLEAR_M
 from gcs.planner.search import Search, plan_search
+from gcs.planner.sway import away_from_obstacles
 
 log = logging.getLogger(__name__)
 
@@ -135,6 +136,9 @@ def tick_transit(ctx: FlightContext, obs: Observation, out: list[ev.Command]) ->
     d = m.dropoff
     z_rel = d.ground_z_m + m.flight.release_height_m + m.payload.size_m[1] + m.vehicle.gripper_offset_m
     goal, final = ctx.guidance.leg_goal(obs, m.route.transit_via_m, (*d.center_m, z_rel))
+    if (away := _exit_point(ctx, obs)) is not None:
+        out.append(hold_velocity(obs, away, obs.position_m[2], vmax=0.2))
+        return
     p_vis = (d.center_m[0], d.center_m[1], d.ground_z_m)
     z_safe = d.ground_z_m + m.flight.safety_altitude_m if final else FUNNEL_OFF_Z_SAFE_M
     cmd = ctx.guidance.velocity(obs, goal, p_vis, 0.0, z_safe, ctx.guidance.yaw_hold, ctx.stats)
@@ -154,6 +158,18 @@ def tick_transit(ctx: FlightContext, obs: Observation, out: list[ev.Command]) ->
             ctx.fire(ev.AtDropoff(obs.t_s))
             cmd = ev.VelocitySetpoint((0.0, 0.0, 0.0), 0.0)
     out.append(cmd)
+
+
+def _exit_point(ctx: FlightContext, obs: Observation) -> tuple[float, float] | None:
+    """Leaving a payload that stood beside an obstacle: where to back off to, slowly, before the MPC flies
+    the leg (None: clear enough). The MPC's obstacles are soft penalties reaching `margin_m` beyond the hull;
+    started inside that reach, it traded the penalty for progress and grazed `pillar_se` (campaign seed 1012)."""
+    xy = (obs.position_m[0], obs.position_m[1])
+    have = ctx.site.clearance_at(xy)
+    want = ctx.guidance.mpc.config.repulsion.margin_m
+    if not math.isfinite(have) or have >= want:
+        return None
+    return away_from_obstacles(xy, ctx.site.clearance_at, want - have + 0.05)
 
 
 def tick_return(ctx: FlightContext, obs: Observation, out: list[ev.Command]) -> None:
