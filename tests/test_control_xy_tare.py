@@ -222,3 +222,21 @@ def test_that_a_moved_hold_point_is_approached_at_the_slew_speed_not_swung_throu
     over, v_in = _swing_after_a_hold_jump(slewed=True)
     assert v_jump > 0.3 and over_jump > 0.02  # the stiff cascade crosses the payload at speed and swings past
     assert v_in < 0.1 and over < 0.01       # slewed and braked: it arrives slowly and stays within 1 cm
+
+
+def test_that_a_slow_link_detunes_the_hover_so_gain_times_delay_stays_put() -> None:
+    """Issue 27: over a 40 + 40 ms link the hover's cascade, tuned for a GCS beside the vehicle, went into
+    a +-15 cm limit cycle (campaign seed 1020); its gains shrink with the round trip, never grow."""
+    from gcs.mission.schema import Control
+    from gcs.planner.low_level import LowLevel
+
+    ll = LowLevel(Control())
+    k0 = ll.xy.config
+    ll.set_loop_delay(0.005)  # faster than the tuning: unchanged
+    assert ll.xy.config.k_p_vel == k0.k_p_vel
+    ll.set_loop_delay(0.08)
+    f = ll.xy.config.k_p_vel / k0.k_p_vel
+    assert abs(f - 0.16 / 0.23) < 1e-9
+    assert abs(ll.xy.config.k_p_pos / k0.k_p_pos - f) < 1e-9
+    assert abs(ll.xy.config.k_i_vel / k0.k_i_vel - f * f) < 1e-9
+    assert ll.xy.config.tilt_max_rad == k0.tilt_max_rad  # limits are the airframe's, not the link's

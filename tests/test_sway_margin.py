@@ -91,9 +91,9 @@ class TestHoverHold:
 
 
 class TestEngageWindow:
-    def test_that_the_window_widens_from_2_to_5_cm_after_the_centring_wait_and_no_further(self) -> None:
+    def test_that_the_window_widens_from_2_to_3_cm_after_the_centring_wait_and_no_further(self) -> None:
         from gcs.planner.phases.descend import engage_window_m
 
         assert engage_window_m(0.0) == 0.02 and engage_window_m(10.0) == 0.02
-        assert abs(engage_window_m(15.0) - 0.035) < 1e-12
-        assert engage_window_m(20.0) == 0.05 and engage_window_m(300.0) == 0.05
+        assert abs(engage_window_m(15.0) - 0.025) < 1e-12
+        assert engage_window_m(20.0) == 0.03 and engage_window_m(300.0) == 0.03

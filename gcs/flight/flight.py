@@ -235,6 +235,7 @@ class Flight:
             sync, g = self.camera.timesync, self.runner.guidance
             if sync is not None and sync.estimator.ready and sync.estimator.rtt_min_s > 0.05:
                 g.loop_delay_s = sync.estimator.rtt_min_s
+                self.runner.controllers.low_level.set_loop_delay(sync.estimator.rtt_min_s)
             g.estimate_accuracy_m = self.facts.pos_horiz_accuracy_m or self.facts.gps_h_acc_m or 0.0
         if outcome is None:
             return False

@@ -31,6 +31,12 @@ if TYPE_CHECKING:
 __all__ = ["LowLevel"]
 
 _SLEW_DECEL_M_S2 = 0.1  # the slewed hold point brakes at this to its stop [m/s^2]
+# The xy cascade's gains are tuned for a GCS beside the vehicle: the loop's delay is then the autopilot's
+# attitude response (~0.15 s) and ~10 ms of link. Over a slow link the gains shrink so that gain x delay
+# stays what it was (a 40 ms + 40 ms link turned the hover into a +-15 cm, 0.5 m/s limit cycle, campaign
+# seed 1020); the integral gain with the square, as its phase lag grows with both.
+_ATTITUDE_LAG_S = 0.15
+_TUNED_DELAY_S = 0.01
 
 
 class LowLevel:
@@ -51,6 +57,13 @@ class LowLevel:
         self.last_thrust_n = math.nan
         self.climb_stall_since: float | None = None  # lift: since when the climb is not happening
         self.lift_peak_pull_n = 0.0  # lift: the largest payload pull the load cell read [N]
+
+    def set_loop_delay(self, delay_s: float) -> None:
+        """The link's round trip [s] (TIMESYNC's minimum): detune the xy cascade for it (see `_ATTITUDE_LAG_S`)."""
+        f = min(1.0, (_ATTITUDE_LAG_S + _TUNED_DELAY_S) / (_ATTITUDE_LAG_S + max(delay_s, 0.0)))
+        c = self.config.xy
+        self.xy.config = c.model_copy(update={"k_p_pos": c.k_p_pos * f, "k_p_vel": c.k_p_vel * f,
+                                              "k_i_vel": c.k_i_vel * f * f})
 
     def _enter(self, mode: str, obs: Observation) -> None:
         if mode != self._mode:

@@ -34,12 +34,12 @@ __all__ = ["descent_stalled", "tick_descend"]
 _LEAVE_RADIUS_M = 1.0  # descend -> approach when pushed this far (xy) from the payload
 # The engage window (issue 27): the final descent starts once the body has dwelt `_ENGAGE_DWELL_S` this
 # close (xy) to the hold point, slow; in gusts the window widens from `_CENTRED_M` after `_CENTRE_WAIT_S`
-# to `_WINDOW_MAX_M` (the membrane still covers a 6 cm payload's top) over as long again, never beyond;
+# to `_WINDOW_MAX_M` over as long again, never beyond (4.4 cm off, the membrane met a 6 cm payload's edge: a 62 N spike);
 # `_ENGAGE_GIVE_UP_S` in the hover without such a dwell ends the attempt with the numbers (before the
 # contact phase's time-out, which would say less).
 _CENTRED_M = 0.02
 _CENTRE_WAIT_S = 10.0
-_WINDOW_MAX_M = 0.05
+_WINDOW_MAX_M = 0.03
 _ENGAGE_DWELL_S = 0.2
 _ENGAGE_SPEED_M_S = 0.08
 _ENGAGE_GIVE_UP_S = 60.0
