@@ -51,6 +51,9 @@ class LegProgress:
     near_since: float | None = None  # at the stand-off point, payload still unseen, since
     lost_since: float | None = None  # confirmed payload without a current detection, since
     standoff: tuple[float, float] | None = None  # where the camera looks from before the payload is seen
+    exit_xy: tuple[float, float] | None = None  # transit: the point it backs off to from an obstacle first
+    exit_t_s: float = 0.0  # ... since
+    exit_done: bool = False  # ... reached, given up, or not needed
 
 
 def _clip(v: float, lim: float) -> float:

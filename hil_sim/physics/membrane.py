@@ -1,6 +1,6 @@
 """The jamming gripper in physics: the membrane's contact force (eqs. (1)-(3)) and the grasp constraint.
 
-The membrane is an equivalent of the prismatic joint: five rays along -z_body from the housing hard
+The membrane is an equivalent of the prismatic joint: 17 rays along -z_body (the centre, two rings of 8) from the housing hard
 stop (``travel_m`` above the open membrane's lowest point) find the surface below; the deepest gives
 the penetration ``x`` of the open membrane; ``F = UgGripper.force_n(x) + damping * dx/dt`` (compression
 only) pushes the body up along z_body and the touched body down, with lateral friction bounded by
@@ -30,6 +30,7 @@ __all__ = ["MembraneContact", "equilibrium_penetration"]
 
 # One pybullet ray hit: (body id, link, hit fraction, hit position, hit normal).
 _Hit = tuple[int, int, float, tuple[float, float, float], tuple[float, float, float]]
+_PATCH_M = 0.002  # rays this close to the deepest penetration share the contact patch
 
 _RAY_EPS_M = 0.002  # rays reach this far below the open membrane to see first touch
 _BROADPHASE_MARGIN_M = 0.3  # AABB margin around the membrane for the broadphase query
@@ -74,8 +75,12 @@ class MembraneContact:
         self._offset_m = gm.membrane_offset_m
         self._travel_m = cfg.gripper.travel_m
         self._ray_len = self._travel_m + _RAY_EPS_M
-        rr = 0.5 * gm.membrane_radius_m
-        self._ray_xy = [(0.0, 0.0), (rr, 0.0), (-rr, 0.0), (0.0, rr), (0.0, -rr)]
+        # the centre and two rings of 8 (half and 0.9 of the radius): with a cross of 5 a payload under the
+        # membrane's rim was missed until the vehicle had sunk past its top, then met all at once (a 62 N
+        # sample at 0.04 m/s, 4.4 cm off centre; issue 27)
+        self._ray_xy = [(0.0, 0.0)] + [(f * gm.membrane_radius_m * math.cos(k * math.pi / 4),
+                                        f * gm.membrane_radius_m * math.sin(k * math.pi / 4))
+                                       for f in (0.5, 0.9) for k in range(8)]
         self._radius_m = gm.membrane_radius_m
         self._damping = gm.damping_n_s_m
         self._mu = gm.friction_coefficient
@@ -122,7 +127,7 @@ class MembraneContact:
         self._slip = (0.0, 0.0, 0.0)
 
     def _deepest_hit(self, pos: Vec3, r: Sequence[float]) -> tuple[float, _Hit | None]:
-        """The five rays along -z_body: the deepest penetration x [m] and its pybullet hit (None: no hit)."""
+        """The rays along -z_body: the deepest penetration x [m] and its pybullet hit (None: no hit)."""
         zx, zy, zz = r[2], r[5], r[8]
         px, py, pz = pos
         top = self._offset_m - self._travel_m
@@ -137,6 +142,7 @@ class MembraneContact:
         hits = p.rayTestBatch(froms, tos, physicsClientId=self._cid)
         best_x = -1.0
         best: _Hit | None = None
+        found: list[tuple[float, _Hit]] = []
         for h in hits:
             hid = h[0]
             if hid < 0 or hid == self._vehicle_id:
@@ -144,8 +150,13 @@ class MembraneContact:
             if self.constraint is not None and hid == self._payload_id:
                 continue  # attached: the payload hangs inside the jammed membrane
             x = self._travel_m - h[2] * self._ray_len
+            found.append((x, h))
             if x > best_x:
                 best_x, best = x, h
+        if best is not None:  # the force acts at the contact patch's centre: the hits within 2 mm of the deepest
+            patch = [h[3] for x, h in found if h[0] == best[0] and x > best_x - _PATCH_M]
+            c = tuple(sum(q[i] for q in patch) / len(patch) for i in range(3))
+            best = (best[0], best[1], best[2], (c[0], c[1], c[2]), best[4])
         return best_x, best
 
     def _press(self, x: float, hit: _Hit, z_body: Vec3, vel: Vec3) -> None:
@@ -154,7 +165,10 @@ class MembraneContact:
         zx, zy, zz = z_body
         body = int(hit[0])
         prev_body = self._contact_body
-        xdot = (x - self._x_prev) / self._dt_s if prev_body == body else 0.0
+        # the penetration rate from the relative velocity along -z_body, not from differencing x: x comes
+        # from a few rays, and a ray that crosses onto a tilting payload's top jumps x by millimetres in one
+        # step (x 40 N s/m: single-sample spikes of 60 N at 0.04 m/s, issue 27)
+        xdot = -self._normal_speed(vel, body, z_body) if prev_body == body else 0.0
         if not self._touching:
             # First touch after being free: record the speed along -z_body for the mission summary.
             v = vel
@@ -182,6 +196,14 @@ class MembraneContact:
             # External forces do not wake a sleeping body (the payload sleeps at rest, see world.py).
             p.changeDynamics(body, -1, activationState=p.ACTIVATION_STATE_WAKE_UP, physicsClientId=cid)
             p.applyExternalForce(body, -1, (-fx, -fy, -fz), hp, p.WORLD_FRAME, physicsClientId=cid)
+
+    def _normal_speed(self, vel: Vec3, body: int, z_body: Vec3) -> float:
+        """The vehicle's velocity along z_body relative to the touched body (a payload may move) [m/s]."""
+        vx, vy, vz = vel
+        if body not in self._static_ids:
+            (bx, by, bz), _ = p.getBaseVelocity(body, physicsClientId=self._cid)
+            vx, vy, vz = vx - bx, vy - by, vz - bz
+        return vx * z_body[0] + vy * z_body[1] + vz * z_body[2]
 
     def _lateral_force(self, vel: Vec3, body: int, z_body: Vec3, fn: float) -> Vec3:
         """Friction on the vehicle in the membrane's plane: shear spring + damper, capped at mu F_n."""

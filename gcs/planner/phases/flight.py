@@ -160,16 +160,32 @@ def tick_transit(ctx: FlightContext, obs: Observation, out: list[ev.Command]) ->
     out.append(cmd)
 
 
+_EXIT_MAX_M = 0.3  # the transit's back-off: at most this far ...
+_EXIT_S = 5.0  # ... and this long
+
+
 def _exit_point(ctx: FlightContext, obs: Observation) -> tuple[float, float] | None:
     """Leaving a payload that stood beside an obstacle: where to back off to, slowly, before the MPC flies
-    the leg (None: clear enough). The MPC's obstacles are soft penalties reaching `margin_m` beyond the hull;
-    started inside that reach, it traded the penalty for progress and grazed `pillar_se` (campaign seed 1012)."""
-    xy = (obs.position_m[0], obs.position_m[1])
-    have = ctx.site.clearance_at(xy)
-    want = ctx.guidance.mpc.config.repulsion.margin_m
-    if not math.isfinite(have) or have >= want:
+    the leg (None: clear enough, done, or no way out). The MPC's obstacles are soft penalties reaching
+    `margin_m` beyond the hull; started inside that reach, it traded the penalty for progress and grazed
+    `pillar_se` (campaign seed 1012). Chosen once, at most 0.3 m away and 5 s long; skipped in a corridor,
+    where backing off one side brings the other closer."""
+    legs, site = ctx.guidance.legs, ctx.site
+    if legs.exit_done:
         return None
-    return away_from_obstacles(xy, ctx.site.clearance_at, want - have + 0.05)
+    xy = (obs.position_m[0], obs.position_m[1])
+    if legs.exit_xy is None:
+        have, want = site.clearance_at(xy), ctx.guidance.mpc.config.repulsion.margin_m
+        away = (away_from_obstacles(xy, site.clearance_at, min(want - have + 0.05, _EXIT_MAX_M))
+                if math.isfinite(have) and have < want else None)
+        if away is None or site.clearance_at(away) < have + 0.5 * (want - have):
+            legs.exit_done = True
+            return None
+        legs.exit_xy, legs.exit_t_s = away, obs.t_s
+    if math.dist(xy, legs.exit_xy) < 0.03 or obs.t_s - legs.exit_t_s > _EXIT_S:
+        legs.exit_done = True
+        return None
+    return legs.exit_xy
 
 
 def tick_return(ctx: FlightContext, obs: Observation, out: list[ev.Command]) -> None:
