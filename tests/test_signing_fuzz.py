@@ -69,7 +69,11 @@ def _traffic(rng: random.Random, sender: MavCodec, n: int) -> Iterator[tuple[byt
         frame = _genuine(sender, i)
         kind = rng.random()
         if kind < 0.1:  # the genuine frame is cut short on the wire: it is lost, the next must not be
-            yield frame[: rng.randrange(1, len(frame))], None
+            # at least 3 bytes short, and never just before a 0xfd: a stream parser completes a frame cut
+            # by one byte with the next frame's magic, and when that byte was 0xfd (1 in 256) the frame is
+            # whole again and rightly accepted, the next one lost (seen once in CI, with a wall-clock seed)
+            cut = rng.randrange(1, len(frame) - 2)
+            yield frame[: cut - 1 if frame[cut] == 0xFD else cut], None
         else:
             yield frame, i
             sent.append(frame)  # only what arrived intact can be replayed (else it is a first delivery)
